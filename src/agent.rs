@@ -1,0 +1,471 @@
+//! Agent: the per-step pipeline every front end calls (paper Sections III to VI):
+//! 1. adapt each human model with the regressor of the previous step and the state it led to;
+//! 2. predict x_H(k+1|k) and Sigma_H(k+1);
+//! 3. choose the reference (risk-neutral, risk-seeking, risk-averse or external);
+//! 4. project it onto the safe controls (SafetyMonitor).
+//! No I/O and, with one human, no allocation per step; the whole state saves to bytes.
+
+use crate::config::{Config, Strategy};
+use crate::dynamics::DoubleIntegrator;
+use crate::error::{Error, Result};
+use crate::estimate::{Covariance, LinearHumanModel};
+use crate::explore::{optimize, risk_neutral};
+use crate::safety::index::{Halfspace, IndexParams, SafetyEval};
+use crate::safety::monitor::{HumanBelief, SafetyMonitor};
+use crate::safety::qp::QpSettings;
+use crate::safety::reachable::{reachable_set_size, volume_factor};
+use nalgebra::{SMatrix, SVector};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+/// Planar agent: positions in R^2, states in R^4, 8 features.
+pub type PlanarAgent = Agent<2, 4, 8>;
+/// Spatial agent: positions in R^3, states in R^6, 12 features.
+pub type SpatialAgent = Agent<3, 6, 12>;
+
+/// One human as observed at step k.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HumanObservation<const D: usize, const N: usize> {
+    /// x_H(k) = [position; velocity].
+    pub state: SVector<f64, N>,
+    /// The human's goal position x_G(k).
+    pub goal: SVector<f64, D>,
+}
+
+/// Everything the agent reads at step k.
+#[derive(Clone, Copy, Debug)]
+pub struct Observation<'a, const D: usize, const N: usize> {
+    /// x_R(k) = [position; velocity].
+    pub robot: SVector<f64, N>,
+    /// The robot's goal position x_G^R(k).
+    pub robot_goal: SVector<f64, D>,
+    /// One entry per configured human.
+    pub humans: &'a [HumanObservation<D, N>],
+    /// The caller's reference (required when the strategy is `external`, ignored otherwise).
+    pub external_reference: Option<SVector<f64, D>>,
+}
+
+/// What one step produced. Human-specific fields refer to human 0 (see `Agent::human`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepOutput<const D: usize, const N: usize> {
+    /// Safe control u*(k) to apply over [k, k+1).
+    pub u: SVector<f64, D>,
+    /// The reference before the monitor.
+    pub reference: SVector<f64, D>,
+    /// Largest phi over the humans.
+    pub phi: f64,
+    /// Smallest distance to a human.
+    pub distance: f64,
+    /// lambda_SEA of the most critical human.
+    pub lambda_sea: f64,
+    /// The monitor changed the reference this step (phi >= 0 and it acted).
+    pub intervention: bool,
+    /// No control satisfied every constraint; u violates them least.
+    pub infeasible: bool,
+    /// Interventions since the last reset.
+    pub interventions: u64,
+    /// Steps since the last reset, this one included.
+    pub steps: u64,
+    /// x_H(k+1|k) of human 0.
+    pub predicted: SVector<f64, N>,
+    /// Sigma_H(k+1) of human 0.
+    pub covariance: SMatrix<f64, N, N>,
+    /// |x_H(k) - x_H(k|k-1)| of human 0 (0 at the first step).
+    pub prediction_error: f64,
+    /// ||Sigma_theta|| of human 0.
+    pub theta_uncertainty: f64,
+    /// Volume of the safe 1-step reachable set (Section IX-B).
+    pub reachable_set: f64,
+    /// J(u_ref) for the exploring strategies, NaN otherwise.
+    pub objective: f64,
+}
+
+/// Per-human result of the latest step.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct HumanReport<const N: usize> {
+    /// x_H(k+1|k).
+    pub predicted: SVector<f64, N>,
+    /// Sigma_H(k+1).
+    pub covariance: SMatrix<f64, N, N>,
+    /// |x_H(k) - x_H(k|k-1)|.
+    pub prediction_error: f64,
+    /// phi with respect to this human.
+    pub phi: f64,
+    /// Distance to this human.
+    pub distance: f64,
+    /// ||Sigma_theta||.
+    pub theta_uncertainty: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+struct HumanTrack<const D: usize, const N: usize, const P: usize> {
+    model: LinearHumanModel<D, N, P>,
+    /// varphi(k-1) and x_H(k-1), once a step has run.
+    previous: Option<(SVector<f64, P>, SVector<f64, N>)>,
+    report: HumanReport<N>,
+}
+
+/// Buffers reused every step (rebuilt after a restore; not part of the state).
+#[derive(Clone, Debug, Default)]
+struct Scratch<const D: usize, const N: usize, const P: usize> {
+    beliefs: Vec<HumanBelief<N>>,
+    evals: Vec<SafetyEval<N>>,
+    halfspaces: Vec<Halfspace<D>>,
+    next_cov: Vec<Covariance<P>>,
+    features: Vec<SVector<f64, P>>,
+}
+
+/// The safehri agent for position dimension D (N = 2D states, P = 4D features).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Agent<const D: usize, const N: usize, const P: usize> {
+    config: Config,
+    tracks: Vec<HumanTrack<D, N, P>>,
+    rng: ChaCha8Rng,
+    steps: u64,
+    interventions: u64,
+    #[serde(skip)]
+    scratch: Scratch<D, N, P>,
+    /// sqrt(det(g^T g)) of the robot model, for the reachable-set size.
+    #[serde(skip)]
+    volume_factor: f64,
+}
+
+/// Magic bytes and version of the saved state.
+const STATE_MAGIC: &[u8; 4] = b"SHRI";
+/// Version of the saved-state layout; bumped on any change.
+pub const STATE_VERSION: u16 = 1;
+
+fn check_finite<const R: usize>(what: &str, v: &SVector<f64, R>) -> Result<()> {
+    for (i, x) in v.iter().enumerate() {
+        if !x.is_finite() {
+            return Err(Error::input(
+                format!("{what}[{i}]"),
+                format!("must be finite, got {x}"),
+            ));
+        }
+    }
+    Ok(())
+}
+
+impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
+    /// A new agent; fails if the configuration is invalid or its `dim` is not D.
+    pub fn new(config: Config) -> Result<Self> {
+        config.validate()?;
+        if config.dim != D {
+            return Err(Error::config(
+                "dim",
+                format!("this agent is {D}-dimensional, config says {}", config.dim),
+            ));
+        }
+        let model = LinearHumanModel::<D, N, P>::new(&config.estimator, &config.human, config.dt);
+        let report = HumanReport {
+            predicted: SVector::zeros(),
+            covariance: SMatrix::zeros(),
+            prediction_error: 0.0,
+            phi: f64::NEG_INFINITY,
+            distance: f64::INFINITY,
+            theta_uncertainty: model.theta_uncertainty(config.explore.norm),
+        };
+        let track = HumanTrack {
+            model,
+            previous: None,
+            report,
+        };
+        let mut agent = Agent {
+            tracks: vec![track; config.humans],
+            rng: ChaCha8Rng::seed_from_u64(config.seed),
+            steps: 0,
+            interventions: 0,
+            scratch: Scratch::default(),
+            volume_factor: 0.0,
+            config,
+        };
+        agent.build_scratch();
+        Ok(agent)
+    }
+
+    fn build_scratch(&mut self) {
+        let n = self.tracks.len();
+        self.volume_factor =
+            volume_factor(&DoubleIntegrator::<D, N>::new(self.config.dt).input_matrix());
+        let zero_eval = SafetyEval {
+            phi: f64::NEG_INFINITY,
+            d: f64::INFINITY,
+            d_dot: 0.0,
+            lambda_sea: 0.0,
+            rho: 0.0,
+            grad_robot: SVector::zeros(),
+            grad_human: SVector::zeros(),
+        };
+        let belief = HumanBelief {
+            state: SVector::zeros(),
+            predicted: SVector::zeros(),
+            covariance: SMatrix::zeros(),
+        };
+        self.scratch = Scratch {
+            beliefs: vec![belief; n],
+            evals: vec![zero_eval; n],
+            halfspaces: vec![
+                Halfspace {
+                    l: SVector::zeros(),
+                    s: f64::INFINITY
+                };
+                n
+            ],
+            next_cov: self.tracks.iter().map(|t| t.model.cov.clone()).collect(),
+            features: vec![SVector::zeros(); n],
+        };
+    }
+
+    /// The configuration in force.
+    pub fn config(&self) -> &Config {
+        &self.config
+    }
+
+    /// Back to the state right after `new` with the same configuration.
+    pub fn reset(&mut self) {
+        *self = Agent::new(self.config.clone()).expect("a running agent's config is valid");
+    }
+
+    /// Switches the reference strategy from the next step on.
+    pub fn set_strategy(&mut self, s: Strategy) {
+        self.config.explore.strategy = s;
+    }
+
+    /// Turns the monitor on or off from the next step on.
+    pub fn set_safety_enabled(&mut self, on: bool) {
+        self.config.safety.enabled = on;
+    }
+
+    /// Replaces the tunable safety parameters (validated; nothing changes on error).
+    pub fn set_safety(&mut self, safety: crate::config::SafetyConfig) -> Result<()> {
+        let mut c = self.config.clone();
+        c.safety = safety;
+        c.validate()?;
+        self.config = c;
+        Ok(())
+    }
+
+    /// The linear model of human `i`.
+    pub fn model(&self, i: usize) -> Option<&LinearHumanModel<D, N, P>> {
+        self.tracks.get(i).map(|t| &t.model)
+    }
+
+    /// The latest report for human `i`.
+    pub fn human(&self, i: usize) -> Option<&HumanReport<N>> {
+        self.tracks.get(i).map(|t| &t.report)
+    }
+
+    /// Steps since the last reset.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// The monitor for the current configuration.
+    pub fn monitor(&self) -> SafetyMonitor<D, N> {
+        let c = &self.config;
+        SafetyMonitor {
+            params: IndexParams {
+                d_min: c.safety.d_min,
+                eta: c.safety.eta,
+                lambda0: c.safety.lambda0,
+                k_phi: c.safety.k_phi,
+                sigma_bound: c.safety.sigma_bound,
+                dt: c.dt,
+            },
+            enabled: c.safety.enabled,
+            robot: DoubleIntegrator::new(c.dt),
+            u_max: c.robot.u_max,
+            v_max: c.robot.v_max,
+            qp: QpSettings::default(),
+        }
+    }
+
+    fn validate(&self, obs: &Observation<'_, D, N>) -> Result<()> {
+        check_finite("robot", &obs.robot)?;
+        check_finite("robot_goal", &obs.robot_goal)?;
+        if obs.humans.len() != self.tracks.len() {
+            return Err(Error::input(
+                "humans",
+                format!(
+                    "expected {} humans, got {}",
+                    self.tracks.len(),
+                    obs.humans.len()
+                ),
+            ));
+        }
+        for (i, h) in obs.humans.iter().enumerate() {
+            check_finite(&format!("human[{i}].state"), &h.state)?;
+            check_finite(&format!("human[{i}].goal"), &h.goal)?;
+        }
+        match (self.config.explore.strategy, obs.external_reference) {
+            (Strategy::External, None) => Err(Error::input(
+                "u_ref",
+                "the external strategy needs a reference every step",
+            )),
+            (Strategy::External, Some(r)) => check_finite("u_ref", &r),
+            _ => Ok(()),
+        }
+    }
+
+    /// One control period: observe, adapt, predict, choose the reference, filter. On error
+    /// nothing has changed.
+    pub fn step(&mut self, obs: &Observation<'_, D, N>) -> Result<StepOutput<D, N>> {
+        self.validate(obs)?;
+        let cfg = &self.config;
+        let norm = cfg.explore.norm;
+        let robot = DoubleIntegrator::<D, N>::new(cfg.dt);
+        // 1-2: adapt with (varphi(k-1), x_H(k-1) -> x_H(k)), then predict.
+        for (k, (track, h)) in self.tracks.iter_mut().zip(obs.humans).enumerate() {
+            let mut error = 0.0;
+            if let Some((phi_prev, x_prev)) = track.previous {
+                error = track.model.update(&phi_prev, &x_prev, &h.state).norm();
+            }
+            let phi = track.model.features(&h.state, &obs.robot, &h.goal);
+            let predicted = track.model.predict(&h.state, &phi);
+            let covariance = track.model.prediction_covariance(&phi);
+            track.report.prediction_error = error;
+            track.report.predicted = predicted;
+            track.report.covariance = covariance;
+            track.report.theta_uncertainty = track.model.theta_uncertainty(norm);
+            track.previous = Some((phi, h.state));
+            self.scratch.features[k] = phi;
+            self.scratch.beliefs[k] = HumanBelief {
+                state: h.state,
+                predicted,
+                covariance,
+            };
+        }
+        // 3: reference.
+        let monitor = self.monitor();
+        let (lo, hi) = monitor.control_box(&obs.robot);
+        let neutral =
+            risk_neutral::<D, N>(&obs.robot, &obs.robot_goal, cfg.robot.k_p, cfg.robot.k_v);
+        let strategy = cfg.explore.strategy;
+        let (reference, objective) = match strategy {
+            Strategy::RiskNeutral => (neutral, f64::NAN),
+            Strategy::External => (obs.external_reference.unwrap_or(neutral), f64::NAN),
+            Strategy::RiskSeeking | Strategy::RiskAverse => {
+                // Sigma_theta(k+1) does not depend on u(k); Sigma_theta(k+2) does, through
+                // varphi(k+1) at the predicted human state and the robot state u(k) leads to.
+                for (k, track) in self.tracks.iter().enumerate() {
+                    self.scratch.next_cov[k] =
+                        track.model.covariance_after(&self.scratch.features[k]);
+                }
+                let tracks = &self.tracks;
+                let scratch = &self.scratch;
+                let objective = |u: &SVector<f64, D>| {
+                    let x_r_next = robot.step(&obs.robot, u);
+                    let mut j = 0.0;
+                    for (k, (track, h)) in tracks.iter().zip(obs.humans).enumerate() {
+                        let phi =
+                            track
+                                .model
+                                .features(&scratch.beliefs[k].predicted, &x_r_next, &h.goal);
+                        j += scratch.next_cov[k].norm_after(&phi, &track.model.params, norm);
+                    }
+                    j
+                };
+                let maximize = strategy == Strategy::RiskSeeking;
+                optimize(
+                    &cfg.explore,
+                    &mut self.rng,
+                    maximize,
+                    &lo,
+                    &hi,
+                    &neutral,
+                    objective,
+                )
+            }
+        };
+        // 4: safety.
+        let n = self.tracks.len();
+        let report = monitor.filter(
+            &reference,
+            &obs.robot,
+            &self.scratch.beliefs[..n],
+            &mut self.scratch.evals[..n],
+            &mut self.scratch.halfspaces[..n],
+        );
+        for (track, e) in self.tracks.iter_mut().zip(&self.scratch.evals) {
+            track.report.phi = e.phi;
+            track.report.distance = e.d;
+        }
+        let reachable = reachable_set_size(
+            self.volume_factor,
+            cfg.robot.u_max,
+            &self.scratch.halfspaces[..n],
+        );
+        self.steps += 1;
+        if report.intervention {
+            self.interventions += 1;
+        }
+        let h0 = &self.tracks[0].report;
+        Ok(StepOutput {
+            u: report.u,
+            reference,
+            phi: report.phi,
+            distance: report.distance,
+            lambda_sea: report.lambda_sea,
+            intervention: report.intervention,
+            infeasible: report.infeasible,
+            interventions: self.interventions,
+            steps: self.steps,
+            predicted: h0.predicted,
+            covariance: h0.covariance,
+            prediction_error: h0.prediction_error,
+            theta_uncertainty: h0.theta_uncertainty,
+            reachable_set: reachable,
+            objective,
+        })
+    }
+
+    /// The whole state as versioned bytes (no pointers): magic, version, dimension, payload.
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let mut out = Vec::with_capacity(4096);
+        out.extend_from_slice(STATE_MAGIC);
+        out.extend_from_slice(&STATE_VERSION.to_le_bytes());
+        out.push(D as u8);
+        let payload = postcard::to_allocvec(self).expect("agent state always serializes");
+        out.extend_from_slice(&payload);
+        out
+    }
+
+    /// Restores an agent saved by `to_bytes`; continuing it is bit-identical to the original.
+    pub fn from_bytes(bytes: &[u8]) -> Result<Self> {
+        if bytes.len() < 7 || &bytes[..4] != STATE_MAGIC {
+            return Err(Error::State(
+                "not a safehri state (bad magic or too short)".into(),
+            ));
+        }
+        let version = u16::from_le_bytes([bytes[4], bytes[5]]);
+        if version != STATE_VERSION {
+            return Err(Error::State(format!(
+                "state version {version}, this build reads {STATE_VERSION}"
+            )));
+        }
+        if bytes[6] as usize != D {
+            return Err(Error::State(format!(
+                "state is {}-dimensional, this agent is {D}-dimensional",
+                bytes[6]
+            )));
+        }
+        let (mut agent, rest): (Self, &[u8]) = postcard::take_from_bytes(&bytes[7..])
+            .map_err(|e| Error::State(format!("corrupt payload: {e}")))?;
+        if !rest.is_empty() {
+            return Err(Error::State(format!("{} trailing bytes", rest.len())));
+        }
+        agent
+            .config
+            .validate()
+            .map_err(|e| Error::State(format!("saved config invalid: {e}")))?;
+        if agent.tracks.len() != agent.config.humans || agent.config.dim != D {
+            return Err(Error::State(
+                "saved humans or dimension disagree with its config".into(),
+            ));
+        }
+        agent.build_scratch();
+        Ok(agent)
+    }
+}

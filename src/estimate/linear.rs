@@ -1,0 +1,176 @@
+//! The robot's linear human model x_H(k+1) = x_H(k) + Phi(k) theta + w_H (eqs. human_dyn, Phi,
+//! varphi; features in `human::features`), adapted online by RLS-PA. The blocks of theta the
+//! configuration does not estimate are fixed at the nominal model: their features get zero
+//! gain, zero covariance and zero drift, so the recursion leaves them exactly unchanged.
+
+use crate::config::{CovNorm, EstimatorConfig, HumanParams, InitialGuess, Uncertainty};
+use crate::estimate::rls::{update_theta, Covariance, RlsParams};
+use crate::human::features::{feature_vector, FeatureLayout};
+use crate::human::potential_field::nominal_theta;
+use nalgebra::{SMatrix, SVector};
+use serde::{Deserialize, Serialize};
+
+/// Linear human model with online adaptation, position dimension D, N = 2D states, P = 4D features.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LinearHumanModel<const D: usize, const N: usize, const P: usize> {
+    /// C (N x P): row i is theta block i.
+    pub theta: SMatrix<f64, N, P>,
+    /// Learning gain and parameter-error statistics.
+    pub cov: Covariance<P>,
+    /// Recursion settings.
+    pub params: RlsParams<P>,
+    /// 1 on estimated features, 0 on known ones.
+    pub mask: SVector<f64, P>,
+}
+
+/// 1 on the features whose parameters `uncertainty` estimates.
+pub fn estimated_mask<const P: usize>(d: usize, uncertainty: Uncertainty) -> SVector<f64, P> {
+    let layout = FeatureLayout { d };
+    let mut m = SVector::<f64, P>::zeros();
+    let ranges = match uncertainty {
+        Uncertainty::Intrinsic => vec![layout.intrinsic()],
+        Uncertainty::Interactive => vec![layout.interactive()],
+        Uncertainty::Full => vec![layout.intrinsic(), layout.interactive()],
+    };
+    for r in ranges {
+        for i in r {
+            m[i] = 1.0;
+        }
+    }
+    m
+}
+
+impl<const D: usize, const N: usize, const P: usize> LinearHumanModel<D, N, P> {
+    const SHAPE_OK: () = assert!(N == 2 * D && P == 4 * D, "need N = 2D and P = 4D");
+
+    /// A model whose known blocks are the nominal `human` model and whose estimated blocks start
+    /// at `est.initial`.
+    pub fn new(est: &EstimatorConfig, human: &HumanParams, dt: f64) -> Self {
+        let () = Self::SHAPE_OK;
+        let mask = estimated_mask::<P>(D, est.uncertainty);
+        let nominal: SMatrix<f64, N, P> = nominal_theta::<D, N, P>(human, dt);
+        let initial_scale = match est.initial {
+            InitialGuess::Hold => 0.0,
+            InitialGuess::Scaled(s) => s,
+        };
+        let mut theta = nominal;
+        for j in 0..P {
+            if mask[j] != 0.0 {
+                for i in 0..N {
+                    theta[(i, j)] *= initial_scale;
+                }
+            }
+        }
+        let estimated = mask.sum();
+        LinearHumanModel {
+            theta,
+            cov: Covariance::initial(&mask, est.f0, est.sigma0),
+            params: RlsParams {
+                lambda: est.forgetting,
+                w: est.w_var,
+                d_theta: mask * est.d_theta,
+                f_trace_max: est.f_trace_max * est.f0 * estimated,
+                rows: N,
+            },
+            mask,
+        }
+    }
+
+    /// varphi(k) for this model.
+    pub fn features(
+        &self,
+        x_h: &SVector<f64, N>,
+        x_r: &SVector<f64, N>,
+        goal: &SVector<f64, D>,
+    ) -> SVector<f64, P> {
+        feature_vector::<D, N, P>(x_h, x_r, goal)
+    }
+
+    /// x_H(k+1|k) = x_H(k) + Phi(k) theta(k).
+    pub fn predict(&self, x_h: &SVector<f64, N>, phi: &SVector<f64, P>) -> SVector<f64, N> {
+        x_h + self.theta * phi
+    }
+
+    /// Sigma_H(k+1) = Phi Sigma_theta Phi^T + W.
+    pub fn prediction_covariance(&self, phi: &SVector<f64, P>) -> SMatrix<f64, N, N> {
+        let (a, b) = self.cov.output_covariance(phi, self.params.w);
+        SMatrix::<f64, N, N>::from_element(b) + SMatrix::<f64, N, N>::identity() * a
+    }
+
+    /// Adapts theta and propagates F, E[theta_tilde], Sigma_theta with the regressor of the
+    /// previous step and the state it led to; returns the prediction error x_tilde(k+1|k).
+    pub fn update(
+        &mut self,
+        phi_prev: &SVector<f64, P>,
+        x_prev: &SVector<f64, N>,
+        x_now: &SVector<f64, N>,
+    ) -> SVector<f64, N> {
+        let (cov, g) = self.cov.propagate(phi_prev, &self.params);
+        self.cov = cov;
+        update_theta(&mut self.theta, phi_prev, &(x_now - x_prev), &g)
+    }
+
+    /// Sigma_theta(k+1) statistics after a step with regressor varphi(k) (independent of u(k)).
+    pub fn covariance_after(&self, phi: &SVector<f64, P>) -> Covariance<P> {
+        self.cov.propagate(phi, &self.params).0
+    }
+
+    /// ||Sigma_theta|| now.
+    pub fn theta_uncertainty(&self, norm: CovNorm) -> f64 {
+        self.cov.norm(N, norm)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::human::PotentialFieldHuman;
+    use nalgebra::{Vector2, Vector4};
+
+    #[test]
+    fn masks_split_the_blocks() {
+        let i: SVector<f64, 8> = estimated_mask(2, Uncertainty::Intrinsic);
+        let r: SVector<f64, 8> = estimated_mask(2, Uncertainty::Interactive);
+        let f: SVector<f64, 8> = estimated_mask(2, Uncertainty::Full);
+        assert_eq!(i.as_slice(), &[1., 1., 1., 1., 0., 0., 0., 0.]);
+        assert_eq!(r.as_slice(), &[0., 0., 0., 0., 1., 1., 1., 1.]);
+        assert_eq!(f.sum(), 8.0);
+    }
+
+    #[test]
+    fn hold_guess_predicts_no_motion_in_the_estimated_block_and_learns_the_truth() {
+        let est = EstimatorConfig {
+            forgetting: 1.0,
+            d_theta: 0.0,
+            f0: 1e6,
+            ..Default::default()
+        };
+        let human = HumanParams::default();
+        let mut m = LinearHumanModel::<2, 4, 8>::new(&est, &human, 0.1);
+        assert!(m.theta.norm() == 0.0 || m.theta.iter().all(|v| *v == 0.0));
+        let sim = PotentialFieldHuman::<2, 4>::new(human, 0.1, 0.0);
+        let truth: SMatrix<f64, 4, 8> = sim.true_theta();
+        // Rich excitation: robot circling, goal switching.
+        let mut xh = Vector4::new(0.0, 0.0, 0.0, 0.0);
+        for k in 0..400 {
+            let t = k as f64 * 0.1;
+            let xr = Vector4::new(
+                3.0 * t.cos(),
+                3.0 * (0.7 * t).sin(),
+                -3.0 * t.sin(),
+                2.1 * (0.7 * t).cos(),
+            );
+            let g = Vector2::new(5.0 * (0.3 * t).cos(), 4.0 * (0.2 * t).sin());
+            let phi = m.features(&xh, &xr, &g);
+            let next = sim.next_mean(&xh, &xr, &g);
+            m.update(&phi, &xh, &next);
+            xh = next;
+        }
+        assert!(
+            (m.theta - truth).norm() < 1e-3 * truth.norm(),
+            "{} vs {}",
+            m.theta,
+            truth
+        );
+    }
+}

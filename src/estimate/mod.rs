@@ -1,0 +1,8 @@
+//! Human-model estimation: RLS parameter adaptation with forgetting and the propagation of the
+//! parameter-error covariance (paper Section V), and the linear human model built on it.
+
+pub mod linear;
+pub mod rls;
+
+pub use linear::LinearHumanModel;
+pub use rls::{Covariance, RlsParams};

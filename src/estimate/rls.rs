@@ -1,0 +1,382 @@
+//! RLS-PA with forgetting (eq. learning_gain and the theta update) and the propagation of
+//! E[theta_tilde] and Sigma_theta (eq. msee_theta), for x(k+1) = Phi(k) theta with
+//! Phi = I_N (x) varphi^T (eq. Phi).
+//!
+//! Structure used for speed: with F(0) = I_N (x) F_p, Sigma_theta(0) = I_N (x) A,
+//! W = w I and a uniform d_theta, the recursion keeps
+//!   F = I_N (x) f,  Sigma_theta = I_N (x) A + 1 1^T (x) B,  E[theta_tilde] = 1_N (x) e,
+//! exactly (every term of eq. msee_theta maps this form to itself), so a step costs O(P^2)
+//! with P the number of features, whatever the number N of predicted states.
+//! Derivation: Phi^T Phi = I (x) varphi varphi^T; F(k+1) Phi^T Phi = I (x) g varphi^T with
+//! g = f(k+1) varphi = f varphi / (lambda + varphi^T f varphi); Sigma_H = a I + b 1 1^T with
+//! a = varphi^T A varphi + w, b = varphi^T B varphi.
+
+use crate::config::CovNorm;
+use nalgebra::{SMatrix, SVector};
+use serde::{Deserialize, Serialize};
+
+/// Fixed settings of the recursion.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RlsParams<const P: usize> {
+    /// Forgetting factor lambda.
+    pub lambda: f64,
+    /// W = w I.
+    pub w: f64,
+    /// d_theta per feature (zero on features whose parameters are known).
+    pub d_theta: SVector<f64, P>,
+    /// Anti-windup bound on trace(f): above it a step uses lambda = 1.
+    pub f_trace_max: f64,
+    /// N, the number of predicted state entries (rows of Phi).
+    pub rows: usize,
+}
+
+/// Learning gain and parameter-error statistics, in the structured form above.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Covariance<const P: usize> {
+    /// F = I_N (x) f.
+    pub f: SMatrix<f64, P, P>,
+    /// Sigma_theta = I_N (x) a + 1 1^T (x) b.
+    pub a: SMatrix<f64, P, P>,
+    /// See `a`.
+    pub b: SMatrix<f64, P, P>,
+    /// E[theta_tilde] = 1_N (x) e.
+    pub e: SVector<f64, P>,
+}
+
+/// Gain vector g = f(k+1) varphi and the effective forgetting factor of one step.
+fn gain<const P: usize>(
+    f: &SMatrix<f64, P, P>,
+    phi: &SVector<f64, P>,
+    params: &RlsParams<P>,
+) -> (SVector<f64, P>, SVector<f64, P>, f64, f64) {
+    let fphi = f * phi;
+    let s = phi.dot(&fphi);
+    let mut lambda = params.lambda;
+    if lambda < 1.0 {
+        // trace of f(k+1) with forgetting; suspend forgetting (anti-windup) above the bound.
+        let tr = (f.trace() - fphi.norm_squared() / (lambda + s)) / lambda;
+        if tr > params.f_trace_max {
+            lambda = 1.0;
+        }
+    }
+    let g = fphi / (lambda + s);
+    (g, fphi, s, lambda)
+}
+
+/// Symmetric rank-two update m - u g^T - g u^T + c g g^T (+ extra(i, j)), written as the
+/// upper triangle mirrored so the result is exactly symmetric.
+#[inline]
+fn joseph_update<const P: usize>(
+    m: &SMatrix<f64, P, P>,
+    u: &SVector<f64, P>,
+    g: &SVector<f64, P>,
+    c: f64,
+    extra: impl Fn(usize, usize) -> f64,
+) -> SMatrix<f64, P, P> {
+    let mut out = SMatrix::<f64, P, P>::zeros();
+    for j in 0..P {
+        for i in 0..=j {
+            let v = m[(i, j)] - u[i] * g[j] - g[i] * u[j] + c * g[i] * g[j] + extra(i, j);
+            out[(i, j)] = v;
+            out[(j, i)] = v;
+        }
+    }
+    out
+}
+
+impl<const P: usize> Covariance<P> {
+    /// F(0) = f0 I, Sigma_theta(0) = sigma0 I, E[theta_tilde(0)] = 0, on the features where
+    /// `mask` is 1 (zero elsewhere: those parameters are known).
+    pub fn initial(mask: &SVector<f64, P>, f0: f64, sigma0: f64) -> Self {
+        Covariance {
+            f: SMatrix::from_diagonal(&(mask * f0)),
+            a: SMatrix::from_diagonal(&(mask * sigma0)),
+            b: SMatrix::zeros(),
+            e: SVector::zeros(),
+        }
+    }
+
+    /// Sigma_H(k+1) = Phi Sigma_theta Phi^T + W = a I + b 1 1^T; returns (a, b).
+    pub fn output_covariance(&self, phi: &SVector<f64, P>, w: f64) -> (f64, f64) {
+        (phi.dot(&(self.a * phi)) + w, phi.dot(&(self.b * phi)))
+    }
+
+    /// One step of eqs. learning_gain, E[theta_tilde] and msee_theta with regressor varphi.
+    /// Returns the new statistics and g = f(k+1) varphi (the theta update's gain).
+    pub fn propagate(
+        &self,
+        phi: &SVector<f64, P>,
+        params: &RlsParams<P>,
+    ) -> (Self, SVector<f64, P>) {
+        let (g, fphi, s, lambda) = gain(&self.f, phi, params);
+        let f = joseph_update(
+            &self.f,
+            &SVector::zeros(),
+            &fphi,
+            -1.0 / (lambda + s),
+            |_, _| 0.0,
+        ) / lambda;
+        let ua = self.a * phi;
+        let ub = self.b * phi;
+        let (sa, sb) = (phi.dot(&ua) + params.w, phi.dot(&ub));
+        let d = &params.d_theta;
+        // E[theta_tilde(k+1)] = (I - F(k+1) Phi^T Phi) E[theta_tilde(k)] + d_theta.
+        let e = self.e - g * phi.dot(&self.e) + d;
+        let a = joseph_update(&self.a, &ua, &g, sa, |_, _| 0.0);
+        let b = joseph_update(&self.b, &ub, &g, sb, |i, j| {
+            e[i] * d[j] + d[i] * e[j] - d[i] * d[j]
+        });
+        (Covariance { f, a, b, e }, g)
+    }
+
+    /// ||Sigma_theta|| after one more step with regressor varphi, without building it: the
+    /// exploration objective J(u) = ||Sigma_theta(k+2)|| (eqs. risk_seeking, risk_averse).
+    pub fn norm_after(&self, phi: &SVector<f64, P>, params: &RlsParams<P>, norm: CovNorm) -> f64 {
+        let (g, _, _, _) = gain(&self.f, phi, params);
+        let ua = self.a * phi;
+        let ub = self.b * phi;
+        let (sa, sb) = (phi.dot(&ua) + params.w, phi.dot(&ub));
+        let d = &params.d_theta;
+        let e = self.e - g * phi.dot(&self.e) + d;
+        let n = params.rows as f64;
+        match norm {
+            CovNorm::Trace => {
+                let mut tr = 0.0;
+                for i in 0..P {
+                    let a = self.a[(i, i)] - 2.0 * ua[i] * g[i] + sa * g[i] * g[i];
+                    let b =
+                        self.b[(i, i)] - 2.0 * ub[i] * g[i] + sb * g[i] * g[i] + 2.0 * e[i] * d[i]
+                            - d[i] * d[i];
+                    tr += a + b;
+                }
+                n * tr
+            }
+            CovNorm::Frobenius => {
+                let (mut sum_ab, mut sum_b) = (0.0, 0.0);
+                for j in 0..P {
+                    for i in 0..P {
+                        let a = self.a[(i, j)] - ua[i] * g[j] - g[i] * ua[j] + sa * g[i] * g[j];
+                        let b = self.b[(i, j)] - ub[i] * g[j] - g[i] * ub[j]
+                            + sb * g[i] * g[j]
+                            + e[i] * d[j]
+                            + d[i] * e[j]
+                            - d[i] * d[j];
+                        sum_ab += (a + b) * (a + b);
+                        sum_b += b * b;
+                    }
+                }
+                (n * sum_ab + (n * n - n) * sum_b).max(0.0).sqrt()
+            }
+        }
+    }
+
+    /// ||Sigma_theta|| of the current statistics.
+    pub fn norm(&self, rows: usize, norm: CovNorm) -> f64 {
+        let n = rows as f64;
+        match norm {
+            CovNorm::Trace => n * (self.a.trace() + self.b.trace()),
+            CovNorm::Frobenius => {
+                let ab = (self.a + self.b).norm_squared();
+                (n * ab + (n * n - n) * self.b.norm_squared()).sqrt()
+            }
+        }
+    }
+
+    /// The full (N P) x (N P) Sigma_theta, theta ordered row by row of C (theta = [C_1 .. C_N]).
+    pub fn sigma_theta_full(&self, rows: usize) -> nalgebra::DMatrix<f64> {
+        let mut m = nalgebra::DMatrix::zeros(rows * P, rows * P);
+        for bi in 0..rows {
+            for bj in 0..rows {
+                for i in 0..P {
+                    for j in 0..P {
+                        let diag = if bi == bj { self.a[(i, j)] } else { 0.0 };
+                        m[(bi * P + i, bj * P + j)] = diag + self.b[(i, j)];
+                    }
+                }
+            }
+        }
+        m
+    }
+
+    /// Whether every entry is finite.
+    pub fn is_finite(&self) -> bool {
+        self.f
+            .iter()
+            .chain(self.a.iter())
+            .chain(self.b.iter())
+            .chain(self.e.iter())
+            .all(|v| v.is_finite())
+    }
+}
+
+/// Applies the theta update C <- C + x_tilde g^T (row i of C is theta block i); returns x_tilde.
+pub fn update_theta<const N: usize, const P: usize>(
+    theta: &mut SMatrix<f64, N, P>,
+    phi: &SVector<f64, P>,
+    target: &SVector<f64, N>,
+    g: &SVector<f64, P>,
+) -> SVector<f64, N> {
+    let err = target - *theta * phi;
+    *theta += err * g.transpose();
+    err
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{DMatrix, DVector};
+
+    fn params<const P: usize>(lambda: f64, d: f64, rows: usize) -> RlsParams<P> {
+        RlsParams {
+            lambda,
+            w: 0.02,
+            d_theta: SVector::from_element(d),
+            f_trace_max: 1e12,
+            rows,
+        }
+    }
+
+    fn lcg(state: &mut u64) -> f64 {
+        *state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((*state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    }
+
+    /// The structured recursion equals the paper's equations written with full matrices.
+    #[test]
+    fn structured_recursion_matches_the_dense_equations() {
+        const P: usize = 3;
+        let n = 2;
+        let prm = params::<P>(0.97, 1e-2, n);
+        let mut cov = Covariance::<P>::initial(&SVector::from_element(1.0), 1.0, 0.05);
+        let np = n * P;
+        let mut f_full = DMatrix::<f64>::identity(np, np);
+        let mut sig = DMatrix::<f64>::identity(np, np) * 0.05;
+        let mut e_full = DVector::<f64>::zeros(np);
+        let dth = DVector::from_element(np, 1e-2);
+        let w_full = DMatrix::<f64>::identity(n, n) * prm.w;
+        let mut seed = 7u64;
+        for _ in 0..25 {
+            let phi = SVector::<f64, P>::from_fn(|_, _| lcg(&mut seed));
+            let mut big_phi = DMatrix::<f64>::zeros(n, np);
+            for r in 0..n {
+                for j in 0..P {
+                    big_phi[(r, r * P + j)] = phi[j];
+                }
+            }
+            let lam = prm.lambda;
+            let inner = (DMatrix::identity(n, n) * lam + &big_phi * &f_full * big_phi.transpose())
+                .try_inverse()
+                .unwrap();
+            let f_new =
+                (&f_full - &f_full * big_phi.transpose() * inner * &big_phi * &f_full) / lam;
+            let sigma_h = &big_phi * &sig * big_phi.transpose() + &w_full;
+            let ptp = big_phi.transpose() * &big_phi;
+            e_full = (DMatrix::identity(np, np) - &f_new * &ptp) * &e_full + &dth;
+            sig = &f_new * big_phi.transpose() * &sigma_h * &big_phi * &f_new
+                - &sig * &ptp * &f_new
+                - &f_new * &ptp * &sig
+                + &e_full * dth.transpose()
+                + &dth * e_full.transpose()
+                - &dth * dth.transpose()
+                + &sig;
+            f_full = f_new;
+            let expected_norm = sig.norm();
+            let predicted = cov.norm_after(&phi, &prm, CovNorm::Frobenius);
+            let predicted_tr = cov.norm_after(&phi, &prm, CovNorm::Trace);
+            cov = cov.propagate(&phi, &prm).0;
+            let mine = cov.sigma_theta_full(n);
+            assert!(
+                (&mine - &sig).norm() < 1e-10 * (1.0 + sig.norm()),
+                "{mine} vs {sig}"
+            );
+            assert!((predicted - expected_norm).abs() < 1e-10 * (1.0 + expected_norm));
+            assert!((predicted_tr - sig.trace()).abs() < 1e-10 * (1.0 + sig.trace().abs()));
+            assert!(
+                (cov.norm(n, CovNorm::Frobenius) - expected_norm).abs()
+                    < 1e-10 * (1.0 + expected_norm)
+            );
+            for r in 0..n {
+                for i in 0..P {
+                    for j in 0..P {
+                        assert!((f_full[(r * P + i, r * P + j)] - cov.f[(i, j)]).abs() < 1e-12);
+                    }
+                }
+                for i in 0..P {
+                    assert!((e_full[r * P + i] - cov.e[i]).abs() < 1e-12);
+                }
+            }
+        }
+    }
+
+    /// With lambda = 1 and F(0) = f0 I, RLS equals ridge least squares with regulariser I / f0;
+    /// with lambda < 1 it equals the exponentially weighted version. Checked against a direct
+    /// weighted batch solution.
+    #[test]
+    fn rls_matches_weighted_batch_least_squares() {
+        const P: usize = 4;
+        const N: usize = 2;
+        for &lambda in &[1.0, 0.95] {
+            let prm = params::<P>(lambda, 0.0, N);
+            let f0 = 10.0;
+            let mut cov = Covariance::<P>::initial(&SVector::from_element(1.0), f0, 0.0);
+            let mut theta = SMatrix::<f64, N, P>::zeros();
+            let mut seed = 11u64;
+            let mut rows_phi = Vec::new();
+            let mut rows_y = Vec::new();
+            let k = 40;
+            for _ in 0..k {
+                let phi = SVector::<f64, P>::from_fn(|_, _| lcg(&mut seed));
+                let y = SVector::<f64, N>::from_fn(|_, _| lcg(&mut seed));
+                let (next, g) = cov.propagate(&phi, &prm);
+                update_theta(&mut theta, &phi, &y, &g);
+                cov = next;
+                rows_phi.push(phi);
+                rows_y.push(y);
+            }
+            // Batch: minimise sum_t lambda^(k-1-t) |y_t - C phi_t|^2 + lambda^k / f0 |C|^2.
+            let mut h = SMatrix::<f64, P, P>::identity() * (lambda.powi(k) / f0);
+            let mut rhs = SMatrix::<f64, P, N>::zeros();
+            for t in 0..k as usize {
+                let wgt = lambda.powi(k - 1 - t as i32);
+                h += rows_phi[t] * rows_phi[t].transpose() * wgt;
+                rhs += rows_phi[t] * rows_y[t].transpose() * wgt;
+            }
+            let batch = (h.try_inverse().unwrap() * rhs).transpose();
+            assert!(
+                (batch - theta).norm() < 1e-9,
+                "lambda {lambda}: {batch} vs {theta}"
+            );
+        }
+    }
+
+    #[test]
+    fn known_features_stay_exactly_fixed() {
+        const P: usize = 4;
+        let mask = SVector::<f64, P>::from_column_slice(&[1.0, 1.0, 0.0, 0.0]);
+        let mut prm = params::<P>(0.99, 1e-3, 2);
+        prm.d_theta = mask * 1e-3;
+        let mut cov = Covariance::<P>::initial(&mask, 1.0, 0.01);
+        let mut theta = SMatrix::<f64, 2, P>::from_element(0.5);
+        let mut seed = 3u64;
+        for _ in 0..200 {
+            let phi = SVector::<f64, P>::from_fn(|_, _| lcg(&mut seed));
+            let y = SVector::<f64, 2>::from_fn(|_, _| lcg(&mut seed));
+            let (next, g) = cov.propagate(&phi, &prm);
+            update_theta(&mut theta, &phi, &y, &g);
+            cov = next;
+        }
+        for r in 0..2 {
+            assert_eq!(theta[(r, 2)], 0.5);
+            assert_eq!(theta[(r, 3)], 0.5);
+        }
+        for i in 0..P {
+            for j in 2..P {
+                assert_eq!(cov.f[(i, j)], 0.0);
+                assert_eq!(cov.a[(i, j)], 0.0);
+                assert_eq!(cov.b[(i, j)], 0.0);
+            }
+        }
+    }
+}

@@ -1,0 +1,10 @@
+//! Safety monitor: the safe set algorithm (paper Section III-C) with the 3-sigma robust
+//! constraint and the QP projection of the reference control.
+
+pub mod index;
+pub mod monitor;
+pub mod qp;
+pub mod reachable;
+
+pub use index::{Halfspace, IndexParams, SafetyEval};
+pub use monitor::{MonitorReport, SafetyMonitor};

@@ -1,0 +1,246 @@
+//! SafetyMonitor: for each human, phi and the 3-sigma robust halfspace; then the projection
+//! of the reference onto the halfspaces and the control box (closed form for one human,
+//! clarabel for several).
+
+use crate::dynamics::{control_box, DoubleIntegrator};
+use crate::safety::index::{constraint, evaluate, Halfspace, IndexParams, SafetyEval};
+use crate::safety::qp::{project_general, project_halfspace_box, QpSettings};
+use nalgebra::{SMatrix, SVector};
+
+/// The robot's belief about one human at this step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HumanBelief<const N: usize> {
+    /// x_H(k), observed.
+    pub state: SVector<f64, N>,
+    /// x_H(k+1|k).
+    pub predicted: SVector<f64, N>,
+    /// Sigma_H(k+1).
+    pub covariance: SMatrix<f64, N, N>,
+}
+
+/// What the monitor did this step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MonitorReport<const D: usize> {
+    /// The safe control u*.
+    pub u: SVector<f64, D>,
+    /// Largest phi over the humans.
+    pub phi: f64,
+    /// Smallest distance to a human.
+    pub distance: f64,
+    /// lambda_SEA of the human with the largest phi.
+    pub lambda_sea: f64,
+    /// Index of the human with the largest phi.
+    pub critical: usize,
+    /// phi >= 0 for some human and the monitor changed the (box-clamped) reference.
+    pub intervention: bool,
+    /// The constraints and the control box had no common point; u violates them least.
+    pub infeasible: bool,
+    /// The general solver failed; u is the exact projection for the critical human alone.
+    pub solver_fallback: bool,
+}
+
+/// The safe set algorithm's monitor.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SafetyMonitor<const D: usize, const N: usize> {
+    /// Index parameters.
+    pub params: IndexParams,
+    /// Whether the reference is filtered at all.
+    pub enabled: bool,
+    /// Robot dynamics (for L, S).
+    pub robot: DoubleIntegrator<D, N>,
+    /// Control bound.
+    pub u_max: f64,
+    /// Speed limit.
+    pub v_max: f64,
+    /// Settings of the general QP layer.
+    pub qp: QpSettings,
+}
+
+/// Relative change below which the monitor is said not to have acted.
+const ACTED_TOL: f64 = 1e-9;
+
+impl<const D: usize, const N: usize> SafetyMonitor<D, N> {
+    /// The control box of this step at robot state `x_r`.
+    pub fn control_box(&self, x_r: &SVector<f64, N>) -> (SVector<f64, D>, SVector<f64, D>) {
+        control_box::<D, N>(x_r, self.robot.dt, self.u_max, self.v_max)
+    }
+
+    /// phi and the halfspace for one human.
+    pub fn assess(
+        &self,
+        x_r: &SVector<f64, N>,
+        h: &HumanBelief<N>,
+    ) -> (SafetyEval<N>, Halfspace<D>) {
+        let e = evaluate::<D, N>(&self.params, x_r, &h.state, &h.covariance);
+        let c = constraint(&self.params, &e, &self.robot, x_r, &h.state, &h.predicted);
+        (e, c)
+    }
+
+    /// Filters `u_ref` at robot state `x_r` against every human; writes each human's
+    /// evaluation into `evals` (same length as `humans`). Allocation-free for one human.
+    pub fn filter(
+        &self,
+        u_ref: &SVector<f64, D>,
+        x_r: &SVector<f64, N>,
+        humans: &[HumanBelief<N>],
+        evals: &mut [SafetyEval<N>],
+        halfspaces: &mut [Halfspace<D>],
+    ) -> MonitorReport<D> {
+        let (lo, hi) = self.control_box(x_r);
+        let clamped = SVector::<f64, D>::from_fn(|i, _| u_ref[i].clamp(lo[i], hi[i]));
+        let mut critical = 0;
+        for (k, h) in humans.iter().enumerate() {
+            let (e, c) = self.assess(x_r, h);
+            evals[k] = e;
+            halfspaces[k] = c;
+            if e.phi > evals[critical].phi {
+                critical = k;
+            }
+        }
+        let distance = evals[..humans.len()]
+            .iter()
+            .map(|e| e.d)
+            .fold(f64::INFINITY, f64::min);
+        let mut report = MonitorReport {
+            u: clamped,
+            phi: evals[critical].phi,
+            distance,
+            lambda_sea: evals[critical].lambda_sea,
+            critical,
+            intervention: false,
+            infeasible: false,
+            solver_fallback: false,
+        };
+        if !self.enabled || humans.iter().zip(evals.iter()).all(|(_, e)| e.phi < 0.0) {
+            return report;
+        }
+        let single = |c: &Halfspace<D>| project_halfspace_box(&clamped, &c.l, c.s, &lo, &hi);
+        let projection = if humans.len() == 1 {
+            single(&halfspaces[0])
+        } else {
+            let rows: Vec<(SVector<f64, D>, f64)> = halfspaces[..humans.len()]
+                .iter()
+                .map(|c| (c.l, c.s))
+                .collect();
+            match project_general(&clamped, &rows, &lo, &hi, &self.qp) {
+                Ok(p) => p,
+                Err(_) => {
+                    report.solver_fallback = true;
+                    single(&halfspaces[critical])
+                }
+            }
+        };
+        report.u = projection.u;
+        report.infeasible = !projection.feasible;
+        let scale = 1.0 + clamped.norm();
+        report.intervention = (projection.u - clamped).norm() > ACTED_TOL * scale;
+        report
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Matrix4, Vector2, Vector4};
+
+    fn monitor() -> SafetyMonitor<2, 4> {
+        SafetyMonitor {
+            params: IndexParams {
+                d_min: 2.0,
+                eta: 1.0,
+                lambda0: 1.0,
+                k_phi: 2.0,
+                sigma_bound: 3.0,
+                dt: 0.1,
+            },
+            enabled: true,
+            robot: DoubleIntegrator::new(0.1),
+            u_max: 10.0,
+            v_max: 5.0,
+            qp: QpSettings::default(),
+        }
+    }
+
+    fn belief(x: Vector4<f64>) -> HumanBelief<4> {
+        HumanBelief {
+            state: x,
+            predicted: x,
+            covariance: Matrix4::zeros(),
+        }
+    }
+
+    #[test]
+    fn far_away_the_reference_passes_unchanged() {
+        let m = monitor();
+        let mut ev = [evaluate::<2, 4>(
+            &m.params,
+            &Vector4::zeros(),
+            &Vector4::zeros(),
+            &Matrix4::zeros(),
+        ); 1];
+        let mut hs = [Halfspace {
+            l: Vector2::zeros(),
+            s: 0.0,
+        }; 1];
+        let r = m.filter(
+            &Vector2::new(3.0, -1.0),
+            &Vector4::new(10.0, 0.0, 0.0, 0.0),
+            &[belief(Vector4::zeros())],
+            &mut ev,
+            &mut hs,
+        );
+        assert_eq!(r.u, Vector2::new(3.0, -1.0));
+        assert!(!r.intervention && !r.infeasible && r.phi < 0.0);
+    }
+
+    #[test]
+    fn closing_in_the_robot_brakes_and_the_step_satisfies_the_constraint() {
+        let m = monitor();
+        let xr = Vector4::new(2.0, 0.0, -2.0, 0.0);
+        let mut ev = [evaluate::<2, 4>(&m.params, &xr, &Vector4::zeros(), &Matrix4::zeros()); 2];
+        let mut hs = [Halfspace {
+            l: Vector2::zeros(),
+            s: 0.0,
+        }; 2];
+        let r = m.filter(
+            &Vector2::new(-5.0, 0.0),
+            &xr,
+            &[belief(Vector4::zeros())],
+            &mut ev,
+            &mut hs,
+        );
+        assert!(r.intervention && !r.infeasible);
+        // From the hand numbers in index.rs: -2.2 u_x <= -10, so u_x >= 4.545...
+        assert!((r.u[0] - 10.0 / 2.2).abs() < 1e-9, "{}", r.u);
+        // Two humans, the second far away: clarabel path, same answer.
+        let far = belief(Vector4::new(-20.0, 5.0, 0.0, 0.0));
+        let r2 = m.filter(
+            &Vector2::new(-5.0, 0.0),
+            &xr,
+            &[belief(Vector4::zeros()), far],
+            &mut ev,
+            &mut hs,
+        );
+        assert!((r2.u - r.u).norm() < 1e-6 && r2.intervention && r2.critical == 0);
+    }
+
+    #[test]
+    fn infeasible_case_brakes_as_hard_as_possible() {
+        let m = monitor();
+        let xr = Vector4::new(3.0, 0.0, -4.0, 0.0);
+        let mut ev = [evaluate::<2, 4>(&m.params, &xr, &Vector4::zeros(), &Matrix4::zeros()); 1];
+        let mut hs = [Halfspace {
+            l: Vector2::zeros(),
+            s: 0.0,
+        }; 1];
+        let r = m.filter(
+            &Vector2::new(-5.0, 2.0),
+            &xr,
+            &[belief(Vector4::zeros())],
+            &mut ev,
+            &mut hs,
+        );
+        assert!(r.infeasible && r.intervention);
+        assert_eq!(r.u[0], 10.0);
+    }
+}
