@@ -11,6 +11,7 @@
 //! per-step pipeline; `sim` runs the paper's experiments on the same agent.
 
 pub mod agent;
+pub mod bench;
 pub mod config;
 pub mod dynamics;
 pub mod error;

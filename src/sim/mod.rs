@@ -1,1 +1,12 @@
-//! Experiments (filled next).
+//! The paper's experiments (Sections VII and IX), run on the same `Agent` the FFIs expose:
+//! episodes against the simulated potential-field human, the metrics, the grid of
+//! uncertainty x strategy x safety, the influence study, and the report files.
+
+pub mod episode;
+pub mod experiments;
+pub mod metrics;
+pub mod report;
+pub mod svg;
+
+pub use episode::{run_episode, EpisodeLog, Scene, SceneSettings};
+pub use experiments::{reproduce, ExperimentSettings, Summary};
