@@ -273,6 +273,7 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
                 k_phi: c.safety.k_phi,
                 sigma_bound: c.safety.sigma_bound,
                 dt: c.dt,
+                discrete_guard: c.safety.discrete_guard,
             },
             enabled: c.safety.enabled,
             robot: DoubleIntegrator::new(c.dt),

@@ -16,7 +16,8 @@ pub fn step_ns(strategy: Strategy, steps: usize) -> f64 {
     config.explore.strategy = strategy;
     let settings = SceneSettings::default();
     let robot = DoubleIntegrator::<2, 4>::new(config.dt);
-    let human = PotentialFieldHuman::<2, 4>::new(config.human.clone(), config.dt, settings.human_noise_var);
+    let human =
+        PotentialFieldHuman::<2, 4>::new(config.human.clone(), config.dt, settings.human_noise_var);
     let mut rng = ChaCha8Rng::seed_from_u64(7);
     let mut times = Vec::with_capacity(steps);
     let episode = 100;
@@ -27,10 +28,20 @@ pub fn step_ns(strategy: Strategy, steps: usize) -> f64 {
             agent = PlanarAgent::new(config.clone()).expect("default config is valid");
             scene = Scene::<2, 4>::draw(&settings, &mut rng);
         }
-        let humans = [HumanObservation { state: scene.human, goal: scene.human_goal }];
-        let obs = Observation { robot: scene.robot, robot_goal: scene.robot_goal, humans: &humans, external_reference: None };
+        let humans = [HumanObservation {
+            state: scene.human,
+            goal: scene.human_goal,
+        }];
+        let obs = Observation {
+            robot: scene.robot,
+            robot_goal: scene.robot_goal,
+            humans: &humans,
+            external_reference: None,
+        };
         let t = Instant::now();
-        let out = agent.step(std::hint::black_box(&obs)).expect("valid observation");
+        let out = agent
+            .step(std::hint::black_box(&obs))
+            .expect("valid observation");
         times.push(t.elapsed().as_nanos() as f64);
         scene.human = human.step(&scene.human, &scene.robot, &scene.human_goal, &mut rng);
         scene.robot = robot.step(&scene.robot, &out.u);

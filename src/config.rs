@@ -84,6 +84,10 @@ pub struct SafetyConfig {
     pub k_phi: f64,
     /// Number of standard deviations in lambda_SEA (3 in the paper).
     pub sigma_bound: f64,
+    /// Where phi < 0, also require the robust linearised phi(k+1) <= 0 (the paper sets no
+    /// constraint there; without this guard a sampled robot can jump from phi < 0 to phi > 0
+    /// and below d_min between two samples).
+    pub discrete_guard: bool,
 }
 
 /// Human-model estimator: RLS-PA with forgetting and the Sigma_theta propagation.
@@ -184,6 +188,7 @@ impl Default for SafetyConfig {
             lambda0: 1.0,
             k_phi: 3.0,
             sigma_bound: 3.0,
+            discrete_guard: true,
         }
     }
 }

@@ -53,7 +53,8 @@ fn run_reproduce(args: &[String]) -> Result<(), String> {
         }
     };
     let (summary, results) = reproduce(&s, &progress).map_err(|e| e.to_string())?;
-    let files = report::write_all(&out, &summary, &results).map_err(|e| format!("{}: {e}", out.display()))?;
+    let files = report::write_all(&out, &summary, &results)
+        .map_err(|e| format!("{}: {e}", out.display()))?;
     if !quiet {
         eprintln!("done in {:.1} s", start.elapsed().as_secs_f64());
     }
@@ -83,7 +84,11 @@ fn run_bench(args: &[String]) -> Result<(), String> {
     let mut parts = Vec::new();
     for (name, st, n) in strategies {
         let ns = safehri::bench::step_ns(st, n.max(100));
-        println!("step {name:<13} median {:>10.0} ns  ({} steps)", ns, n.max(100));
+        println!(
+            "step {name:<13} median {:>10.0} ns  ({} steps)",
+            ns,
+            n.max(100)
+        );
         parts.push(format!("\"{name}\": {}", ns.round() as u64));
     }
     if json {

@@ -24,6 +24,8 @@ pub struct IndexParams {
     pub sigma_bound: f64,
     /// t_s.
     pub dt: f64,
+    /// Also constrain where phi < 0, so that the robust linearised phi(k+1) stays <= 0.
+    pub discrete_guard: bool,
 }
 
 /// The index and its parts at one state.
@@ -109,15 +111,21 @@ pub fn constraint<const D: usize, const N: usize>(
     x_h_pred: &SVector<f64, N>,
 ) -> Halfspace<D> {
     let l = (robot.input_matrix().transpose() * eval.grad_robot) / p.dt;
-    if eval.phi < 0.0 {
+    // Required rate of phi: -eta where phi >= 0 (eq. safety_const). Where phi < 0 the paper
+    // sets no constraint; the discrete guard asks the robust linearised phi(k+1) <= 0 instead.
+    let rate = if eval.phi >= 0.0 {
+        -p.eta
+    } else if p.discrete_guard {
+        -eval.phi / p.dt
+    } else {
         return Halfspace {
             l,
             s: f64::INFINITY,
         };
-    }
+    };
     let human_rate = (x_h_pred - x_h) / p.dt;
     let drift_rate = (robot.drift(x_r) - x_r) / p.dt;
-    let s = -p.eta
+    let s = rate
         - eval.lambda_sea
         - eval.grad_human.dot(&human_rate)
         - eval.grad_robot.dot(&drift_rate);
@@ -137,6 +145,7 @@ mod tests {
             k_phi: 2.0,
             sigma_bound: 3.0,
             dt: 0.1,
+            discrete_guard: false,
         }
     }
 

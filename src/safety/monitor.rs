@@ -111,7 +111,11 @@ impl<const D: usize, const N: usize> SafetyMonitor<D, N> {
             infeasible: false,
             solver_fallback: false,
         };
-        if !self.enabled || humans.iter().zip(evals.iter()).all(|(_, e)| e.phi < 0.0) {
+        if !self.enabled
+            || halfspaces[..humans.len()]
+                .iter()
+                .all(|c| c.s == f64::INFINITY)
+        {
             return report;
         }
         let single = |c: &Halfspace<D>| project_halfspace_box(&clamped, &c.l, c.s, &lo, &hi);
@@ -152,6 +156,7 @@ mod tests {
                 k_phi: 2.0,
                 sigma_bound: 3.0,
                 dt: 0.1,
+                discrete_guard: false,
             },
             enabled: true,
             robot: DoubleIntegrator::new(0.1),

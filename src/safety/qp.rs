@@ -346,7 +346,11 @@ mod tests {
             let b = lcg(&mut seed) * 8.0;
             let fast = project_halfspace_box(&r, &a, b, &lo, &hi);
             let general = project_general(&r, &[(a, b)], &lo, &hi, &settings).unwrap();
-            assert_eq!(fast.feasible, general.feasible, "case {case}: r {r} a {a} b {b} lo {lo} hi {hi} fast {} general {}", fast.u, general.u);
+            assert_eq!(
+                fast.feasible, general.feasible,
+                "case {case}: r {r} a {a} b {b} lo {lo} hi {hi} fast {} general {}",
+                fast.u, general.u
+            );
             assert!(
                 (fast.u - general.u).norm() < 1e-6,
                 "case {case}: {} vs {} (r {r} a {a} b {b} lo {lo} hi {hi}; objective {} vs {}, a.u-b {} vs {})",

@@ -27,7 +27,12 @@ pub struct SceneSettings {
 
 impl Default for SceneSettings {
     fn default() -> Self {
-        SceneSettings { world: 10.0, goal_radius: 0.5, min_start_distance: 5.0, human_noise_var: 1e-4 }
+        SceneSettings {
+            world: 10.0,
+            goal_radius: 0.5,
+            min_start_distance: 5.0,
+            human_noise_var: 1e-4,
+        }
     }
 }
 
@@ -51,14 +56,21 @@ fn uniform_point<const D: usize, R: Rng>(rng: &mut R, world: f64) -> SVector<f64
 impl<const D: usize, const N: usize> Scene<D, N> {
     /// Draws a scene (both agents at rest, far enough apart) from `rng`.
     pub fn draw<R: Rng>(s: &SceneSettings, rng: &mut R) -> Self {
-        let place = |p: SVector<f64, D>| SVector::<f64, N>::from_fn(|i, _| if i < D { p[i] } else { 0.0 });
+        let place =
+            |p: SVector<f64, D>| SVector::<f64, N>::from_fn(|i, _| if i < D { p[i] } else { 0.0 });
         loop {
             let robot = place(uniform_point::<D, _>(rng, s.world));
             let human = place(uniform_point::<D, _>(rng, s.world));
             let robot_goal = uniform_point(rng, s.world);
             let human_goal = uniform_point(rng, s.world);
-            if (robot.fixed_rows::<D>(0) - human.fixed_rows::<D>(0)).norm() >= s.min_start_distance {
-                return Scene { robot, human, robot_goal, human_goal };
+            if (robot.fixed_rows::<D>(0) - human.fixed_rows::<D>(0)).norm() >= s.min_start_distance
+            {
+                return Scene {
+                    robot,
+                    human,
+                    robot_goal,
+                    human_goal,
+                };
             }
         }
     }
@@ -107,7 +119,8 @@ pub fn run_episode<const D: usize, const N: usize, const P: usize>(
 ) -> Result<EpisodeLog> {
     let mut agent = Agent::<D, N, P>::new(config.clone())?;
     let robot_model = DoubleIntegrator::<D, N>::new(config.dt);
-    let human = PotentialFieldHuman::<D, N>::new(config.human.clone(), config.dt, settings.human_noise_var);
+    let human =
+        PotentialFieldHuman::<D, N>::new(config.human.clone(), config.dt, settings.human_noise_var);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let (mut x_r, mut x_h) = (scene.robot, scene.human);
     let (mut g_r, mut g_h) = (scene.robot_goal, scene.human_goal);
@@ -115,8 +128,16 @@ pub fn run_episode<const D: usize, const N: usize, const P: usize>(
     log.robot_path.push(pos3(&x_r, D));
     log.human_path.push(pos3(&x_h, D));
     for _ in 0..steps {
-        let humans = [HumanObservation { state: x_h, goal: g_h }];
-        let obs = Observation { robot: x_r, robot_goal: g_r, humans: &humans, external_reference: None };
+        let humans = [HumanObservation {
+            state: x_h,
+            goal: g_h,
+        }];
+        let obs = Observation {
+            robot: x_r,
+            robot_goal: g_r,
+            humans: &humans,
+            external_reference: None,
+        };
         let out = agent.step(&obs)?;
         let next_h = human.step(&x_h, &x_r, &g_h, &mut rng);
         x_r = robot_model.step(&x_r, &out.u);

@@ -47,7 +47,10 @@ impl Default for ExperimentSettings {
             gamma: 30.0,
             influence_gammas: vec![30.0, 70.0],
             base: Config::default(),
-            threads: std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1).min(8),
+            threads: std::thread::available_parallelism()
+                .map(|n| n.get())
+                .unwrap_or(1)
+                .min(8),
         }
     }
 }
@@ -146,9 +149,17 @@ pub struct RunResult {
 }
 
 /// Strategies in report order.
-pub const STRATEGIES: [Strategy; 3] = [Strategy::RiskNeutral, Strategy::RiskSeeking, Strategy::RiskAverse];
+pub const STRATEGIES: [Strategy; 3] = [
+    Strategy::RiskNeutral,
+    Strategy::RiskSeeking,
+    Strategy::RiskAverse,
+];
 /// Uncertainty types in report order.
-pub const UNCERTAINTIES: [Uncertainty; 3] = [Uncertainty::Intrinsic, Uncertainty::Interactive, Uncertainty::Full];
+pub const UNCERTAINTIES: [Uncertainty; 3] = [
+    Uncertainty::Intrinsic,
+    Uncertainty::Interactive,
+    Uncertainty::Full,
+];
 
 /// The runs of the grid followed by the extra gamma values of the influence study.
 pub fn run_specs(s: &ExperimentSettings) -> Vec<(RunSpec, &'static str)> {
@@ -156,14 +167,30 @@ pub fn run_specs(s: &ExperimentSettings) -> Vec<(RunSpec, &'static str)> {
     for &uncertainty in &UNCERTAINTIES {
         for &strategy in &STRATEGIES {
             for safety in [true, false] {
-                specs.push((RunSpec { uncertainty, strategy, safety, gamma: s.gamma }, "grid"));
+                specs.push((
+                    RunSpec {
+                        uncertainty,
+                        strategy,
+                        safety,
+                        gamma: s.gamma,
+                    },
+                    "grid",
+                ));
             }
         }
     }
     for &gamma in s.influence_gammas.iter().filter(|g| **g != s.gamma) {
         for &strategy in &STRATEGIES {
             for safety in [true, false] {
-                specs.push((RunSpec { uncertainty: Uncertainty::Interactive, strategy, safety, gamma }, "influence"));
+                specs.push((
+                    RunSpec {
+                        uncertainty: Uncertainty::Interactive,
+                        strategy,
+                        safety,
+                        gamma,
+                    },
+                    "influence",
+                ));
             }
         }
     }
@@ -182,7 +209,11 @@ fn config_for(s: &ExperimentSettings, spec: &RunSpec) -> Config {
 }
 
 /// Runs every episode of one spec. Episode i uses the same scene and noise in every run.
-pub fn run_one(s: &ExperimentSettings, spec: &RunSpec, heldout: &HeldOutSet<2, 4, 8>) -> Result<RunResult> {
+pub fn run_one(
+    s: &ExperimentSettings,
+    spec: &RunSpec,
+    heldout: &HeldOutSet<2, 4, 8>,
+) -> Result<RunResult> {
     let mut logs = Vec::with_capacity(s.episodes);
     for i in 0..s.episodes {
         let mut c = config_for(s, spec);
@@ -190,7 +221,14 @@ pub fn run_one(s: &ExperimentSettings, spec: &RunSpec, heldout: &HeldOutSet<2, 4
         let mut scene_rng = ChaCha8Rng::seed_from_u64(s.seed.wrapping_add(1000 + i as u64));
         let scene = Scene::<2, 4>::draw(&s.scene, &mut scene_rng);
         let noise_seed = s.seed.wrapping_add(2000 + i as u64);
-        logs.push(run_episode::<2, 4, 8>(&c, &scene, &s.scene, s.steps, noise_seed, Some(heldout))?);
+        logs.push(run_episode::<2, 4, 8>(
+            &c,
+            &scene,
+            &s.scene,
+            s.steps,
+            noise_seed,
+            Some(heldout),
+        )?);
     }
     Ok(RunResult { spec: *spec, logs })
 }
@@ -206,10 +244,18 @@ pub fn summarize(s: &ExperimentSettings, r: &RunResult, study: &str) -> RunSumma
     let (runtime_error, runtime_error_se) = per_step(&col(&|l| l.runtime_error.clone()));
     let (heldout_error, heldout_error_se) = per_step(&col(&|l| l.heldout_error.clone()));
     let (reachable_set, reachable_set_se) = per_step(&col(&|l| l.reachable_set.clone()));
-    let (interventions_cumulative, _) = per_step(&col(&|l| l.interventions.iter().map(|v| *v as f64).collect()));
-    let totals: Vec<f64> = logs.iter().map(|l| l.interventions.last().copied().unwrap_or(0) as f64).collect();
+    let (interventions_cumulative, _) = per_step(&col(&|l| {
+        l.interventions.iter().map(|v| *v as f64).collect()
+    }));
+    let totals: Vec<f64> = logs
+        .iter()
+        .map(|l| l.interventions.last().copied().unwrap_or(0) as f64)
+        .collect();
     let d_min = s.base.safety.d_min;
-    let all_d: Vec<f64> = logs.iter().flat_map(|l| l.distance.iter().copied()).collect();
+    let all_d: Vec<f64> = logs
+        .iter()
+        .flat_map(|l| l.distance.iter().copied())
+        .collect();
     RunSummary {
         model: "linear".into(),
         uncertainty: r.spec.uncertainty,
@@ -240,8 +286,14 @@ pub fn influence_map(base: &Config, gamma: f64, extent: f64, cells: usize) -> In
     let mut c = base.clone();
     c.human.gamma = gamma;
     let at = |i: usize| -extent + (i as f64 + 0.5) * 2.0 * extent / cells as f64;
-    let values = (0..cells).map(|r| (0..cells).map(|k| influence(&c, [at(k), at(r)])).collect()).collect();
-    InfluenceMap { gamma, extent, values }
+    let values = (0..cells)
+        .map(|r| (0..cells).map(|k| influence(&c, [at(k), at(r)])).collect())
+        .collect();
+    InfluenceMap {
+        gamma,
+        extent,
+        values,
+    }
 }
 
 /// Runs everything; `progress(done, total, label)` is called after each run.
@@ -259,13 +311,23 @@ pub fn reproduce(
         .map(|&g| {
             let mut c = s.base.clone();
             c.human.gamma = g;
-            (g, HeldOutSet::generate(&c, &s.scene, s.heldout_rollouts, s.heldout_steps, s.seed.wrapping_add(77)))
+            (
+                g,
+                HeldOutSet::generate(
+                    &c,
+                    &s.scene,
+                    s.heldout_rollouts,
+                    s.heldout_steps,
+                    s.seed.wrapping_add(77),
+                ),
+            )
         })
         .collect();
     let total = specs.len();
     let done = std::sync::atomic::AtomicUsize::new(0);
     let next = std::sync::atomic::AtomicUsize::new(0);
-    let slots: Vec<std::sync::Mutex<Option<Result<RunResult>>>> = (0..total).map(|_| std::sync::Mutex::new(None)).collect();
+    let slots: Vec<std::sync::Mutex<Option<Result<RunResult>>>> =
+        (0..total).map(|_| std::sync::Mutex::new(None)).collect();
     std::thread::scope(|scope| {
         for _ in 0..s.threads.max(1) {
             scope.spawn(|| loop {
@@ -274,7 +336,11 @@ pub fn reproduce(
                     break;
                 }
                 let (spec, _) = &specs[i];
-                let heldout = &heldouts.iter().find(|(g, _)| *g == spec.gamma).expect("held-out set per gamma").1;
+                let heldout = &heldouts
+                    .iter()
+                    .find(|(g, _)| *g == spec.gamma)
+                    .expect("held-out set per gamma")
+                    .1;
                 let r = run_one(s, spec, heldout);
                 *slots[i].lock().expect("no poisoned slot") = Some(r);
                 let n = done.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1;
@@ -289,11 +355,23 @@ pub fn reproduce(
     let mut results = Vec::with_capacity(total);
     let mut runs = Vec::with_capacity(total);
     for (slot, (_, study)) in slots.into_iter().zip(&specs) {
-        let r = slot.into_inner().expect("no poisoned slot").expect("every run ran")?;
+        let r = slot
+            .into_inner()
+            .expect("no poisoned slot")
+            .expect("every run ran")?;
         runs.push(summarize(s, &r, study));
         results.push(r);
     }
-    let influence = s.influence_gammas.iter().map(|&g| influence_map(&s.base, g, 6.0, 41)).collect();
-    let summary = Summary { version: env!("CARGO_PKG_VERSION").into(), settings: s.clone(), runs, influence };
+    let influence = s
+        .influence_gammas
+        .iter()
+        .map(|&g| influence_map(&s.base, g, 6.0, 41))
+        .collect();
+    let summary = Summary {
+        version: env!("CARGO_PKG_VERSION").into(),
+        settings: s.clone(),
+        runs,
+        influence,
+    };
     Ok((summary, results))
 }

@@ -21,17 +21,37 @@ pub struct HeldOutSet<const D: usize, const N: usize, const P: usize> {
 impl<const D: usize, const N: usize, const P: usize> HeldOutSet<D, N, P> {
     /// `rollouts` rollouts of `steps` steps where the robot runs the risk-neutral controller
     /// without the monitor and the person is the potential field of `config.human`.
-    pub fn generate(config: &Config, settings: &SceneSettings, rollouts: usize, steps: usize, seed: u64) -> Self {
+    pub fn generate(
+        config: &Config,
+        settings: &SceneSettings,
+        rollouts: usize,
+        steps: usize,
+        seed: u64,
+    ) -> Self {
         let robot = DoubleIntegrator::<D, N>::new(config.dt);
-        let human = PotentialFieldHuman::<D, N>::new(config.human.clone(), config.dt, settings.human_noise_var);
+        let human = PotentialFieldHuman::<D, N>::new(
+            config.human.clone(),
+            config.dt,
+            settings.human_noise_var,
+        );
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let mut samples = Vec::with_capacity(rollouts * steps);
         for _ in 0..rollouts {
             let s = Scene::<D, N>::draw(settings, &mut rng);
             let (mut x_r, mut x_h) = (s.robot, s.human);
             for _ in 0..steps {
-                let u = crate::explore::risk_neutral::<D, N>(&x_r, &s.robot_goal, config.robot.k_p, config.robot.k_v);
-                let (lo, hi) = crate::dynamics::control_box::<D, N>(&x_r, config.dt, config.robot.u_max, config.robot.v_max);
+                let u = crate::explore::risk_neutral::<D, N>(
+                    &x_r,
+                    &s.robot_goal,
+                    config.robot.k_p,
+                    config.robot.k_v,
+                );
+                let (lo, hi) = crate::dynamics::control_box::<D, N>(
+                    &x_r,
+                    config.dt,
+                    config.robot.u_max,
+                    config.robot.v_max,
+                );
                 let u = SVector::<f64, D>::from_fn(|i, _| u[i].clamp(lo[i], hi[i]));
                 let phi = feature_vector::<D, N, P>(&x_h, &x_r, &s.human_goal);
                 let next = human.step(&x_h, &x_r, &s.human_goal, &mut rng);
@@ -48,7 +68,11 @@ impl<const D: usize, const N: usize, const P: usize> HeldOutSet<D, N, P> {
         if self.samples.is_empty() {
             return f64::NAN;
         }
-        let sum: f64 = self.samples.iter().map(|(phi, dx)| (dx - theta * phi).norm()).sum();
+        let sum: f64 = self
+            .samples
+            .iter()
+            .map(|(phi, dx)| (dx - theta * phi).norm())
+            .sum();
         sum / self.samples.len() as f64
     }
 }
@@ -105,10 +129,17 @@ pub fn influence(config: &Config, robot: [f64; 2]) -> f64 {
 }
 
 /// A quick planar agent run used by the bench: one step of `strategy` from a fixed scene.
-pub fn bench_observation() -> (SVector<f64, 4>, SVector<f64, 2>, [HumanObservation<2, 4>; 1]) {
+pub fn bench_observation() -> (
+    SVector<f64, 4>,
+    SVector<f64, 2>,
+    [HumanObservation<2, 4>; 1],
+) {
     let robot = SVector::<f64, 4>::new(-4.0, 1.0, 0.8, -0.2);
     let goal = SVector::<f64, 2>::new(6.0, -3.0);
-    let human = HumanObservation { state: SVector::<f64, 4>::new(0.5, 0.0, -0.4, 0.3), goal: SVector::<f64, 2>::new(-7.0, 2.0) };
+    let human = HumanObservation {
+        state: SVector::<f64, 4>::new(0.5, 0.0, -0.4, 0.3),
+        goal: SVector::<f64, 2>::new(-7.0, 2.0),
+    };
     (robot, goal, [human])
 }
 
@@ -119,7 +150,12 @@ pub fn warmed_agent(strategy: Strategy, warmup: usize) -> PlanarAgent {
     let mut agent = PlanarAgent::new(c).expect("default config is valid");
     let (robot, goal, humans) = bench_observation();
     for _ in 0..warmup {
-        let obs = Observation { robot, robot_goal: goal, humans: &humans, external_reference: None };
+        let obs = Observation {
+            robot,
+            robot_goal: goal,
+            humans: &humans,
+            external_reference: None,
+        };
         agent.step(&obs).expect("valid observation");
     }
     agent
@@ -143,10 +179,14 @@ mod tests {
     #[test]
     fn the_true_model_has_only_noise_error_on_the_held_out_set() {
         let c = Config::default();
-        let s = SceneSettings { human_noise_var: 0.0, ..Default::default() };
+        let s = SceneSettings {
+            human_noise_var: 0.0,
+            ..Default::default()
+        };
         let set = HeldOutSet::<2, 4, 8>::generate(&c, &s, 2, 50, 1);
         assert_eq!(set.samples.len(), 100);
-        let truth: SMatrix<f64, 4, 8> = PotentialFieldHuman::<2, 4>::new(c.human.clone(), c.dt, 0.0).true_theta();
+        let truth: SMatrix<f64, 4, 8> =
+            PotentialFieldHuman::<2, 4>::new(c.human.clone(), c.dt, 0.0).true_theta();
         assert!(set.error(&truth) < 1e-12);
         assert!(set.error(&SMatrix::zeros()) > 1e-3);
     }

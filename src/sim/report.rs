@@ -26,8 +26,16 @@ pub fn uncertainty_name(u: Uncertainty) -> &'static str {
     }
 }
 
-fn find<'a>(s: &'a Summary, u: Uncertainty, st: Strategy, safety: bool, gamma: f64) -> Option<&'a RunSummary> {
-    s.runs.iter().find(|r| r.uncertainty == u && r.strategy == st && r.safety == safety && r.gamma == gamma)
+fn find<'a>(
+    s: &'a Summary,
+    u: Uncertainty,
+    st: Strategy,
+    safety: bool,
+    gamma: f64,
+) -> Option<&'a RunSummary> {
+    s.runs
+        .iter()
+        .find(|r| r.uncertainty == u && r.strategy == st && r.safety == safety && r.gamma == gamma)
 }
 
 /// Table I of the paper (interventions, safety on), mean +- SD: (seeking, averse, neutral).
@@ -38,13 +46,20 @@ pub const PAPER_TABLE_I: [(&str, [(f64, f64); 3]); 4] = [
     ("neural network", [(7.2, 1.3), (4.6, 2.5), (4.2, 1.8)]),
 ];
 
-const TABLE_ORDER: [Strategy; 3] = [Strategy::RiskSeeking, Strategy::RiskAverse, Strategy::RiskNeutral];
+const TABLE_ORDER: [Strategy; 3] = [
+    Strategy::RiskSeeking,
+    Strategy::RiskAverse,
+    Strategy::RiskNeutral,
+];
 
 /// table.md: our Table I beside the paper's, other per-run numbers, and the hypothesis checks.
 pub fn table_md(s: &Summary) -> String {
     let g = s.settings.gamma;
     let mut t = String::new();
-    let _ = writeln!(t, "# Table I: safety interventions per episode (mean ± SD, safety on)\n");
+    let _ = writeln!(
+        t,
+        "# Table I: safety interventions per episode (mean ± SD, safety on)\n"
+    );
     let _ = writeln!(
         t,
         "{} episodes x {} steps, gamma = {}, seed {}.\n",
@@ -57,7 +72,11 @@ pub fn table_md(s: &Summary) -> String {
         for st in TABLE_ORDER {
             match find(s, *u, st, true, g) {
                 Some(r) => {
-                    let _ = write!(row, " {:.1} ± {:.1} |", r.interventions_mean, r.interventions_sd);
+                    let _ = write!(
+                        row,
+                        " {:.1} ± {:.1} |",
+                        r.interventions_mean, r.interventions_sd
+                    );
                 }
                 None => row.push_str(" – |"),
             }
@@ -91,7 +110,10 @@ pub fn table_md(s: &Summary) -> String {
             r.mean_distance
         );
     }
-    let _ = writeln!(t, "\n# Hypotheses (final held-out error = mean over the last 10 steps)\n");
+    let _ = writeln!(
+        t,
+        "\n# Hypotheses (final held-out error = mean over the last 10 steps)\n"
+    );
     for line in hypothesis_lines(s) {
         let _ = writeln!(t, "- {line}");
     }
@@ -109,11 +131,18 @@ fn verdict(b: bool) -> &'static str {
 /// One line per hypothesis check, computed from the runs.
 pub fn hypothesis_lines(s: &Summary) -> Vec<String> {
     let g = s.settings.gamma;
-    let h = |u, st, safety| find(s, u, st, safety, g).map(|r| r.final_heldout_error).unwrap_or(f64::NAN);
+    let h = |u, st, safety| {
+        find(s, u, st, safety, g)
+            .map(|r| r.final_heldout_error)
+            .unwrap_or(f64::NAN)
+    };
     let mut out = Vec::new();
     for u in UNCERTAINTIES {
         for safety in [true, false] {
-            let (seek, neu) = (h(u, Strategy::RiskSeeking, safety), h(u, Strategy::RiskNeutral, safety));
+            let (seek, neu) = (
+                h(u, Strategy::RiskSeeking, safety),
+                h(u, Strategy::RiskNeutral, safety),
+            );
             out.push(format!(
                 "H1 ({} uncertainty, safety {}): risk-seeking held-out {:.4} vs risk-neutral {:.4}: {}",
                 uncertainty_name(u),
@@ -142,7 +171,12 @@ pub fn hypothesis_lines(s: &Summary) -> Vec<String> {
         neu - h(u, Strategy::RiskSeeking, false).min(h(u, Strategy::RiskAverse, false))
     };
     let gains: Vec<f64> = UNCERTAINTIES.iter().map(|u| gain(*u)).collect();
-    let best = gains.iter().copied().enumerate().max_by(|a, b| a.1.total_cmp(&b.1)).map(|(i, _)| i);
+    let best = gains
+        .iter()
+        .copied()
+        .enumerate()
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(i, _)| i);
     out.push(format!(
         "H3: held-out gain of the best exploring strategy over risk-neutral (safety off): intrinsic {:.4}, interactive {:.4}, full {:.4}: {}",
         gains[0],
@@ -151,7 +185,11 @@ pub fn hypothesis_lines(s: &Summary) -> Vec<String> {
         verdict(best == Some(1))
     ));
     for u in UNCERTAINTIES {
-        let d = |st| find(s, u, st, false, g).map(|r| r.mean_distance).unwrap_or(f64::NAN);
+        let d = |st| {
+            find(s, u, st, false, g)
+                .map(|r| r.mean_distance)
+                .unwrap_or(f64::NAN)
+        };
         out.push(format!(
             "Regime ({} uncertainty, safety off): mean robot-human distance seeking {:.2}, averse {:.2}, neutral {:.2}",
             uncertainty_name(u),
@@ -177,7 +215,15 @@ fn color(st: Strategy) -> usize {
 }
 
 fn label(st: Strategy, safety: bool) -> String {
-    format!("{} ({})", strategy_name(st), if safety { "safe, dashed" } else { "unsafe, solid" })
+    format!(
+        "{} ({})",
+        strategy_name(st),
+        if safety {
+            "safe, dashed"
+        } else {
+            "unsafe, solid"
+        }
+    )
 }
 
 fn metric_panel(
@@ -193,11 +239,24 @@ fn metric_panel(
         for safety in [false, true] {
             if let Some(r) = find(s, u, st, safety, gamma) {
                 let (y, band) = pick(r);
-                series.push(Series { label: label(st, safety), x: steps_axis(y.len()), y, band, color: color(st), dashed: safety });
+                series.push(Series {
+                    label: label(st, safety),
+                    x: steps_axis(y.len()),
+                    y,
+                    band,
+                    color: color(st),
+                    dashed: safety,
+                });
             }
         }
     }
-    Panel { title: title.into(), x_label: "step".into(), y_label: y_label.into(), series, log_y: false }
+    Panel {
+        title: title.into(),
+        x_label: "step".into(),
+        y_label: y_label.into(),
+        series,
+        log_y: false,
+    }
 }
 
 /// Fig. 3: rows runtime error, held-out error, cumulative interventions; columns uncertainty.
@@ -206,17 +265,40 @@ pub fn fig_metrics(s: &Summary) -> String {
     let mut cells = Vec::new();
     type Pick = Box<dyn Fn(&RunSummary) -> (Vec<f64>, Option<Vec<f64>>)>;
     let rows: [(&str, Pick); 3] = [
-        ("runtime error", Box::new(|r: &RunSummary| (r.runtime_error.clone(), Some(r.runtime_error_se.clone())))),
-        ("held-out error", Box::new(|r: &RunSummary| (r.heldout_error.clone(), Some(r.heldout_error_se.clone())))),
-        ("interventions (cumulative)", Box::new(|r: &RunSummary| (r.interventions_cumulative.clone(), None))),
+        (
+            "runtime error",
+            Box::new(|r: &RunSummary| (r.runtime_error.clone(), Some(r.runtime_error_se.clone()))),
+        ),
+        (
+            "held-out error",
+            Box::new(|r: &RunSummary| (r.heldout_error.clone(), Some(r.heldout_error_se.clone()))),
+        ),
+        (
+            "interventions (cumulative)",
+            Box::new(|r: &RunSummary| (r.interventions_cumulative.clone(), None)),
+        ),
     ];
     for (name, pick) in rows.iter() {
         for u in UNCERTAINTIES {
             let title = format!("{} uncertainty: {}", uncertainty_name(u), name);
-            cells.push(Cell::Lines(metric_panel(s, u, g, &title, name, pick.as_ref())));
+            cells.push(Cell::Lines(metric_panel(
+                s,
+                u,
+                g,
+                &title,
+                name,
+                pick.as_ref(),
+            )));
         }
     }
-    figure("Fig. 3: metrics over time (mean ± standard error over episodes)", 3, 3, 420.0, 300.0, &cells)
+    figure(
+        "Fig. 3: metrics over time (mean ± standard error over episodes)",
+        3,
+        3,
+        420.0,
+        300.0,
+        &cells,
+    )
 }
 
 /// Fig. 4: episode 0 under interactive uncertainty for each strategy, without (top) and with
@@ -228,7 +310,10 @@ pub fn fig_trajectories(s: &Summary, results: &[RunResult]) -> String {
     for safety in [false, true] {
         for st in STRATEGIES {
             let r = results.iter().find(|r| {
-                r.spec.uncertainty == Uncertainty::Interactive && r.spec.strategy == st && r.spec.safety == safety && r.spec.gamma == g
+                r.spec.uncertainty == Uncertainty::Interactive
+                    && r.spec.strategy == st
+                    && r.spec.safety == safety
+                    && r.spec.gamma == g
             });
             let Some(log) = r.and_then(|r| r.logs.first()) else {
                 cells.push(Cell::Empty);
@@ -236,20 +321,52 @@ pub fn fig_trajectories(s: &Summary, results: &[RunResult]) -> String {
             };
             let pts = |p: &Vec<[f64; 3]>| p.iter().map(|q| [q[0], q[1]]).collect::<Vec<_>>();
             // Circle of radius d_min around the person at the closest approach.
-            let (k_min, _) = log.distance.iter().enumerate().fold((0, f64::INFINITY), |acc, (k, d)| if *d < acc.1 { (k, *d) } else { acc });
+            let (k_min, _) =
+                log.distance
+                    .iter()
+                    .enumerate()
+                    .fold(
+                        (0, f64::INFINITY),
+                        |acc, (k, d)| if *d < acc.1 { (k, *d) } else { acc },
+                    );
             let hp = log.human_path.get(k_min + 1).copied().unwrap_or([0.0; 3]);
             cells.push(Cell::Paths(PathPanel {
-                title: format!("{} ({})", strategy_name(st), if safety { "with safety" } else { "without safety" }),
+                title: format!(
+                    "{} ({})",
+                    strategy_name(st),
+                    if safety {
+                        "with safety"
+                    } else {
+                        "without safety"
+                    }
+                ),
                 paths: vec![
-                    Path { label: "robot".into(), points: pts(&log.robot_path), color: 0, dashed: false },
-                    Path { label: "human".into(), points: pts(&log.human_path), color: 3, dashed: true },
+                    Path {
+                        label: "robot".into(),
+                        points: pts(&log.robot_path),
+                        color: 0,
+                        dashed: false,
+                    },
+                    Path {
+                        label: "human".into(),
+                        points: pts(&log.human_path),
+                        color: 3,
+                        dashed: true,
+                    },
                 ],
                 circles: vec![([hp[0], hp[1]], d_min)],
                 bounds: None,
             }));
         }
     }
-    figure("Fig. 4: example trajectories, interactive uncertainty (circle: d_min at closest approach)", 2, 3, 380.0, 380.0, &cells)
+    figure(
+        "Fig. 4: example trajectories, interactive uncertainty (circle: d_min at closest approach)",
+        2,
+        3,
+        380.0,
+        380.0,
+        &cells,
+    )
 }
 
 /// Fig. 6: per gamma, the influence map, held-out error and reachable-set size over time.
@@ -266,22 +383,46 @@ pub fn fig_influence(s: &Summary) -> String {
             colorbar_label: "|x_H(k+1) change|".into(),
         }));
         let u = Uncertainty::Interactive;
-        cells.push(Cell::Lines(metric_panel(s, u, map.gamma, &format!("held-out error, gamma = {}", map.gamma), "held-out error", &|r| {
-            (r.heldout_error.clone(), Some(r.heldout_error_se.clone()))
-        })));
-        cells.push(Cell::Lines(metric_panel(s, u, map.gamma, &format!("reachable set, gamma = {}", map.gamma), "volume", &|r| {
-            (r.reachable_set.clone(), Some(r.reachable_set_se.clone()))
-        })));
+        cells.push(Cell::Lines(metric_panel(
+            s,
+            u,
+            map.gamma,
+            &format!("held-out error, gamma = {}", map.gamma),
+            "held-out error",
+            &|r| (r.heldout_error.clone(), Some(r.heldout_error_se.clone())),
+        )));
+        cells.push(Cell::Lines(metric_panel(
+            s,
+            u,
+            map.gamma,
+            &format!("reachable set, gamma = {}", map.gamma),
+            "volume",
+            &|r| (r.reachable_set.clone(), Some(r.reachable_set_se.clone())),
+        )));
     }
     let rows = s.influence.len().max(1);
-    figure("Fig. 6: influence, held-out error and safe reachable-set size (interactive uncertainty)", rows, 3, 420.0, 320.0, &cells)
+    figure(
+        "Fig. 6: influence, held-out error and safe reachable-set size (interactive uncertainty)",
+        rows,
+        3,
+        420.0,
+        320.0,
+        &cells,
+    )
 }
 
 /// Writes summary.json, table.md and the three figures into `dir`; returns the paths.
-pub fn write_all(dir: &FsPath, s: &Summary, results: &[RunResult]) -> std::io::Result<Vec<PathBuf>> {
+pub fn write_all(
+    dir: &FsPath,
+    s: &Summary,
+    results: &[RunResult],
+) -> std::io::Result<Vec<PathBuf>> {
     std::fs::create_dir_all(dir)?;
     let files = [
-        ("summary.json", serde_json::to_string_pretty(s).map_err(std::io::Error::other)? + "\n"),
+        (
+            "summary.json",
+            serde_json::to_string_pretty(s).map_err(std::io::Error::other)? + "\n",
+        ),
         ("table.md", table_md(s)),
         ("fig3_metrics.svg", fig_metrics(s)),
         ("fig4_trajectories.svg", fig_trajectories(s, results)),

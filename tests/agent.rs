@@ -1,0 +1,322 @@
+//! End-to-end properties of the Agent: determinism, save/restore, input validation, several
+//! humans, the spatial variant.
+
+use nalgebra::{SVector, Vector2, Vector3, Vector4, Vector6};
+use safehri::agent::{HumanObservation, Observation, PlanarAgent, SpatialAgent, StepOutput};
+use safehri::config::{Config, Strategy, Uncertainty};
+use safehri::dynamics::DoubleIntegrator;
+use safehri::human::PotentialFieldHuman;
+use safehri::Error;
+
+fn scene_step(
+    agent: &mut PlanarAgent,
+    robot: &mut Vector4<f64>,
+    human: &mut Vector4<f64>,
+    goal_r: &Vector2<f64>,
+    goal_h: &Vector2<f64>,
+) -> StepOutput<2, 4> {
+    let c = agent.config().clone();
+    let humans = [HumanObservation {
+        state: *human,
+        goal: *goal_h,
+    }];
+    let obs = Observation {
+        robot: *robot,
+        robot_goal: *goal_r,
+        humans: &humans,
+        external_reference: None,
+    };
+    let out = agent.step(&obs).unwrap();
+    let sim = PotentialFieldHuman::<2, 4>::new(c.human.clone(), c.dt, 0.0);
+    *human = sim.next_mean(human, robot, goal_h);
+    *robot = DoubleIntegrator::<2, 4>::new(c.dt).step(robot, &out.u);
+    out
+}
+
+/// Bitwise comparison that treats NaN (the objective of non-exploring steps) as equal.
+fn same<T: std::fmt::Debug>(a: &T, b: &T) -> bool {
+    format!("{a:?}") == format!("{b:?}")
+}
+
+fn config(strategy: Strategy, uncertainty: Uncertainty) -> Config {
+    let mut c = Config::default();
+    c.explore.strategy = strategy;
+    c.estimator.uncertainty = uncertainty;
+    c
+}
+
+fn trajectory(c: &Config, steps: usize) -> Vec<StepOutput<2, 4>> {
+    let mut agent = PlanarAgent::new(c.clone()).unwrap();
+    let (mut r, mut h) = (
+        Vector4::new(-6.0, 0.0, 0.0, 0.0),
+        Vector4::new(3.0, 1.0, 0.0, 0.0),
+    );
+    let (gr, gh) = (Vector2::new(8.0, 0.5), Vector2::new(-8.0, -1.0));
+    (0..steps)
+        .map(|_| scene_step(&mut agent, &mut r, &mut h, &gr, &gh))
+        .collect()
+}
+
+#[test]
+fn same_seed_same_outputs_different_seed_can_differ() {
+    for st in [
+        Strategy::RiskNeutral,
+        Strategy::RiskSeeking,
+        Strategy::RiskAverse,
+    ] {
+        let c = config(st, Uncertainty::Full);
+        assert!(same(&trajectory(&c, 60), &trajectory(&c, 60)), "{st:?}");
+    }
+    // Exploration draws seeded random candidates: another seed gives another search.
+    let mut a = config(Strategy::RiskSeeking, Uncertainty::Full);
+    let mut b = a.clone();
+    a.explore.grid = 2;
+    b.explore.grid = 2;
+    b.seed = 99;
+    assert!(!same(&trajectory(&a, 60), &trajectory(&b, 60)));
+}
+
+#[test]
+fn save_and_restore_continue_bit_identically() {
+    for st in [Strategy::RiskNeutral, Strategy::RiskSeeking] {
+        let c = config(st, Uncertainty::Full);
+        let mut agent = PlanarAgent::new(c.clone()).unwrap();
+        let (mut r, mut h) = (
+            Vector4::new(-6.0, 0.0, 0.0, 0.0),
+            Vector4::new(3.0, 1.0, 0.0, 0.0),
+        );
+        let (gr, gh) = (Vector2::new(8.0, 0.5), Vector2::new(-8.0, -1.0));
+        for _ in 0..30 {
+            scene_step(&mut agent, &mut r, &mut h, &gr, &gh);
+        }
+        let bytes = agent.to_bytes();
+        let mut restored = PlanarAgent::from_bytes(&bytes).unwrap();
+        let (mut r2, mut h2) = (r, h);
+        for _ in 0..40 {
+            let a = scene_step(&mut agent, &mut r, &mut h, &gr, &gh);
+            let b = scene_step(&mut restored, &mut r2, &mut h2, &gr, &gh);
+            assert!(same(&a, &b), "{a:?} vs {b:?}");
+        }
+        assert_eq!(agent.to_bytes(), restored.to_bytes());
+    }
+}
+
+#[test]
+fn bad_state_bytes_are_clear_errors() {
+    let agent = PlanarAgent::new(Config::default()).unwrap();
+    let bytes = agent.to_bytes();
+    assert!(matches!(
+        PlanarAgent::from_bytes(&bytes[..3]),
+        Err(Error::State(_))
+    ));
+    assert!(matches!(
+        PlanarAgent::from_bytes(&bytes[..bytes.len() - 5]),
+        Err(Error::State(_))
+    ));
+    let mut wrong_version = bytes.clone();
+    wrong_version[4] = 99;
+    assert!(
+        matches!(PlanarAgent::from_bytes(&wrong_version), Err(Error::State(m)) if m.contains("version"))
+    );
+    assert!(
+        matches!(SpatialAgent::from_bytes(&bytes), Err(Error::State(m)) if m.contains("dimensional"))
+    );
+    let mut longer = bytes.clone();
+    longer.push(0);
+    assert!(matches!(
+        PlanarAgent::from_bytes(&longer),
+        Err(Error::State(_))
+    ));
+}
+
+#[test]
+fn bad_input_is_rejected_and_changes_nothing() {
+    let c = config(Strategy::RiskSeeking, Uncertainty::Full);
+    let mut agent = PlanarAgent::new(c.clone()).unwrap();
+    let mut twin = PlanarAgent::new(c).unwrap();
+    let (mut r, mut h) = (
+        Vector4::new(-6.0, 0.0, 0.0, 0.0),
+        Vector4::new(3.0, 1.0, 0.0, 0.0),
+    );
+    let (gr, gh) = (Vector2::new(8.0, 0.5), Vector2::new(-8.0, -1.0));
+    let (mut r2, mut h2) = (r, h);
+    for k in 0..20 {
+        if k == 10 {
+            let bad = [HumanObservation {
+                state: Vector4::new(f64::NAN, 0.0, 0.0, 0.0),
+                goal: gh,
+            }];
+            let obs = Observation {
+                robot: r,
+                robot_goal: gr,
+                humans: &bad,
+                external_reference: None,
+            };
+            match agent.step(&obs) {
+                Err(Error::InvalidInput { what, .. }) => assert_eq!(what, "human[0].state[0]"),
+                other => panic!("expected invalid input, got {other:?}"),
+            }
+            let inf_robot = Observation {
+                robot: Vector4::new(0.0, f64::INFINITY, 0.0, 0.0),
+                robot_goal: gr,
+                humans: &[],
+                external_reference: None,
+            };
+            assert!(matches!(
+                agent.step(&inf_robot),
+                Err(Error::InvalidInput { .. })
+            ));
+            let two = [HumanObservation { state: h, goal: gh }; 2];
+            let obs = Observation {
+                robot: r,
+                robot_goal: gr,
+                humans: &two,
+                external_reference: None,
+            };
+            assert!(
+                matches!(agent.step(&obs), Err(Error::InvalidInput { what, .. }) if what == "humans")
+            );
+        }
+        let a = scene_step(&mut agent, &mut r, &mut h, &gr, &gh);
+        let b = scene_step(&mut twin, &mut r2, &mut h2, &gr, &gh);
+        assert!(same(&a, &b));
+    }
+}
+
+#[test]
+fn external_strategy_needs_and_uses_the_reference() {
+    let mut c = Config::default();
+    c.explore.strategy = Strategy::External;
+    let mut agent = PlanarAgent::new(c).unwrap();
+    let humans = [HumanObservation {
+        state: Vector4::new(9.0, 9.0, 0.0, 0.0),
+        goal: Vector2::new(9.0, 9.0),
+    }];
+    let mut obs = Observation {
+        robot: Vector4::zeros(),
+        robot_goal: Vector2::zeros(),
+        humans: &humans,
+        external_reference: None,
+    };
+    assert!(matches!(agent.step(&obs), Err(Error::InvalidInput { what, .. }) if what == "u_ref"));
+    obs.external_reference = Some(Vector2::new(1.5, -2.5));
+    let out = agent.step(&obs).unwrap();
+    assert_eq!(out.reference, Vector2::new(1.5, -2.5));
+    assert_eq!(out.u, Vector2::new(1.5, -2.5));
+    assert!(!out.intervention);
+}
+
+#[test]
+fn config_errors_name_the_field() {
+    let mut c = Config::default();
+    c.safety.k_phi = -1.0;
+    assert!(
+        matches!(PlanarAgent::new(c), Err(Error::InvalidConfig { field, .. }) if field == "safety.k_phi")
+    );
+    let mut c = Config::default();
+    c.dim = 3;
+    assert!(
+        matches!(PlanarAgent::new(c), Err(Error::InvalidConfig { field, .. }) if field == "dim")
+    );
+}
+
+#[test]
+fn several_humans_each_constrain_the_robot() {
+    let mut c = Config::default();
+    c.humans = 2;
+    let mut agent = PlanarAgent::new(c.clone()).unwrap();
+    // Robot between two people, moving fast toward the second one.
+    let robot = Vector4::new(0.0, 0.0, 2.0, 0.0);
+    let humans = [
+        HumanObservation {
+            state: Vector4::new(-3.0, 0.0, 0.0, 0.0),
+            goal: Vector2::new(-3.0, 0.0),
+        },
+        HumanObservation {
+            state: Vector4::new(2.5, 0.0, 0.0, 0.0),
+            goal: Vector2::new(2.5, 0.0),
+        },
+    ];
+    let obs = Observation {
+        robot,
+        robot_goal: Vector2::new(10.0, 0.0),
+        humans: &humans,
+        external_reference: None,
+    };
+    let out = agent.step(&obs).unwrap();
+    assert!(out.intervention, "{out:?}");
+    assert!(
+        out.u[0] < 0.0,
+        "must brake away from the second person: {}",
+        out.u
+    );
+    assert_eq!(agent.human(1).unwrap().distance, 2.5);
+    assert!(agent.human(1).unwrap().phi > agent.human(0).unwrap().phi);
+    // The same answer as a single-human agent facing only the critical person.
+    let mut one = c.clone();
+    one.humans = 1;
+    let mut single = PlanarAgent::new(one).unwrap();
+    let obs1 = Observation {
+        robot,
+        robot_goal: Vector2::new(10.0, 0.0),
+        humans: &humans[1..],
+        external_reference: None,
+    };
+    let out1 = single.step(&obs1).unwrap();
+    assert!((out.u - out1.u).norm() < 1e-5, "{} vs {}", out.u, out1.u);
+}
+
+#[test]
+fn spatial_agent_runs_and_keeps_distance() {
+    let mut c = Config::default();
+    c.dim = 3;
+    c.explore.strategy = Strategy::RiskSeeking;
+    let mut agent = SpatialAgent::new(c.clone()).unwrap();
+    let sim = PotentialFieldHuman::<3, 6>::new(c.human.clone(), c.dt, 0.0);
+    let robot_model = DoubleIntegrator::<3, 6>::new(c.dt);
+    let mut r = Vector6::new(-5.0, 0.0, 1.0, 0.0, 0.0, 0.0);
+    let mut h = Vector6::new(3.0, 0.5, 0.0, 0.0, 0.0, 0.0);
+    let (gr, gh) = (Vector3::new(6.0, 0.0, 0.0), Vector3::new(-6.0, 0.0, 1.0));
+    let mut min_d = f64::INFINITY;
+    for _ in 0..100 {
+        let humans = [HumanObservation { state: h, goal: gh }];
+        let out = agent
+            .step(&Observation {
+                robot: r,
+                robot_goal: gr,
+                humans: &humans,
+                external_reference: None,
+            })
+            .unwrap();
+        h = sim.next_mean(&h, &r, &gh);
+        r = robot_model.step(&r, &out.u);
+        min_d = min_d.min((r.fixed_rows::<3>(0) - h.fixed_rows::<3>(0)).norm());
+    }
+    assert!(min_d >= c.safety.d_min, "min distance {min_d}");
+    let bytes = agent.to_bytes();
+    assert_eq!(SpatialAgent::from_bytes(&bytes).unwrap().to_bytes(), bytes);
+}
+
+#[test]
+fn reset_returns_to_the_initial_state() {
+    let c = config(Strategy::RiskAverse, Uncertainty::Interactive);
+    let fresh = PlanarAgent::new(c.clone()).unwrap().to_bytes();
+    let mut agent = PlanarAgent::new(c).unwrap();
+    let humans = [HumanObservation {
+        state: SVector::<f64, 4>::new(1.0, 1.0, 0.0, 0.0),
+        goal: Vector2::zeros(),
+    }];
+    for _ in 0..5 {
+        agent
+            .step(&Observation {
+                robot: Vector4::new(5.0, 5.0, 0.0, 0.0),
+                robot_goal: Vector2::zeros(),
+                humans: &humans,
+                external_reference: None,
+            })
+            .unwrap();
+    }
+    assert_ne!(agent.to_bytes(), fresh);
+    agent.reset();
+    assert_eq!(agent.to_bytes(), fresh);
+}
