@@ -252,6 +252,93 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
         self.tracks.get(i).map(|t| &t.model)
     }
 
+    /// Replaces theta (the N x P matrix C) of human `i`; every entry must be finite.
+    pub fn set_theta(&mut self, i: usize, theta: &SMatrix<f64, N, P>) -> Result<()> {
+        let n = self.tracks.len();
+        let track = self
+            .tracks
+            .get_mut(i)
+            .ok_or_else(|| Error::input("human", format!("index {i} out of range (0..{n})")))?;
+        if let Some(bad) = theta.iter().position(|v| !v.is_finite()) {
+            return Err(Error::input(format!("theta[{bad}]"), "must be finite"));
+        }
+        track.model.theta = *theta;
+        Ok(())
+    }
+
+    /// Replaces Sigma_theta of human `i` from its full (N P) x (N P) matrix (theta ordered row
+    /// by row of C). It must be finite, symmetric, positive semi-definite, of the form
+    /// I_N (x) A + 1 1^T (x) B that the recursion keeps, and zero on known parameters.
+    pub fn set_sigma_theta(&mut self, i: usize, full: &nalgebra::DMatrix<f64>) -> Result<()> {
+        let n = self.tracks.len();
+        let track = self
+            .tracks
+            .get_mut(i)
+            .ok_or_else(|| Error::input("human", format!("index {i} out of range (0..{n})")))?;
+        let np = N * P;
+        if full.nrows() != np || full.ncols() != np {
+            return Err(Error::input(
+                "sigma_theta",
+                format!(
+                    "must be {np} x {np}, got {} x {}",
+                    full.nrows(),
+                    full.ncols()
+                ),
+            ));
+        }
+        if full.iter().any(|v| !v.is_finite()) {
+            return Err(Error::input("sigma_theta", "must be finite"));
+        }
+        let scale = full.amax().max(f64::MIN_POSITIVE);
+        let tol = 1e-9 * scale;
+        let block = |bi: usize, bj: usize| {
+            SMatrix::<f64, P, P>::from_fn(|r, c| full[(bi * P + r, bj * P + c)])
+        };
+        let b = if N > 1 { block(0, 1) } else { SMatrix::zeros() };
+        let a = block(0, 0) - b;
+        for bi in 0..N {
+            for bj in 0..N {
+                let expect = if bi == bj { a + b } else { b };
+                if (block(bi, bj) - expect).amax() > tol {
+                    return Err(Error::input(
+                        "sigma_theta",
+                        format!("block ({bi}, {bj}) breaks the I (x) A + 1 1^T (x) B structure"),
+                    ));
+                }
+            }
+        }
+        if (full - full.transpose()).amax() > tol {
+            return Err(Error::input("sigma_theta", "must be symmetric"));
+        }
+        let mask = track.model.mask;
+        for r in 0..P {
+            for c in 0..P {
+                if (mask[r] == 0.0 || mask[c] == 0.0)
+                    && (a[(r, c)].abs() > tol || b[(r, c)].abs() > tol)
+                {
+                    return Err(Error::input(
+                        "sigma_theta",
+                        format!("feature {} is known under this uncertainty: its covariance must be zero", r.min(c)),
+                    ));
+                }
+            }
+        }
+        let min_eig = full.clone().symmetric_eigenvalues().min();
+        if min_eig < -tol {
+            return Err(Error::input(
+                "sigma_theta",
+                format!("must be positive semi-definite (eigenvalue {min_eig})"),
+            ));
+        }
+        let sym = |m: SMatrix<f64, P, P>| (m + m.transpose()) * 0.5;
+        let masked = |m: SMatrix<f64, P, P>| {
+            SMatrix::<f64, P, P>::from_fn(|r, c| m[(r, c)] * mask[r] * mask[c])
+        };
+        track.model.cov.a = masked(sym(a));
+        track.model.cov.b = masked(sym(b));
+        Ok(())
+    }
+
     /// The latest report for human `i`.
     pub fn human(&self, i: usize) -> Option<&HumanReport<N>> {
         self.tracks.get(i).map(|t| &t.report)

@@ -11,8 +11,11 @@
 //! per-step pipeline; `sim` runs the paper's experiments on the same agent.
 
 pub mod agent;
+#[cfg(feature = "capi")]
+pub mod capi;
 pub mod bench;
 pub mod config;
+pub mod dynamic;
 pub mod dynamics;
 pub mod error;
 pub mod estimate;

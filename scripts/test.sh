@@ -1,0 +1,14 @@
+#!/usr/bin/env bash
+# The project's one test command: every test of every part, with all set-up done here so that
+# it works on a fresh machine. Parts other than the Rust crate add a script to scripts/test.d/.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+export CARGO_TERM_COLOR="${CARGO_TERM_COLOR:-never}"
+echo "== cargo test (release: the 10^6-step soak and the safety sweep run in seconds)"
+cargo test --release --workspace
+for part in scripts/test.d/*.sh; do
+  [ -e "$part" ] || continue
+  echo "== $part"
+  bash "$part"
+done
+echo "== all tests passed"

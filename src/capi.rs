@@ -1,0 +1,1 @@
+//! C ABI over the agent (see issue: stable C ABI).

@@ -1,0 +1,383 @@
+//! A runtime-dimension facade over the planar and spatial agents, with flat `f64` slices in
+//! and fixed-size arrays out, for the C ABI and the FMU (which know the dimension only from
+//! the configuration). No allocation per step.
+
+use crate::agent::{HumanObservation, Observation, PlanarAgent, SpatialAgent, StepOutput};
+use crate::config::{Config, SafetyConfig, Strategy};
+use crate::error::{Error, Result};
+use nalgebra::{DMatrix, SMatrix, SVector};
+
+/// Largest state dimension (spatial: 6).
+pub const MAX_STATE: usize = 6;
+/// Largest position dimension (spatial: 3).
+pub const MAX_POS: usize = 3;
+
+/// Flat inputs of one step; lengths are checked against the dimension D of the agent.
+#[derive(Clone, Copy, Debug)]
+pub struct FlatInput<'a> {
+    /// x_R: 2D values (position, then velocity).
+    pub robot: &'a [f64],
+    /// x_G^R: D values.
+    pub robot_goal: &'a [f64],
+    /// Per human, 2D state values then D goal values (3D values per human).
+    pub humans: &'a [f64],
+    /// u_ref: D values, for the external strategy.
+    pub external_reference: Option<&'a [f64]>,
+}
+
+/// Flat outputs of one step; entries past the agent's dimension are zero.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FlatOutput {
+    /// Position dimension D of the agent.
+    pub dim: usize,
+    /// u*.
+    pub u: [f64; MAX_POS],
+    /// u_ref.
+    pub reference: [f64; MAX_POS],
+    /// Largest phi.
+    pub phi: f64,
+    /// Smallest distance.
+    pub distance: f64,
+    /// lambda_SEA of the critical human.
+    pub lambda_sea: f64,
+    /// The monitor changed the reference.
+    pub intervention: bool,
+    /// No control satisfied every constraint.
+    pub infeasible: bool,
+    /// Interventions since reset.
+    pub interventions: u64,
+    /// Steps since reset.
+    pub steps: u64,
+    /// x_H(k+1|k) of human 0 (2D values).
+    pub predicted: [f64; MAX_STATE],
+    /// Sigma_H(k+1) of human 0, row-major 2D x 2D.
+    pub covariance: [f64; MAX_STATE * MAX_STATE],
+    /// |x_H(k) - x_H(k|k-1)| of human 0.
+    pub prediction_error: f64,
+    /// ||Sigma_theta|| of human 0.
+    pub theta_uncertainty: f64,
+    /// Safe reachable-set size.
+    pub reachable_set: f64,
+    /// J(u_ref) when exploring, NaN otherwise.
+    pub objective: f64,
+}
+
+impl Default for FlatOutput {
+    fn default() -> Self {
+        FlatOutput {
+            dim: 0,
+            u: [0.0; MAX_POS],
+            reference: [0.0; MAX_POS],
+            phi: 0.0,
+            distance: 0.0,
+            lambda_sea: 0.0,
+            intervention: false,
+            infeasible: false,
+            interventions: 0,
+            steps: 0,
+            predicted: [0.0; MAX_STATE],
+            covariance: [0.0; MAX_STATE * MAX_STATE],
+            prediction_error: 0.0,
+            theta_uncertainty: 0.0,
+            reachable_set: 0.0,
+            objective: f64::NAN,
+        }
+    }
+}
+
+/// A planar or spatial agent, chosen by `config.dim`.
+#[derive(Clone, Debug)]
+pub enum AnyAgent {
+    /// dim = 2.
+    Planar(Box<PlanarAgent>),
+    /// dim = 3.
+    Spatial(Box<SpatialAgent>),
+}
+
+/// Calls `$body` with `$a` bound to the concrete agent.
+macro_rules! with_agent {
+    ($self:expr, $a:ident => $body:expr) => {
+        match $self {
+            AnyAgent::Planar($a) => $body,
+            AnyAgent::Spatial($a) => $body,
+        }
+    };
+}
+
+fn check_len(what: &str, got: usize, want: usize) -> Result<()> {
+    if got == want {
+        Ok(())
+    } else {
+        Err(Error::input(
+            what,
+            format!("expected {want} values, got {got}"),
+        ))
+    }
+}
+
+fn step_generic<const D: usize, const N: usize, const P: usize>(
+    agent: &mut crate::agent::Agent<D, N, P>,
+    input: &FlatInput<'_>,
+) -> Result<FlatOutput> {
+    let humans = agent.config().humans;
+    check_len("robot", input.robot.len(), N)?;
+    check_len("robot_goal", input.robot_goal.len(), D)?;
+    check_len("humans", input.humans.len(), humans * (N + D))?;
+    if let Some(r) = input.external_reference {
+        check_len("u_ref", r.len(), D)?;
+    }
+    let mut obs_humans = [HumanObservation {
+        state: SVector::<f64, N>::zeros(),
+        goal: SVector::<f64, D>::zeros(),
+    }; crate::config::MAX_HUMANS];
+    for (k, h) in obs_humans.iter_mut().take(humans).enumerate() {
+        let chunk = &input.humans[k * (N + D)..(k + 1) * (N + D)];
+        h.state = SVector::from_column_slice(&chunk[..N]);
+        h.goal = SVector::from_column_slice(&chunk[N..]);
+    }
+    let obs = Observation {
+        robot: SVector::from_column_slice(input.robot),
+        robot_goal: SVector::from_column_slice(input.robot_goal),
+        humans: &obs_humans[..humans],
+        external_reference: input.external_reference.map(SVector::from_column_slice),
+    };
+    Ok(flatten(&agent.step(&obs)?))
+}
+
+fn flatten<const D: usize, const N: usize>(o: &StepOutput<D, N>) -> FlatOutput {
+    let mut f = FlatOutput {
+        dim: D,
+        phi: o.phi,
+        distance: o.distance,
+        lambda_sea: o.lambda_sea,
+        intervention: o.intervention,
+        infeasible: o.infeasible,
+        interventions: o.interventions,
+        steps: o.steps,
+        prediction_error: o.prediction_error,
+        theta_uncertainty: o.theta_uncertainty,
+        reachable_set: o.reachable_set,
+        objective: o.objective,
+        ..FlatOutput::default()
+    };
+    f.u[..D].copy_from_slice(o.u.as_slice());
+    f.reference[..D].copy_from_slice(o.reference.as_slice());
+    f.predicted[..N].copy_from_slice(o.predicted.as_slice());
+    for r in 0..N {
+        for c in 0..N {
+            f.covariance[r * N + c] = o.covariance[(r, c)];
+        }
+    }
+    f
+}
+
+impl AnyAgent {
+    /// An agent of dimension `config.dim`.
+    pub fn new(config: Config) -> Result<Self> {
+        config.validate()?;
+        Ok(match config.dim {
+            2 => AnyAgent::Planar(Box::new(PlanarAgent::new(config)?)),
+            _ => AnyAgent::Spatial(Box::new(SpatialAgent::new(config)?)),
+        })
+    }
+
+    /// Position dimension D.
+    pub fn dim(&self) -> usize {
+        self.config().dim
+    }
+
+    /// The configuration in force.
+    pub fn config(&self) -> &Config {
+        with_agent!(self, a => a.config())
+    }
+
+    /// One step from flat inputs. On error nothing has changed.
+    pub fn step(&mut self, input: &FlatInput<'_>) -> Result<FlatOutput> {
+        match self {
+            AnyAgent::Planar(a) => step_generic(a.as_mut(), input),
+            AnyAgent::Spatial(a) => step_generic(a.as_mut(), input),
+        }
+    }
+
+    /// Back to the state right after construction.
+    pub fn reset(&mut self) {
+        with_agent!(self, a => a.reset())
+    }
+
+    /// Switches the strategy from the next step on.
+    pub fn set_strategy(&mut self, s: Strategy) {
+        with_agent!(self, a => a.set_strategy(s))
+    }
+
+    /// Turns the monitor on or off.
+    pub fn set_safety_enabled(&mut self, on: bool) {
+        with_agent!(self, a => a.set_safety_enabled(on))
+    }
+
+    /// Replaces the safety parameters (validated).
+    pub fn set_safety(&mut self, s: SafetyConfig) -> Result<()> {
+        with_agent!(self, a => a.set_safety(s))
+    }
+
+    /// The whole state as versioned bytes.
+    pub fn to_bytes(&self) -> Vec<u8> {
+        with_agent!(self, a => a.to_bytes())
+    }
+
+    /// Restores from `to_bytes` output of either dimension.
+    pub fn from_bytes(bytes: &[u8]) -> Result<Self> {
+        match bytes.get(6) {
+            Some(2) => Ok(AnyAgent::Planar(Box::new(PlanarAgent::from_bytes(bytes)?))),
+            Some(3) => Ok(AnyAgent::Spatial(Box::new(SpatialAgent::from_bytes(
+                bytes,
+            )?))),
+            _ => Err(Error::State("not a safehri state (bad header)".into())),
+        }
+    }
+
+    /// (rows N, columns P) of theta.
+    pub fn theta_shape(&self) -> (usize, usize) {
+        let d = self.dim();
+        (2 * d, 4 * d)
+    }
+
+    /// theta of human `i`, row-major N x P (row k is theta block k).
+    pub fn theta(&self, i: usize) -> Result<Vec<f64>> {
+        with_agent!(self, a => {
+            let m = a.model(i).ok_or_else(|| Error::input("human", format!("index {i} out of range")))?;
+            Ok(m.theta.transpose().as_slice().to_vec())
+        })
+    }
+
+    /// Sets theta of human `i` from row-major N x P values.
+    pub fn set_theta(&mut self, i: usize, values: &[f64]) -> Result<()> {
+        let (n, p) = self.theta_shape();
+        check_len("theta", values.len(), n * p)?;
+        match self {
+            AnyAgent::Planar(a) => a.set_theta(i, &SMatrix::<f64, 4, 8>::from_row_slice(values)),
+            AnyAgent::Spatial(a) => a.set_theta(i, &SMatrix::<f64, 6, 12>::from_row_slice(values)),
+        }
+    }
+
+    /// Sigma_theta of human `i`, row-major (N P) x (N P).
+    pub fn sigma_theta(&self, i: usize) -> Result<Vec<f64>> {
+        let (n, _) = self.theta_shape();
+        with_agent!(self, a => {
+            let m = a.model(i).ok_or_else(|| Error::input("human", format!("index {i} out of range")))?;
+            Ok(m.cov.sigma_theta_full(n).transpose().as_slice().to_vec())
+        })
+    }
+
+    /// Sets Sigma_theta of human `i` from row-major (N P) x (N P) values (see
+    /// `Agent::set_sigma_theta` for the accepted form).
+    pub fn set_sigma_theta(&mut self, i: usize, values: &[f64]) -> Result<()> {
+        let (n, p) = self.theta_shape();
+        check_len("sigma_theta", values.len(), (n * p) * (n * p))?;
+        let m = DMatrix::from_row_slice(n * p, n * p, values);
+        with_agent!(self, a => a.set_sigma_theta(i, &m))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn input<'a>(robot: &'a [f64], goal: &'a [f64], humans: &'a [f64]) -> FlatInput<'a> {
+        FlatInput {
+            robot,
+            robot_goal: goal,
+            humans,
+            external_reference: None,
+        }
+    }
+
+    #[test]
+    fn flat_steps_match_the_typed_agent() {
+        let c = Config::default();
+        let mut any = AnyAgent::new(c.clone()).unwrap();
+        let mut typed = PlanarAgent::new(c).unwrap();
+        let robot = [-3.0, 0.5, 1.0, 0.0];
+        let human = [2.0, 0.0, 0.0, 0.0, -5.0, 1.0];
+        let out = any.step(&input(&robot, &[6.0, 0.0], &human)).unwrap();
+        let hs = [HumanObservation {
+            state: SVector::from_column_slice(&human[..4]),
+            goal: SVector::from_column_slice(&human[4..]),
+        }];
+        let t = typed
+            .step(&Observation {
+                robot: SVector::from_column_slice(&robot),
+                robot_goal: nalgebra::Vector2::new(6.0, 0.0),
+                humans: &hs,
+                external_reference: None,
+            })
+            .unwrap();
+        assert_eq!(out.u[..2], *t.u.as_slice());
+        assert_eq!(out.u[2], 0.0);
+        assert_eq!(out.covariance[5], t.covariance[(1, 1)]);
+        assert_eq!(out.dim, 2);
+    }
+
+    #[test]
+    fn wrong_lengths_are_errors_and_state_round_trips() {
+        let mut any = AnyAgent::new(Config {
+            dim: 3,
+            ..Config::default()
+        })
+        .unwrap();
+        let e = any
+            .step(&input(&[0.0; 4], &[0.0; 3], &[0.0; 9]))
+            .unwrap_err();
+        assert!(matches!(e, Error::InvalidInput { what, .. } if what == "robot"));
+        let out = any
+            .step(&input(
+                &[0.0; 6],
+                &[1.0; 3],
+                &[5.0, 5.0, 5.0, 0.0, 0.0, 0.0, 5.0, 5.0, 5.0],
+            ))
+            .unwrap();
+        assert_eq!(out.dim, 3);
+        let restored = AnyAgent::from_bytes(&any.to_bytes()).unwrap();
+        assert_eq!(restored.to_bytes(), any.to_bytes());
+        assert!(AnyAgent::from_bytes(b"nope").is_err());
+    }
+
+    #[test]
+    fn theta_and_sigma_theta_round_trip_and_reject_bad_values() {
+        let mut any = AnyAgent::new(Config::default()).unwrap();
+        let mut theta = any.theta(0).unwrap();
+        assert_eq!(theta.len(), 32);
+        theta[3] = 0.25;
+        any.set_theta(0, &theta).unwrap();
+        assert_eq!(any.theta(0).unwrap(), theta);
+        theta[0] = f64::NAN;
+        assert!(any.set_theta(0, &theta).is_err());
+        assert!(any.set_theta(0, &theta[..5]).is_err());
+        let mut sigma = any.sigma_theta(0).unwrap();
+        assert_eq!(sigma.len(), 32 * 32);
+        for v in sigma.iter_mut() {
+            *v *= 2.0;
+        }
+        any.set_sigma_theta(0, &sigma).unwrap();
+        assert_eq!(any.sigma_theta(0).unwrap(), sigma);
+        // Breaking the block structure, symmetry or PSD is refused; nothing changes.
+        let mut broken = sigma.clone();
+        broken[1] = 0.3;
+        assert!(any.set_sigma_theta(0, &broken).is_err());
+        let mut negative = sigma.clone();
+        for k in 0..32 {
+            negative[k * 32 + k] = -1.0;
+        }
+        assert!(any.set_sigma_theta(0, &negative).is_err());
+        assert_eq!(any.sigma_theta(0).unwrap(), sigma);
+        // Known parameters (interactive uncertainty: the intrinsic block) must have zero covariance.
+        let mut c = Config::default();
+        c.estimator.uncertainty = crate::config::Uncertainty::Interactive;
+        let mut inter = AnyAgent::new(c).unwrap();
+        let ident: Vec<f64> = (0..32 * 32)
+            .map(|k| if k / 32 == k % 32 { 0.01 } else { 0.0 })
+            .collect();
+        assert!(
+            matches!(inter.set_sigma_theta(0, &ident), Err(Error::InvalidInput { reason, .. }) if reason.contains("known"))
+        );
+    }
+}
