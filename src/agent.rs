@@ -3,6 +3,7 @@
 //! 2. predict x_H(k+1|k) and Sigma_H(k+1);
 //! 3. choose the reference (risk-neutral, risk-seeking, risk-averse or external);
 //! 4. project it onto the safe controls (SafetyMonitor).
+//!
 //! No I/O and, with one human, no allocation per step; the whole state saves to bytes.
 
 use crate::config::{Config, Strategy};
@@ -136,11 +137,12 @@ const STATE_MAGIC: &[u8; 4] = b"SHRI";
 /// Version of the saved-state layout; bumped on any change.
 pub const STATE_VERSION: u16 = 1;
 
-fn check_finite<const R: usize>(what: &str, v: &SVector<f64, R>) -> Result<()> {
+/// Checks every entry is finite; `what` names the input (built only on error: no allocation).
+fn check_finite<const R: usize>(what: impl Fn() -> String, v: &SVector<f64, R>) -> Result<()> {
     for (i, x) in v.iter().enumerate() {
         if !x.is_finite() {
             return Err(Error::input(
-                format!("{what}[{i}]"),
+                format!("{}[{i}]", what()),
                 format!("must be finite, got {x}"),
             ));
         }
@@ -371,8 +373,8 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
     }
 
     fn validate(&self, obs: &Observation<'_, D, N>) -> Result<()> {
-        check_finite("robot", &obs.robot)?;
-        check_finite("robot_goal", &obs.robot_goal)?;
+        check_finite(|| "robot".into(), &obs.robot)?;
+        check_finite(|| "robot_goal".into(), &obs.robot_goal)?;
         if obs.humans.len() != self.tracks.len() {
             return Err(Error::input(
                 "humans",
@@ -384,15 +386,15 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
             ));
         }
         for (i, h) in obs.humans.iter().enumerate() {
-            check_finite(&format!("human[{i}].state"), &h.state)?;
-            check_finite(&format!("human[{i}].goal"), &h.goal)?;
+            check_finite(|| format!("human[{i}].state"), &h.state)?;
+            check_finite(|| format!("human[{i}].goal"), &h.goal)?;
         }
         match (self.config.explore.strategy, obs.external_reference) {
             (Strategy::External, None) => Err(Error::input(
                 "u_ref",
                 "the external strategy needs a reference every step",
             )),
-            (Strategy::External, Some(r)) => check_finite("u_ref", &r),
+            (Strategy::External, Some(r)) => check_finite(|| "u_ref".into(), &r),
             _ => Ok(()),
         }
     }

@@ -11,9 +11,9 @@
 //! per-step pipeline; `sim` runs the paper's experiments on the same agent.
 
 pub mod agent;
+pub mod bench;
 #[cfg(feature = "capi")]
 pub mod capi;
-pub mod bench;
 pub mod config;
 pub mod dynamic;
 pub mod dynamics;

@@ -213,8 +213,10 @@ fn config_errors_name_the_field() {
     assert!(
         matches!(PlanarAgent::new(c), Err(Error::InvalidConfig { field, .. }) if field == "safety.k_phi")
     );
-    let mut c = Config::default();
-    c.dim = 3;
+    let c = Config {
+        dim: 3,
+        ..Config::default()
+    };
     assert!(
         matches!(PlanarAgent::new(c), Err(Error::InvalidConfig { field, .. }) if field == "dim")
     );
@@ -222,8 +224,10 @@ fn config_errors_name_the_field() {
 
 #[test]
 fn several_humans_each_constrain_the_robot() {
-    let mut c = Config::default();
-    c.humans = 2;
+    let c = Config {
+        humans: 2,
+        ..Config::default()
+    };
     let mut agent = PlanarAgent::new(c.clone()).unwrap();
     // Robot between two people, moving fast toward the second one.
     let robot = Vector4::new(0.0, 0.0, 2.0, 0.0);
@@ -268,8 +272,10 @@ fn several_humans_each_constrain_the_robot() {
 
 #[test]
 fn spatial_agent_runs_and_keeps_distance() {
-    let mut c = Config::default();
-    c.dim = 3;
+    let mut c = Config {
+        dim: 3,
+        ..Config::default()
+    };
     c.explore.strategy = Strategy::RiskSeeking;
     let mut agent = SpatialAgent::new(c.clone()).unwrap();
     let sim = PotentialFieldHuman::<3, 6>::new(c.human.clone(), c.dt, 0.0);

@@ -52,7 +52,10 @@ fn box_halfspace_volume<const D: usize>(
 ) -> f64 {
     // Map to the unit cube and flip axes so every coefficient is >= 0.
     let mut width = 1.0;
-    let mut c = Vec::with_capacity(D);
+    assert!(D <= 8, "box_halfspace_volume supports D <= 8");
+    // Nonzero coefficients (no allocation on the per-step path).
+    let mut c = [0.0f64; 8];
+    let mut k = 0;
     let mut rhs = b - a.dot(lo);
     let scale = (0..D)
         .map(|i| (a[i] * (hi[i] - lo[i])).abs())
@@ -66,12 +69,11 @@ fn box_halfspace_volume<const D: usize>(
         }
         if ci < 0.0 {
             rhs -= ci;
-            c.push(-ci);
-        } else {
-            c.push(ci);
         }
+        c[k] = ci.abs();
+        k += 1;
     }
-    let k = c.len();
+    let c = &c[..k];
     if k == 0 {
         return if rhs >= 0.0 { width } else { 0.0 };
     }

@@ -1,7 +1,6 @@
 //! Metrics of Section VII-C: the held-out set and its error, and summary statistics.
 
-use crate::agent::{HumanObservation, Observation, PlanarAgent};
-use crate::config::{Config, Strategy};
+use crate::config::Config;
 use crate::dynamics::DoubleIntegrator;
 use crate::human::features::feature_vector;
 use crate::human::PotentialFieldHuman;
@@ -126,39 +125,6 @@ pub fn influence(config: &Config, robot: [f64; 2]) -> f64 {
     let free = PotentialFieldHuman::<2, 4>::new(no_robot, config.dt, 0.0);
     let g = SVector::<f64, 2>::zeros();
     (human.next_mean(&xh, &xr, &g) - free.next_mean(&xh, &xr, &g)).norm()
-}
-
-/// A quick planar agent run used by the bench: one step of `strategy` from a fixed scene.
-pub fn bench_observation() -> (
-    SVector<f64, 4>,
-    SVector<f64, 2>,
-    [HumanObservation<2, 4>; 1],
-) {
-    let robot = SVector::<f64, 4>::new(-4.0, 1.0, 0.8, -0.2);
-    let goal = SVector::<f64, 2>::new(6.0, -3.0);
-    let human = HumanObservation {
-        state: SVector::<f64, 4>::new(0.5, 0.0, -0.4, 0.3),
-        goal: SVector::<f64, 2>::new(-7.0, 2.0),
-    };
-    (robot, goal, [human])
-}
-
-/// A planar agent with `strategy` (full uncertainty, safety on) warmed up for `warmup` steps.
-pub fn warmed_agent(strategy: Strategy, warmup: usize) -> PlanarAgent {
-    let mut c = Config::default();
-    c.explore.strategy = strategy;
-    let mut agent = PlanarAgent::new(c).expect("default config is valid");
-    let (robot, goal, humans) = bench_observation();
-    for _ in 0..warmup {
-        let obs = Observation {
-            robot,
-            robot_goal: goal,
-            humans: &humans,
-            external_reference: None,
-        };
-        agent.step(&obs).expect("valid observation");
-    }
-    agent
 }
 
 #[cfg(test)]

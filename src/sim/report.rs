@@ -26,13 +26,13 @@ pub fn uncertainty_name(u: Uncertainty) -> &'static str {
     }
 }
 
-fn find<'a>(
-    s: &'a Summary,
+fn find(
+    s: &Summary,
     u: Uncertainty,
     st: Strategy,
     safety: bool,
     gamma: f64,
-) -> Option<&'a RunSummary> {
+) -> Option<&RunSummary> {
     s.runs
         .iter()
         .find(|r| r.uncertainty == u && r.strategy == st && r.safety == safety && r.gamma == gamma)
@@ -201,6 +201,9 @@ pub fn hypothesis_lines(s: &Summary) -> Vec<String> {
     out
 }
 
+/// Picks a curve and its optional band from a run.
+type SeriesPick = dyn Fn(&RunSummary) -> (Vec<f64>, Option<Vec<f64>>);
+
 fn steps_axis(n: usize) -> Vec<f64> {
     (0..n).map(|k| k as f64).collect()
 }
@@ -232,7 +235,7 @@ fn metric_panel(
     gamma: f64,
     title: &str,
     y_label: &str,
-    pick: &dyn Fn(&RunSummary) -> (Vec<f64>, Option<Vec<f64>>),
+    pick: &SeriesPick,
 ) -> Panel {
     let mut series = Vec::new();
     for st in STRATEGIES {
@@ -263,7 +266,7 @@ fn metric_panel(
 pub fn fig_metrics(s: &Summary) -> String {
     let g = s.settings.gamma;
     let mut cells = Vec::new();
-    type Pick = Box<dyn Fn(&RunSummary) -> (Vec<f64>, Option<Vec<f64>>)>;
+    type Pick = Box<SeriesPick>;
     let rows: [(&str, Pick); 3] = [
         (
             "runtime error",

@@ -1,0 +1,95 @@
+//! `Agent::step` allocates nothing with one human, for every strategy (a counting global
+//! allocator watches the calling thread).
+
+use safehri::agent::{HumanObservation, Observation, PlanarAgent, SpatialAgent};
+use safehri::config::{Config, Strategy, Uncertainty};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+struct Counting;
+
+thread_local! {
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations() -> usize {
+    ALLOCATIONS.with(|c| c.get())
+}
+
+#[test]
+fn one_human_steps_allocate_nothing() {
+    for strategy in [
+        Strategy::RiskNeutral,
+        Strategy::RiskSeeking,
+        Strategy::RiskAverse,
+        Strategy::External,
+    ] {
+        for uncertainty in [Uncertainty::Intrinsic, Uncertainty::Full] {
+            let mut c = Config::default();
+            c.explore.strategy = strategy;
+            c.estimator.uncertainty = uncertainty;
+            let mut agent = PlanarAgent::new(c.clone()).unwrap();
+            let mut robot = nalgebra::Vector4::new(-3.0, 0.0, 1.0, 0.0);
+            let humans = [HumanObservation {
+                state: nalgebra::Vector4::new(0.5, 0.2, 0.0, 0.0),
+                goal: nalgebra::Vector2::new(4.0, 4.0),
+            }];
+            let before = allocations();
+            for _ in 0..50 {
+                let obs = Observation {
+                    robot,
+                    robot_goal: nalgebra::Vector2::new(5.0, 0.0),
+                    humans: &humans,
+                    external_reference: Some(nalgebra::Vector2::new(3.0, 0.0)),
+                };
+                let out = agent.step(&obs).unwrap();
+                robot[0] += 0.1 * robot[2];
+                robot[2] += 0.1 * out.u[0];
+            }
+            assert_eq!(allocations() - before, 0, "{strategy:?} {uncertainty:?}");
+            let mut spatial_cfg = c.clone();
+            spatial_cfg.dim = 3;
+            let mut spatial = SpatialAgent::new(spatial_cfg).unwrap();
+            let hs = [HumanObservation {
+                state: nalgebra::Vector6::new(0.5, 0.2, 0.0, 0.0, 0.0, 0.0),
+                goal: nalgebra::Vector3::new(4.0, 4.0, 0.0),
+            }];
+            let before = allocations();
+            for _ in 0..20 {
+                let obs = Observation {
+                    robot: nalgebra::Vector6::new(-3.0, 0.0, 0.0, 1.0, 0.0, 0.0),
+                    robot_goal: nalgebra::Vector3::new(5.0, 0.0, 0.0),
+                    humans: &hs,
+                    external_reference: Some(nalgebra::Vector3::new(3.0, 0.0, 0.0)),
+                };
+                spatial.step(&obs).unwrap();
+            }
+            assert_eq!(
+                allocations() - before,
+                0,
+                "spatial {strategy:?} {uncertainty:?}"
+            );
+        }
+    }
+    // The counter works: a Vec allocates.
+    let before = allocations();
+    let v = std::hint::black_box(vec![1u8; 16]);
+    assert!(allocations() > before && v.len() == 16);
+}
