@@ -11,6 +11,7 @@ use rand_chacha::ChaCha8Rng;
 
 /// 1-step samples (varphi, x_H(k) -> x_H(k+1)) of goal-directed rollouts from other initial
 /// conditions, for the held-out error: the model is evaluated without further adaptation.
+/// The rollouts are noisy; the targets are the noise-free next states.
 #[derive(Clone, Debug, PartialEq)]
 pub struct HeldOutSet<const D: usize, const N: usize, const P: usize> {
     /// (varphi(k), x_H(k+1) - x_H(k)).
@@ -53,8 +54,10 @@ impl<const D: usize, const N: usize, const P: usize> HeldOutSet<D, N, P> {
                 );
                 let u = SVector::<f64, D>::from_fn(|i, _| u[i].clamp(lo[i], hi[i]));
                 let phi = feature_vector::<D, N, P>(&x_h, &x_r, &s.human_goal);
+                // Target: the noise-free next state, so that the error measures the model
+                // (the irreducible noise would add the same floor to every strategy).
+                samples.push((phi, human.next_mean(&x_h, &x_r, &s.human_goal) - x_h));
                 let next = human.step(&x_h, &x_r, &s.human_goal, &mut rng);
-                samples.push((phi, next - x_h));
                 x_r = robot.step(&x_r, &u);
                 x_h = next;
             }
@@ -143,12 +146,10 @@ mod tests {
     }
 
     #[test]
-    fn the_true_model_has_only_noise_error_on_the_held_out_set() {
+    fn the_true_model_has_zero_held_out_error_even_with_noisy_rollouts() {
         let c = Config::default();
-        let s = SceneSettings {
-            human_noise_var: 0.0,
-            ..Default::default()
-        };
+        let s = SceneSettings::default();
+        assert!(s.human_noise_var > 0.0);
         let set = HeldOutSet::<2, 4, 8>::generate(&c, &s, 2, 50, 1);
         assert_eq!(set.samples.len(), 100);
         let truth: SMatrix<f64, 4, 8> =

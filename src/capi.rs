@@ -1,1 +1,0 @@
-//! C ABI over the agent (see issue: stable C ABI).
