@@ -31,8 +31,16 @@ pub struct ExperimentSettings {
     pub influence_gammas: Vec<f64>,
     /// Agent configuration the runs start from (uncertainty, strategy, safety, gamma vary).
     pub base: Config,
-    /// Worker threads (results do not depend on it).
+    /// Worker threads (results do not depend on it, so it is not written to summary.json).
+    #[serde(skip, default = "default_threads")]
     pub threads: usize,
+}
+
+fn default_threads() -> usize {
+    std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1)
+        .min(8)
 }
 
 impl Default for ExperimentSettings {
@@ -47,10 +55,7 @@ impl Default for ExperimentSettings {
             gamma: 30.0,
             influence_gammas: vec![30.0, 70.0],
             base: Config::default(),
-            threads: std::thread::available_parallelism()
-                .map(|n| n.get())
-                .unwrap_or(1)
-                .min(8),
+            threads: default_threads(),
         }
     }
 }

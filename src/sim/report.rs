@@ -375,15 +375,31 @@ pub fn fig_trajectories(s: &Summary, results: &[RunResult]) -> String {
 /// Fig. 6: per gamma, the influence map, held-out error and reachable-set size over time.
 pub fn fig_influence(s: &Summary) -> String {
     let mut cells = Vec::new();
+    let d_min = s.settings.base.safety.d_min;
+    // One colour scale for every map: values capped at the largest influence on the d_min
+    // circle, so that what the robot does outside the safe bubble is visible and comparable.
+    let cap = s
+        .influence
+        .iter()
+        .map(|m| {
+            let mut c = s.settings.base.clone();
+            c.human.gamma = m.gamma;
+            crate::sim::metrics::influence(&c, [d_min, 0.0])
+        })
+        .fold(0.0, f64::max);
     for map in &s.influence {
-        let c = ([0.0, 0.0], s.settings.base.safety.d_min);
+        let capped = map
+            .values
+            .iter()
+            .map(|row| row.iter().map(|v| v.min(cap)).collect())
+            .collect();
         cells.push(Cell::Heat(Heatmap {
             title: format!("influence, gamma = {}", map.gamma),
             x_range: (-map.extent, map.extent),
             y_range: (-map.extent, map.extent),
-            values: map.values.clone(),
-            circle: Some(c),
-            colorbar_label: "|x_H(k+1) change|".into(),
+            values: capped,
+            circle: Some(([0.0, 0.0], d_min)),
+            colorbar_label: format!("|x_H(k+1) change|, capped at {cap:.3}"),
         }));
         let u = Uncertainty::Interactive;
         cells.push(Cell::Lines(metric_panel(
