@@ -137,13 +137,24 @@ const STATE_MAGIC: &[u8; 4] = b"SHRI";
 /// Version of the saved-state layout; bumped on any change.
 pub const STATE_VERSION: u16 = 1;
 
-/// Checks every entry is finite; `what` names the input (built only on error: no allocation).
+/// Largest magnitude accepted for any input coordinate (m, m/s, m/s^2): far beyond any scene,
+/// small enough that every intermediate result stays finite.
+pub const INPUT_LIMIT: f64 = 1e6;
+
+/// Checks every entry is finite and within +-INPUT_LIMIT; `what` names the input (built only on
+/// error: no allocation).
 fn check_finite<const R: usize>(what: impl Fn() -> String, v: &SVector<f64, R>) -> Result<()> {
     for (i, x) in v.iter().enumerate() {
         if !x.is_finite() {
             return Err(Error::input(
                 format!("{}[{i}]", what()),
                 format!("must be finite, got {x}"),
+            ));
+        }
+        if x.abs() > INPUT_LIMIT {
+            return Err(Error::input(
+                format!("{}[{i}]", what()),
+                format!("must be within +-{INPUT_LIMIT:e}, got {x}"),
             ));
         }
     }

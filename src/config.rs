@@ -251,11 +251,16 @@ impl Default for Config {
 /// Largest number of humans one agent takes.
 pub const MAX_HUMANS: usize = 16;
 
+/// Largest magnitude of any numeric setting: beyond it products of settings could overflow.
+pub const SETTING_LIMIT: f64 = 1e9;
+
 fn finite(field: &str, v: f64) -> Result<()> {
-    if v.is_finite() {
-        Ok(())
-    } else {
+    if !v.is_finite() {
         Err(Error::config(field, format!("must be finite, got {v}")))
+    } else if v.abs() > SETTING_LIMIT {
+        Err(Error::config(field, format!("must be within +-{SETTING_LIMIT:e}, got {v}")))
+    } else {
+        Ok(())
     }
 }
 
@@ -402,6 +407,7 @@ mod tests {
             ("[estimator]\nforgetting = 1.5", "estimator.forgetting"),
             ("[safety]\nd_min = 0.0", "safety.d_min"),
             ("[robot]\nu_max = nan", "robot.u_max"),
+            ("[robot]\nv_max = 1e300", "robot.v_max"),
             ("[explore]\ngrid = 1", "explore.grid"),
             ("humans = 0", "humans"),
         ];

@@ -166,6 +166,18 @@ fn bad_input_is_rejected_and_changes_nothing() {
                 agent.step(&inf_robot),
                 Err(Error::InvalidInput { .. })
             ));
+            let far = [HumanObservation {
+                state: Vector4::new(0.0, 2e6, 0.0, 0.0),
+                goal: gh,
+            }];
+            let obs = Observation {
+                robot: r,
+                robot_goal: gr,
+                humans: &far,
+                external_reference: None,
+            };
+            assert!(matches!(agent.step(&obs),
+                Err(Error::InvalidInput { what, reason }) if what == "human[0].state[1]" && reason.contains("within")));
             let two = [HumanObservation { state: h, goal: gh }; 2];
             let obs = Observation {
                 robot: r,
