@@ -17,7 +17,7 @@ fn estimator(c: &mut Criterion) {
     let xh = Vector4::new(1.0, 0.5, 0.2, -0.1);
     let xr = Vector4::new(3.0, 1.0, -0.5, 0.0);
     let g = Vector2::new(-4.0, 2.0);
-    let phi = model.features(&xh, &xr, &g);
+    let phi = model.regressor(&xh, &xr, &g);
     let next = xh + Vector4::new(0.02, -0.01, 0.1, 0.05);
     c.bench_function(
         "estimator/update (RLS-PA + Sigma_theta, 32 parameters)",

@@ -423,7 +423,7 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
             if let Some((phi_prev, x_prev)) = track.previous {
                 error = track.model.update(&phi_prev, &x_prev, &h.state).norm();
             }
-            let phi = track.model.features(&h.state, &obs.robot, &h.goal);
+            let phi = track.model.regressor(&h.state, &obs.robot, &h.goal);
             let predicted = track.model.predict(&h.state, &phi);
             let covariance = track.model.prediction_covariance(&phi);
             track.report.prediction_error = error;
@@ -454,16 +454,16 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
                     self.scratch.next_cov[k] =
                         track.model.covariance_after(&self.scratch.features[k]);
                 }
-                let tracks = &self.tracks;
+                let tracks = &mut self.tracks;
                 let scratch = &self.scratch;
                 let objective = |u: &SVector<f64, D>| {
                     let x_r_next = robot.step(&obs.robot, u);
                     let mut j = 0.0;
-                    for (k, (track, h)) in tracks.iter().zip(obs.humans).enumerate() {
-                        let phi =
-                            track
-                                .model
-                                .features(&scratch.beliefs[k].predicted, &x_r_next, &h.goal);
+                    for (k, (track, h)) in tracks.iter_mut().zip(obs.humans).enumerate() {
+                        let predicted = &scratch.beliefs[k].predicted;
+                        let phi = track
+                            .model
+                            .candidate_regressor(predicted, &x_r_next, &h.goal);
                         j += scratch.next_cov[k].norm_after(&phi, &track.model.params, norm);
                     }
                     j

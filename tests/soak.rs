@@ -68,7 +68,7 @@ fn a_million_steps_stay_symmetric_psd_and_finite() {
                 xr[2] + 0.1 * u[0],
                 xr[3] + 0.1 * u[1],
             );
-            let phi = model.features(&xh, &xr, &goal);
+            let phi = model.regressor(&xh, &xr, &goal);
             let next_h = sim.step(&xh, &xr, &goal, &mut rng);
             model.update(&phi, &xh, &next_h);
             xh = next_h;

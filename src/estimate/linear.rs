@@ -1,7 +1,10 @@
-//! The robot's linear human model x_H(k+1) = x_H(k) + Phi(k) theta + w_H (eqs. human_dyn, Phi,
-//! varphi; features in `human::features`), adapted online by RLS-PA. The blocks of theta the
-//! configuration does not estimate are fixed at the nominal model: their features get zero
-//! gain, zero covariance and zero drift, so the recursion leaves them exactly unchanged.
+//! The robot's human model x_H(k+1) = x_H(k) + m + s Phi(k) theta + w_H (eqs. human_dyn, Phi,
+//! varphi), adapted online by RLS-PA. It is linear in its parameters whatever the features:
+//! the analytic features of `human::features` (m = 0, s = 1), or the last hidden layer of a
+//! network whose last layer is theta (paper Section VIII; m, s its output normalization).
+//! The blocks of theta the configuration does not estimate are fixed at the nominal model:
+//! their features get zero gain, zero covariance and zero drift, so the recursion leaves them
+//! exactly unchanged.
 
 use crate::config::{CovNorm, EstimatorConfig, HumanParams, InitialGuess, Uncertainty};
 use crate::estimate::rls::{update_theta, Covariance, RlsParams};
@@ -10,17 +13,30 @@ use crate::human::potential_field::nominal_theta;
 use nalgebra::{SMatrix, SVector};
 use serde::{Deserialize, Serialize};
 
-/// Linear human model with online adaptation, position dimension D, N = 2D states, P = 4D features.
+/// Where the regressor varphi comes from.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum FeatureMap {
+    /// varphi = [p_H - g, v_H, (x_H - x_R) / d^2] (P = 4D).
+    Analytic,
+}
+
+/// Human model with online adaptation, position dimension D, N = 2D states, P features.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct LinearHumanModel<const D: usize, const N: usize, const P: usize> {
     /// C (N x P): row i is theta block i.
     pub theta: SMatrix<f64, N, P>,
     /// Learning gain and parameter-error statistics.
     pub cov: Covariance<P>,
-    /// Recursion settings.
+    /// Recursion settings (W in the normalized output space: w_var / s^2).
     pub params: RlsParams<P>,
     /// 1 on estimated features, 0 on known ones.
     pub mask: SVector<f64, P>,
+    /// Source of the regressor.
+    pub features: FeatureMap,
+    /// Output offset m of the displacement.
+    pub out_mean: SVector<f64, N>,
+    /// Output scale s of the displacement.
+    pub out_scale: f64,
 }
 
 /// 1 on the features whose parameters `uncertainty` estimates.
@@ -73,28 +89,47 @@ impl<const D: usize, const N: usize, const P: usize> LinearHumanModel<D, N, P> {
                 rows: N,
             },
             mask,
+            features: FeatureMap::Analytic,
+            out_mean: SVector::zeros(),
+            out_scale: 1.0,
         }
     }
 
-    /// varphi(k) for this model.
-    pub fn features(
-        &self,
+    /// varphi(k) at the observed step k (a network model also records the sample in its history).
+    pub fn regressor(
+        &mut self,
         x_h: &SVector<f64, N>,
         x_r: &SVector<f64, N>,
         goal: &SVector<f64, D>,
     ) -> SVector<f64, P> {
-        feature_vector::<D, N, P>(x_h, x_r, goal)
+        match &mut self.features {
+            FeatureMap::Analytic => feature_vector::<D, N, P>(x_h, x_r, goal),
+        }
     }
 
-    /// x_H(k+1|k) = x_H(k) + Phi(k) theta(k).
+    /// varphi(k+1) for a candidate next step (x_H(k+1|k), x_R(k+1) under a candidate u), without
+    /// recording anything.
+    pub fn candidate_regressor(
+        &mut self,
+        x_h: &SVector<f64, N>,
+        x_r: &SVector<f64, N>,
+        goal: &SVector<f64, D>,
+    ) -> SVector<f64, P> {
+        match &mut self.features {
+            FeatureMap::Analytic => feature_vector::<D, N, P>(x_h, x_r, goal),
+        }
+    }
+
+    /// x_H(k+1|k) = x_H(k) + m + s Phi(k) theta(k).
     pub fn predict(&self, x_h: &SVector<f64, N>, phi: &SVector<f64, P>) -> SVector<f64, N> {
-        x_h + self.theta * phi
+        x_h + self.out_mean + self.theta * phi * self.out_scale
     }
 
-    /// Sigma_H(k+1) = Phi Sigma_theta Phi^T + W.
+    /// Sigma_H(k+1) = s^2 (Phi Sigma_theta Phi^T) + W.
     pub fn prediction_covariance(&self, phi: &SVector<f64, P>) -> SMatrix<f64, N, N> {
         let (a, b) = self.cov.output_covariance(phi, self.params.w);
-        SMatrix::<f64, N, N>::from_element(b) + SMatrix::<f64, N, N>::identity() * a
+        let s2 = self.out_scale * self.out_scale;
+        (SMatrix::<f64, N, N>::from_element(b) + SMatrix::<f64, N, N>::identity() * a) * s2
     }
 
     /// Adapts theta and propagates F, E[theta_tilde], Sigma_theta with the regressor of the
@@ -107,7 +142,8 @@ impl<const D: usize, const N: usize, const P: usize> LinearHumanModel<D, N, P> {
     ) -> SVector<f64, N> {
         let (cov, g) = self.cov.propagate(phi_prev, &self.params);
         self.cov = cov;
-        update_theta(&mut self.theta, phi_prev, &(x_now - x_prev), &g)
+        let target = (x_now - x_prev - self.out_mean) / self.out_scale;
+        update_theta(&mut self.theta, phi_prev, &target, &g) * self.out_scale
     }
 
     /// Sigma_theta(k+1) statistics after a step with regressor varphi(k) (independent of u(k)).
@@ -161,7 +197,7 @@ mod tests {
                 2.1 * (0.7 * t).cos(),
             );
             let g = Vector2::new(5.0 * (0.3 * t).cos(), 4.0 * (0.2 * t).sin());
-            let phi = m.features(&xh, &xr, &g);
+            let phi = m.regressor(&xh, &xr, &g);
             let next = sim.next_mean(&xh, &xr, &g);
             m.update(&phi, &xh, &next);
             xh = next;
