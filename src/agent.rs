@@ -171,7 +171,7 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
                 format!("this agent is {D}-dimensional, config says {}", config.dim),
             ));
         }
-        let model = LinearHumanModel::<D, N, P>::new(&config.estimator, &config.human, config.dt);
+        let model = LinearHumanModel::<D, N, P>::new(&config.estimator, &config.human, config.dt)?;
         let report = HumanReport {
             predicted: SVector::zeros(),
             covariance: SMatrix::zeros(),

@@ -50,7 +50,7 @@ fn a_million_steps_stay_symmetric_psd_and_finite() {
             ..Default::default()
         };
         let human = HumanParams::default();
-        let mut model = LinearHumanModel::<2, 4, 8>::new(&est, &human, 0.1);
+        let mut model = LinearHumanModel::<2, 4, 8>::new(&est, &human, 0.1).unwrap();
         let sim = PotentialFieldHuman::<2, 4>::new(human, 0.1, 1e-4);
         let mut rng = ChaCha8Rng::seed_from_u64(5);
         let mut xh = Vector4::new(0.0, 0.0, 0.0, 0.0);

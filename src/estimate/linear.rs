@@ -7,6 +7,7 @@
 //! exactly unchanged.
 
 use crate::config::{CovNorm, EstimatorConfig, HumanParams, InitialGuess, Uncertainty};
+use crate::error::{Error, Result};
 use crate::estimate::rls::{update_theta, Covariance, RlsParams};
 use crate::human::features::{feature_vector, FeatureLayout};
 use crate::human::potential_field::nominal_theta;
@@ -57,12 +58,21 @@ pub fn estimated_mask<const P: usize>(d: usize, uncertainty: Uncertainty) -> SVe
 }
 
 impl<const D: usize, const N: usize, const P: usize> LinearHumanModel<D, N, P> {
-    const SHAPE_OK: () = assert!(N == 2 * D && P == 4 * D, "need N = 2D and P = 4D");
+    const SHAPE_OK: () = assert!(N == 2 * D, "need N = 2D");
 
     /// A model whose known blocks are the nominal `human` model and whose estimated blocks start
     /// at `est.initial`.
-    pub fn new(est: &EstimatorConfig, human: &HumanParams, dt: f64) -> Self {
+    pub fn new(est: &EstimatorConfig, human: &HumanParams, dt: f64) -> Result<Self> {
         let () = Self::SHAPE_OK;
+        if P != 4 * D {
+            return Err(Error::config(
+                "model",
+                format!(
+                    "the analytic features have {} entries, this agent has {P}",
+                    4 * D
+                ),
+            ));
+        }
         let mask = estimated_mask::<P>(D, est.uncertainty);
         let nominal: SMatrix<f64, N, P> = nominal_theta::<D, N, P>(human, dt);
         let initial_scale = match est.initial {
@@ -78,7 +88,7 @@ impl<const D: usize, const N: usize, const P: usize> LinearHumanModel<D, N, P> {
             }
         }
         let estimated = mask.sum();
-        LinearHumanModel {
+        Ok(LinearHumanModel {
             theta,
             cov: Covariance::initial(&mask, est.f0, est.sigma0),
             params: RlsParams {
@@ -92,7 +102,7 @@ impl<const D: usize, const N: usize, const P: usize> LinearHumanModel<D, N, P> {
             features: FeatureMap::Analytic,
             out_mean: SVector::zeros(),
             out_scale: 1.0,
-        }
+        })
     }
 
     /// varphi(k) at the observed step k (a network model also records the sample in its history).
@@ -182,7 +192,7 @@ mod tests {
             ..Default::default()
         };
         let human = HumanParams::default();
-        let mut m = LinearHumanModel::<2, 4, 8>::new(&est, &human, 0.1);
+        let mut m = LinearHumanModel::<2, 4, 8>::new(&est, &human, 0.1).unwrap();
         assert!(m.theta.norm() == 0.0 || m.theta.iter().all(|v| *v == 0.0));
         let sim = PotentialFieldHuman::<2, 4>::new(human, 0.1, 0.0);
         let truth: SMatrix<f64, 4, 8> = sim.true_theta();
