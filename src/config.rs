@@ -8,6 +8,16 @@
 use crate::error::{Error, Result};
 use serde::{Deserialize, Serialize};
 
+/// The robot's model of the person.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum HumanModelKind {
+    /// Analytic features (potential-field model class), paper Sections V to VII.
+    Linear,
+    /// A trained network whose last layer is adapted online, paper Section VIII (planar only).
+    Mlp,
+}
+
 /// Which blocks of theta the robot estimates (paper Section V, "Types of uncertainties").
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -156,6 +166,10 @@ pub struct Config {
     pub dt: f64,
     /// Seed of every random draw the agent makes.
     pub seed: u64,
+    /// The robot's model of the person.
+    pub model: HumanModelKind,
+    /// Weights file of the network model (JSON, `safehri train-mlp`); empty: the built-in one.
+    pub mlp_weights: String,
     /// Robot model and limits.
     pub robot: RobotConfig,
     /// Safety monitor.
@@ -239,6 +253,8 @@ impl Default for Config {
             humans: 1,
             dt: 0.1,
             seed: 0,
+            model: HumanModelKind::Linear,
+            mlp_weights: String::new(),
             robot: RobotConfig::default(),
             safety: SafetyConfig::default(),
             estimator: EstimatorConfig::default(),
@@ -320,6 +336,17 @@ impl Config {
             ));
         }
         positive("dt", self.dt)?;
+        if self.model == HumanModelKind::Mlp {
+            if self.dim != 2 {
+                return Err(Error::config("model", "the network model is planar: it needs dim = 2"));
+            }
+            if self.estimator.uncertainty != Uncertainty::Full {
+                return Err(Error::config(
+                    "estimator.uncertainty",
+                    "the network model adapts its whole last layer: it needs uncertainty = full",
+                ));
+            }
+        }
         let r = &self.robot;
         positive("robot.u_max", r.u_max)?;
         positive("robot.v_max", r.v_max)?;
@@ -413,6 +440,8 @@ mod tests {
             ("[robot]\nv_max = 1e300", "robot.v_max"),
             ("[explore]\ngrid = 1", "explore.grid"),
             ("humans = 0", "humans"),
+            ("model = \"mlp\"\ndim = 3", "model"),
+            ("model = \"mlp\"\n[estimator]\nuncertainty = \"interactive\"", "estimator.uncertainty"),
         ];
         for (text, field) in cases {
             match Config::from_toml(text) {
