@@ -15,6 +15,8 @@ pub enum Error {
     State(String),
     /// The QP solver failed in a way the fallback could not absorb.
     Solver(String),
+    /// A neural-network weights file is malformed, of another version or of another shape.
+    Weights(String),
 }
 
 impl Error {
@@ -26,6 +28,7 @@ impl Error {
             Error::Parse(_) => 4,
             Error::State(_) => 5,
             Error::Solver(_) => 6,
+            Error::Weights(_) => 7,
         }
     }
 
@@ -54,6 +57,7 @@ impl fmt::Display for Error {
             Error::Parse(m) => write!(f, "cannot parse config: {m}"),
             Error::State(m) => write!(f, "cannot restore state: {m}"),
             Error::Solver(m) => write!(f, "QP solver failed: {m}"),
+            Error::Weights(m) => write!(f, "invalid MLP weights: {m}"),
         }
     }
 }

@@ -21,6 +21,7 @@ pub mod error;
 pub mod estimate;
 pub mod explore;
 pub mod human;
+pub mod nn;
 pub mod safety;
 pub mod sim;
 
