@@ -14,7 +14,22 @@
 //! so [`Mlp::first_layer_partial`] computes the fixed part once per step (into the scratch)
 //! and [`Mlp::last_hidden_from_partial`] adds only the |cols| columns for each candidate
 //! (w1 |cols| multiply-adds instead of w1 * inputs) before the remaining two hidden layers.
-//! Neither allocates.
+//! Neither allocates. Typical use for the candidate next step of J(u):
+//!
+//! ```text
+//! history.write_input_with_last(&x_h_pred, &x_r_any, &goal, &mut input);   // once per step
+//! net.first_layer_partial(&input, robot_columns(2, h), &mut scratch);      // once per step
+//! for u in candidates {                                                     // per candidate
+//!     let x_r = f_R(x_r) + g_R u;
+//!     let values = [x_r[0] - x_h_pred[0], x_r[1] - x_h_pred[1], x_r[2], x_r[3]];
+//!     net.last_hidden_from_partial(&values, &mut scratch, &mut varphi);
+//! }
+//! ```
+//!
+//! Inference (every method here) evaluates each layer as `b + sum_j x_j W[:, j]` over the
+//! non-zero inputs x_j from a transposed copy of W: after a ReLU about half the inputs are
+//! zero and are skipped, and the column updates vectorize. Training uses the row-major
+//! layers directly (`train::accumulate`); both compute the same function up to rounding.
 
 use crate::error::{Error, Result};
 use rand::Rng;
@@ -113,11 +128,73 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
 }
 
 /// The network. Build it with [`Mlp::from_layers`], [`Mlp::he_init`] or
-/// `MlpWeights::network` (which validates a weights file); a deserialized `Mlp` is not
-/// re-validated.
+/// `MlpWeights::network` (which validates a weights file); deserializing an `Mlp` validates
+/// it too (`from_layers`).
+///
+/// Besides the row-major layers (the canonical form, serialized) it keeps a transposed copy
+/// of each weight matrix for inference: a layer is evaluated as `b + sum_j x_j W[:, j]` over
+/// the non-zero inputs x_j (after a ReLU about half are zero), contiguous `axpy`s that skip
+/// inactive units. The copies are rebuilt whenever the layers change.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "MlpLayers", into = "MlpLayers")]
 pub struct Mlp {
     layers: [Layer; 4],
+    /// W^T of each layer, `inputs` x `outputs` row-major.
+    transposed: [Vec<f64>; 4],
+}
+
+/// Serialized form of [`Mlp`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct MlpLayers {
+    layers: [Layer; 4],
+}
+
+impl TryFrom<MlpLayers> for Mlp {
+    type Error = Error;
+    fn try_from(m: MlpLayers) -> Result<Self> {
+        Mlp::from_layers(m.layers)
+    }
+}
+
+impl From<Mlp> for MlpLayers {
+    fn from(m: Mlp) -> Self {
+        MlpLayers { layers: m.layers }
+    }
+}
+
+fn transpose(l: &Layer) -> Vec<f64> {
+    let mut t = vec![0.0; l.weight.len()];
+    for i in 0..l.outputs {
+        for j in 0..l.inputs {
+            t[j * l.outputs + i] = l.weight[i * l.inputs + j];
+        }
+    }
+    t
+}
+
+/// out = b + sum over non-zero x_j of x_j W[:, j] (W^T row-major in `t`), then ReLU if `relu`.
+#[inline]
+fn sparse_affine(t: &[f64], bias: &[f64], x: &[f64], out: &mut [f64], relu: bool) {
+    let n = bias.len();
+    let out = &mut out[..n];
+    out.copy_from_slice(bias);
+    for (j, &xj) in x.iter().enumerate() {
+        if xj != 0.0 {
+            axpy(xj, &t[j * n..(j + 1) * n], out);
+        }
+    }
+    if relu {
+        out.iter_mut().for_each(|v| *v = v.max(0.0));
+    }
+}
+
+/// y += a x.
+#[inline]
+fn axpy(a: f64, x: &[f64], y: &mut [f64]) {
+    for (yi, xi) in y.iter_mut().zip(x) {
+        *yi += a * xi;
+    }
 }
 
 /// Preallocated intermediate activations of one [`Mlp`].
@@ -193,7 +270,12 @@ impl Mlp {
                 layers[2].outputs
             )));
         }
-        Ok(Mlp { layers })
+        Ok(Mlp::with_transposes(layers))
+    }
+
+    fn with_transposes(layers: [Layer; 4]) -> Self {
+        let transposed = std::array::from_fn(|i| transpose(&layers[i]));
+        Mlp { layers, transposed }
     }
 
     /// He initialization (W ~ N(0, 2 / fan_in), b = 0) from `rng`.
@@ -207,7 +289,7 @@ impl Mlp {
             }
             l
         });
-        Mlp { layers }
+        Mlp::with_transposes(layers)
     }
 
     /// The four layers.
@@ -215,8 +297,21 @@ impl Mlp {
         &self.layers
     }
 
-    pub(crate) fn layers_mut(&mut self) -> &mut [Layer; 4] {
-        &mut self.layers
+    /// Changes the layers in place (shapes must stay) and rebuilds the transposed copies.
+    pub(crate) fn update(&mut self, f: impl FnOnce(&mut [Layer; 4])) {
+        f(&mut self.layers);
+        for (t, l) in self.transposed.iter_mut().zip(&self.layers) {
+            debug_assert_eq!(t.len(), l.weight.len());
+            for i in 0..l.outputs {
+                for j in 0..l.inputs {
+                    t[j * l.outputs + i] = l.weight[i * l.inputs + j];
+                }
+            }
+        }
+    }
+
+    fn dense(&self, i: usize, x: &[f64], out: &mut [f64], relu: bool) {
+        sparse_affine(&self.transposed[i], &self.layers[i].bias, x, out, relu);
     }
 
     /// Input length.
@@ -250,11 +345,10 @@ impl Mlp {
     pub fn forward(&self, input: &[f64], scratch: &mut MlpScratch, out: &mut [f64]) {
         assert_eq!(input.len(), self.input_len(), "Mlp::forward: input length");
         assert_eq!(out.len(), self.output_len(), "Mlp::forward: output length");
-        let [l1, l2, l3, l4] = &self.layers;
-        l1.affine_relu(input, &mut scratch.h1);
-        l2.affine_relu(&scratch.h1, &mut scratch.h2);
-        l3.affine_relu(&scratch.h2, &mut scratch.h3);
-        l4.affine(&scratch.h3, out);
+        self.dense(0, input, &mut scratch.h1, true);
+        self.dense(1, &scratch.h1, &mut scratch.h2, true);
+        self.dense(2, &scratch.h2, &mut scratch.h3, true);
+        self.dense(3, &scratch.h3, out, false);
     }
 
     /// varphi: the post-activation output of the third hidden layer for `input`.
@@ -269,10 +363,9 @@ impl Mlp {
             self.input_len(),
             "Mlp::last_hidden: input length"
         );
-        let [l1, l2, l3, _] = &self.layers;
-        l1.affine_relu(input, &mut scratch.h1);
-        l2.affine_relu(&scratch.h1, &mut scratch.h2);
-        l3.affine_relu(&scratch.h2, out);
+        self.dense(0, input, &mut scratch.h1, true);
+        self.dense(1, &scratch.h1, &mut scratch.h2, true);
+        self.dense(2, &scratch.h2, out, true);
     }
 
     /// The last layer: (W, out x 32 row-major; b, out).
@@ -287,7 +380,7 @@ impl Mlp {
             self.output_len(),
             "Mlp::output_from_hidden: output length"
         );
-        self.layers[3].affine(h, out);
+        self.dense(3, h, out, false);
     }
 
     /// Candidate fast path, step 1: stores in `scratch` the first layer's pre-activation
@@ -303,12 +396,14 @@ impl Mlp {
             "Mlp::first_layer_partial: columns {cols:?} out of 0..{}",
             input.len()
         );
-        let l1 = &self.layers[0];
-        for (i, p) in scratch.partial.iter_mut().enumerate() {
-            let row = l1.row(i);
-            *p = l1.bias[i]
-                + dot(&row[..cols.start], &input[..cols.start])
-                + dot(&row[cols.end..], &input[cols.end..]);
+        let n = self.layers[0].outputs;
+        let t = &self.transposed[0];
+        let p = &mut scratch.partial;
+        p.copy_from_slice(&self.layers[0].bias);
+        for (j, &xj) in input.iter().enumerate() {
+            if xj != 0.0 && !cols.contains(&j) {
+                axpy(xj, &t[j * n..(j + 1) * n], p);
+            }
         }
         scratch.cols = cols;
     }
@@ -327,17 +422,16 @@ impl Mlp {
             cols.len(),
             "Mlp::last_hidden_from_partial: values for columns {cols:?}"
         );
-        let [l1, l2, l3, _] = &self.layers;
-        for (i, h) in scratch.h1.iter_mut().enumerate() {
-            let w = &l1.row(i)[cols.clone()];
-            let mut z = scratch.partial[i];
-            for (a, b) in w.iter().zip(values) {
-                z += a * b;
-            }
-            *h = z.max(0.0);
+        let n = self.layers[0].outputs;
+        let t = &self.transposed[0];
+        let h1 = &mut scratch.h1;
+        h1.copy_from_slice(&scratch.partial);
+        for (j, &v) in cols.zip(values) {
+            axpy(v, &t[j * n..(j + 1) * n], h1);
         }
-        l2.affine_relu(&scratch.h1, &mut scratch.h2);
-        l3.affine_relu(&scratch.h2, out);
+        h1.iter_mut().for_each(|v| *v = v.max(0.0));
+        self.dense(1, &scratch.h1, &mut scratch.h2, true);
+        self.dense(2, &scratch.h2, out, true);
     }
 }
 
@@ -448,6 +542,46 @@ mod tests {
         assert!(
             matches!(Mlp::from_layers(l), Err(Error::Weights(m)) if m.contains("layer 2 takes 7 inputs"))
         );
+    }
+
+    #[test]
+    fn serde_round_trip_and_validation() {
+        let mut rng = ChaCha8Rng::seed_from_u64(2);
+        let mlp = Mlp::he_init(6, [5, 4], 3, &mut rng);
+        let text = serde_json::to_string(&mlp).unwrap();
+        let back: Mlp = serde_json::from_str(&text).unwrap();
+        assert_eq!(back, mlp);
+        let mut bad = mlp.layers().clone();
+        bad[0].weight.pop();
+        let text = serde_json::to_string(&MlpLayers { layers: bad }).unwrap();
+        let e = serde_json::from_str::<Mlp>(&text).unwrap_err().to_string();
+        assert!(
+            e.contains("layer 1 weight has 29 values, expected 30"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn update_refreshes_the_inference_copies() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let mut mlp = Mlp::he_init(6, [5, 4], 3, &mut rng);
+        mlp.update(|l| l[3].weight.iter_mut().for_each(|w| *w *= 2.0));
+        let mut row = [0.0; 3];
+        let mut fast = [0.0; 3];
+        let x = [0.3, -1.0, 2.0, 0.5, 0.0, 1.5];
+        let mut s = MlpScratch::new(&mlp);
+        mlp.forward(&x, &mut s, &mut fast);
+        // Row-major reference forward.
+        let l = mlp.layers();
+        let (mut a, mut b, mut c) = (vec![0.0; 5], vec![0.0; 4], vec![0.0; 32]);
+        l[0].affine_relu(&x, &mut a);
+        l[1].affine_relu(&a, &mut b);
+        l[2].affine_relu(&b, &mut c);
+        l[3].affine(&c, &mut row);
+        for (p, q) in row.iter().zip(&fast) {
+            assert!((p - q).abs() < 1e-12, "{p} vs {q}");
+        }
+        assert!(row.iter().any(|v| v.abs() > 1e-3));
     }
 
     #[test]

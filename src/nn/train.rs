@@ -350,24 +350,25 @@ pub fn train_on(
             step += 1;
             let c1 = 1.0 - ADAM_BETA1.powi(step);
             let c2 = 1.0 - ADAM_BETA2.powi(step);
-            for (((p, g), m), v) in mlp
-                .layers_mut()
-                .iter_mut()
-                .zip(&grad)
-                .zip(m1.iter_mut())
-                .zip(m2.iter_mut())
-            {
-                adam(
-                    &mut p.weight,
-                    &g.weight,
-                    &mut m.weight,
-                    &mut v.weight,
-                    lr,
-                    c1,
-                    c2,
-                );
-                adam(&mut p.bias, &g.bias, &mut m.bias, &mut v.bias, lr, c1, c2);
-            }
+            mlp.update(|layers| {
+                for (((p, g), m), v) in layers
+                    .iter_mut()
+                    .zip(&grad)
+                    .zip(m1.iter_mut())
+                    .zip(m2.iter_mut())
+                {
+                    adam(
+                        &mut p.weight,
+                        &g.weight,
+                        &mut m.weight,
+                        &mut v.weight,
+                        lr,
+                        c1,
+                        c2,
+                    );
+                    adam(&mut p.bias, &g.bias, &mut m.bias, &mut v.bias, lr, c1, c2);
+                }
+            });
         }
         let train_loss = epoch_sq / (rows.len() * n_out) as f64;
         heldout = mse(&mlp, &xs, &ts, &held_rows);
@@ -412,13 +413,15 @@ mod tests {
         mse(mlp, xs, ts, &rows)
     }
 
-    fn param(m: &mut Mlp, li: usize, which: usize, j: usize) -> &mut f64 {
-        let l = &mut m.layers_mut()[li];
-        if which == 0 {
-            &mut l.weight[j]
-        } else {
-            &mut l.bias[j]
-        }
+    fn nudge(m: &mut Mlp, li: usize, which: usize, j: usize, h: f64) {
+        m.update(|layers| {
+            let l = &mut layers[li];
+            if which == 0 {
+                l.weight[j] += h;
+            } else {
+                l.bias[j] += h;
+            }
+        });
     }
 
     #[test]
@@ -427,11 +430,13 @@ mod tests {
         let (n_in, n_out, n) = (5, 3, 7);
         let mut mlp = Mlp::he_init(n_in, [6, 7], n_out, &mut rng);
         // Non-zero biases so that the bias gradients are exercised with a generic pattern.
-        for l in mlp.layers_mut().iter_mut() {
-            for b in l.bias.iter_mut() {
-                *b = rng.random_range(-0.3..0.3);
+        mlp.update(|layers| {
+            for l in layers.iter_mut() {
+                for b in l.bias.iter_mut() {
+                    *b = rng.random_range(-0.3..0.3);
+                }
             }
-        }
+        });
         let xs: Vec<f64> = (0..n * n_in).map(|_| rng.random_range(-2.0..2.0)).collect();
         let ts: Vec<f64> = (0..n * n_out)
             .map(|_| rng.random_range(-1.0..1.0))
@@ -462,8 +467,8 @@ mod tests {
                     let analytic = if which == 0 { g.weight[j] } else { g.bias[j] };
                     let mut plus = mlp.clone();
                     let mut minus = mlp.clone();
-                    *param(&mut plus, li, which, j) += h;
-                    *param(&mut minus, li, which, j) -= h;
+                    nudge(&mut plus, li, which, j, h);
+                    nudge(&mut minus, li, which, j, -h);
                     let fd = (loss(&plus, &xs, &ts, n) - loss(&minus, &xs, &ts, n)) / (2.0 * h);
                     num += (analytic - fd).powi(2);
                     den += analytic.powi(2).max(fd.powi(2));
