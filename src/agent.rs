@@ -6,11 +6,13 @@
 //!
 //! No I/O and, with one human, no allocation per step; the whole state saves to bytes.
 
-use crate::config::{Config, Strategy};
+use crate::config::{Config, HumanModelKind, Strategy};
 use crate::dynamics::DoubleIntegrator;
 use crate::error::{Error, Result};
+use crate::estimate::network::configured_weights;
 use crate::estimate::{Covariance, LinearHumanModel};
 use crate::explore::{optimize, risk_neutral};
+use crate::nn::MlpWeights;
 use crate::safety::index::{Halfspace, IndexParams, SafetyEval};
 use crate::safety::monitor::{HumanBelief, SafetyMonitor};
 use crate::safety::qp::QpSettings;
@@ -24,6 +26,8 @@ use serde::{Deserialize, Serialize};
 pub type PlanarAgent = Agent<2, 4, 8>;
 /// Spatial agent: positions in R^3, states in R^6, 12 features.
 pub type SpatialAgent = Agent<3, 6, 12>;
+/// Planar agent with the network human model: 32 hidden activations and a bias as features.
+pub type PlanarMlpAgent = Agent<2, 4, { crate::nn::LAST_HIDDEN + 1 }>;
 
 /// One human as observed at step k.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -122,6 +126,8 @@ struct Scratch<const D: usize, const N: usize, const P: usize> {
 pub struct Agent<const D: usize, const N: usize, const P: usize> {
     config: Config,
     tracks: Vec<HumanTrack<D, N, P>>,
+    /// Each human's track as created (what `reset` returns to).
+    template: Box<HumanTrack<D, N, P>>,
     rng: ChaCha8Rng,
     steps: u64,
     interventions: u64,
@@ -136,6 +142,8 @@ pub struct Agent<const D: usize, const N: usize, const P: usize> {
 const STATE_MAGIC: &[u8; 4] = b"SHRI";
 /// Version of the saved-state layout; bumped on any change.
 pub const STATE_VERSION: u16 = 1;
+/// Bytes before the payload: magic (4), version (2), D (1), P (1).
+pub const STATE_HEADER: usize = 8;
 
 /// Largest magnitude accepted for any input coordinate (m, m/s, m/s^2): far beyond any scene,
 /// small enough that every intermediate result stays finite.
@@ -164,6 +172,26 @@ fn check_finite<const R: usize>(what: impl Fn() -> String, v: &SVector<f64, R>) 
 impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
     /// A new agent; fails if the configuration is invalid or its `dim` is not D.
     pub fn new(config: Config) -> Result<Self> {
+        match config.model {
+            HumanModelKind::Linear => Self::build(config, None),
+            HumanModelKind::Mlp => {
+                config.validate()?;
+                let weights = configured_weights(&config)?;
+                Self::build(config, Some(&weights))
+            }
+        }
+    }
+
+    /// A network-model agent with these weights (`config.model` must be `mlp`; its
+    /// `network.weights` path is not read).
+    pub fn with_network(config: Config, weights: &MlpWeights) -> Result<Self> {
+        if config.model != HumanModelKind::Mlp {
+            return Err(Error::config("model", "with_network needs model = \"mlp\""));
+        }
+        Self::build(config, Some(weights))
+    }
+
+    fn build(config: Config, weights: Option<&MlpWeights>) -> Result<Self> {
         config.validate()?;
         if config.dim != D {
             return Err(Error::config(
@@ -171,7 +199,10 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
                 format!("this agent is {D}-dimensional, config says {}", config.dim),
             ));
         }
-        let model = LinearHumanModel::<D, N, P>::new(&config.estimator, &config.human, config.dt)?;
+        let model = match weights {
+            None => LinearHumanModel::<D, N, P>::new(&config.estimator, &config.human, config.dt)?,
+            Some(w) => LinearHumanModel::<D, N, P>::network(w, &config.estimator, &config.network)?,
+        };
         let report = HumanReport {
             predicted: SVector::zeros(),
             covariance: SMatrix::zeros(),
@@ -180,13 +211,14 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
             distance: f64::INFINITY,
             theta_uncertainty: model.theta_uncertainty(config.explore.norm),
         };
-        let track = HumanTrack {
+        let template = HumanTrack {
             model,
             previous: None,
             report,
         };
         let mut agent = Agent {
-            tracks: vec![track; config.humans],
+            tracks: vec![template.clone(); config.humans],
+            template: Box::new(template),
             rng: ChaCha8Rng::seed_from_u64(config.seed),
             steps: 0,
             interventions: 0,
@@ -238,7 +270,11 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
 
     /// Back to the state right after `new` with the same configuration.
     pub fn reset(&mut self) {
-        *self = Agent::new(self.config.clone()).expect("a running agent's config is valid");
+        self.tracks = vec![(*self.template).clone(); self.config.humans];
+        self.rng = ChaCha8Rng::seed_from_u64(self.config.seed);
+        self.steps = 0;
+        self.interventions = 0;
+        self.build_scratch();
     }
 
     /// Switches the reference strategy from the next step on.
@@ -522,12 +558,14 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
         })
     }
 
-    /// The whole state as versioned bytes (no pointers): magic, version, dimension, payload.
+    /// The whole state as versioned bytes (no pointers): magic, version, dimension D, feature
+    /// count P, payload.
     pub fn to_bytes(&self) -> Vec<u8> {
         let mut out = Vec::with_capacity(4096);
         out.extend_from_slice(STATE_MAGIC);
         out.extend_from_slice(&STATE_VERSION.to_le_bytes());
         out.push(D as u8);
+        out.push(P as u8);
         let payload = postcard::to_allocvec(self).expect("agent state always serializes");
         out.extend_from_slice(&payload);
         out
@@ -535,7 +573,7 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
 
     /// Restores an agent saved by `to_bytes`; continuing it is bit-identical to the original.
     pub fn from_bytes(bytes: &[u8]) -> Result<Self> {
-        if bytes.len() < 7 || &bytes[..4] != STATE_MAGIC {
+        if bytes.len() < STATE_HEADER || &bytes[..4] != STATE_MAGIC {
             return Err(Error::State(
                 "not a safehri state (bad magic or too short)".into(),
             ));
@@ -552,7 +590,13 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
                 bytes[6]
             )));
         }
-        let (mut agent, rest): (Self, &[u8]) = postcard::take_from_bytes(&bytes[7..])
+        if bytes[7] as usize != P {
+            return Err(Error::State(format!(
+                "state has {} features per human, this agent has {P} (linear and network models differ)",
+                bytes[7]
+            )));
+        }
+        let (mut agent, rest): (Self, &[u8]) = postcard::take_from_bytes(&bytes[STATE_HEADER..])
             .map_err(|e| Error::State(format!("corrupt payload: {e}")))?;
         if !rest.is_empty() {
             return Err(Error::State(format!("{} trailing bytes", rest.len())));

@@ -154,6 +154,30 @@ pub struct ExploreConfig {
     pub refine: usize,
 }
 
+/// The network human model (paper Section VIII). Its last layer is trained, so its prior is
+/// much tighter than the analytic model's `hold` guess: with F(0) = I a single sample would
+/// overwrite the trained layer along varphi (|varphi|^2 is tens to hundreds).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct NetworkConfig {
+    /// Weights file (JSON, from `safehri train-mlp`); empty: the built-in one.
+    pub weights: String,
+    /// F(0) = f0 I on the last layer (normalized output units).
+    pub f0: f64,
+    /// Sigma_theta(0) = sigma0 I on the last layer (normalized output units).
+    pub sigma0: f64,
+}
+
+impl Default for NetworkConfig {
+    fn default() -> Self {
+        NetworkConfig {
+            weights: String::new(),
+            f0: 0.01,
+            sigma0: 0.01,
+        }
+    }
+}
+
 /// The whole configuration of an agent.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -168,8 +192,8 @@ pub struct Config {
     pub seed: u64,
     /// The robot's model of the person.
     pub model: HumanModelKind,
-    /// Weights file of the network model (JSON, `safehri train-mlp`); empty: the built-in one.
-    pub mlp_weights: String,
+    /// The network model's weights and prior (used when `model = "mlp"`).
+    pub network: NetworkConfig,
     /// Robot model and limits.
     pub robot: RobotConfig,
     /// Safety monitor.
@@ -254,7 +278,7 @@ impl Default for Config {
             dt: 0.1,
             seed: 0,
             model: HumanModelKind::Linear,
-            mlp_weights: String::new(),
+            network: NetworkConfig::default(),
             robot: RobotConfig::default(),
             safety: SafetyConfig::default(),
             estimator: EstimatorConfig::default(),
@@ -336,9 +360,14 @@ impl Config {
             ));
         }
         positive("dt", self.dt)?;
+        positive("network.f0", self.network.f0)?;
+        non_negative("network.sigma0", self.network.sigma0)?;
         if self.model == HumanModelKind::Mlp {
             if self.dim != 2 {
-                return Err(Error::config("model", "the network model is planar: it needs dim = 2"));
+                return Err(Error::config(
+                    "model",
+                    "the network model is planar: it needs dim = 2",
+                ));
             }
             if self.estimator.uncertainty != Uncertainty::Full {
                 return Err(Error::config(
@@ -441,7 +470,10 @@ mod tests {
             ("[explore]\ngrid = 1", "explore.grid"),
             ("humans = 0", "humans"),
             ("model = \"mlp\"\ndim = 3", "model"),
-            ("model = \"mlp\"\n[estimator]\nuncertainty = \"interactive\"", "estimator.uncertainty"),
+            (
+                "model = \"mlp\"\n[estimator]\nuncertainty = \"interactive\"",
+                "estimator.uncertainty",
+            ),
         ];
         for (text, field) in cases {
             match Config::from_toml(text) {

@@ -2,9 +2,13 @@
 //! and fixed-size arrays out, for the C ABI and the FMU (which know the dimension only from
 //! the configuration). No allocation per step.
 
-use crate::agent::{HumanObservation, Observation, PlanarAgent, SpatialAgent, StepOutput};
+use crate::agent::{
+    HumanObservation, Observation, PlanarAgent, PlanarMlpAgent, SpatialAgent, StepOutput,
+};
+use crate::config::HumanModelKind;
 use crate::config::{Config, SafetyConfig, Strategy};
 use crate::error::{Error, Result};
+use crate::nn::LAST_HIDDEN;
 use nalgebra::{DMatrix, SMatrix, SVector};
 
 /// Largest state dimension (spatial: 6).
@@ -90,6 +94,8 @@ impl Default for FlatOutput {
 pub enum AnyAgent {
     /// dim = 2.
     Planar(Box<PlanarAgent>),
+    /// dim = 2 with the network human model.
+    PlanarMlp(Box<PlanarMlpAgent>),
     /// dim = 3.
     Spatial(Box<SpatialAgent>),
 }
@@ -99,6 +105,7 @@ macro_rules! with_agent {
     ($self:expr, $a:ident => $body:expr) => {
         match $self {
             AnyAgent::Planar($a) => $body,
+            AnyAgent::PlanarMlp($a) => $body,
             AnyAgent::Spatial($a) => $body,
         }
     };
@@ -176,6 +183,9 @@ impl AnyAgent {
     pub fn new(config: Config) -> Result<Self> {
         config.validate()?;
         Ok(match config.dim {
+            2 if config.model == HumanModelKind::Mlp => {
+                AnyAgent::PlanarMlp(Box::new(PlanarMlpAgent::new(config)?))
+            }
             2 => AnyAgent::Planar(Box::new(PlanarAgent::new(config)?)),
             _ => AnyAgent::Spatial(Box::new(SpatialAgent::new(config)?)),
         })
@@ -195,6 +205,7 @@ impl AnyAgent {
     pub fn step(&mut self, input: &FlatInput<'_>) -> Result<FlatOutput> {
         match self {
             AnyAgent::Planar(a) => step_generic(a.as_mut(), input),
+            AnyAgent::PlanarMlp(a) => step_generic(a.as_mut(), input),
             AnyAgent::Spatial(a) => step_generic(a.as_mut(), input),
         }
     }
@@ -226,9 +237,13 @@ impl AnyAgent {
 
     /// Restores from `to_bytes` output of either dimension.
     pub fn from_bytes(bytes: &[u8]) -> Result<Self> {
-        match bytes.get(6) {
-            Some(2) => Ok(AnyAgent::Planar(Box::new(PlanarAgent::from_bytes(bytes)?))),
-            Some(3) => Ok(AnyAgent::Spatial(Box::new(SpatialAgent::from_bytes(
+        const MLP_P: u8 = (LAST_HIDDEN + 1) as u8;
+        match (bytes.get(6), bytes.get(7)) {
+            (Some(2), Some(8)) => Ok(AnyAgent::Planar(Box::new(PlanarAgent::from_bytes(bytes)?))),
+            (Some(2), Some(&MLP_P)) => Ok(AnyAgent::PlanarMlp(Box::new(
+                PlanarMlpAgent::from_bytes(bytes)?,
+            ))),
+            (Some(3), _) => Ok(AnyAgent::Spatial(Box::new(SpatialAgent::from_bytes(
                 bytes,
             )?))),
             _ => Err(Error::State("not a safehri state (bad header)".into())),
@@ -237,8 +252,11 @@ impl AnyAgent {
 
     /// (rows N, columns P) of theta.
     pub fn theta_shape(&self) -> (usize, usize) {
-        let d = self.dim();
-        (2 * d, 4 * d)
+        match self {
+            AnyAgent::Planar(_) => (4, 8),
+            AnyAgent::PlanarMlp(_) => (4, LAST_HIDDEN + 1),
+            AnyAgent::Spatial(_) => (6, 12),
+        }
     }
 
     /// theta of human `i`, row-major N x P (row k is theta block k).
@@ -255,6 +273,10 @@ impl AnyAgent {
         check_len("theta", values.len(), n * p)?;
         match self {
             AnyAgent::Planar(a) => a.set_theta(i, &SMatrix::<f64, 4, 8>::from_row_slice(values)),
+            AnyAgent::PlanarMlp(a) => a.set_theta(
+                i,
+                &SMatrix::<f64, 4, { LAST_HIDDEN + 1 }>::from_row_slice(values),
+            ),
             AnyAgent::Spatial(a) => a.set_theta(i, &SMatrix::<f64, 6, 12>::from_row_slice(values)),
         }
     }

@@ -4,6 +4,7 @@
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+use safehri::agent::PlanarAgent;
 use safehri::config::{Config, Strategy, Uncertainty};
 use safehri::sim::episode::{run_episode, Scene, SceneSettings};
 
@@ -29,8 +30,15 @@ fn min_distance(safety: bool, episodes: u64) -> (f64, u64) {
                 c.seed = e;
                 let mut rng = ChaCha8Rng::seed_from_u64(10_000 + e);
                 let scene = Scene::<2, 4>::draw(&settings, &mut rng);
-                let log =
-                    run_episode::<2, 4, 8>(&c, &scene, &settings, 100, 20_000 + e, None).unwrap();
+                let log = run_episode(
+                    PlanarAgent::new(c).unwrap(),
+                    &scene,
+                    &settings,
+                    100,
+                    20_000 + e,
+                    None,
+                )
+                .unwrap();
                 for d in &log.distance {
                     worst = worst.min(*d);
                     if *d < c.safety.d_min {

@@ -13,6 +13,10 @@ const USAGE: &str = "usage:
       (default DIR: results)
   safehri bench [--json] [--steps N]
       median nanoseconds of one Agent step per strategy (full uncertainty, safety on, one human)
+  safehri train-mlp [--out FILE] [--seed N] [--epochs N] [--quiet]
+      trains the network human model (paper Section VIII) on the gamma = 50 person and writes
+      its weights file (default FILE: mlp.json; the built-in one is assets/mlp_default.json,
+      made with the default seed)
   safehri config
       prints the default configuration as TOML";
 
@@ -97,11 +101,49 @@ fn run_bench(args: &[String]) -> Result<(), String> {
     Ok(())
 }
 
+fn run_train_mlp(args: &[String]) -> Result<(), String> {
+    let mut cfg = safehri::nn::TrainConfig::default();
+    let mut out = PathBuf::from("mlp.json");
+    let mut quiet = false;
+    let mut i = 0;
+    while i < args.len() {
+        match args[i].as_str() {
+            "--out" => out = PathBuf::from(value::<String>(args, &mut i, "--out")?),
+            "--seed" => cfg.seed = value(args, &mut i, "--seed")?,
+            "--epochs" => cfg.epochs = value(args, &mut i, "--epochs")?,
+            "--quiet" => quiet = true,
+            other => return Err(format!("unknown argument `{other}`\n{USAGE}")),
+        }
+        i += 1;
+    }
+    let start = std::time::Instant::now();
+    let epochs = cfg.epochs;
+    let mut progress = |epoch: usize, train: f64, heldout: f64| {
+        if !quiet {
+            let done = (epoch * 30) / epochs.max(1);
+            eprintln!(
+                "[{}{}] epoch {epoch:>3}/{epochs}  train loss {train:.5}  held-out loss {heldout:.5}",
+                "#".repeat(done),
+                ".".repeat(30 - done)
+            );
+        }
+    };
+    let weights = safehri::nn::train(&cfg, &mut progress).map_err(|e| e.to_string())?;
+    std::fs::write(&out, weights.to_json_pretty())
+        .map_err(|e| format!("{}: {e}", out.display()))?;
+    if !quiet {
+        eprintln!("trained in {:.1} s", start.elapsed().as_secs_f64());
+    }
+    println!("{}", out.display());
+    Ok(())
+}
+
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let result = match args.first().map(String::as_str) {
         Some("reproduce") => run_reproduce(&args[1..]),
         Some("bench") => run_bench(&args[1..]),
+        Some("train-mlp") => run_train_mlp(&args[1..]),
         Some("config") => {
             print!("{}", Config::default().to_toml());
             Ok(())

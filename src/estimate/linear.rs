@@ -6,11 +6,14 @@
 //! their features get zero gain, zero covariance and zero drift, so the recursion leaves them
 //! exactly unchanged.
 
-use crate::config::{CovNorm, EstimatorConfig, HumanParams, InitialGuess, Uncertainty};
+use crate::config::{
+    CovNorm, EstimatorConfig, HumanParams, InitialGuess, NetworkConfig, Uncertainty,
+};
 use crate::error::{Error, Result};
 use crate::estimate::rls::{update_theta, Covariance, RlsParams};
 use crate::human::features::{feature_vector, FeatureLayout};
 use crate::human::potential_field::nominal_theta;
+use crate::nn::{History, Mlp, MlpScratch, MlpWeights, LAST_HIDDEN};
 use nalgebra::{SMatrix, SVector};
 use serde::{Deserialize, Serialize};
 
@@ -19,6 +22,43 @@ use serde::{Deserialize, Serialize};
 pub enum FeatureMap {
     /// varphi = [p_H - g, v_H, (x_H - x_R) / d^2] (P = 4D).
     Analytic,
+    /// varphi = [last hidden layer of the network; 1] (P = LAST_HIDDEN + 1).
+    Network(Box<NetworkFeatures>),
+}
+
+/// The frozen part of a network human model: all layers but the last, its input window, and
+/// preallocated buffers (rebuilt after a restore, not part of the state).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct NetworkFeatures {
+    /// The network in raw units (normalization folded into its first and last layers).
+    pub mlp: Mlp,
+    /// The last H + 1 samples (x_H, x_R, goal).
+    pub history: History,
+    #[serde(skip)]
+    buffers: Option<(MlpScratch, Vec<f64>)>,
+}
+
+impl PartialEq for NetworkFeatures {
+    fn eq(&self, other: &Self) -> bool {
+        self.mlp == other.mlp && self.history == other.history
+    }
+}
+
+impl NetworkFeatures {
+    /// varphi for the input window the caller writes with `fill`.
+    fn regressor<const P: usize>(
+        &mut self,
+        fill: impl FnOnce(&History, &mut [f64]),
+    ) -> SVector<f64, P> {
+        let mlp = &self.mlp;
+        let (scratch, input) = self
+            .buffers
+            .get_or_insert_with(|| (MlpScratch::new(mlp), vec![0.0; mlp.input_len()]));
+        fill(&self.history, input);
+        let mut hidden = [0.0; LAST_HIDDEN];
+        mlp.last_hidden(input, scratch, &mut hidden);
+        SVector::from_fn(|i, _| if i < LAST_HIDDEN { hidden[i] } else { 1.0 })
+    }
 }
 
 /// Human model with online adaptation, position dimension D, N = 2D states, P features.
@@ -105,6 +145,59 @@ impl<const D: usize, const N: usize, const P: usize> LinearHumanModel<D, N, P> {
         })
     }
 
+    /// A network model (paper Section VIII): the frozen layers of `weights` give varphi, and
+    /// theta starts at its trained last layer (in the normalized output space, so that
+    /// F(0) = prior.f0 I and Sigma_theta(0) = prior.sigma0 I are on the scale the network was
+    /// trained on); every parameter is estimated. Forgetting, d_theta and W come from `est`.
+    pub fn network(
+        weights: &MlpWeights,
+        est: &EstimatorConfig,
+        prior: &NetworkConfig,
+    ) -> Result<Self> {
+        let () = Self::SHAPE_OK;
+        weights.validate()?;
+        if P != LAST_HIDDEN + 1 || weights.dim != D || N != 2 * weights.dim {
+            return Err(Error::config(
+                "model",
+                format!(
+                    "a {}-dimensional network with {} features needs another agent (this one: D = {D}, P = {P})",
+                    weights.dim,
+                    LAST_HIDDEN + 1
+                ),
+            ));
+        }
+        let last = &weights.layers[3];
+        let theta = SMatrix::<f64, N, P>::from_fn(|i, j| {
+            if j < LAST_HIDDEN {
+                last.weight[i * LAST_HIDDEN + j]
+            } else {
+                last.bias[i]
+            }
+        });
+        let nm = &weights.normalization;
+        let mask = SVector::<f64, P>::from_element(1.0);
+        let scale = nm.output_scale;
+        Ok(LinearHumanModel {
+            theta,
+            cov: Covariance::initial(&mask, prior.f0, prior.sigma0),
+            params: RlsParams {
+                lambda: est.forgetting,
+                w: est.w_var / (scale * scale),
+                d_theta: mask * est.d_theta,
+                f_trace_max: est.f_trace_max * prior.f0 * P as f64,
+                rows: N,
+            },
+            mask,
+            features: FeatureMap::Network(Box::new(NetworkFeatures {
+                mlp: weights.network(),
+                history: History::new(weights.dim, weights.history),
+                buffers: None,
+            })),
+            out_mean: SVector::from_column_slice(&nm.output_mean),
+            out_scale: scale,
+        })
+    }
+
     /// varphi(k) at the observed step k (a network model also records the sample in its history).
     pub fn regressor(
         &mut self,
@@ -114,6 +207,11 @@ impl<const D: usize, const N: usize, const P: usize> LinearHumanModel<D, N, P> {
     ) -> SVector<f64, P> {
         match &mut self.features {
             FeatureMap::Analytic => feature_vector::<D, N, P>(x_h, x_r, goal),
+            FeatureMap::Network(net) => {
+                net.history
+                    .push(x_h.as_slice(), x_r.as_slice(), goal.as_slice());
+                net.regressor(|h, input| h.write_input(input))
+            }
         }
     }
 
@@ -127,6 +225,9 @@ impl<const D: usize, const N: usize, const P: usize> LinearHumanModel<D, N, P> {
     ) -> SVector<f64, P> {
         match &mut self.features {
             FeatureMap::Analytic => feature_vector::<D, N, P>(x_h, x_r, goal),
+            FeatureMap::Network(net) => net.regressor(|h, input| {
+                h.write_input_with_last(x_h.as_slice(), x_r.as_slice(), goal.as_slice(), input)
+            }),
         }
     }
 

@@ -2,6 +2,7 @@
 //! parameter-error covariance (paper Section V), and the linear human model built on it.
 
 pub mod linear;
+pub mod network;
 pub mod rls;
 
 pub use linear::LinearHumanModel;

@@ -2,7 +2,6 @@
 //! goal switches when reached; every step is logged for the metrics and figures.
 
 use crate::agent::{Agent, HumanObservation, Observation};
-use crate::config::Config;
 use crate::dynamics::DoubleIntegrator;
 use crate::error::Result;
 use crate::human::PotentialFieldHuman;
@@ -107,17 +106,18 @@ fn pos3<const N: usize>(x: &SVector<f64, N>, d: usize) -> [f64; 3] {
     p
 }
 
-/// Runs `steps` steps of `config` against the potential-field human with `config.human` as
-/// the truth, from `scene`, with scene randomness (noise, new goals) from `seed`.
+/// Runs `steps` steps of `agent` against the potential-field human with its
+/// `config().human` as the truth, from `scene`, with scene randomness (noise, new goals) from
+/// `seed`.
 pub fn run_episode<const D: usize, const N: usize, const P: usize>(
-    config: &Config,
+    mut agent: Agent<D, N, P>,
     scene: &Scene<D, N>,
     settings: &SceneSettings,
     steps: usize,
     seed: u64,
     heldout: Option<&HeldOutSet<D, N, P>>,
 ) -> Result<EpisodeLog> {
-    let mut agent = Agent::<D, N, P>::new(config.clone())?;
+    let config = agent.config().clone();
     let robot_model = DoubleIntegrator::<D, N>::new(config.dt);
     let human =
         PotentialFieldHuman::<D, N>::new(config.human.clone(), config.dt, settings.human_noise_var);
@@ -150,7 +150,7 @@ pub fn run_episode<const D: usize, const N: usize, const P: usize>(
         let d = (x_r.fixed_rows::<D>(0) - x_h.fixed_rows::<D>(0)).norm();
         log.distance.push(d);
         if let (Some(set), Some(model)) = (heldout, agent.model(0)) {
-            log.heldout_error.push(set.error(&model.theta));
+            log.heldout_error.push(set.error(model));
         }
         log.robot_path.push(pos3(&x_r, D));
         log.human_path.push(pos3(&x_h, D));

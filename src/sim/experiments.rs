@@ -2,8 +2,12 @@
 //! episodes, and the influence study (Section IX): gamma in {30, 70} under interactive
 //! uncertainty, with the influence map.
 
-use crate::config::{Config, Strategy, Uncertainty};
-use crate::error::Result;
+use crate::agent::{PlanarAgent, PlanarMlpAgent};
+use crate::config::{Config, HumanModelKind, Strategy, Uncertainty};
+use crate::error::{Error, Result};
+use crate::estimate::network::configured_weights;
+use crate::estimate::LinearHumanModel;
+use crate::nn::{MlpWeights, LAST_HIDDEN};
 use crate::sim::episode::{run_episode, EpisodeLog, Scene, SceneSettings};
 use crate::sim::metrics::{influence, mean, per_step, sd, HeldOutSet};
 use rand::SeedableRng;
@@ -31,6 +35,9 @@ pub struct ExperimentSettings {
     pub influence_gammas: Vec<f64>,
     /// Agent configuration the runs start from (uncertainty, strategy, safety, gamma vary).
     pub base: Config,
+    /// Also run the network human model (paper Section VIII: full uncertainty, every strategy,
+    /// safety on and off; weights from `base.network.weights` or the built-in ones).
+    pub network: bool,
     /// Worker threads (results do not depend on it, so it is not written to summary.json).
     #[serde(skip, default = "default_threads")]
     pub threads: usize,
@@ -55,6 +62,7 @@ impl Default for ExperimentSettings {
             gamma: 30.0,
             influence_gammas: vec![30.0, 70.0],
             base: Config::default(),
+            network: true,
             threads: default_threads(),
         }
     }
@@ -63,6 +71,8 @@ impl Default for ExperimentSettings {
 /// One run of the grid.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RunSpec {
+    /// The robot's model of the person.
+    pub model: HumanModelKind,
     /// Which blocks are estimated.
     pub uncertainty: Uncertainty,
     /// Reference strategy.
@@ -174,6 +184,7 @@ pub fn run_specs(s: &ExperimentSettings) -> Vec<(RunSpec, &'static str)> {
             for safety in [true, false] {
                 specs.push((
                     RunSpec {
+                        model: HumanModelKind::Linear,
                         uncertainty,
                         strategy,
                         safety,
@@ -189,12 +200,29 @@ pub fn run_specs(s: &ExperimentSettings) -> Vec<(RunSpec, &'static str)> {
             for safety in [true, false] {
                 specs.push((
                     RunSpec {
+                        model: HumanModelKind::Linear,
                         uncertainty: Uncertainty::Interactive,
                         strategy,
                         safety,
                         gamma,
                     },
                     "influence",
+                ));
+            }
+        }
+    }
+    if s.network {
+        for &strategy in &STRATEGIES {
+            for safety in [true, false] {
+                specs.push((
+                    RunSpec {
+                        model: HumanModelKind::Mlp,
+                        uncertainty: Uncertainty::Full,
+                        strategy,
+                        safety,
+                        gamma: s.gamma,
+                    },
+                    "network",
                 ));
             }
         }
@@ -210,15 +238,70 @@ fn config_for(s: &ExperimentSettings, spec: &RunSpec) -> Config {
     c.explore.strategy = spec.strategy;
     c.safety.enabled = spec.safety;
     c.human.gamma = spec.gamma;
+    c.model = spec.model;
     c
 }
 
+/// The held-out set a run is measured on (its regressors depend on the model).
+pub enum HeldOut {
+    /// Analytic features.
+    Linear(HeldOutSet<2, 4, 8>),
+    /// Network features.
+    Network(HeldOutSet<2, 4, { LAST_HIDDEN + 1 }>),
+}
+
+/// Everything the runs share: held-out sets per (model, gamma) and the network's weights.
+pub struct Shared {
+    heldouts: Vec<(HumanModelKind, f64, HeldOut)>,
+    weights: Option<MlpWeights>,
+}
+
+impl Shared {
+    /// Held-out sets for every (model, gamma) of `specs`, and the weights if a run needs them.
+    pub fn new(s: &ExperimentSettings, specs: &[(RunSpec, &str)]) -> Result<Self> {
+        let weights = if specs.iter().any(|(sp, _)| sp.model == HumanModelKind::Mlp) {
+            Some(configured_weights(&s.base)?)
+        } else {
+            None
+        };
+        let mut heldouts: Vec<(HumanModelKind, f64, HeldOut)> = Vec::new();
+        for (spec, _) in specs {
+            if heldouts
+                .iter()
+                .any(|(m, g, _)| *m == spec.model && *g == spec.gamma)
+            {
+                continue;
+            }
+            let mut c = s.base.clone();
+            c.human.gamma = spec.gamma;
+            let (r, n, seed) = (s.heldout_rollouts, s.heldout_steps, s.seed.wrapping_add(77));
+            let set = match (spec.model, &weights) {
+                (HumanModelKind::Mlp, Some(w)) => {
+                    let model = LinearHumanModel::network(w, &c.estimator, &c.network)?;
+                    HeldOut::Network(HeldOutSet::generate(&c, &s.scene, r, n, seed, &model))
+                }
+                _ => {
+                    let model = LinearHumanModel::new(&c.estimator, &c.human, c.dt)?;
+                    HeldOut::Linear(HeldOutSet::generate(&c, &s.scene, r, n, seed, &model))
+                }
+            };
+            heldouts.push((spec.model, spec.gamma, set));
+        }
+        Ok(Shared { heldouts, weights })
+    }
+
+    fn heldout(&self, spec: &RunSpec) -> &HeldOut {
+        &self
+            .heldouts
+            .iter()
+            .find(|(m, g, _)| *m == spec.model && *g == spec.gamma)
+            .expect("a held-out set per (model, gamma) of the specs")
+            .2
+    }
+}
+
 /// Runs every episode of one spec. Episode i uses the same scene and noise in every run.
-pub fn run_one(
-    s: &ExperimentSettings,
-    spec: &RunSpec,
-    heldout: &HeldOutSet<2, 4, 8>,
-) -> Result<RunResult> {
+pub fn run_one(s: &ExperimentSettings, spec: &RunSpec, shared: &Shared) -> Result<RunResult> {
     let mut logs = Vec::with_capacity(s.episodes);
     for i in 0..s.episodes {
         let mut c = config_for(s, spec);
@@ -226,14 +309,21 @@ pub fn run_one(
         let mut scene_rng = ChaCha8Rng::seed_from_u64(s.seed.wrapping_add(1000 + i as u64));
         let scene = Scene::<2, 4>::draw(&s.scene, &mut scene_rng);
         let noise_seed = s.seed.wrapping_add(2000 + i as u64);
-        logs.push(run_episode::<2, 4, 8>(
-            &c,
-            &scene,
-            &s.scene,
-            s.steps,
-            noise_seed,
-            Some(heldout),
-        )?);
+        let log = match shared.heldout(spec) {
+            HeldOut::Network(h) => {
+                let w = shared
+                    .weights
+                    .as_ref()
+                    .ok_or_else(|| Error::Weights("no weights loaded".into()))?;
+                let agent = PlanarMlpAgent::with_network(c, w)?;
+                run_episode(agent, &scene, &s.scene, s.steps, noise_seed, Some(h))?
+            }
+            HeldOut::Linear(h) => {
+                let agent = PlanarAgent::new(c)?;
+                run_episode(agent, &scene, &s.scene, s.steps, noise_seed, Some(h))?
+            }
+        };
+        logs.push(log);
     }
     Ok(RunResult { spec: *spec, logs })
 }
@@ -262,7 +352,10 @@ pub fn summarize(s: &ExperimentSettings, r: &RunResult, study: &str) -> RunSumma
         .flat_map(|l| l.distance.iter().copied())
         .collect();
     RunSummary {
-        model: "linear".into(),
+        model: match r.spec.model {
+            HumanModelKind::Linear => "linear".into(),
+            HumanModelKind::Mlp => "mlp".into(),
+        },
         uncertainty: r.spec.uncertainty,
         strategy: r.spec.strategy,
         safety: r.spec.safety,
@@ -308,26 +401,7 @@ pub fn reproduce(
 ) -> Result<(Summary, Vec<RunResult>)> {
     s.base.validate()?;
     let specs = run_specs(s);
-    let mut gammas: Vec<f64> = specs.iter().map(|(sp, _)| sp.gamma).collect();
-    gammas.sort_by(f64::total_cmp);
-    gammas.dedup();
-    let heldouts: Vec<(f64, HeldOutSet<2, 4, 8>)> = gammas
-        .iter()
-        .map(|&g| {
-            let mut c = s.base.clone();
-            c.human.gamma = g;
-            (
-                g,
-                HeldOutSet::generate(
-                    &c,
-                    &s.scene,
-                    s.heldout_rollouts,
-                    s.heldout_steps,
-                    s.seed.wrapping_add(77),
-                ),
-            )
-        })
-        .collect();
+    let shared = Shared::new(s, &specs)?;
     let total = specs.len();
     let done = std::sync::atomic::AtomicUsize::new(0);
     let next = std::sync::atomic::AtomicUsize::new(0);
@@ -341,17 +415,12 @@ pub fn reproduce(
                     break;
                 }
                 let (spec, _) = &specs[i];
-                let heldout = &heldouts
-                    .iter()
-                    .find(|(g, _)| *g == spec.gamma)
-                    .expect("held-out set per gamma")
-                    .1;
-                let r = run_one(s, spec, heldout);
+                let r = run_one(s, spec, &shared);
                 *slots[i].lock().expect("no poisoned slot") = Some(r);
                 let n = done.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1;
                 let label = format!(
-                    "{:?} {:?} safety={} gamma={}",
-                    spec.uncertainty, spec.strategy, spec.safety, spec.gamma
+                    "{:?} {:?} {:?} safety={} gamma={}",
+                    spec.model, spec.uncertainty, spec.strategy, spec.safety, spec.gamma
                 );
                 progress(n, total, &label);
             });

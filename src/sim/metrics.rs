@@ -2,10 +2,10 @@
 
 use crate::config::Config;
 use crate::dynamics::DoubleIntegrator;
-use crate::human::features::feature_vector;
+use crate::estimate::LinearHumanModel;
 use crate::human::PotentialFieldHuman;
 use crate::sim::episode::{Scene, SceneSettings};
-use nalgebra::{SMatrix, SVector};
+use nalgebra::SVector;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
@@ -20,13 +20,15 @@ pub struct HeldOutSet<const D: usize, const N: usize, const P: usize> {
 
 impl<const D: usize, const N: usize, const P: usize> HeldOutSet<D, N, P> {
     /// `rollouts` rollouts of `steps` steps where the robot runs the risk-neutral controller
-    /// without the monitor and the person is the potential field of `config.human`.
+    /// without the monitor and the person is the potential field of `config.human`; the
+    /// regressors are those of `model` (its features do not change while it adapts: only theta).
     pub fn generate(
         config: &Config,
         settings: &SceneSettings,
         rollouts: usize,
         steps: usize,
         seed: u64,
+        model: &LinearHumanModel<D, N, P>,
     ) -> Self {
         let robot = DoubleIntegrator::<D, N>::new(config.dt);
         let human = PotentialFieldHuman::<D, N>::new(
@@ -39,6 +41,7 @@ impl<const D: usize, const N: usize, const P: usize> HeldOutSet<D, N, P> {
         for _ in 0..rollouts {
             let s = Scene::<D, N>::draw(settings, &mut rng);
             let (mut x_r, mut x_h) = (s.robot, s.human);
+            let mut features = model.clone();
             for _ in 0..steps {
                 let u = crate::explore::risk_neutral::<D, N>(
                     &x_r,
@@ -53,7 +56,7 @@ impl<const D: usize, const N: usize, const P: usize> HeldOutSet<D, N, P> {
                     config.robot.v_max,
                 );
                 let u = SVector::<f64, D>::from_fn(|i, _| u[i].clamp(lo[i], hi[i]));
-                let phi = feature_vector::<D, N, P>(&x_h, &x_r, &s.human_goal);
+                let phi = features.regressor(&x_h, &x_r, &s.human_goal);
                 // Target: the noise-free next state, so that the error measures the model
                 // (the irreducible noise would add the same floor to every strategy).
                 samples.push((phi, human.next_mean(&x_h, &x_r, &s.human_goal) - x_h));
@@ -65,15 +68,15 @@ impl<const D: usize, const N: usize, const P: usize> HeldOutSet<D, N, P> {
         HeldOutSet { samples }
     }
 
-    /// Mean |x_H(k+1) - (x_H(k) + C varphi(k))| over the set.
-    pub fn error(&self, theta: &SMatrix<f64, N, P>) -> f64 {
+    /// Mean |x_H(k+1) - x_H(k+1|k)| of `model` over the set.
+    pub fn error(&self, model: &LinearHumanModel<D, N, P>) -> f64 {
         if self.samples.is_empty() {
             return f64::NAN;
         }
         let sum: f64 = self
             .samples
             .iter()
-            .map(|(phi, dx)| (dx - theta * phi).norm())
+            .map(|(phi, dx)| (dx - model.out_mean - model.theta * phi * model.out_scale).norm())
             .sum();
         sum / self.samples.len() as f64
     }
@@ -150,12 +153,12 @@ mod tests {
         let c = Config::default();
         let s = SceneSettings::default();
         assert!(s.human_noise_var > 0.0);
-        let set = HeldOutSet::<2, 4, 8>::generate(&c, &s, 2, 50, 1);
+        let mut model = LinearHumanModel::<2, 4, 8>::new(&c.estimator, &c.human, c.dt).unwrap();
+        let set = HeldOutSet::generate(&c, &s, 2, 50, 1, &model);
         assert_eq!(set.samples.len(), 100);
-        let truth: SMatrix<f64, 4, 8> =
-            PotentialFieldHuman::<2, 4>::new(c.human.clone(), c.dt, 0.0).true_theta();
-        assert!(set.error(&truth) < 1e-12);
-        assert!(set.error(&SMatrix::zeros()) > 1e-3);
+        assert!(set.error(&model) > 1e-3, "the hold guess is wrong");
+        model.theta = PotentialFieldHuman::<2, 4>::new(c.human.clone(), c.dt, 0.0).true_theta();
+        assert!(set.error(&model) < 1e-12);
     }
 
     #[test]

@@ -26,17 +26,27 @@ pub fn uncertainty_name(u: Uncertainty) -> &'static str {
     }
 }
 
-fn find(
-    s: &Summary,
+fn find<'a>(
+    s: &'a Summary,
+    model: &str,
     u: Uncertainty,
     st: Strategy,
     safety: bool,
     gamma: f64,
-) -> Option<&RunSummary> {
-    s.runs
-        .iter()
-        .find(|r| r.uncertainty == u && r.strategy == st && r.safety == safety && r.gamma == gamma)
+) -> Option<&'a RunSummary> {
+    s.runs.iter().find(|r| {
+        r.model == model
+            && r.uncertainty == u
+            && r.strategy == st
+            && r.safety == safety
+            && r.gamma == gamma
+    })
 }
+
+/// `model` of the linear runs in summary.json.
+const LINEAR: &str = "linear";
+/// `model` of the network runs in summary.json.
+const NETWORK: &str = "mlp";
 
 /// Table I of the paper (interventions, safety on), mean +- SD: (seeking, averse, neutral).
 pub const PAPER_TABLE_I: [(&str, [(f64, f64); 3]); 4] = [
@@ -70,7 +80,7 @@ pub fn table_md(s: &Summary) -> String {
     for (u, (_, paper)) in UNCERTAINTIES.iter().zip(PAPER_TABLE_I.iter()) {
         let mut row = format!("| {} uncertainty |", uncertainty_name(*u));
         for st in TABLE_ORDER {
-            match find(s, *u, st, true, g) {
+            match find(s, LINEAR, *u, st, true, g) {
                 Some(r) => {
                     let _ = write!(
                         row,
@@ -86,16 +96,36 @@ pub fn table_md(s: &Summary) -> String {
         }
         let _ = writeln!(t, "{row}");
     }
+    if s.runs.iter().any(|r| r.model == NETWORK) {
+        let mut row = String::from("| neural network dynamics |");
+        for st in TABLE_ORDER {
+            match find(s, NETWORK, Uncertainty::Full, st, true, g) {
+                Some(r) => {
+                    let _ = write!(
+                        row,
+                        " {:.1} ± {:.1} |",
+                        r.interventions_mean, r.interventions_sd
+                    );
+                }
+                None => row.push_str(" – |"),
+            }
+        }
+        for (m, sd) in PAPER_TABLE_I[3].1 {
+            let _ = write!(row, " {m} ± {sd} |");
+        }
+        let _ = writeln!(t, "{row}");
+    }
     let _ = writeln!(t, "\n# Per run\n");
     let _ = writeln!(
         t,
-        "| uncertainty | strategy | safety | gamma | interventions | final held-out err | final runtime err | min distance | steps d < d_min | infeasible steps | mean distance |"
+        "| model | uncertainty | strategy | safety | gamma | interventions | final held-out err | final runtime err | min distance | steps d < d_min | infeasible steps | mean distance |"
     );
-    let _ = writeln!(t, "|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(t, "|---|---|---|---|---|---|---|---|---|---|---|---|");
     for r in &s.runs {
         let _ = writeln!(
             t,
-            "| {} | {} | {} | {} | {:.1} ± {:.1} | {:.4} | {:.4} | {:.2} | {} | {} | {:.2} |",
+            "| {} | {} | {} | {} | {} | {:.1} ± {:.1} | {:.4} | {:.4} | {:.2} | {} | {} | {:.2} |",
+            r.model,
             uncertainty_name(r.uncertainty),
             strategy_name(r.strategy),
             if r.safety { "on" } else { "off" },
@@ -132,7 +162,7 @@ fn verdict(b: bool) -> &'static str {
 pub fn hypothesis_lines(s: &Summary) -> Vec<String> {
     let g = s.settings.gamma;
     let h = |u, st, safety| {
-        find(s, u, st, safety, g)
+        find(s, LINEAR, u, st, safety, g)
             .map(|r| r.final_heldout_error)
             .unwrap_or(f64::NAN)
     };
@@ -186,7 +216,7 @@ pub fn hypothesis_lines(s: &Summary) -> Vec<String> {
     ));
     for u in UNCERTAINTIES {
         let d = |st| {
-            find(s, u, st, false, g)
+            find(s, LINEAR, u, st, false, g)
                 .map(|r| r.mean_distance)
                 .unwrap_or(f64::NAN)
         };
@@ -197,6 +227,52 @@ pub fn hypothesis_lines(s: &Summary) -> Vec<String> {
             d(Strategy::RiskAverse),
             d(Strategy::RiskNeutral)
         ));
+    }
+    if s.runs.iter().any(|r| r.model == NETWORK) {
+        let run = |st, safety| find(s, NETWORK, Uncertainty::Full, st, safety, g);
+        let h = |st, safety| {
+            run(st, safety)
+                .map(|r| r.final_heldout_error)
+                .unwrap_or(f64::NAN)
+        };
+        for safety in [false, true] {
+            let (seek, avers, neu) = (
+                h(Strategy::RiskSeeking, safety),
+                h(Strategy::RiskAverse, safety),
+                h(Strategy::RiskNeutral, safety),
+            );
+            out.push(format!(
+                "Network (Section VIII, safety {}): held-out seeking {:.4}, averse {:.4}, neutral {:.4}: risk-seeking best {}; risk-averse worst {}",
+                if safety { "on" } else { "off" },
+                seek,
+                avers,
+                neu,
+                verdict(seek < avers && seek < neu),
+                verdict(avers > seek && avers > neu)
+            ));
+        }
+        let cost = |st| h(st, true) - h(st, false);
+        let costs: Vec<f64> = STRATEGIES.iter().map(|st| cost(*st)).collect();
+        let seeking_most = costs[1] > costs[0] && costs[1] > costs[2];
+        out.push(format!(
+            "Network: cost of safety in held-out error (on - off): neutral {:+.4}, seeking {:+.4}, averse {:+.4}: largest for risk-seeking {}",
+            costs[0],
+            costs[1],
+            costs[2],
+            verdict(seeking_most)
+        ));
+        if let Some(r) = run(Strategy::RiskNeutral, false) {
+            let min = r
+                .heldout_error
+                .iter()
+                .copied()
+                .fold(f64::INFINITY, f64::min);
+            let last = r.heldout_error.last().copied().unwrap_or(f64::NAN);
+            out.push(format!(
+                "Network: held-out error creeping up (risk-neutral, safety off): minimum {min:.4} over the episode, {last:.4} at its end: {}",
+                verdict(last > min * 1.05)
+            ));
+        }
     }
     out
 }
@@ -229,8 +305,10 @@ fn label(st: Strategy, safety: bool) -> String {
     )
 }
 
+#[allow(clippy::too_many_arguments)]
 fn metric_panel(
     s: &Summary,
+    model: &str,
     u: Uncertainty,
     gamma: f64,
     title: &str,
@@ -240,7 +318,7 @@ fn metric_panel(
     let mut series = Vec::new();
     for st in STRATEGIES {
         for safety in [false, true] {
-            if let Some(r) = find(s, u, st, safety, gamma) {
+            if let Some(r) = find(s, model, u, st, safety, gamma) {
                 let (y, band) = pick(r);
                 series.push(Series {
                     label: label(st, safety),
@@ -286,6 +364,7 @@ pub fn fig_metrics(s: &Summary) -> String {
             let title = format!("{} uncertainty: {}", uncertainty_name(u), name);
             cells.push(Cell::Lines(metric_panel(
                 s,
+                LINEAR,
                 u,
                 g,
                 &title,
@@ -404,6 +483,7 @@ pub fn fig_influence(s: &Summary) -> String {
         let u = Uncertainty::Interactive;
         cells.push(Cell::Lines(metric_panel(
             s,
+            LINEAR,
             u,
             map.gamma,
             &format!("held-out error, gamma = {}", map.gamma),
@@ -412,6 +492,7 @@ pub fn fig_influence(s: &Summary) -> String {
         )));
         cells.push(Cell::Lines(metric_panel(
             s,
+            LINEAR,
             u,
             map.gamma,
             &format!("reachable set, gamma = {}", map.gamma),
@@ -423,6 +504,48 @@ pub fn fig_influence(s: &Summary) -> String {
     figure(
         "Fig. 6: influence, held-out error and safe reachable-set size (interactive uncertainty)",
         rows,
+        3,
+        420.0,
+        320.0,
+        &cells,
+    )
+}
+
+/// Section VIII figure: runtime error, held-out error and interventions of the network model.
+pub fn fig_network(s: &Summary) -> String {
+    let g = s.settings.gamma;
+    type Pick = Box<SeriesPick>;
+    let rows: [(&str, Pick); 3] = [
+        (
+            "runtime error",
+            Box::new(|r: &RunSummary| (r.runtime_error.clone(), Some(r.runtime_error_se.clone()))),
+        ),
+        (
+            "held-out error",
+            Box::new(|r: &RunSummary| (r.heldout_error.clone(), Some(r.heldout_error_se.clone()))),
+        ),
+        (
+            "interventions (cumulative)",
+            Box::new(|r: &RunSummary| (r.interventions_cumulative.clone(), None)),
+        ),
+    ];
+    let cells: Vec<Cell> = rows
+        .iter()
+        .map(|(name, pick)| {
+            Cell::Lines(metric_panel(
+                s,
+                NETWORK,
+                Uncertainty::Full,
+                g,
+                &format!("network model: {name}"),
+                name,
+                pick.as_ref(),
+            ))
+        })
+        .collect();
+    figure(
+        "Section VIII: network human model with last-layer adaptation (mean ± standard error)",
+        1,
         3,
         420.0,
         320.0,
@@ -446,6 +569,7 @@ pub fn write_all(
         ("fig3_metrics.svg", fig_metrics(s)),
         ("fig4_trajectories.svg", fig_trajectories(s, results)),
         ("fig6_influence.svg", fig_influence(s)),
+        ("fig7_network.svg", fig_network(s)),
     ];
     let mut out = Vec::new();
     for (name, text) in files {
