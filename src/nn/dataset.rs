@@ -312,9 +312,14 @@ mod tests {
                 (x[34] * x[34] + x[35] * x[35]).sqrt()
             })
             .collect();
-        let near = dists.iter().filter(|d| **d < 2.0).count() as f64 / dists.len() as f64;
-        let far = dists.iter().filter(|d| **d > 8.0).count() as f64 / dists.len() as f64;
-        assert!(near > 0.05, "fraction within 2 m: {near}");
-        assert!(far > 0.1, "fraction beyond 8 m: {far}");
+        let frac = |f: &dyn Fn(f64) -> bool| {
+            dists.iter().filter(|d| f(**d)).count() as f64 / dists.len() as f64
+        };
+        // Measured for this seed: 5.6 % within 2 m, 14.4 % within 3 m, 40 % beyond 8 m;
+        // without the approach mode the 3 m share drops to 7.3 %.
+        let (near2, near3, far) = (frac(&|d| d < 2.0), frac(&|d| d < 3.0), frac(&|d| d > 8.0));
+        assert!(near2 > 0.045, "fraction within 2 m: {near2}");
+        assert!(near3 > 0.11, "fraction within 3 m: {near3}");
+        assert!(far > 0.2, "fraction beyond 8 m: {far}");
     }
 }
