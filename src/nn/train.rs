@@ -573,8 +573,11 @@ mod tests {
 #[cfg(test)]
 mod timing {
     use super::*;
+    use crate::config::HumanParams;
+    use crate::human::PotentialFieldHuman;
     use crate::nn::input::robot_columns;
     use crate::nn::mlp::LAST_HIDDEN;
+    use nalgebra::{Vector2, Vector4};
 
     /// Prints the default training's time and losses and the per-candidate network cost:
     /// `cargo test --release --no-default-features --lib nn::train::timing -- --ignored --nocapture`.
@@ -631,5 +634,62 @@ mod timing {
             h[0]
         );
         eprintln!("weights JSON {} bytes", w.to_json_pretty().len());
+        let shifted = generate(&DatasetConfig {
+            trajectories: 40,
+            seed: 99,
+            gamma: 30.0,
+            ..Default::default()
+        });
+        eprintln!(
+            "online person (gamma 30), raw MSE: net {:.3e} (noise-free), hold {:.3e}",
+            displacement_mse(&net, &shifted, true),
+            hold_mse(&shifted, true)
+        );
+        // Within 3 m of the robot, on the states of gamma-50 trajectories: the network's
+        // error against the gamma-50 and the gamma-30 person (what adaptation must close).
+        let same = generate(&DatasetConfig {
+            trajectories: 40,
+            seed: 99,
+            ..Default::default()
+        });
+        let mk = |g: f64| {
+            let p = HumanParams {
+                gamma: g,
+                ..Default::default()
+            };
+            PotentialFieldHuman::<2, 4>::new(p, 0.1, 0.0)
+        };
+        let (h50, h30) = (mk(50.0), mk(30.0));
+        let (mut shift, mut e50, mut e30, mut n) = (0.0, 0.0, 0.0, 0);
+        let mut y = [0.0; 4];
+        for i in 0..same.len() {
+            let x = same.input(i);
+            if x[34].hypot(x[35]) < 3.0 {
+                let xh = Vector4::new(0.0, 0.0, x[32], x[33]);
+                let xr = Vector4::new(x[34], x[35], x[36], x[37]);
+                let g = Vector2::new(x[38], x[39]);
+                let a = h50.next_mean(&xh, &xr, &g) - xh;
+                let b = h30.next_mean(&xh, &xr, &g) - xh;
+                net.forward(x, &mut s, &mut y);
+                let y = Vector4::from_row_slice(&y);
+                shift += (a - b).norm_squared();
+                e50 += (y - a).norm_squared();
+                e30 += (y - b).norm_squared();
+                n += 4;
+            }
+        }
+        let n = n as f64;
+        eprintln!(
+            "within 3 m: net vs gamma-50 person {:.3e}, vs gamma-30 person {:.3e}; gamma 50 vs 30 {:.3e}",
+            e50 / n,
+            e30 / n,
+            shift / n
+        );
+        let again = train_on(&data, &cfg, &mut |_, _, _| {}).unwrap();
+        assert!(
+            again.to_json_pretty() == w.to_json_pretty(),
+            "default training is not bit-reproducible"
+        );
+        eprintln!("retrained: identical bytes");
     }
 }
