@@ -1,10 +1,12 @@
 //! Timing of the per-step pipeline for `safehri bench`: medians of `Agent::step` on the
 //! paper's scene (full uncertainty, safety on, one human), the robot and person moving.
 
-use crate::agent::{HumanObservation, Observation, PlanarAgent};
-use crate::config::{Config, Strategy};
+use crate::agent::{Agent, HumanObservation, Observation};
+use crate::config::{Config, HumanModelKind, Strategy};
 use crate::dynamics::DoubleIntegrator;
+use crate::estimate::network::default_weights;
 use crate::human::PotentialFieldHuman;
+use crate::nn::{MlpWeights, LAST_HIDDEN};
 use crate::sim::episode::{Scene, SceneSettings};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -14,19 +16,45 @@ use std::time::Instant;
 pub fn step_ns(strategy: Strategy, steps: usize) -> f64 {
     let mut config = Config::default();
     config.explore.strategy = strategy;
+    step_ns_with::<2, 4, 8>(&config, None, steps)
+}
+
+/// Median nanoseconds of one step of the network-model agent with `strategy`.
+pub fn step_ns_mlp(strategy: Strategy, steps: usize) -> f64 {
+    let mut config = Config {
+        model: HumanModelKind::Mlp,
+        ..Config::default()
+    };
+    config.explore.strategy = strategy;
+    let weights = default_weights().expect("the built-in weights are valid");
+    step_ns_with::<2, 4, { LAST_HIDDEN + 1 }>(&config, Some(&weights), steps)
+}
+
+fn step_ns_with<const D: usize, const N: usize, const P: usize>(
+    config: &Config,
+    weights: Option<&MlpWeights>,
+    steps: usize,
+) -> f64 {
+    let make = || {
+        match weights {
+            Some(w) => Agent::<D, N, P>::with_network(config.clone(), w),
+            None => Agent::<D, N, P>::new(config.clone()),
+        }
+        .expect("bench configs are valid")
+    };
     let settings = SceneSettings::default();
-    let robot = DoubleIntegrator::<2, 4>::new(config.dt);
+    let robot = DoubleIntegrator::<D, N>::new(config.dt);
     let human =
-        PotentialFieldHuman::<2, 4>::new(config.human.clone(), config.dt, settings.human_noise_var);
+        PotentialFieldHuman::<D, N>::new(config.human.clone(), config.dt, settings.human_noise_var);
     let mut rng = ChaCha8Rng::seed_from_u64(7);
     let mut times = Vec::with_capacity(steps);
     let episode = 100;
-    let mut agent = PlanarAgent::new(config.clone()).expect("default config is valid");
-    let mut scene = Scene::<2, 4>::draw(&settings, &mut rng);
+    let mut agent = make();
+    let mut scene = Scene::<D, N>::draw(&settings, &mut rng);
     for k in 0..steps {
         if k % episode == 0 {
-            agent = PlanarAgent::new(config.clone()).expect("default config is valid");
-            scene = Scene::<2, 4>::draw(&settings, &mut rng);
+            agent = make();
+            scene = Scene::<D, N>::draw(&settings, &mut rng);
         }
         let humans = [HumanObservation {
             state: scene.human,

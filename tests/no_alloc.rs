@@ -88,6 +88,31 @@ fn one_human_steps_allocate_nothing() {
             );
         }
     }
+    // The network model: its buffers are allocated when it is built.
+    let weights = safehri::estimate::network::default_weights().unwrap();
+    for strategy in [Strategy::RiskNeutral, Strategy::RiskSeeking] {
+        let mut c = Config {
+            model: safehri::config::HumanModelKind::Mlp,
+            ..Config::default()
+        };
+        c.explore.strategy = strategy;
+        let mut agent = safehri::agent::PlanarMlpAgent::with_network(c, &weights).unwrap();
+        let humans = [HumanObservation {
+            state: nalgebra::Vector4::new(0.5, 0.2, 0.0, 0.0),
+            goal: nalgebra::Vector2::new(4.0, 4.0),
+        }];
+        let before = allocations();
+        for k in 0..30 {
+            let obs = Observation {
+                robot: nalgebra::Vector4::new(-3.0 + 0.1 * k as f64, 0.0, 1.0, 0.0),
+                robot_goal: nalgebra::Vector2::new(5.0, 0.0),
+                humans: &humans,
+                external_reference: None,
+            };
+            agent.step(&obs).unwrap();
+        }
+        assert_eq!(allocations() - before, 0, "network {strategy:?}");
+    }
     // The counter works: a Vec allocates.
     let before = allocations();
     let v = std::hint::black_box(vec![1u8; 16]);

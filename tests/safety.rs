@@ -31,7 +31,7 @@ fn min_distance(safety: bool, episodes: u64) -> (f64, u64) {
                 let mut rng = ChaCha8Rng::seed_from_u64(10_000 + e);
                 let scene = Scene::<2, 4>::draw(&settings, &mut rng);
                 let log = run_episode(
-                    PlanarAgent::new(c).unwrap(),
+                    PlanarAgent::new(c.clone()).unwrap(),
                     &scene,
                     &settings,
                     100,

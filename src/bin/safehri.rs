@@ -95,8 +95,19 @@ fn run_bench(args: &[String]) -> Result<(), String> {
         );
         parts.push(format!("\"{name}\": {}", ns.round() as u64));
     }
+    let mut mlp_parts = Vec::new();
+    for (name, st, n) in strategies {
+        let n = (n / 4).max(100);
+        let ns = safehri::bench::step_ns_mlp(st, n);
+        println!("step {name:<13} median {ns:>10.0} ns  ({n} steps, network model)");
+        mlp_parts.push(format!("\"{name}\": {}", ns.round() as u64));
+    }
     if json {
-        println!("{{\"step_ns\": {{{}}}}}", parts.join(", "));
+        println!(
+            "{{\"step_ns\": {{{}}}, \"step_ns_mlp\": {{{}}}}}",
+            parts.join(", "),
+            mlp_parts.join(", ")
+        );
     }
     Ok(())
 }

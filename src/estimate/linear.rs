@@ -27,7 +27,8 @@ pub enum FeatureMap {
 }
 
 /// The frozen part of a network human model: all layers but the last, its input window, and
-/// preallocated buffers (rebuilt after a restore, not part of the state).
+/// preallocated buffers (not part of the state: after a restore they are allocated once, at
+/// the first step).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct NetworkFeatures {
     /// The network in raw units (normalization folded into its first and last layers).
@@ -188,10 +189,14 @@ impl<const D: usize, const N: usize, const P: usize> LinearHumanModel<D, N, P> {
                 rows: N,
             },
             mask,
-            features: FeatureMap::Network(Box::new(NetworkFeatures {
-                mlp: weights.network(),
-                history: History::new(weights.dim, weights.history),
-                buffers: None,
+            features: FeatureMap::Network(Box::new({
+                let mlp = weights.network();
+                let buffers = Some((MlpScratch::new(&mlp), vec![0.0; mlp.input_len()]));
+                NetworkFeatures {
+                    history: History::new(weights.dim, weights.history),
+                    mlp,
+                    buffers,
+                }
             })),
             out_mean: SVector::from_column_slice(&nm.output_mean),
             out_scale: scale,

@@ -152,18 +152,27 @@ impl<const P: usize> Covariance<P> {
                 n * tr
             }
             CovNorm::Frobenius => {
+                // Both updated matrices are symmetric: sum the upper triangle, off-diagonal
+                // entries twice (half the work of the full double loop).
                 let (mut sum_ab, mut sum_b) = (0.0, 0.0);
                 for j in 0..P {
-                    for i in 0..P {
-                        let a = self.a[(i, j)] - ua[i] * g[j] - g[i] * ua[j] + sa * g[i] * g[j];
-                        let b = self.b[(i, j)] - ub[i] * g[j] - g[i] * ub[j]
-                            + sb * g[i] * g[j]
-                            + e[i] * d[j]
-                            + d[i] * e[j]
-                            - d[i] * d[j];
-                        sum_ab += (a + b) * (a + b);
-                        sum_b += b * b;
+                    let (gj, uaj, ubj, ej, dj) = (g[j], ua[j], ub[j], e[j], d[j]);
+                    let (mut col_ab, mut col_b) = (0.0, 0.0);
+                    for i in 0..j {
+                        let a = self.a[(i, j)] - ua[i] * gj - g[i] * uaj + sa * g[i] * gj;
+                        let b = self.b[(i, j)] - ub[i] * gj - g[i] * ubj
+                            + sb * g[i] * gj
+                            + e[i] * dj
+                            + d[i] * ej
+                            - d[i] * dj;
+                        col_ab += (a + b) * (a + b);
+                        col_b += b * b;
                     }
+                    let a = self.a[(j, j)] - 2.0 * uaj * gj + sa * gj * gj;
+                    let b =
+                        self.b[(j, j)] - 2.0 * ubj * gj + sb * gj * gj + 2.0 * ej * dj - dj * dj;
+                    sum_ab += 2.0 * col_ab + (a + b) * (a + b);
+                    sum_b += 2.0 * col_b + b * b;
                 }
                 (n * sum_ab + (n * n - n) * sum_b).max(0.0).sqrt()
             }

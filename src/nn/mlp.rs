@@ -61,10 +61,14 @@ pub struct Layer {
 }
 
 /// serde_json writes non-finite floats as `null`; read them back as NaN so that validation
-/// can say which value is bad instead of a bare type error.
+/// can say which value is bad instead of a bare type error. Binary formats (the agent's saved
+/// state) store plain floats: there the values are read as written.
 pub(crate) fn nullable_f64s<'de, D: Deserializer<'de>>(
     d: D,
 ) -> std::result::Result<Vec<f64>, D::Error> {
+    if !d.is_human_readable() {
+        return Vec::deserialize(d);
+    }
     let v: Vec<Option<f64>> = Vec::deserialize(d)?;
     Ok(v.into_iter().map(|x| x.unwrap_or(f64::NAN)).collect())
 }
