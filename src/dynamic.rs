@@ -253,6 +253,10 @@ impl AnyAgent {
     pub fn set_theta(&mut self, i: usize, values: &[f64]) -> Result<()> {
         let (n, p) = self.theta_shape();
         check_len("theta", values.len(), n * p)?;
+        // Name a bad entry by its row-major index, the caller's layout.
+        if let Some(bad) = values.iter().position(|v| !v.is_finite()) {
+            return Err(Error::input(format!("theta[{bad}]"), "must be finite"));
+        }
         match self {
             AnyAgent::Planar(a) => a.set_theta(i, &SMatrix::<f64, 4, 8>::from_row_slice(values)),
             AnyAgent::Spatial(a) => a.set_theta(i, &SMatrix::<f64, 6, 12>::from_row_slice(values)),

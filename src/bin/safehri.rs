@@ -91,8 +91,21 @@ fn run_bench(args: &[String]) -> Result<(), String> {
         );
         parts.push(format!("\"{name}\": {}", ns.round() as u64));
     }
+    // The risk-neutral step through the C ABI, on the same scenes.
+    #[cfg(feature = "capi")]
+    let capi = {
+        let n = steps.max(100);
+        let ns = safehri::bench::step_ns_capi(n);
+        println!(
+            "step {:<13} median {ns:>10.0} ns  ({n} steps, risk_neutral)",
+            "via C ABI"
+        );
+        format!(", \"step_ns_capi\": {}", ns.round() as u64)
+    };
+    #[cfg(not(feature = "capi"))]
+    let capi = String::new();
     if json {
-        println!("{{\"step_ns\": {{{}}}}}", parts.join(", "));
+        println!("{{\"step_ns\": {{{}}}{capi}}}", parts.join(", "));
     }
     Ok(())
 }

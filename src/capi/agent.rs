@@ -1,0 +1,428 @@
+//! `SafeHriAgent`: create, free, step, reset, strategy and safety switches, sizes.
+
+use super::boundary::{
+    check_ptr, get_mut, get_ref, get_slice, guard, guard_void, guard_with, put, CResult, Failure,
+};
+use super::config::SafeHriConfig;
+use super::SafeHriStatus::{self, *};
+use super::{SafeHriStrategy, SAFEHRI_COVARIANCE_LEN, SAFEHRI_MAX_POS, SAFEHRI_MAX_STATE};
+use crate::config::Strategy;
+use crate::dynamic::{AnyAgent, FlatInput, FlatOutput};
+
+/// A safehri agent (opaque): the human-model estimator, the exploration strategy and the
+/// safety monitor of one robot, planar or spatial as its configuration says. Create it with
+/// `safehri_agent_new` or `safehri_agent_new_from_state`, release it with `safehri_agent_free`.
+pub struct SafeHriAgent {
+    pub(crate) agent: AnyAgent,
+    /// Set when a panic was caught inside a call on this agent.
+    pub(crate) poisoned: bool,
+    /// Test hook: the next step panics inside the boundary (see `debug_arm_panic`).
+    pub(crate) panic_armed: bool,
+}
+
+impl SafeHriAgent {
+    pub(crate) fn new(agent: AnyAgent) -> Self {
+        SafeHriAgent {
+            agent,
+            poisoned: false,
+            panic_armed: false,
+        }
+    }
+}
+
+/// Runs `body` on a live agent behind the panic boundary. A poisoned agent is refused (unless
+/// `allow_poisoned`), and a panic in `body` poisons it.
+///
+/// # Safety
+/// `agent` is NULL or a live agent not used by another thread.
+#[inline(always)]
+pub(crate) unsafe fn with_agent<F>(
+    func: &'static str,
+    agent: *mut SafeHriAgent,
+    allow_poisoned: bool,
+    body: F,
+) -> SafeHriStatus
+where
+    F: FnOnce(&mut SafeHriAgent) -> CResult,
+{
+    guard_with(
+        func,
+        || unsafe {
+            let a = get_mut(agent, "agent")?;
+            if a.poisoned && !allow_poisoned {
+                return Err(Failure::new(
+                    SAFEHRI_STATUS_WRONG_ORDER,
+                    "this agent hit an internal error: call safehri_agent_reset or \
+                     safehri_agent_restore before using it again",
+                ));
+            }
+            body(a)
+        },
+        || unsafe {
+            if let Some(a) = agent.as_mut() {
+                a.poisoned = true;
+            }
+        },
+    )
+}
+
+/// Read-only variant of `with_agent`.
+///
+/// # Safety
+/// `agent` is NULL or a live agent not written by another thread.
+#[inline(always)]
+pub(crate) unsafe fn with_agent_ref<F>(
+    func: &'static str,
+    agent: *const SafeHriAgent,
+    body: F,
+) -> SafeHriStatus
+where
+    F: FnOnce(&SafeHriAgent) -> CResult,
+{
+    guard(func, || unsafe {
+        let a = get_ref(agent, "agent")?;
+        if a.poisoned {
+            return Err(Failure::new(
+                SAFEHRI_STATUS_WRONG_ORDER,
+                "this agent hit an internal error: call safehri_agent_reset or \
+                 safehri_agent_restore before using it again",
+            ));
+        }
+        body(a)
+    })
+}
+
+/// Sizes of an agent's arrays, from its configuration (`safehri_agent_dims`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct SafeHriDims {
+    /// Position dimension D: 2 (planar) or 3 (spatial).
+    pub dim: usize,
+    /// Length of a state [position; velocity]: 2D (robot, one human).
+    pub state_len: usize,
+    /// Number of humans the agent expects every step.
+    pub humans: usize,
+    /// Values per human in `SafeHriObservation.humans`: its state (2D) then its goal (D).
+    pub human_len: usize,
+    /// Rows N = 2D of theta.
+    pub theta_rows: usize,
+    /// Columns P = 4D of theta.
+    pub theta_cols: usize,
+    /// Entries of Sigma_theta: (N P)^2.
+    pub sigma_theta_len: usize,
+}
+
+/// The observation of one step. Every array is read during the call only and belongs to the
+/// caller; each length must match the agent (see `SafeHriDims`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug)]
+pub struct SafeHriObservation {
+    /// Robot state x_R(k) = [position; velocity]: `state_len` values.
+    pub robot: *const f64,
+    /// Number of values at `robot`.
+    pub robot_len: usize,
+    /// Robot goal position x_G^R(k): `dim` values.
+    pub robot_goal: *const f64,
+    /// Number of values at `robot_goal`.
+    pub robot_goal_len: usize,
+    /// Per human, its state (2D values) then its goal position (D values): `humans *
+    /// human_len` values.
+    pub humans: *const f64,
+    /// Number of values at `humans`.
+    pub humans_len: usize,
+    /// The caller's reference u_ref (`dim` values) for the external strategy, or NULL (then
+    /// `external_reference_len` must be 0). Required when the strategy is external, ignored
+    /// otherwise.
+    pub external_reference: *const f64,
+    /// Number of values at `external_reference`.
+    pub external_reference_len: usize,
+}
+
+/// What one step produced. Arrays hold `dim` (position-sized) or 2D (state-sized) values;
+/// entries past them are 0. Human-specific fields refer to human 0.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SafeHriOutput {
+    /// Position dimension D of the agent.
+    pub dim: u32,
+    /// The monitor changed the reference this step.
+    pub intervention: bool,
+    /// No control satisfied every constraint; `u` violates them least.
+    pub infeasible: bool,
+    /// Always 0 (explicit padding: the struct has no implicit padding, so outputs compare
+    /// bytewise with memcmp).
+    pub reserved: [u8; 2],
+    /// Safe control u*(k) to apply over [k, k+1).
+    pub u: [f64; SAFEHRI_MAX_POS],
+    /// The reference u_ref before the monitor.
+    pub reference: [f64; SAFEHRI_MAX_POS],
+    /// Largest safety index phi over the humans (> 0: outside the safe set).
+    pub phi: f64,
+    /// Smallest robot-human distance.
+    pub distance: f64,
+    /// lambda_SEA (uncertainty margin) of the most critical human.
+    pub lambda_sea: f64,
+    /// Interventions since creation or reset.
+    pub interventions: u64,
+    /// Steps since creation or reset, this one included.
+    pub steps: u64,
+    /// Predicted state x_H(k+1|k) of human 0.
+    pub predicted: [f64; SAFEHRI_MAX_STATE],
+    /// Covariance Sigma_H(k+1) of that prediction, row-major 2D x 2D in the first (2D)^2
+    /// entries (row r, column c at index r * 2D + c).
+    pub covariance: [f64; SAFEHRI_COVARIANCE_LEN],
+    /// |x_H(k) - x_H(k|k-1)| of human 0 (0 at the first step).
+    pub prediction_error: f64,
+    /// ||Sigma_theta|| of human 0 (parameter uncertainty).
+    pub theta_uncertainty: f64,
+    /// Size of the safe one-step reachable set.
+    pub reachable_set: f64,
+    /// J(u_ref) for the exploring strategies, NaN otherwise.
+    pub objective: f64,
+}
+
+impl From<&FlatOutput> for SafeHriOutput {
+    #[inline]
+    fn from(f: &FlatOutput) -> Self {
+        SafeHriOutput {
+            dim: f.dim as u32,
+            intervention: f.intervention,
+            infeasible: f.infeasible,
+            reserved: [0; 2],
+            u: f.u,
+            reference: f.reference,
+            phi: f.phi,
+            distance: f.distance,
+            lambda_sea: f.lambda_sea,
+            interventions: f.interventions,
+            steps: f.steps,
+            predicted: f.predicted,
+            covariance: f.covariance,
+            prediction_error: f.prediction_error,
+            theta_uncertainty: f.theta_uncertainty,
+            reachable_set: f.reachable_set,
+            objective: f.objective,
+        }
+    }
+}
+
+/// Creates an agent from a configuration (copied: `config` may be freed afterwards) into
+/// `*out`; `*out` is NULL on failure.
+///
+/// # Safety
+/// `config` is NULL or a live config; `out` is NULL or valid for writes of a pointer.
+#[no_mangle]
+pub unsafe extern "C" fn safehri_agent_new(
+    config: *const SafeHriConfig,
+    out: *mut *mut SafeHriAgent,
+) -> SafeHriStatus {
+    guard("safehri_agent_new", || unsafe {
+        put(out, "out", std::ptr::null_mut())?;
+        let config = get_ref(config, "config")?;
+        let agent = AnyAgent::new(config.inner.clone())?;
+        *out = Box::into_raw(Box::new(SafeHriAgent::new(agent)));
+        Ok(())
+    })
+}
+
+/// Releases an agent; NULL is accepted and ignored.
+///
+/// # Safety
+/// `agent` is NULL or a pointer from safehri that has not been freed yet.
+#[no_mangle]
+pub unsafe extern "C" fn safehri_agent_free(agent: *mut SafeHriAgent) {
+    guard_void("safehri_agent_free", || unsafe {
+        if !agent.is_null() {
+            drop(Box::from_raw(agent));
+        }
+    })
+}
+
+/// Writes the sizes of the agent's arrays to `*out`.
+///
+/// # Safety
+/// `agent` is NULL or a live agent; `out` is NULL or valid for writes.
+#[no_mangle]
+pub unsafe extern "C" fn safehri_agent_dims(
+    agent: *const SafeHriAgent,
+    out: *mut SafeHriDims,
+) -> SafeHriStatus {
+    with_agent_ref("safehri_agent_dims", agent, |a| unsafe {
+        put(out, "out", dims(&a.agent))
+    })
+}
+
+pub(crate) fn dims(a: &AnyAgent) -> SafeHriDims {
+    let d = a.dim();
+    let (rows, cols) = a.theta_shape();
+    SafeHriDims {
+        dim: d,
+        state_len: 2 * d,
+        humans: a.config().humans,
+        human_len: 3 * d,
+        theta_rows: rows,
+        theta_cols: cols,
+        sigma_theta_len: (rows * cols) * (rows * cols),
+    }
+}
+
+/// One control period: adapts the human models, predicts, chooses the reference and filters
+/// it through the safety monitor; writes the result to `*out`. On failure nothing changed and
+/// `*out` is untouched: `SAFEHRI_STATUS_NULL_POINTER` for a NULL array,
+/// `SAFEHRI_STATUS_INVALID_INPUT` for a wrong length, a NaN or an infinity (the message names
+/// the input), or a missing reference under the external strategy.
+///
+/// # Safety
+/// `agent` is NULL or a live agent not used by another thread; `obs` is NULL or points to an
+/// observation whose non-NULL arrays hold their stated lengths; `out` is NULL or valid for
+/// writes.
+#[no_mangle]
+pub unsafe extern "C" fn safehri_agent_step(
+    agent: *mut SafeHriAgent,
+    obs: *const SafeHriObservation,
+    out: *mut SafeHriOutput,
+) -> SafeHriStatus {
+    with_agent("safehri_agent_step", agent, false, |a| unsafe {
+        let obs = get_ref(obs, "obs")?;
+        // Checked before stepping so that a bad `out` changes nothing.
+        check_ptr(out, "out")?;
+        let external_reference = if obs.external_reference.is_null() {
+            if obs.external_reference_len != 0 {
+                return Err(Failure::new(
+                    SAFEHRI_STATUS_NULL_POINTER,
+                    "`obs.external_reference` is NULL but its length is not 0",
+                ));
+            }
+            None
+        } else {
+            Some(get_slice(
+                obs.external_reference,
+                obs.external_reference_len,
+                "obs.external_reference",
+            )?)
+        };
+        let input = FlatInput {
+            robot: get_slice(obs.robot, obs.robot_len, "obs.robot")?,
+            robot_goal: get_slice(obs.robot_goal, obs.robot_goal_len, "obs.robot_goal")?,
+            humans: get_slice(obs.humans, obs.humans_len, "obs.humans")?,
+            external_reference,
+        };
+        if a.panic_armed {
+            a.panic_armed = false;
+            panic!("test hook: forced panic inside safehri_agent_step");
+        }
+        out.write(SafeHriOutput::from(&a.agent.step(&input)?));
+        Ok(())
+    })
+}
+
+/// Returns the agent to the state right after its creation, with the configuration in force
+/// (strategy and safety switches included). Also clears the effect of an internal error.
+///
+/// # Safety
+/// `agent` is NULL or a live agent not used by another thread.
+#[no_mangle]
+pub unsafe extern "C" fn safehri_agent_reset(agent: *mut SafeHriAgent) -> SafeHriStatus {
+    with_agent("safehri_agent_reset", agent, true, |a| {
+        let config = a.agent.config().clone();
+        let fresh = AnyAgent::new(config)?;
+        *a = SafeHriAgent::new(fresh);
+        Ok(())
+    })
+}
+
+/// Chooses the reference strategy (a `SafeHriStrategy` value) from the next step on.
+/// `SAFEHRI_STATUS_INVALID_ARGUMENT` for any other value.
+///
+/// # Safety
+/// `agent` is NULL or a live agent not used by another thread.
+#[no_mangle]
+pub unsafe extern "C" fn safehri_agent_set_strategy(
+    agent: *mut SafeHriAgent,
+    strategy: i32,
+) -> SafeHriStatus {
+    with_agent("safehri_agent_set_strategy", agent, false, |a| {
+        let s = match strategy {
+            x if x == SafeHriStrategy::SAFEHRI_STRATEGY_RISK_NEUTRAL as i32 => {
+                Strategy::RiskNeutral
+            }
+            x if x == SafeHriStrategy::SAFEHRI_STRATEGY_RISK_SEEKING as i32 => {
+                Strategy::RiskSeeking
+            }
+            x if x == SafeHriStrategy::SAFEHRI_STRATEGY_RISK_AVERSE as i32 => Strategy::RiskAverse,
+            x if x == SafeHriStrategy::SAFEHRI_STRATEGY_EXTERNAL as i32 => Strategy::External,
+            other => {
+                return Err(Failure::new(
+                    SAFEHRI_STATUS_INVALID_ARGUMENT,
+                    format!("{other} is not a SafeHriStrategy value (0 to 3)"),
+                ))
+            }
+        };
+        a.agent.set_strategy(s);
+        Ok(())
+    })
+}
+
+/// Turns the safety monitor on (`true`) or off from the next step on; phi and the distance are
+/// reported either way.
+///
+/// # Safety
+/// `agent` is NULL or a live agent not used by another thread.
+#[no_mangle]
+pub unsafe extern "C" fn safehri_agent_set_safety_enabled(
+    agent: *mut SafeHriAgent,
+    enabled: bool,
+) -> SafeHriStatus {
+    with_agent("safehri_agent_set_safety_enabled", agent, false, |a| {
+        a.agent.set_safety_enabled(enabled);
+        Ok(())
+    })
+}
+
+/// Writes a copy of the configuration in force (strategy and safety switches included) to
+/// `*out`, to be released with `safehri_config_free`.
+///
+/// # Safety
+/// `agent` is NULL or a live agent; `out` is NULL or valid for writes of a pointer.
+#[no_mangle]
+pub unsafe extern "C" fn safehri_agent_config(
+    agent: *const SafeHriAgent,
+    out: *mut *mut SafeHriConfig,
+) -> SafeHriStatus {
+    with_agent_ref("safehri_agent_config", agent, |a| unsafe {
+        put(out, "out", std::ptr::null_mut())?;
+        let c = Box::new(SafeHriConfig {
+            inner: a.agent.config().clone(),
+        });
+        *out = Box::into_raw(c);
+        Ok(())
+    })
+}
+
+/// Test hook (Rust only, not exported): makes the next `safehri_agent_step` on `agent` panic
+/// inside the panic boundary, to exercise `SAFEHRI_STATUS_PANIC`.
+///
+/// # Safety
+/// `agent` is a live agent not used by another thread.
+#[doc(hidden)]
+pub unsafe fn debug_arm_panic(agent: *mut SafeHriAgent) {
+    if let Some(a) = agent.as_mut() {
+        a.panic_armed = true;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn output_layout_is_stable() {
+        // The ABI freezes SafeHriOutput; a change of its size is a breaking change.
+        assert_eq!(
+            std::mem::size_of::<SafeHriOutput>(),
+            8 + 8 * 6 + 8 * 5 + 8 * 42 + 8 * 4
+        );
+        assert_eq!(std::mem::size_of::<SafeHriObservation>(), 8 * 8);
+        assert_eq!(std::mem::size_of::<SafeHriDims>(), 8 * 7);
+    }
+}

@@ -1,0 +1,304 @@
+//! The panic boundary every entry point goes through, the status codes, and the thread-local
+//! last-error message.
+
+use crate::error::Error;
+use std::cell::RefCell;
+use std::ffi::{c_char, CString};
+use std::panic::{catch_unwind, AssertUnwindSafe};
+
+/// Status returned by every fallible safehri function. `SAFEHRI_STATUS_OK` is 0; codes 2 to 6
+/// are the library's own errors (the same numbers as the Rust `Error::code`), codes from 100 on
+/// come from the C boundary. Values are fixed forever; new codes are only ever added.
+#[repr(C)]
+#[allow(non_camel_case_types)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SafeHriStatus {
+    /// Success.
+    SAFEHRI_STATUS_OK = 0,
+    /// A configuration value is out of range; the message names the field (dotted path).
+    SAFEHRI_STATUS_INVALID_CONFIG = 2,
+    /// A per-step input or a parameter array is not finite, has the wrong length or is
+    /// otherwise invalid (also: the external strategy stepped without a reference); the message
+    /// names the input.
+    SAFEHRI_STATUS_INVALID_INPUT = 3,
+    /// Configuration text (TOML or JSON) could not be parsed, or is not UTF-8.
+    SAFEHRI_STATUS_PARSE = 4,
+    /// Saved state bytes are truncated, corrupt or of another version.
+    SAFEHRI_STATUS_STATE = 5,
+    /// The QP solver failed in a way the fallback could not absorb.
+    SAFEHRI_STATUS_SOLVER = 6,
+    /// A required pointer argument was NULL.
+    SAFEHRI_STATUS_NULL_POINTER = 100,
+    /// The caller's buffer is too small; the required size was written to the size argument.
+    SAFEHRI_STATUS_BUFFER_TOO_SMALL = 101,
+    /// The call is not allowed in the handle's current state: using an agent after it reported
+    /// `SAFEHRI_STATUS_PANIC`, before `safehri_agent_reset` or `safehri_agent_restore`.
+    SAFEHRI_STATUS_WRONG_ORDER = 102,
+    /// An argument has a value outside its domain (unknown enum value, unknown config path,
+    /// index out of range, misaligned pointer).
+    SAFEHRI_STATUS_INVALID_ARGUMENT = 103,
+    /// An internal error (a Rust panic) was caught at the boundary. An agent that reports it
+    /// refuses further calls with `SAFEHRI_STATUS_WRONG_ORDER` until it is reset or restored.
+    SAFEHRI_STATUS_PANIC = 199,
+}
+
+use SafeHriStatus::*;
+
+impl SafeHriStatus {
+    /// Every status, for `safehri_status_name` and the tests.
+    pub(crate) const ALL: [SafeHriStatus; 11] = [
+        SAFEHRI_STATUS_OK,
+        SAFEHRI_STATUS_INVALID_CONFIG,
+        SAFEHRI_STATUS_INVALID_INPUT,
+        SAFEHRI_STATUS_PARSE,
+        SAFEHRI_STATUS_STATE,
+        SAFEHRI_STATUS_SOLVER,
+        SAFEHRI_STATUS_NULL_POINTER,
+        SAFEHRI_STATUS_BUFFER_TOO_SMALL,
+        SAFEHRI_STATUS_WRONG_ORDER,
+        SAFEHRI_STATUS_INVALID_ARGUMENT,
+        SAFEHRI_STATUS_PANIC,
+    ];
+
+    /// The C name of this status, NUL-terminated.
+    pub(crate) fn name(self) -> &'static str {
+        match self {
+            SAFEHRI_STATUS_OK => "SAFEHRI_STATUS_OK\0",
+            SAFEHRI_STATUS_INVALID_CONFIG => "SAFEHRI_STATUS_INVALID_CONFIG\0",
+            SAFEHRI_STATUS_INVALID_INPUT => "SAFEHRI_STATUS_INVALID_INPUT\0",
+            SAFEHRI_STATUS_PARSE => "SAFEHRI_STATUS_PARSE\0",
+            SAFEHRI_STATUS_STATE => "SAFEHRI_STATUS_STATE\0",
+            SAFEHRI_STATUS_SOLVER => "SAFEHRI_STATUS_SOLVER\0",
+            SAFEHRI_STATUS_NULL_POINTER => "SAFEHRI_STATUS_NULL_POINTER\0",
+            SAFEHRI_STATUS_BUFFER_TOO_SMALL => "SAFEHRI_STATUS_BUFFER_TOO_SMALL\0",
+            SAFEHRI_STATUS_WRONG_ORDER => "SAFEHRI_STATUS_WRONG_ORDER\0",
+            SAFEHRI_STATUS_INVALID_ARGUMENT => "SAFEHRI_STATUS_INVALID_ARGUMENT\0",
+            SAFEHRI_STATUS_PANIC => "SAFEHRI_STATUS_PANIC\0",
+        }
+    }
+}
+
+impl From<&Error> for SafeHriStatus {
+    fn from(e: &Error) -> Self {
+        match e {
+            Error::InvalidConfig { .. } => SAFEHRI_STATUS_INVALID_CONFIG,
+            Error::InvalidInput { .. } => SAFEHRI_STATUS_INVALID_INPUT,
+            Error::Parse(_) => SAFEHRI_STATUS_PARSE,
+            Error::State(_) => SAFEHRI_STATUS_STATE,
+            Error::Solver(_) => SAFEHRI_STATUS_SOLVER,
+        }
+    }
+}
+
+/// A failed call: its status and the message for `safehri_last_error`.
+#[derive(Debug)]
+pub(crate) struct Failure {
+    pub status: SafeHriStatus,
+    pub message: String,
+}
+
+impl Failure {
+    /// A failure with this status and message.
+    pub fn new(status: SafeHriStatus, message: impl Into<String>) -> Self {
+        Failure {
+            status,
+            message: message.into(),
+        }
+    }
+}
+
+impl From<Error> for Failure {
+    fn from(e: Error) -> Self {
+        Failure::new(SafeHriStatus::from(&e), e.to_string())
+    }
+}
+
+/// Result of the body of an entry point.
+pub(crate) type CResult<T = ()> = std::result::Result<T, Failure>;
+
+thread_local! {
+    /// The message of the latest failed call on this thread (the library's only state outside
+    /// the handles; it is per thread, so handles on different threads never share it).
+    static LAST_ERROR: RefCell<CString> = RefCell::new(CString::default());
+}
+
+/// Records `message` as this thread's last error (interior NULs become spaces).
+pub(crate) fn set_last_error(func: &str, message: &str) {
+    let text = format!("{func}: {message}").replace('\0', " ");
+    let c = CString::new(text).unwrap_or_default();
+    LAST_ERROR.with(|e| *e.borrow_mut() = c);
+}
+
+/// Pointer to this thread's last-error text; valid until the next failing call on this thread.
+pub(crate) fn last_error_ptr() -> *const c_char {
+    LAST_ERROR.with(|e| e.borrow().as_ptr())
+}
+
+/// The text of a panic payload.
+fn payload_text(payload: &(dyn std::any::Any + Send)) -> &str {
+    if let Some(s) = payload.downcast_ref::<&str>() {
+        s
+    } else if let Some(s) = payload.downcast_ref::<String>() {
+        s.as_str()
+    } else {
+        "(no message)"
+    }
+}
+
+/// Runs `body` behind the panic boundary: its failure or a caught panic becomes the status and
+/// this thread's last error. `on_panic` runs after a panic (for example to poison a handle).
+#[inline(always)]
+pub(crate) fn guard_with<F, P>(func: &'static str, body: F, on_panic: P) -> SafeHriStatus
+where
+    F: FnOnce() -> CResult,
+    P: FnOnce(),
+{
+    match catch_unwind(AssertUnwindSafe(body)) {
+        Ok(Ok(())) => SAFEHRI_STATUS_OK,
+        Ok(Err(f)) => {
+            set_last_error(func, &f.message);
+            f.status
+        }
+        Err(payload) => {
+            on_panic();
+            set_last_error(
+                func,
+                &format!("internal error (panic): {}", payload_text(payload.as_ref())),
+            );
+            SAFEHRI_STATUS_PANIC
+        }
+    }
+}
+
+/// `guard_with` without a panic action.
+#[inline(always)]
+pub(crate) fn guard<F: FnOnce() -> CResult>(func: &'static str, body: F) -> SafeHriStatus {
+    guard_with(func, body, || {})
+}
+
+/// Runs `body` behind the panic boundary for a function that returns no status; a panic only
+/// records the last error.
+pub(crate) fn guard_void<F: FnOnce()>(func: &'static str, body: F) {
+    let _ = guard(func, || {
+        body();
+        Ok(())
+    });
+}
+
+fn null(what: &str) -> Failure {
+    Failure::new(SAFEHRI_STATUS_NULL_POINTER, format!("`{what}` is NULL"))
+}
+
+fn misaligned(what: &str) -> Failure {
+    Failure::new(
+        SAFEHRI_STATUS_INVALID_ARGUMENT,
+        format!("`{what}` is not aligned for its type"),
+    )
+}
+
+/// `&*p`, or a NULL-pointer failure naming `what`.
+///
+/// # Safety
+/// `p` is NULL or valid for reads of a `T` for `'a`.
+#[inline(always)]
+pub(crate) unsafe fn get_ref<'a, T>(p: *const T, what: &str) -> CResult<&'a T> {
+    if p.is_null() {
+        return Err(null(what));
+    }
+    if !p.is_aligned() {
+        return Err(misaligned(what));
+    }
+    Ok(&*p)
+}
+
+/// `&mut *p`, or a NULL-pointer failure naming `what`.
+///
+/// # Safety
+/// `p` is NULL or valid for reads and writes of a `T` for `'a`, and not aliased.
+#[inline(always)]
+pub(crate) unsafe fn get_mut<'a, T>(p: *mut T, what: &str) -> CResult<&'a mut T> {
+    if p.is_null() {
+        return Err(null(what));
+    }
+    if !p.is_aligned() {
+        return Err(misaligned(what));
+    }
+    Ok(&mut *p)
+}
+
+/// The slice `p[0..len]`, or a NULL-pointer failure (even for `len == 0`).
+///
+/// # Safety
+/// `p` is NULL or valid for reads of `len` values of `T` for `'a`.
+#[inline(always)]
+pub(crate) unsafe fn get_slice<'a, T>(p: *const T, len: usize, what: &str) -> CResult<&'a [T]> {
+    if p.is_null() {
+        return Err(null(what));
+    }
+    if !p.is_aligned() {
+        return Err(misaligned(what));
+    }
+    Ok(std::slice::from_raw_parts(p, len))
+}
+
+/// The mutable slice `p[0..len]`, or a NULL-pointer failure (even for `len == 0`).
+///
+/// # Safety
+/// `p` is NULL or valid for writes of `len` values of `T` for `'a`, and not aliased.
+pub(crate) unsafe fn get_slice_mut<'a, T>(
+    p: *mut T,
+    len: usize,
+    what: &str,
+) -> CResult<&'a mut [T]> {
+    if p.is_null() {
+        return Err(null(what));
+    }
+    if !p.is_aligned() {
+        return Err(misaligned(what));
+    }
+    Ok(std::slice::from_raw_parts_mut(p, len))
+}
+
+/// Reads a NUL-terminated UTF-8 string (not UTF-8: a parse failure).
+///
+/// # Safety
+/// `p` is NULL or points to a NUL-terminated string valid for `'a`.
+pub(crate) unsafe fn get_str<'a>(p: *const c_char, what: &str) -> CResult<&'a str> {
+    if p.is_null() {
+        return Err(null(what));
+    }
+    std::ffi::CStr::from_ptr(p).to_str().map_err(|e| {
+        Failure::new(
+            SAFEHRI_STATUS_PARSE,
+            format!("`{what}` is not valid UTF-8: {e}"),
+        )
+    })
+}
+
+/// Fails unless `p` is non-NULL and aligned for `T`.
+#[inline(always)]
+pub(crate) fn check_ptr<T>(p: *mut T, what: &str) -> CResult {
+    if p.is_null() {
+        return Err(null(what));
+    }
+    if !p.is_aligned() {
+        return Err(misaligned(what));
+    }
+    Ok(())
+}
+
+/// Writes `value` through an output pointer, or fails if it is NULL.
+///
+/// # Safety
+/// `p` is NULL or valid for writes of a `T`.
+#[inline(always)]
+pub(crate) unsafe fn put<T>(p: *mut T, what: &str, value: T) -> CResult {
+    if p.is_null() {
+        return Err(null(what));
+    }
+    if !p.is_aligned() {
+        return Err(misaligned(what));
+    }
+    p.write(value);
+    Ok(())
+}
