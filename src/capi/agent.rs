@@ -6,8 +6,11 @@ use super::boundary::{
 use super::config::SafeHriConfig;
 use super::SafeHriStatus::{self, *};
 use super::{SafeHriStrategy, SAFEHRI_COVARIANCE_LEN, SAFEHRI_MAX_POS, SAFEHRI_MAX_STATE};
-use crate::config::Strategy;
+use crate::agent::{Agent, HumanObservation, Observation};
+use crate::config::{Strategy, MAX_HUMANS};
 use crate::dynamic::{AnyAgent, FlatInput, FlatOutput};
+use crate::error::Error;
+use nalgebra::SVector;
 
 /// A safehri agent (opaque): the human-model estimator, the exploration strategy and the
 /// safety monitor of one robot, planar or spatial as its configuration says. Create it with
@@ -311,9 +314,92 @@ pub unsafe extern "C" fn safehri_agent_step(
             a.panic_armed = false;
             panic!("test hook: forced panic inside safehri_agent_step");
         }
-        out.write(SafeHriOutput::from(&a.agent.step(&input)?));
-        Ok(())
+        // Straight to the typed agent, writing the output in place: the same translation as
+        // `AnyAgent::step` without its intermediate `FlatOutput` (about 5% of a step).
+        let out = &mut *out;
+        match &mut a.agent {
+            AnyAgent::Planar(p) => step_into(p.as_mut(), &input, out),
+            AnyAgent::Spatial(p) => step_into(p.as_mut(), &input, out),
+        }
     })
+}
+
+fn check_len(what: &str, got: usize, want: usize) -> CResult {
+    if got == want {
+        Ok(())
+    } else {
+        Err(Error::input(what, format!("expected {want} values, got {got}")).into())
+    }
+}
+
+/// One step of a typed agent from flat inputs (checked as `AnyAgent::step` checks them), its
+/// output written into `out` (entries past the dimension zeroed). On error `out` is untouched.
+fn step_into<const D: usize, const N: usize, const P: usize>(
+    agent: &mut Agent<D, N, P>,
+    input: &FlatInput<'_>,
+    out: &mut SafeHriOutput,
+) -> CResult {
+    let humans = agent.config().humans;
+    check_len("robot", input.robot.len(), N)?;
+    check_len("robot_goal", input.robot_goal.len(), D)?;
+    check_len("humans", input.humans.len(), humans * (N + D))?;
+    if let Some(r) = input.external_reference {
+        check_len("u_ref", r.len(), D)?;
+    }
+    let human = |k: usize| {
+        let chunk = &input.humans[k * (N + D)..(k + 1) * (N + D)];
+        HumanObservation {
+            state: SVector::<f64, N>::from_column_slice(&chunk[..N]),
+            goal: SVector::<f64, D>::from_column_slice(&chunk[N..]),
+        }
+    };
+    // One human (the usual case) without filling a MAX_HUMANS buffer.
+    let one;
+    let mut many;
+    let observed: &[HumanObservation<D, N>] = if humans == 1 {
+        one = [human(0)];
+        &one
+    } else {
+        many = [human(0); MAX_HUMANS];
+        for (k, h) in many.iter_mut().enumerate().take(humans).skip(1) {
+            *h = human(k);
+        }
+        &many[..humans]
+    };
+    let obs = Observation {
+        robot: SVector::from_column_slice(input.robot),
+        robot_goal: SVector::from_column_slice(input.robot_goal),
+        humans: observed,
+        external_reference: input.external_reference.map(SVector::from_column_slice),
+    };
+    let o = agent.step(&obs)?;
+    let pad = |src: &[f64], dst: &mut [f64]| {
+        dst[..src.len()].copy_from_slice(src);
+        dst[src.len()..].fill(0.0);
+    };
+    out.dim = D as u32;
+    out.intervention = o.intervention;
+    out.infeasible = o.infeasible;
+    out.reserved = [0; 2];
+    pad(o.u.as_slice(), &mut out.u);
+    pad(o.reference.as_slice(), &mut out.reference);
+    out.phi = o.phi;
+    out.distance = o.distance;
+    out.lambda_sea = o.lambda_sea;
+    out.interventions = o.interventions;
+    out.steps = o.steps;
+    pad(o.predicted.as_slice(), &mut out.predicted);
+    out.covariance.fill(0.0);
+    for r in 0..N {
+        for c in 0..N {
+            out.covariance[r * N + c] = o.covariance[(r, c)];
+        }
+    }
+    out.prediction_error = o.prediction_error;
+    out.theta_uncertainty = o.theta_uncertainty;
+    out.reachable_set = o.reachable_set;
+    out.objective = o.objective;
+    Ok(())
 }
 
 /// Returns the agent to the state right after its creation, with the configuration in force
@@ -414,6 +500,92 @@ pub unsafe fn debug_arm_panic(agent: *mut SafeHriAgent) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn bits(o: &SafeHriOutput) -> Vec<u8> {
+        // SAFETY: SafeHriOutput is plain old data without implicit padding.
+        unsafe {
+            std::slice::from_raw_parts(
+                (o as *const SafeHriOutput).cast::<u8>(),
+                std::mem::size_of::<SafeHriOutput>(),
+            )
+        }
+        .to_vec()
+    }
+
+    /// `step_into` is `AnyAgent::step` without the intermediate: same outputs, same errors.
+    #[test]
+    fn step_into_matches_any_agent_step() {
+        for (dim, humans, strategy) in [
+            (2, 1, Strategy::RiskNeutral),
+            (2, 3, Strategy::RiskSeeking),
+            (3, 1, Strategy::RiskAverse),
+            (3, 2, Strategy::External),
+        ] {
+            let mut c = crate::Config {
+                dim,
+                humans,
+                ..crate::Config::default()
+            };
+            c.explore.strategy = strategy;
+            let mut any = AnyAgent::new(c.clone()).unwrap();
+            let mut ours = AnyAgent::new(c).unwrap();
+            let n = 2 * dim;
+            let mut robot = vec![0.0; n];
+            robot[0] = -4.0;
+            let goal = vec![4.0; dim];
+            let mut people = Vec::new();
+            for h in 0..humans {
+                let mut x = vec![0.0; 3 * dim];
+                x[0] = 1.0 + h as f64;
+                x[1] = -3.0;
+                x[dim + 1] = 0.8;
+                x[2 * dim + 1] = 5.0;
+                people.extend(x);
+            }
+            let reference = vec![0.5; dim];
+            for k in 0..30 {
+                let input = FlatInput {
+                    robot: &robot,
+                    robot_goal: &goal,
+                    humans: &people,
+                    external_reference: (strategy == Strategy::External).then_some(&reference[..]),
+                };
+                let want = SafeHriOutput::from(&any.step(&input).unwrap());
+                let mut got = SafeHriOutput::from(&FlatOutput::default());
+                match &mut ours {
+                    AnyAgent::Planar(p) => step_into(p.as_mut(), &input, &mut got),
+                    AnyAgent::Spatial(p) => step_into(p.as_mut(), &input, &mut got),
+                }
+                .unwrap();
+                assert_eq!(
+                    bits(&got),
+                    bits(&want),
+                    "dim {dim}, humans {humans}, step {k}"
+                );
+                for i in 0..dim {
+                    robot[i] += 0.1 * robot[dim + i];
+                    robot[dim + i] += 0.1 * got.u[i];
+                }
+                people[1] += 0.08;
+            }
+            // The same errors, word for word.
+            let short = FlatInput {
+                robot: &robot[..1],
+                robot_goal: &goal,
+                humans: &people,
+                external_reference: None,
+            };
+            let want = Failure::from(any.step(&short).unwrap_err()).message;
+            let mut got = SafeHriOutput::from(&FlatOutput::default());
+            let err = match &mut ours {
+                AnyAgent::Planar(p) => step_into(p.as_mut(), &short, &mut got),
+                AnyAgent::Spatial(p) => step_into(p.as_mut(), &short, &mut got),
+            }
+            .unwrap_err();
+            assert_eq!(err.message, want);
+            assert_eq!(err.status, SAFEHRI_STATUS_INVALID_INPUT);
+        }
+    }
 
     #[test]
     fn output_layout_is_stable() {
