@@ -14,6 +14,16 @@ CXXFLAGS=(-std=c++17 -Wall -Wextra -pedantic -Werror -I"$ROOT/include")
 VALGRIND=(valgrind -q --error-exitcode=97 --leak-check=full
   --show-leak-kinds=definite,indirect,possible --errors-for-leak-kinds=definite,indirect,possible)
 
+# Tools a fresh machine may lack (Debian packages).
+need=()
+command -v cmake > /dev/null || need+=(cmake)
+command -v valgrind > /dev/null || need+=(valgrind)
+if [ ${#need[@]} -gt 0 ]; then
+  echo "-- installing ${need[*]}"
+  export DEBIAN_FRONTEND=noninteractive
+  apt-get install -y "${need[@]}" > /dev/null 2>&1 || { apt-get update > /dev/null && apt-get install -y "${need[@]}" > /dev/null; }
+fi
+
 echo "-- cargo build --release --lib (cdylib + staticlib)"
 cargo build --release --lib -p safehri
 test -f "$LIB/libsafehri.so" && test -f "$LIB/libsafehri.a"
@@ -56,11 +66,6 @@ for t in tests/c/test_*.c; do
 done
 
 echo "-- C++ demo (CMake)"
-if ! command -v cmake > /dev/null; then
-  echo "   installing cmake"
-  export DEBIAN_FRONTEND=noninteractive
-  apt-get install -y cmake > /dev/null 2>&1 || { apt-get update > /dev/null && apt-get install -y cmake > /dev/null; }
-fi
 cmake -S cpp-demo -B build/cpp-demo -DSAFEHRI_BUILD_RUST=OFF > /dev/null
 cmake --build build/cpp-demo
 (cd build/cpp-demo && ./safehri_demo)
