@@ -334,6 +334,7 @@ fn check_len(what: &str, got: usize, want: usize) -> CResult {
 
 /// One step of a typed agent from flat inputs (checked as `AnyAgent::step` checks them), its
 /// output written into `out` (entries past the dimension zeroed). On error `out` is untouched.
+#[inline(always)]
 fn step_into<const D: usize, const N: usize, const P: usize>(
     agent: &mut Agent<D, N, P>,
     input: &FlatInput<'_>,
