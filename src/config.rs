@@ -258,7 +258,10 @@ fn finite(field: &str, v: f64) -> Result<()> {
     if !v.is_finite() {
         Err(Error::config(field, format!("must be finite, got {v}")))
     } else if v.abs() > SETTING_LIMIT {
-        Err(Error::config(field, format!("must be within +-{SETTING_LIMIT:e}, got {v}")))
+        Err(Error::config(
+            field,
+            format!("must be within +-{SETTING_LIMIT:e}, got {v}"),
+        ))
     } else {
         Ok(())
     }
