@@ -1,0 +1,472 @@
+//! The variable contract of SafeHri.fmu (issue 5): one table that the model description, the
+//! documentation and the get/set functions all read. Value references are the table positions
+//! (0-based); ModelStructure indices are the positions plus one.
+
+use safehri::config::{Config, Strategy, Uncertainty};
+
+/// FMI base type of a variable.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kind {
+    /// fmi2Real.
+    Real,
+    /// fmi2Integer.
+    Integer,
+    /// fmi2Boolean.
+    Boolean,
+}
+
+/// FMI causality.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Causality {
+    /// Set by the importer before initialization (tunable ones also between steps).
+    Parameter,
+    /// Set by the importer before each step.
+    Input,
+    /// Computed by the FMU at each step.
+    Output,
+}
+
+/// FMI variability.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Variability {
+    /// Fixed after initialization.
+    Fixed,
+    /// May change between steps.
+    Tunable,
+    /// Changes only at communication points (Integer and Boolean outputs).
+    Discrete,
+    /// Real inputs and outputs.
+    Continuous,
+}
+
+/// A parameter and the configuration field it maps to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Param {
+    /// explore.strategy.
+    Strategy,
+    /// estimator.uncertainty.
+    Uncertainty,
+    /// The human model (0 linear; 1 neural network, not available yet).
+    HumanModel,
+    /// seed.
+    Seed,
+    /// safety.enabled.
+    SafetyEnabled,
+    /// dt.
+    Dt,
+    /// safety.d_min.
+    DMin,
+    /// safety.eta.
+    Eta,
+    /// safety.lambda0.
+    Lambda0,
+    /// safety.k_phi.
+    KPhi,
+    /// robot.u_max.
+    UMax,
+    /// robot.k_p.
+    Kp,
+    /// robot.k_v.
+    Kv,
+    /// estimator.forgetting.
+    Forgetting,
+    /// estimator.w_var.
+    WVar,
+}
+
+/// Where a variable's value lives.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Slot {
+    /// A parameter.
+    Param(Param),
+    /// Index into the input array.
+    Input(usize),
+    /// Index into the output array.
+    Output(usize),
+}
+
+/// One scalar variable.
+#[derive(Clone, Copy, Debug)]
+pub struct Var {
+    /// Structured name, exactly as in the issue's contract.
+    pub name: &'static str,
+    /// One-line description.
+    pub description: &'static str,
+    /// Base type.
+    pub kind: Kind,
+    /// Causality.
+    pub causality: Causality,
+    /// Variability.
+    pub variability: Variability,
+    /// Unit (declared in UnitDefinitions).
+    pub unit: Option<&'static str>,
+    /// Smallest allowed value (inclusive).
+    pub min: Option<f64>,
+    /// Largest allowed value (inclusive).
+    pub max: Option<f64>,
+    /// Storage.
+    pub slot: Slot,
+}
+
+/// A typed value.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Value {
+    /// fmi2Real.
+    Real(f64),
+    /// fmi2Integer.
+    Integer(i32),
+    /// fmi2Boolean.
+    Boolean(bool),
+}
+
+/// Number of Real inputs.
+pub const N_INPUTS: usize = 14;
+/// Inputs robot.x, robot.y, robot.vx, robot.vy.
+pub const IN_ROBOT: usize = 0;
+/// Inputs human.x, human.y, human.vx, human.vy.
+pub const IN_HUMAN: usize = 4;
+/// Inputs human_goal.x, human_goal.y.
+pub const IN_HUMAN_GOAL: usize = 8;
+/// Inputs robot_goal.x, robot_goal.y.
+pub const IN_ROBOT_GOAL: usize = 10;
+/// Inputs u_ref.x, u_ref.y.
+pub const IN_U_REF: usize = 12;
+
+/// Number of outputs (all stored as f64: Booleans as 0/1, the Integer exactly).
+pub const N_OUTPUTS: usize = 19;
+/// Outputs u.x, u.y.
+pub const OUT_U: usize = 0;
+/// Outputs reference.x, reference.y.
+pub const OUT_REFERENCE: usize = 2;
+/// Output phi.
+pub const OUT_PHI: usize = 4;
+/// Output distance.
+pub const OUT_DISTANCE: usize = 5;
+/// Outputs human_pred.x, .y, .vx, .vy.
+pub const OUT_PRED: usize = 6;
+/// Outputs human_pred_std.x, .y, .vx, .vy.
+pub const OUT_PRED_STD: usize = 10;
+/// Output prediction_error.
+pub const OUT_PREDICTION_ERROR: usize = 14;
+/// Output theta_uncertainty.
+pub const OUT_THETA_UNCERTAINTY: usize = 15;
+/// Output safety_active.
+pub const OUT_SAFETY_ACTIVE: usize = 16;
+/// Output infeasible.
+pub const OUT_INFEASIBLE: usize = 17;
+/// Output interventions.
+pub const OUT_INTERVENTIONS: usize = 18;
+
+#[allow(clippy::too_many_arguments)]
+const fn param(
+    name: &'static str,
+    description: &'static str,
+    kind: Kind,
+    variability: Variability,
+    unit: Option<&'static str>,
+    min: Option<f64>,
+    max: Option<f64>,
+    p: Param,
+) -> Var {
+    Var {
+        name,
+        description,
+        kind,
+        causality: Causality::Parameter,
+        variability,
+        unit,
+        min,
+        max,
+        slot: Slot::Param(p),
+    }
+}
+
+const fn input(name: &'static str, description: &'static str, unit: &'static str, i: usize) -> Var {
+    Var {
+        name,
+        description,
+        kind: Kind::Real,
+        causality: Causality::Input,
+        variability: Variability::Continuous,
+        unit: Some(unit),
+        min: None,
+        max: None,
+        slot: Slot::Input(i),
+    }
+}
+
+const fn output(
+    name: &'static str,
+    description: &'static str,
+    kind: Kind,
+    unit: Option<&'static str>,
+    i: usize,
+) -> Var {
+    Var {
+        name,
+        description,
+        kind,
+        causality: Causality::Output,
+        variability: match kind {
+            Kind::Real => Variability::Continuous,
+            _ => Variability::Discrete,
+        },
+        unit,
+        min: None,
+        max: None,
+        slot: Slot::Output(i),
+    }
+}
+
+use Kind::{Boolean, Integer, Real};
+use Variability::{Fixed, Tunable};
+
+/// Every variable, in value-reference order.
+pub const VARIABLES: &[Var] = &[
+    param("strategy", "Reference strategy: 0 risk_neutral, 1 risk_seeking, 2 risk_averse, 3 external (use the input u_ref)", Integer, Fixed, None, Some(0.0), Some(3.0), Param::Strategy),
+    param("uncertainty", "Estimated blocks of theta: 0 intrinsic, 1 interactive, 2 full", Integer, Fixed, None, Some(0.0), Some(2.0), Param::Uncertainty),
+    param("human_model", "Human model: 0 linear (RLS-PA); 1 neural network (not available yet: refused at initialization)", Integer, Fixed, None, Some(0.0), Some(1.0), Param::HumanModel),
+    param("seed", "Seed of every random draw of the agent", Integer, Fixed, None, Some(0.0), None, Param::Seed),
+    param("safety_enabled", "The safety monitor filters the reference (phi is reported either way)", Boolean, Tunable, None, None, None, Param::SafetyEnabled),
+    param("dt", "Control period t_s: every fmi2DoStep must have h = dt", Real, Fixed, Some("s"), Some(0.0), None, Param::Dt),
+    param("d_min", "Minimum distance d_min", Real, Tunable, Some("m"), Some(0.0), None, Param::DMin),
+    param("eta", "Safety margin eta_R", Real, Tunable, None, Some(0.0), None, Param::Eta),
+    param("lambda0", "lambda_0 of lambda_SEA", Real, Tunable, None, Some(0.0), None, Param::Lambda0),
+    param("k_phi", "k_phi of the safety index", Real, Tunable, None, Some(0.0), None, Param::KPhi),
+    param("u_max", "Control bound |u_i| <= u_max", Real, Fixed, Some("m/s2"), Some(0.0), None, Param::UMax),
+    param("k_p", "Risk-neutral position gain (K = [k_p I, k_v I])", Real, Fixed, Some("1/s2"), Some(0.0), None, Param::Kp),
+    param("k_v", "Risk-neutral velocity gain", Real, Fixed, Some("1/s"), Some(0.0), None, Param::Kv),
+    param("forgetting", "RLS-PA forgetting factor lambda in (0, 1]", Real, Fixed, None, Some(0.0), Some(1.0), Param::Forgetting),
+    param("w_var", "Process-noise variance (W = w_var I)", Real, Fixed, None, Some(0.0), None, Param::WVar),
+    input("robot.x", "Robot position x at the step's time t", "m", IN_ROBOT),
+    input("robot.y", "Robot position y", "m", IN_ROBOT + 1),
+    input("robot.vx", "Robot velocity x", "m/s", IN_ROBOT + 2),
+    input("robot.vy", "Robot velocity y", "m/s", IN_ROBOT + 3),
+    input("human.x", "Person position x at the step's time t", "m", IN_HUMAN),
+    input("human.y", "Person position y", "m", IN_HUMAN + 1),
+    input("human.vx", "Person velocity x", "m/s", IN_HUMAN + 2),
+    input("human.vy", "Person velocity y", "m/s", IN_HUMAN + 3),
+    input("human_goal.x", "Person goal x", "m", IN_HUMAN_GOAL),
+    input("human_goal.y", "Person goal y", "m", IN_HUMAN_GOAL + 1),
+    input("robot_goal.x", "Robot goal x", "m", IN_ROBOT_GOAL),
+    input("robot_goal.y", "Robot goal y", "m", IN_ROBOT_GOAL + 1),
+    input("u_ref.x", "External reference acceleration x (used when strategy = 3)", "m/s2", IN_U_REF),
+    input("u_ref.y", "External reference acceleration y (used when strategy = 3)", "m/s2", IN_U_REF + 1),
+    output("u.x", "Safe acceleration x to apply over [t, t+h]", Real, Some("m/s2"), OUT_U),
+    output("u.y", "Safe acceleration y to apply over [t, t+h]", Real, Some("m/s2"), OUT_U + 1),
+    output("reference.x", "Reference acceleration x before the monitor", Real, Some("m/s2"), OUT_REFERENCE),
+    output("reference.y", "Reference acceleration y before the monitor", Real, Some("m/s2"), OUT_REFERENCE + 1),
+    output("phi", "Safety index phi (> 0: unsafe side)", Real, None, OUT_PHI),
+    output("distance", "Distance robot-person", Real, Some("m"), OUT_DISTANCE),
+    output("human_pred.x", "Predicted person position x, x_H(k+1|k)", Real, Some("m"), OUT_PRED),
+    output("human_pred.y", "Predicted person position y", Real, Some("m"), OUT_PRED + 1),
+    output("human_pred.vx", "Predicted person velocity x", Real, Some("m/s"), OUT_PRED + 2),
+    output("human_pred.vy", "Predicted person velocity y", Real, Some("m/s"), OUT_PRED + 3),
+    output("human_pred_std.x", "Standard deviation of human_pred.x (sqrt of Sigma_H(k+1) diagonal)", Real, Some("m"), OUT_PRED_STD),
+    output("human_pred_std.y", "Standard deviation of human_pred.y", Real, Some("m"), OUT_PRED_STD + 1),
+    output("human_pred_std.vx", "Standard deviation of human_pred.vx", Real, Some("m/s"), OUT_PRED_STD + 2),
+    output("human_pred_std.vy", "Standard deviation of human_pred.vy", Real, Some("m/s"), OUT_PRED_STD + 3),
+    output("prediction_error", "|x_H(k) - x_H(k|k-1)|", Real, None, OUT_PREDICTION_ERROR),
+    output("theta_uncertainty", "||Sigma_theta||", Real, None, OUT_THETA_UNCERTAINTY),
+    output("safety_active", "The monitor changed the reference this step", Boolean, None, OUT_SAFETY_ACTIVE),
+    output("infeasible", "No control satisfied every constraint (u violates them least)", Boolean, None, OUT_INFEASIBLE),
+    output("interventions", "Safety interventions since initialization (cumulative)", Integer, None, OUT_INTERVENTIONS),
+];
+
+/// The variable with value reference `vr`.
+pub fn by_vr(vr: u32) -> Option<&'static Var> {
+    VARIABLES.get(vr as usize)
+}
+
+/// The value reference of the variable named `name`.
+pub fn vr_of(name: &str) -> Option<u32> {
+    VARIABLES
+        .iter()
+        .position(|v| v.name == name)
+        .map(|i| i as u32)
+}
+
+/// Parameter values: the agent's configuration plus the human-model choice.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Params {
+    /// The configuration the agent is (or will be) built from.
+    pub config: Config,
+    /// 0 linear, 1 neural network.
+    pub human_model: i32,
+}
+
+fn strategy_code(s: Strategy) -> i32 {
+    match s {
+        Strategy::RiskNeutral => 0,
+        Strategy::RiskSeeking => 1,
+        Strategy::RiskAverse => 2,
+        Strategy::External => 3,
+    }
+}
+
+fn uncertainty_code(u: Uncertainty) -> i32 {
+    match u {
+        Uncertainty::Intrinsic => 0,
+        Uncertainty::Interactive => 1,
+        Uncertainty::Full => 2,
+    }
+}
+
+impl Param {
+    /// The current value.
+    pub fn get(self, p: &Params) -> Value {
+        let c = &p.config;
+        match self {
+            Param::Strategy => Value::Integer(strategy_code(c.explore.strategy)),
+            Param::Uncertainty => Value::Integer(uncertainty_code(c.estimator.uncertainty)),
+            Param::HumanModel => Value::Integer(p.human_model),
+            Param::Seed => Value::Integer(i32::try_from(c.seed).unwrap_or(i32::MAX)),
+            Param::SafetyEnabled => Value::Boolean(c.safety.enabled),
+            Param::Dt => Value::Real(c.dt),
+            Param::DMin => Value::Real(c.safety.d_min),
+            Param::Eta => Value::Real(c.safety.eta),
+            Param::Lambda0 => Value::Real(c.safety.lambda0),
+            Param::KPhi => Value::Real(c.safety.k_phi),
+            Param::UMax => Value::Real(c.robot.u_max),
+            Param::Kp => Value::Real(c.robot.k_p),
+            Param::Kv => Value::Real(c.robot.k_v),
+            Param::Forgetting => Value::Real(c.estimator.forgetting),
+            Param::WVar => Value::Real(c.estimator.w_var),
+        }
+    }
+
+    /// Sets the value, checking its range and the whole configuration; on error `p` is
+    /// unchanged and the reason is returned.
+    pub fn set(self, p: &mut Params, v: Value) -> Result<(), String> {
+        let mut next = p.clone();
+        let c = &mut next.config;
+        match (self, v) {
+            (Param::Strategy, Value::Integer(i)) => {
+                c.explore.strategy = match i {
+                    0 => Strategy::RiskNeutral,
+                    1 => Strategy::RiskSeeking,
+                    2 => Strategy::RiskAverse,
+                    3 => Strategy::External,
+                    _ => return Err(format!("must be 0, 1, 2 or 3, got {i}")),
+                }
+            }
+            (Param::Uncertainty, Value::Integer(i)) => {
+                c.estimator.uncertainty = match i {
+                    0 => Uncertainty::Intrinsic,
+                    1 => Uncertainty::Interactive,
+                    2 => Uncertainty::Full,
+                    _ => return Err(format!("must be 0, 1 or 2, got {i}")),
+                }
+            }
+            (Param::HumanModel, Value::Integer(i)) => {
+                if !(0..=1).contains(&i) {
+                    return Err(format!("must be 0 or 1, got {i}"));
+                }
+                next.human_model = i;
+            }
+            (Param::Seed, Value::Integer(i)) => {
+                c.seed = u64::try_from(i).map_err(|_| format!("must be >= 0, got {i}"))?;
+            }
+            (Param::SafetyEnabled, Value::Boolean(b)) => c.safety.enabled = b,
+            (Param::Dt, Value::Real(x)) => c.dt = x,
+            (Param::DMin, Value::Real(x)) => c.safety.d_min = x,
+            (Param::Eta, Value::Real(x)) => c.safety.eta = x,
+            (Param::Lambda0, Value::Real(x)) => c.safety.lambda0 = x,
+            (Param::KPhi, Value::Real(x)) => c.safety.k_phi = x,
+            (Param::UMax, Value::Real(x)) => c.robot.u_max = x,
+            (Param::Kp, Value::Real(x)) => c.robot.k_p = x,
+            (Param::Kv, Value::Real(x)) => c.robot.k_v = x,
+            (Param::Forgetting, Value::Real(x)) => c.estimator.forgetting = x,
+            (Param::WVar, Value::Real(x)) => c.estimator.w_var = x,
+            (_, v) => return Err(format!("wrong type {v:?}")),
+        }
+        next.config.validate().map_err(|e| e.to_string())?;
+        *p = next;
+        Ok(())
+    }
+}
+
+/// The start value of a variable (parameters: `Config::default()`; inputs and outputs: 0).
+pub fn start_value(v: &Var) -> Value {
+    match v.slot {
+        Slot::Param(p) => p.get(&Params::default()),
+        _ => zero(v.kind),
+    }
+}
+
+/// The zero of a kind.
+pub fn zero(kind: Kind) -> Value {
+    match kind {
+        Kind::Real => Value::Real(0.0),
+        Kind::Integer => Value::Integer(0),
+        Kind::Boolean => Value::Boolean(false),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_are_unique_and_the_contract_is_complete() {
+        let mut names: Vec<_> = VARIABLES.iter().map(|v| v.name).collect();
+        names.sort_unstable();
+        names.dedup();
+        assert_eq!(names.len(), VARIABLES.len());
+        assert_eq!(VARIABLES.len(), 15 + N_INPUTS + N_OUTPUTS);
+        let mut inputs = [false; N_INPUTS];
+        let mut outputs = [false; N_OUTPUTS];
+        for v in VARIABLES {
+            match v.slot {
+                Slot::Input(i) => inputs[i] = true,
+                Slot::Output(i) => outputs[i] = true,
+                Slot::Param(_) => assert_eq!(v.causality, Causality::Parameter),
+            }
+        }
+        assert!(inputs.iter().all(|x| *x) && outputs.iter().all(|x| *x));
+        for name in [
+            "u.x",
+            "human_pred_std.vy",
+            "interventions",
+            "k_phi",
+            "u_ref.y",
+        ] {
+            assert!(vr_of(name).is_some(), "{name}");
+        }
+    }
+
+    #[test]
+    fn start_values_are_the_config_defaults_and_round_trip() {
+        let c = Config::default();
+        let get = |n: &str| start_value(by_vr(vr_of(n).unwrap()).unwrap());
+        assert_eq!(get("dt"), Value::Real(c.dt));
+        assert_eq!(get("k_phi"), Value::Real(c.safety.k_phi));
+        assert_eq!(get("forgetting"), Value::Real(c.estimator.forgetting));
+        assert_eq!(get("uncertainty"), Value::Integer(2));
+        assert_eq!(get("safety_enabled"), Value::Boolean(true));
+        let mut p = Params::default();
+        for v in VARIABLES {
+            if let Slot::Param(param) = v.slot {
+                let before = param.get(&p);
+                param.set(&mut p, before).unwrap();
+                assert_eq!(param.get(&p), before, "{}", v.name);
+            }
+        }
+        assert_eq!(p, Params::default());
+    }
+
+    #[test]
+    fn bad_parameter_values_are_refused_and_change_nothing() {
+        let mut p = Params::default();
+        assert!(Param::DMin.set(&mut p, Value::Real(-1.0)).is_err());
+        assert!(Param::Dt.set(&mut p, Value::Real(f64::NAN)).is_err());
+        assert!(Param::Forgetting.set(&mut p, Value::Real(1.5)).is_err());
+        assert!(Param::Strategy.set(&mut p, Value::Integer(4)).is_err());
+        assert!(Param::Seed.set(&mut p, Value::Integer(-1)).is_err());
+        assert!(Param::HumanModel.set(&mut p, Value::Integer(2)).is_err());
+        assert!(Param::DMin.set(&mut p, Value::Integer(2)).is_err());
+        assert_eq!(p, Params::default());
+        Param::Strategy.set(&mut p, Value::Integer(3)).unwrap();
+        assert_eq!(p.config.explore.strategy, Strategy::External);
+    }
+}

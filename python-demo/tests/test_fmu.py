@@ -1,0 +1,232 @@
+"""SafeHri.fmu loaded by fmpy: validation, the contract, stepping, states, errors."""
+
+import math
+import os
+import pathlib
+import subprocess
+import zipfile
+
+import numpy as np
+import pytest
+from fmpy import read_model_description, simulate_fmu
+from fmpy.fmi1 import FMICallException
+from fmpy.validation import validate_fmu
+
+import fmu_util
+from fmu_util import REAL_OUTPUTS, STATE_INPUTS, CapturingCallbacks, SafeHri
+
+FMI2_CS_FUNCTIONS = """fmi2GetTypesPlatform fmi2GetVersion fmi2SetDebugLogging fmi2Instantiate
+fmi2FreeInstance fmi2SetupExperiment fmi2EnterInitializationMode fmi2ExitInitializationMode
+fmi2Terminate fmi2Reset fmi2GetReal fmi2GetInteger fmi2GetBoolean fmi2GetString fmi2SetReal
+fmi2SetInteger fmi2SetBoolean fmi2SetString fmi2GetFMUstate fmi2SetFMUstate fmi2FreeFMUstate
+fmi2SerializedFMUstateSize fmi2SerializeFMUstate fmi2DeSerializeFMUstate
+fmi2GetDirectionalDerivative fmi2SetRealInputDerivatives fmi2GetRealOutputDerivatives
+fmi2DoStep fmi2CancelStep fmi2GetStatus fmi2GetRealStatus fmi2GetIntegerStatus
+fmi2GetBooleanStatus fmi2GetStringStatus""".split()
+
+
+def scene(k, dt=0.1):
+    """Robot heading right along y = 0.2, person crossing its path."""
+    t = k * dt
+    return [-4.0 + 0.8 * t, 0.2, 0.8, 0.0,
+            1.0 - 0.3 * t, 2.0 - 0.5 * t, -0.3, -0.5,
+            -5.0, -3.0, 6.0, 0.0]
+
+
+def test_validate_fmu_finds_no_problems(fmu_path):
+    assert validate_fmu(str(fmu_path)) == []
+    with zipfile.ZipFile(fmu_path) as z:
+        names = z.namelist()
+    assert "modelDescription.xml" in names
+    assert "binaries/linux64/SafeHri.so" in names
+    assert "documentation/index.html" in names
+    assert all("\\" not in n for n in names)
+
+
+def test_binary_exports_exactly_the_34_fmi2_functions(unzipdir):
+    assert len(FMI2_CS_FUNCTIONS) == 34
+    so = pathlib.Path(unzipdir, "binaries", "linux64", "SafeHri.so")
+    out = subprocess.run(["nm", "-D", "--defined-only", str(so)], check=True,
+                         capture_output=True, text=True).stdout
+    symbols = {line.split()[-1] for line in out.splitlines() if line.strip()}
+    assert symbols == set(FMI2_CS_FUNCTIONS)
+
+
+def test_variable_contract_and_start_values_from_the_rust_defaults(unzipdir):
+    md = read_model_description(unzipdir)
+    v = {x.name: x for x in md.modelVariables}
+    assert md.variableNamingConvention == "structured"
+    cs = md.coSimulation
+    assert cs.canGetAndSetFMUstate and cs.canSerializeFMUstate
+    assert not cs.canBeInstantiatedOnlyOncePerProcess
+    for name in STATE_INPUTS + ["u_ref.x", "u_ref.y"]:
+        assert (v[name].causality, v[name].type, v[name].variability) == ("input", "Real", "continuous")
+    for name in REAL_OUTPUTS:
+        assert (v[name].causality, v[name].type) == ("output", "Real")
+    assert (v["safety_active"].type, v["infeasible"].type, v["interventions"].type) == \
+        ("Boolean", "Boolean", "Integer")
+    ints = ["strategy", "uncertainty", "human_model", "seed"]
+    reals = ["dt", "d_min", "eta", "lambda0", "k_phi", "u_max", "k_p", "k_v", "forgetting", "w_var"]
+    for name in ints + reals + ["safety_enabled"]:
+        assert v[name].causality == "parameter", name
+    assert [v[n].type for n in ints] == ["Integer"] * 4
+    tunable = {"safety_enabled", "d_min", "eta", "lambda0", "k_phi"}
+    for name in ints + reals + ["safety_enabled"]:
+        assert v[name].variability == ("tunable" if name in tunable else "fixed"), name
+    # One source of truth: the start values are `safehri config` (Config::default()).
+    exe = fmu_util.ROOT / "target" / "release" / "safehri"
+    if not exe.exists():
+        pytest.fail(f"{exe} missing: scripts/test.sh builds it with cargo test --release")
+    import tomllib
+    c = tomllib.loads(subprocess.run([str(exe), "config"], check=True, capture_output=True,
+                                     text=True).stdout)
+    expect = {"dt": c["dt"], "d_min": c["safety"]["d_min"], "eta": c["safety"]["eta"],
+              "lambda0": c["safety"]["lambda0"], "k_phi": c["safety"]["k_phi"],
+              "u_max": c["robot"]["u_max"], "k_p": c["robot"]["k_p"], "k_v": c["robot"]["k_v"],
+              "forgetting": c["estimator"]["forgetting"], "w_var": c["estimator"]["w_var"]}
+    for name, value in expect.items():
+        assert float(v[name].start) == value, name
+    assert v["seed"].start == str(c["seed"])
+    assert v["safety_enabled"].start == str(c["safety"]["enabled"]).lower()
+    assert int(v["strategy"].start) == ["risk_neutral", "risk_seeking", "risk_averse",
+                                        "external"].index(c["explore"]["strategy"])
+    assert int(v["uncertainty"].start) == ["intrinsic", "interactive", "full"].index(
+        c["estimator"]["uncertainty"])
+    assert md.defaultExperiment.stepSize == str(c["dt"]) or \
+        float(md.defaultExperiment.stepSize) == c["dt"]
+
+
+def test_simulate_fmu_with_a_scripted_person(fmu_path):
+    t = np.arange(0.0, 6.0 + 1e-9, 0.1)
+    rows = [tuple([ti] + scene(k)) for k, ti in enumerate(t)]
+    signals = np.array(rows, dtype=[("time", np.float64)] + [(n, np.float64) for n in STATE_INPUTS])
+    result = simulate_fmu(str(fmu_path), stop_time=6.0, output_interval=0.1, input=signals,
+                          output=["u.x", "u.y", "distance", "phi", "safety_active", "interventions"])
+    assert len(result) == len(t)
+    assert np.all(np.isfinite(result["u.x"])) and np.all(np.abs(result["u.x"]) <= 10.0 + 1e-9)
+    assert result["u.x"][0] == 0.0  # before the first step: zero control (start value)
+    assert result["interventions"][-1] > 0  # the person crosses the robot's path
+    assert result["distance"][-1] > 0.0
+
+
+def test_step_matches_between_two_instances_and_instances_are_independent(unzipdir):
+    alone = {}
+    for strategy in (0, 2):
+        a = SafeHri(unzipdir=unzipdir, name=f"alone{strategy}", parameters={"strategy": strategy})
+        alone[strategy] = [a.step(scene(k)) for k in range(20)]
+        a.close()
+    a = SafeHri(unzipdir=unzipdir, name="a", parameters={"strategy": 0})
+    b = SafeHri(unzipdir=unzipdir, name="b", parameters={"strategy": 2})
+    for k in range(20):
+        assert a.step(scene(k)) == alone[0][k]
+        assert b.step(scene(k)) == alone[2][k]
+    assert alone[0] != alone[2]
+    a.close()
+    b.close()
+
+
+def test_state_get_set_and_serialize_round_trip(unzipdir):
+    a = SafeHri(unzipdir=unzipdir, name="a", parameters={"strategy": 1})
+    for k in range(5):
+        a.step(scene(k))
+    state = a.fmu.getFMUstate()
+    blob = a.fmu.serializeFMUstate(state)
+    assert bytes(blob[:4]) == b"SHFM"
+    reference = [a.step(scene(k)) for k in range(5, 15)]
+    a.fmu.setFMUstate(state)
+    a.k = 5
+    a.t = 0.5
+    assert [a.step(scene(k)) for k in range(5, 15)] == reference
+    # Into another instance: time, mode and parameters come with the bytes.
+    b = SafeHri(unzipdir=unzipdir, name="b")
+    restored = b.fmu.deSerializeFMUstate(blob)
+    b.fmu.setFMUstate(restored)
+    assert b.get(["strategy"])["strategy"] == 1
+    b.k, b.t = 5, 0.5
+    assert [b.step(scene(k)) for k in range(5, 15)] == reference
+    a.fmu.freeFMUstate(state)
+    b.fmu.freeFMUstate(restored)
+    a.close()
+    b.close()
+
+
+def test_reset_returns_to_just_instantiated(unzipdir):
+    a = SafeHri(unzipdir=unzipdir, name="a", parameters={"strategy": 2, "d_min": 1.5})
+    first = [a.step(scene(k)) for k in range(10)]
+    a.fmu.reset()
+    a.initialize({"strategy": 2, "d_min": 1.5})
+    assert [a.step(scene(k)) for k in range(10)] == first
+    a.fmu.reset()
+    a.initialize({})
+    assert a.get(["strategy", "d_min"]) == {"strategy": 0, "d_min": 2.0}
+    a.close()
+
+
+def test_nan_input_is_an_error_naming_the_variable(unzipdir):
+    log = CapturingCallbacks()
+    a = SafeHri(unzipdir=unzipdir, name="nan", callbacks=log)
+    a.step(scene(0))
+    with pytest.raises(FMICallException) as e:
+        a.fmu.setReal([a.vr["robot.x"], a.vr["human.y"]], [1.0, math.nan])
+    assert e.value.status == 3
+    assert any("`human.y`" in m and "NaN" in m for m in log.errors()), log.messages
+    # Error state: doStep is refused until reset.
+    with pytest.raises(FMICallException):
+        a.fmu.doStep(0.1, 0.1)
+    assert any("illegal call sequence" in m for m in log.errors())
+    a.fmu.reset()
+    a.initialize({})
+    assert math.isfinite(a.step(scene(0))["u.x"])
+    # A tunable parameter out of range.
+    with pytest.raises(FMICallException):
+        a.set({"d_min": -1.0})
+    assert any("`d_min`" in m for m in log.errors())
+    a.fmu.freeInstance()
+
+
+def test_step_size_must_equal_dt_and_time_must_match(unzipdir):
+    log = CapturingCallbacks()
+    a = SafeHri(unzipdir=unzipdir, name="h", callbacks=log)
+    with pytest.raises(FMICallException):
+        a.fmu.doStep(0.0, 0.05)
+    assert any("must equal the control period dt" in m for m in log.errors())
+    a.fmu.reset()
+    a.initialize({})
+    with pytest.raises(FMICallException):
+        a.fmu.doStep(1.0, 0.1)
+    assert any("does not match the FMU's time" in m for m in log.errors())
+    a.fmu.freeInstance()
+
+
+def test_neural_network_human_model_is_refused_at_initialization(unzipdir):
+    log = CapturingCallbacks()
+    with pytest.raises(FMICallException):
+        SafeHri(unzipdir=unzipdir, name="nn", callbacks=log, parameters={"human_model": 1})
+    assert any("neural network" in m for m in log.errors())
+
+
+def test_wrong_guid_is_refused(unzipdir):
+    log = CapturingCallbacks()
+    with pytest.raises(Exception, match="instantiate"):
+        SafeHri(unzipdir=unzipdir, name="g", callbacks=log,
+                guid="{00000000-0000-0000-0000-000000000000}")
+    assert any("GUID mismatch" in m for m in log.errors()), log.messages
+
+
+def test_resource_uri_with_spaces_and_logging_categories(tmp_path, fmu_path):
+    # An FMU extracted to a path with a space: fmpy passes a percent-encoded file:/// URI.
+    d = tmp_path / "with space"
+    d.mkdir()
+    with zipfile.ZipFile(fmu_path) as z:
+        z.extractall(d)
+    log = CapturingCallbacks()
+    a = SafeHri(unzipdir=str(d), name="r", callbacks=log, logging_on=True)
+    a.step(scene(0))
+    events = [m for s, c, m in log.messages if c == "logEvents"]
+    assert any("with space" in m for m in events), events  # decoded resource path
+    assert any("step to t = 0.1" in m for m in events)
+    a.fmu.setDebugLogging(False, ["logEvents"])
+    n = len(log.messages)
+    a.step(scene(1))
+    assert len(log.messages) == n
+    a.close()
