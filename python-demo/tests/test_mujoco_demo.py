@@ -1,0 +1,45 @@
+"""The MuJoCo demo: MuJoCo steps the bodies, SafeHri.fmu (through fmpy) drives the robot."""
+
+import numpy as np
+import pytest
+
+import mujoco_demo
+
+
+@pytest.fixture(scope="module")
+def runs(unzipdir, fmu_path):
+    return {(s, on): mujoco_demo.run(s, on, steps=300, seed=1, fmu_path=fmu_path, unzipdir=unzipdir)
+            for s in (0, 1, 2) for on in (True, False)}
+
+
+def test_safety_on_keeps_every_distance_above_d_min(runs):
+    for strategy in (0, 1, 2):
+        res = runs[(strategy, True)]
+        # every physics step (20 per control period), not only the sampled ones
+        assert len(res["distances"]) == 300 * 20
+        assert res["min_distance"] > res["d_min"], (res["strategy"], res["min_distance"])
+
+
+def test_the_scene_is_dangerous_without_the_monitor(runs):
+    # Without this, the test above would pass on a scene where nobody comes close.
+    on, off = runs[(0, True)], runs[(0, False)]
+    assert off["min_distance"] < off["d_min"]
+    assert off["interventions"] == 0 and not off["active"].any()
+    assert on["interventions"] > 0 and on["interventions"] == on["active"].sum()
+
+
+def test_mujoco_really_moves_the_bodies(runs):
+    res = runs[(0, True)]
+    assert np.ptp(res["robot"][:, 0]) > 5.0  # the robot travels toward its goals
+    assert np.ptp(res["person"][:, 1]) > 5.0  # the person crosses the robot's lane
+
+
+def test_main_prints_the_table_and_saves_the_plot(tmp_path, fmu_path, capsys):
+    out = tmp_path / "mujoco.png"
+    results = mujoco_demo.main(["--steps", "60", "--out", str(out), "--fmu", str(fmu_path)])
+    text = capsys.readouterr().out
+    assert len(results) == 6
+    for name in ("risk_neutral", "risk_seeking", "risk_averse", "interventions", "min distance"):
+        assert name in text
+    assert out.stat().st_size > 10_000
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
