@@ -32,7 +32,7 @@ fn same_seed_same_bytes_and_documented_fields() {
     let base = std::env::temp_dir().join(format!("safehri-reproduce-{}", std::process::id()));
     let a = run(1, 3, &base.join("a"));
     let b = run(2, 3, &base.join("b"));
-    assert_eq!(a.len(), 5);
+    assert_eq!(a.len(), 6);
     for ((na, fa), (nb, fb)) in a.iter().zip(&b) {
         assert_eq!(na, nb);
         assert!(fa == fb, "{na} differs between runs");
@@ -72,6 +72,7 @@ fn same_seed_same_bytes_and_documented_fields() {
     assert_eq!(runs[0]["runtime_error"].as_array().unwrap().len(), 25);
     let table = String::from_utf8(a[1].1.clone()).unwrap();
     assert!(table.contains("| interactive uncertainty |"));
+    assert!(table.contains("| neural network dynamics |"));
     assert!(a[2].1.starts_with(b"<svg"));
     std::fs::remove_dir_all(&base).ok();
 }

@@ -95,6 +95,19 @@ fn run_bench(args: &[String]) -> Result<(), String> {
         );
         parts.push(format!("\"{name}\": {}", ns.round() as u64));
     }
+    // The risk-neutral step through the C ABI, on the same scenes.
+    #[cfg(feature = "capi")]
+    let capi = {
+        let n = steps.max(100);
+        let ns = safehri::bench::step_ns_capi(n);
+        println!(
+            "step {:<13} median {ns:>10.0} ns  ({n} steps, risk_neutral)",
+            "via C ABI"
+        );
+        format!(", \"step_ns_capi\": {}", ns.round() as u64)
+    };
+    #[cfg(not(feature = "capi"))]
+    let capi = String::new();
     let mut mlp_parts = Vec::new();
     for (name, st, n) in strategies {
         let n = (n / 4).max(100);
@@ -104,7 +117,7 @@ fn run_bench(args: &[String]) -> Result<(), String> {
     }
     if json {
         println!(
-            "{{\"step_ns\": {{{}}}, \"step_ns_mlp\": {{{}}}}}",
+            "{{\"step_ns\": {{{}}}{capi}, \"step_ns_mlp\": {{{}}}}}",
             parts.join(", "),
             mlp_parts.join(", ")
         );
