@@ -44,9 +44,10 @@ fn same_seed_same_bytes_and_documented_fields() {
     let runs = summary["runs"].as_array().unwrap();
     assert_eq!(
         runs.len(),
-        18 + 6,
-        "grid (3 x 3 x 2) plus the gamma = 70 influence runs"
+        18 + 6 + 6,
+        "grid (3 x 3 x 2), the gamma = 70 influence runs, the network runs"
     );
+    assert_eq!(runs.iter().filter(|r| r["model"] == "mlp").count(), 6);
     for key in [
         "model",
         "uncertainty",
