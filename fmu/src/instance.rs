@@ -7,7 +7,7 @@ use crate::model_description::guid;
 use crate::types::*;
 use crate::variables::*;
 use safehri::agent::INPUT_LIMIT;
-use safehri::config::Strategy;
+use safehri::config::{HumanModelKind, Strategy};
 use safehri::dynamic::{AnyAgent, FlatInput, FlatOutput};
 use serde::{Deserialize, Serialize};
 use std::ffi::{c_char, CStr, CString};
@@ -414,14 +414,19 @@ impl Instance {
     /// fmi2ExitInitializationMode: builds the agent from the parameters.
     pub fn exit_initialization(&mut self) -> Result<(), String> {
         let p = &self.model.params;
+        let mut config = p.config.clone();
         if p.human_model == 1 {
-            return Err(
-                "parameter `human_model` = 1 (neural network) is not available in this \
-                 build yet; use 0 (linear RLS-PA model)"
-                    .into(),
-            );
+            // The network model; its weights from resources/ when the FMU ships them (so
+            // that they can be replaced), the same built-in weights otherwise.
+            config.model = HumanModelKind::Mlp;
+            if let Some(file) = self.resources.as_ref().map(|d| d.join("mlp_weights.json")) {
+                if file.is_file() {
+                    config.network.weights = file.to_string_lossy().into_owned();
+                }
+            }
         }
-        let agent = AnyAgent::new(p.config.clone()).map_err(|e| e.to_string())?;
+        let agent =
+            AnyAgent::new(config).map_err(|e| format!("human_model = {}: {e}", p.human_model))?;
         self.model.agent = Some(agent);
         self.model.mode = Mode::StepComplete;
         self.event(&format!(

@@ -424,7 +424,7 @@ fn nan_inputs_and_bad_parameters_are_refused_whole() {
 }
 
 #[test]
-fn parameters_fixed_tunable_and_the_unavailable_neural_network() {
+fn parameters_fixed_tunable_and_the_neural_network() {
     let log = Log::default();
     let c = instantiate_with(Some(&log), "p", &crate::guid(), FMI2_CO_SIMULATION);
     assert_eq!(
@@ -433,13 +433,26 @@ fn parameters_fixed_tunable_and_the_unavailable_neural_network() {
         "no get in Instantiated"
     );
     unsafe { fmi2Reset(c) };
+    // The network model adapts its whole last layer: it needs full uncertainty.
     assert_eq!(set_int(c, "human_model", 1), FMI2_OK);
+    assert_eq!(set_int(c, "uncertainty", 1), FMI2_OK);
     unsafe {
         assert_eq!(fmi2EnterInitializationMode(c), FMI2_OK);
         assert_eq!(fmi2ExitInitializationMode(c), FMI2_ERROR);
-        assert!(log.last_error().contains("neural network"));
+        assert!(
+            log.last_error().contains("uncertainty"),
+            "{}",
+            log.last_error()
+        );
         assert_eq!(fmi2Reset(c), FMI2_OK);
     }
+    assert_eq!(set_int(c, "human_model", 1), FMI2_OK);
+    initialize(c);
+    assert!(matches!(
+        inst(c).model.agent.as_ref().unwrap(),
+        safehri::dynamic::AnyAgent::PlanarMlp(_)
+    ));
+    unsafe { assert_eq!(fmi2Reset(c), FMI2_OK) };
     assert_eq!(set_int(c, "strategy", 3), FMI2_OK);
     assert_eq!(set_int(c, "seed", 42), FMI2_OK);
     initialize(c);

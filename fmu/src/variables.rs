@@ -225,7 +225,7 @@ use Variability::{Fixed, Tunable};
 pub const VARIABLES: &[Var] = &[
     param("strategy", "Reference strategy: 0 risk_neutral, 1 risk_seeking, 2 risk_averse, 3 external (use the input u_ref)", Integer, Fixed, None, Some(0.0), Some(3.0), Param::Strategy),
     param("uncertainty", "Estimated blocks of theta: 0 intrinsic, 1 interactive, 2 full", Integer, Fixed, None, Some(0.0), Some(2.0), Param::Uncertainty),
-    param("human_model", "Human model: 0 linear (RLS-PA); 1 neural network (not available yet: refused at initialization)", Integer, Fixed, None, Some(0.0), Some(1.0), Param::HumanModel),
+    param("human_model", "Human model: 0 linear (RLS-PA); 1 neural network with last-layer adaptation (needs uncertainty = 2)", Integer, Fixed, None, Some(0.0), Some(1.0), Param::HumanModel),
     param("seed", "Seed of every random draw of the agent", Integer, Fixed, None, Some(0.0), None, Param::Seed),
     param("safety_enabled", "The safety monitor filters the reference (phi is reported either way)", Boolean, Tunable, None, None, None, Param::SafetyEnabled),
     param("dt", "Control period t_s: every fmi2DoStep must have h = dt", Real, Fixed, Some("s"), Some(0.0), None, Param::Dt),

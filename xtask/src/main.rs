@@ -74,14 +74,19 @@ fn fmu() -> Result<PathBuf, String> {
         .unix_permissions(0o644);
     let exec = deflate.unix_permissions(0o755);
     let z = |e: zip::result::ZipError| format!("zip: {e}");
-    let resources_note = "SafeHri.fmu resources: empty for now; the neural-network human model's \
-                          weights will be packed here when that model lands.\n";
+    let resources_note = "SafeHri.fmu resources: mlp_weights.json holds the neural-network human \
+                          model (human_model = 1), as made by `safehri train-mlp`. Replace it to \
+                          use other weights; without it the FMU uses the same built-in weights.\n";
+    let weights_path = root.join("assets").join("mlp_default.json");
+    let weights = std::fs::read(&weights_path)
+        .map_err(|e| format!("cannot read {}: {e}", weights_path.display()))?;
     let binary = format!("binaries/{folder}/{packed}");
-    let entries: [(&str, &[u8], SimpleFileOptions); 4] = [
+    let entries: [(&str, &[u8], SimpleFileOptions); 5] = [
         ("modelDescription.xml", &xml, deflate),
         (&binary, &library, exec),
         ("documentation/index.html", &html, deflate),
         ("resources/README.txt", resources_note.as_bytes(), deflate),
+        ("resources/mlp_weights.json", &weights, deflate),
     ];
     for dir in [
         "binaries/",
