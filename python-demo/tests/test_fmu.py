@@ -198,11 +198,27 @@ def test_step_size_must_equal_dt_and_time_must_match(unzipdir):
     a.fmu.freeInstance()
 
 
-def test_neural_network_human_model_is_refused_at_initialization(unzipdir):
+def test_neural_network_human_model_runs_from_the_packed_weights(unzipdir, fmu_path):
+    with zipfile.ZipFile(fmu_path) as z:
+        assert "resources/mlp_weights.json" in z.namelist()
+    log = CapturingCallbacks()
+    nn = SafeHri(unzipdir=unzipdir, name="nn", callbacks=log, logging_on=True,
+                 parameters={"human_model": 1})
+    lin = SafeHri(unzipdir=unzipdir, name="lin")
+    for k in range(30):
+        a, b = nn.step(scene(k)), lin.step(scene(k))
+        assert all(math.isfinite(a[n]) for n in REAL_OUTPUTS)
+    # A different model of the person: different predictions of the same scene.
+    assert a["human_pred.x"] != b["human_pred.x"]
+    assert a["prediction_error"] < 0.5
+    nn.close()
+    lin.close()
+    # The network adapts its whole last layer: other uncertainty types are refused, with a reason.
     log = CapturingCallbacks()
     with pytest.raises(FMICallException):
-        SafeHri(unzipdir=unzipdir, name="nn", callbacks=log, parameters={"human_model": 1})
-    assert any("neural network" in m for m in log.errors())
+        SafeHri(unzipdir=unzipdir, name="nn2", callbacks=log,
+                parameters={"human_model": 1, "uncertainty": 0})
+    assert any("uncertainty" in m for m in log.errors()), log.messages
 
 
 def test_wrong_guid_is_refused(unzipdir):
