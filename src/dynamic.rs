@@ -122,10 +122,13 @@ fn check_len(what: &str, got: usize, want: usize) -> Result<()> {
     }
 }
 
-fn step_generic<const D: usize, const N: usize, const P: usize>(
+/// One step of a typed agent from flat inputs: lengths checked against D, N and the number of
+/// humans, then `Agent::step`. Shared by `AnyAgent::step` and the C ABI. No allocation.
+#[inline(always)]
+pub fn step_flat<const D: usize, const N: usize, const P: usize>(
     agent: &mut crate::agent::Agent<D, N, P>,
     input: &FlatInput<'_>,
-) -> Result<FlatOutput> {
+) -> Result<StepOutput<D, N>> {
     let humans = agent.config().humans;
     check_len("robot", input.robot.len(), N)?;
     check_len("robot_goal", input.robot_goal.len(), D)?;
@@ -133,22 +136,40 @@ fn step_generic<const D: usize, const N: usize, const P: usize>(
     if let Some(r) = input.external_reference {
         check_len("u_ref", r.len(), D)?;
     }
-    let mut obs_humans = [HumanObservation {
-        state: SVector::<f64, N>::zeros(),
-        goal: SVector::<f64, D>::zeros(),
-    }; crate::config::MAX_HUMANS];
-    for (k, h) in obs_humans.iter_mut().take(humans).enumerate() {
+    let human = |k: usize| {
         let chunk = &input.humans[k * (N + D)..(k + 1) * (N + D)];
-        h.state = SVector::from_column_slice(&chunk[..N]);
-        h.goal = SVector::from_column_slice(&chunk[N..]);
-    }
+        HumanObservation {
+            state: SVector::<f64, N>::from_column_slice(&chunk[..N]),
+            goal: SVector::<f64, D>::from_column_slice(&chunk[N..]),
+        }
+    };
+    // One human (the usual case) without filling a MAX_HUMANS buffer.
+    let one;
+    let mut many;
+    let observed: &[HumanObservation<D, N>] = if humans == 1 {
+        one = [human(0)];
+        &one
+    } else {
+        many = [human(0); crate::config::MAX_HUMANS];
+        for (k, h) in many.iter_mut().enumerate().take(humans).skip(1) {
+            *h = human(k);
+        }
+        &many[..humans]
+    };
     let obs = Observation {
         robot: SVector::from_column_slice(input.robot),
         robot_goal: SVector::from_column_slice(input.robot_goal),
-        humans: &obs_humans[..humans],
+        humans: observed,
         external_reference: input.external_reference.map(SVector::from_column_slice),
     };
-    Ok(flatten(&agent.step(&obs)?))
+    agent.step(&obs)
+}
+
+fn step_generic<const D: usize, const N: usize, const P: usize>(
+    agent: &mut crate::agent::Agent<D, N, P>,
+    input: &FlatInput<'_>,
+) -> Result<FlatOutput> {
+    Ok(flatten(&step_flat(agent, input)?))
 }
 
 fn flatten<const D: usize, const N: usize>(o: &StepOutput<D, N>) -> FlatOutput {

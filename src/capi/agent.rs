@@ -6,11 +6,9 @@ use super::boundary::{
 use super::config::SafeHriConfig;
 use super::SafeHriStatus::{self, *};
 use super::{SafeHriStrategy, SAFEHRI_COVARIANCE_LEN, SAFEHRI_MAX_POS, SAFEHRI_MAX_STATE};
-use crate::agent::{Agent, HumanObservation, Observation};
-use crate::config::{Strategy, MAX_HUMANS};
-use crate::dynamic::{AnyAgent, FlatInput, FlatOutput};
-use crate::error::Error;
-use nalgebra::SVector;
+use crate::agent::Agent;
+use crate::config::Strategy;
+use crate::dynamic::{step_flat, AnyAgent, FlatInput, FlatOutput};
 
 /// A safehri agent (opaque): the human-model estimator, the exploration strategy and the
 /// safety monitor of one robot, planar or spatial as its configuration says. Create it with
@@ -325,15 +323,7 @@ pub unsafe extern "C" fn safehri_agent_step(
     })
 }
 
-fn check_len(what: &str, got: usize, want: usize) -> CResult {
-    if got == want {
-        Ok(())
-    } else {
-        Err(Error::input(what, format!("expected {want} values, got {got}")).into())
-    }
-}
-
-/// One step of a typed agent from flat inputs (checked as `AnyAgent::step` checks them), its
+/// One step of a typed agent from flat inputs (`dynamic::step_flat`, as `AnyAgent::step`), its
 /// output written into `out` (entries past the dimension zeroed). On error `out` is untouched.
 #[inline(always)]
 fn step_into<const D: usize, const N: usize, const P: usize>(
@@ -341,40 +331,7 @@ fn step_into<const D: usize, const N: usize, const P: usize>(
     input: &FlatInput<'_>,
     out: &mut SafeHriOutput,
 ) -> CResult {
-    let humans = agent.config().humans;
-    check_len("robot", input.robot.len(), N)?;
-    check_len("robot_goal", input.robot_goal.len(), D)?;
-    check_len("humans", input.humans.len(), humans * (N + D))?;
-    if let Some(r) = input.external_reference {
-        check_len("u_ref", r.len(), D)?;
-    }
-    let human = |k: usize| {
-        let chunk = &input.humans[k * (N + D)..(k + 1) * (N + D)];
-        HumanObservation {
-            state: SVector::<f64, N>::from_column_slice(&chunk[..N]),
-            goal: SVector::<f64, D>::from_column_slice(&chunk[N..]),
-        }
-    };
-    // One human (the usual case) without filling a MAX_HUMANS buffer.
-    let one;
-    let mut many;
-    let observed: &[HumanObservation<D, N>] = if humans == 1 {
-        one = [human(0)];
-        &one
-    } else {
-        many = [human(0); MAX_HUMANS];
-        for (k, h) in many.iter_mut().enumerate().take(humans).skip(1) {
-            *h = human(k);
-        }
-        &many[..humans]
-    };
-    let obs = Observation {
-        robot: SVector::from_column_slice(input.robot),
-        robot_goal: SVector::from_column_slice(input.robot_goal),
-        humans: observed,
-        external_reference: input.external_reference.map(SVector::from_column_slice),
-    };
-    let o = agent.step(&obs)?;
+    let o = step_flat(agent, input)?;
     let pad = |src: &[f64], dst: &mut [f64]| {
         dst[..src.len()].copy_from_slice(src);
         dst[src.len()..].fill(0.0);

@@ -340,12 +340,9 @@ fn metric_panel(
     }
 }
 
-/// Fig. 3: rows runtime error, held-out error, cumulative interventions; columns uncertainty.
-pub fn fig_metrics(s: &Summary) -> String {
-    let g = s.settings.gamma;
-    let mut cells = Vec::new();
-    type Pick = Box<SeriesPick>;
-    let rows: [(&str, Pick); 3] = [
+/// The three metrics of Fig. 3 and the Section VIII figure: name and curve picker.
+fn metric_rows() -> [(&'static str, Box<SeriesPick>); 3] {
+    [
         (
             "runtime error",
             Box::new(|r: &RunSummary| (r.runtime_error.clone(), Some(r.runtime_error_se.clone()))),
@@ -358,7 +355,14 @@ pub fn fig_metrics(s: &Summary) -> String {
             "interventions (cumulative)",
             Box::new(|r: &RunSummary| (r.interventions_cumulative.clone(), None)),
         ),
-    ];
+    ]
+}
+
+/// Fig. 3: rows runtime error, held-out error, cumulative interventions; columns uncertainty.
+pub fn fig_metrics(s: &Summary) -> String {
+    let g = s.settings.gamma;
+    let mut cells = Vec::new();
+    let rows = metric_rows();
     for (name, pick) in rows.iter() {
         for u in UNCERTAINTIES {
             let title = format!("{} uncertainty: {}", uncertainty_name(u), name);
@@ -514,21 +518,7 @@ pub fn fig_influence(s: &Summary) -> String {
 /// Section VIII figure: runtime error, held-out error and interventions of the network model.
 pub fn fig_network(s: &Summary) -> String {
     let g = s.settings.gamma;
-    type Pick = Box<SeriesPick>;
-    let rows: [(&str, Pick); 3] = [
-        (
-            "runtime error",
-            Box::new(|r: &RunSummary| (r.runtime_error.clone(), Some(r.runtime_error_se.clone()))),
-        ),
-        (
-            "held-out error",
-            Box::new(|r: &RunSummary| (r.heldout_error.clone(), Some(r.heldout_error_se.clone()))),
-        ),
-        (
-            "interventions (cumulative)",
-            Box::new(|r: &RunSummary| (r.interventions_cumulative.clone(), None)),
-        ),
-    ];
+    let rows = metric_rows();
     let cells: Vec<Cell> = rows
         .iter()
         .map(|(name, pick)| {
