@@ -62,6 +62,9 @@ const TABLE_ORDER: [Strategy; 3] = [
     Strategy::RiskNeutral,
 ];
 
+/// A Table I row: its label, the runs' model and uncertainty, the paper's (mean, SD) triple.
+type TableRow<'a> = (String, &'a str, Uncertainty, [(f64, f64); 3]);
+
 /// table.md: our Table I beside the paper's, other per-run numbers, and the hypothesis checks.
 pub fn table_md(s: &Summary) -> String {
     let g = s.settings.gamma;
@@ -77,10 +80,31 @@ pub fn table_md(s: &Summary) -> String {
     );
     let _ = writeln!(t, "| | risk-seeking | risk-averse | risk-neutral | paper: seeking | paper: averse | paper: neutral |");
     let _ = writeln!(t, "|---|---|---|---|---|---|---|");
-    for (u, (_, paper)) in UNCERTAINTIES.iter().zip(PAPER_TABLE_I.iter()) {
-        let mut row = format!("| {} uncertainty |", uncertainty_name(*u));
+    // One row per uncertainty type (linear model), then the network model's, as in Table I.
+    let mut rows: Vec<TableRow> = UNCERTAINTIES
+        .iter()
+        .zip(PAPER_TABLE_I.iter())
+        .map(|(u, (_, paper))| {
+            (
+                format!("{} uncertainty", uncertainty_name(*u)),
+                LINEAR,
+                *u,
+                *paper,
+            )
+        })
+        .collect();
+    if s.runs.iter().any(|r| r.model == NETWORK) {
+        rows.push((
+            "neural network dynamics".into(),
+            NETWORK,
+            Uncertainty::Full,
+            PAPER_TABLE_I[3].1,
+        ));
+    }
+    for (name, model, u, paper) in rows {
+        let mut row = format!("| {name} |");
         for st in TABLE_ORDER {
-            match find(s, LINEAR, *u, st, true, g) {
+            match find(s, model, u, st, true, g) {
                 Some(r) => {
                     let _ = write!(
                         row,
@@ -92,25 +116,6 @@ pub fn table_md(s: &Summary) -> String {
             }
         }
         for (m, sd) in paper {
-            let _ = write!(row, " {m} ± {sd} |");
-        }
-        let _ = writeln!(t, "{row}");
-    }
-    if s.runs.iter().any(|r| r.model == NETWORK) {
-        let mut row = String::from("| neural network dynamics |");
-        for st in TABLE_ORDER {
-            match find(s, NETWORK, Uncertainty::Full, st, true, g) {
-                Some(r) => {
-                    let _ = write!(
-                        row,
-                        " {:.1} ± {:.1} |",
-                        r.interventions_mean, r.interventions_sd
-                    );
-                }
-                None => row.push_str(" – |"),
-            }
-        }
-        for (m, sd) in PAPER_TABLE_I[3].1 {
             let _ = write!(row, " {m} ± {sd} |");
         }
         let _ = writeln!(t, "{row}");
