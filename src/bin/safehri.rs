@@ -13,7 +13,7 @@ const USAGE: &str = "usage:
       (default DIR: results)
   safehri bench [--json] [--steps N]
       median nanoseconds of one Agent step per strategy (full uncertainty, safety on, one human)
-  safehri train-mlp [--out FILE] [--seed N] [--epochs N] [--quiet]
+  safehri train-mlp [--out FILE] [--seed N] [--epochs N] [--history N] [--quiet]
       trains the network human model (paper Section VIII) on the gamma = 50 person and writes
       its weights file (default FILE: mlp.json; the built-in one is assets/mlp_default.json,
       made with the default seed)
@@ -135,6 +135,7 @@ fn run_train_mlp(args: &[String]) -> Result<(), String> {
             "--out" => out = PathBuf::from(value::<String>(args, &mut i, "--out")?),
             "--seed" => cfg.seed = value(args, &mut i, "--seed")?,
             "--epochs" => cfg.epochs = value(args, &mut i, "--epochs")?,
+            "--history" => cfg.dataset.history = value(args, &mut i, "--history")?,
             "--quiet" => quiet = true,
             other => return Err(format!("unknown argument `{other}`\n{USAGE}")),
         }
