@@ -162,23 +162,8 @@ impl History {
             self.input_len(),
             "History::write_input: output length"
         );
-        let d = self.dim;
         let newest = self.sample(self.len - 1);
-        let reference = &newest[..d];
-        let cap = self.capacity();
-        let pad = cap - self.len;
-        let l = entry_len(d);
-        for (e, chunk) in out.chunks_exact_mut(l).enumerate() {
-            let s = self.sample(e.saturating_sub(pad));
-            write_entry(
-                d,
-                &s[..2 * d],
-                &s[2 * d..4 * d],
-                &s[4 * d..],
-                reference,
-                chunk,
-            );
-        }
+        self.write_window(0, self.len, None, &newest[..self.dim], out);
     }
 
     /// Writes the input as if (`x_h`, `x_r`, `goal`) had been pushed, without changing the
@@ -190,29 +175,46 @@ impl History {
             self.input_len(),
             "History::write_input: output length"
         );
-        let d = self.dim;
-        let cap = self.capacity();
         // Logical window: the newest `kept` held samples, then the new one.
-        let kept = self.len.min(cap - 1);
-        let first = self.len - kept;
-        let total = kept + 1;
-        let pad = cap - total;
-        let reference = &x_h[..d];
-        let l = entry_len(d);
-        for (e, chunk) in out.chunks_exact_mut(l).enumerate() {
+        let kept = self.len.min(self.capacity() - 1);
+        let reference = &x_h[..self.dim];
+        self.write_window(
+            self.len - kept,
+            kept,
+            Some([x_h, x_r, goal]),
+            reference,
+            out,
+        );
+    }
+
+    /// Writes the window of held samples `first .. first + kept`, then `last` if given,
+    /// relative to `reference`; the oldest entry is repeated to fill the window.
+    fn write_window(
+        &self,
+        first: usize,
+        kept: usize,
+        last: Option<[&[f64]; 3]>,
+        reference: &[f64],
+        out: &mut [f64],
+    ) {
+        let d = self.dim;
+        let total = kept + usize::from(last.is_some());
+        let pad = self.capacity() - total;
+        for (e, chunk) in out.chunks_exact_mut(entry_len(d)).enumerate() {
             let i = e.saturating_sub(pad);
-            if i == kept {
-                write_entry(d, x_h, x_r, goal, reference, chunk);
-            } else {
-                let s = self.sample(first + i);
-                write_entry(
-                    d,
-                    &s[..2 * d],
-                    &s[2 * d..4 * d],
-                    &s[4 * d..],
-                    reference,
-                    chunk,
-                );
+            match last {
+                Some([h, r, g]) if i == kept => write_entry(d, h, r, g, reference, chunk),
+                _ => {
+                    let s = self.sample(first + i);
+                    write_entry(
+                        d,
+                        &s[..2 * d],
+                        &s[2 * d..4 * d],
+                        &s[4 * d..],
+                        reference,
+                        chunk,
+                    );
+                }
             }
         }
     }
