@@ -10,9 +10,11 @@ use crate::config::{Config, HumanModelKind, Strategy};
 use crate::dynamics::DoubleIntegrator;
 use crate::error::{Error, Result};
 use crate::estimate::network::configured_weights;
-use crate::estimate::{Covariance, LinearHumanModel};
+use crate::estimate::plausible::bound_prediction_covariance;
+use crate::estimate::{Covariance, LinearHumanModel, ResidualCovariance};
 use crate::explore::{optimize, risk_neutral};
 use crate::nn::MlpWeights;
+use crate::safety::backstop::BackstopParams;
 use crate::safety::index::{Halfspace, IndexParams, SafetyEval};
 use crate::safety::monitor::{HumanBelief, SafetyMonitor};
 use crate::safety::qp::QpSettings;
@@ -80,10 +82,16 @@ pub struct StepOutput<const D: usize, const N: usize> {
     pub prediction_error: f64,
     /// ||Sigma_theta|| of human 0.
     pub theta_uncertainty: f64,
-    /// Volume of the safe 1-step reachable set (Section IX-B).
+    /// Volume of the safe 1-step reachable set (Section IX-B), under the 3-sigma constraints
+    /// (the paper's metric: the backstop's constraints are not in it).
     pub reachable_set: f64,
     /// J(u_ref) for the exploring strategies, NaN otherwise.
     pub objective: f64,
+    /// J at the risk-neutral reference for the exploring strategies (NaN otherwise): the J
+    /// gained by exploring is `objective - objective_neutral`.
+    pub objective_neutral: f64,
+    /// Largest backstop index phi_B over the humans (m; -inf when the backstop is off).
+    pub backstop_phi: f64,
 }
 
 /// Per-human result of the latest step.
@@ -95,6 +103,8 @@ pub struct HumanReport<const N: usize> {
     pub covariance: SMatrix<f64, N, N>,
     /// |x_H(k) - x_H(k|k-1)|.
     pub prediction_error: f64,
+    /// Observed covariance of the prediction residuals (zero while not tracked).
+    pub residual_covariance: SMatrix<f64, N, N>,
     /// phi with respect to this human.
     pub phi: f64,
     /// Distance to this human.
@@ -108,6 +118,8 @@ struct HumanTrack<const D: usize, const N: usize, const P: usize> {
     model: LinearHumanModel<D, N, P>,
     /// varphi(k-1) and x_H(k-1), once a step has run.
     previous: Option<(SVector<f64, P>, SVector<f64, N>)>,
+    /// Running covariance of the prediction residuals.
+    residual: ResidualCovariance<N>,
     report: HumanReport<N>,
 }
 
@@ -141,7 +153,7 @@ pub struct Agent<const D: usize, const N: usize, const P: usize> {
 /// Magic bytes and version of the saved state.
 const STATE_MAGIC: &[u8; 4] = b"SHRI";
 /// Version of the saved-state layout; bumped on any change.
-pub const STATE_VERSION: u16 = 1;
+pub const STATE_VERSION: u16 = 2;
 /// Bytes before the payload: magic (4), version (2), D (1), P (1).
 pub const STATE_HEADER: usize = 8;
 
@@ -207,6 +219,7 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
             predicted: SVector::zeros(),
             covariance: SMatrix::zeros(),
             prediction_error: 0.0,
+            residual_covariance: SMatrix::zeros(),
             phi: f64::NEG_INFINITY,
             distance: f64::INFINITY,
             theta_uncertainty: model.theta_uncertainty(config.explore.norm),
@@ -214,6 +227,7 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
         let template = HumanTrack {
             model,
             previous: None,
+            residual: ResidualCovariance::default(),
             report,
         };
         let mut agent = Agent {
@@ -247,7 +261,10 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
             state: SVector::zeros(),
             predicted: SVector::zeros(),
             covariance: SMatrix::zeros(),
+            residual: SMatrix::zeros(),
+            w: 0.0,
         };
+        let rows = n * if self.config.safety.backstop { 2 } else { 1 };
         self.scratch = Scratch {
             beliefs: vec![belief; n],
             evals: vec![zero_eval; n],
@@ -256,7 +273,7 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
                     l: SVector::zeros(),
                     s: f64::INFINITY
                 };
-                n
+                rows
             ],
             next_cov: self.tracks.iter().map(|t| t.model.cov.clone()).collect(),
             features: vec![SVector::zeros(); n],
@@ -293,6 +310,8 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
         c.safety = safety;
         c.validate()?;
         self.config = c;
+        // The backstop changes the number of halfspaces per human.
+        self.build_scratch();
         Ok(())
     }
 
@@ -416,6 +435,12 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
             u_max: c.robot.u_max,
             v_max: c.robot.v_max,
             qp: QpSettings::default(),
+            backstop: c.safety.backstop.then_some(BackstopParams {
+                d_min: c.safety.d_min,
+                v_human: c.human.v_max,
+                accel: c.safety.backstop_accel,
+                dt: c.dt,
+            }),
         }
     }
 
@@ -454,17 +479,33 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
         let norm = cfg.explore.norm;
         let robot = DoubleIntegrator::<D, N>::new(cfg.dt);
         // 1-2: adapt with (varphi(k-1), x_H(k-1) -> x_H(k)), then predict.
+        let est = &cfg.estimator;
         for (k, (track, h)) in self.tracks.iter_mut().zip(obs.humans).enumerate() {
             let mut error = 0.0;
             if let Some((phi_prev, x_prev)) = track.previous {
-                error = track.model.update(&phi_prev, &x_prev, &h.state).norm();
+                let residual = track.model.update(&phi_prev, &x_prev, &h.state);
+                error = residual.norm();
+                if est.residual_window > 0.0 {
+                    track.residual.update(&residual, est.residual_window);
+                }
             }
             let phi = track.model.regressor(&h.state, &obs.robot, &h.goal);
             let predicted = track.model.predict(&h.state, &phi);
-            let covariance = track.model.prediction_covariance(&phi);
+            let mut covariance = track.model.prediction_covariance(&phi);
+            if est.bound_prediction {
+                covariance = bound_prediction_covariance(
+                    &covariance,
+                    &h.state,
+                    &predicted,
+                    cfg.dt,
+                    cfg.human.a_max,
+                );
+            }
+            let residual = track.residual.covariance();
             track.report.prediction_error = error;
             track.report.predicted = predicted;
             track.report.covariance = covariance;
+            track.report.residual_covariance = residual;
             track.report.theta_uncertainty = track.model.theta_uncertainty(norm);
             track.previous = Some((phi, h.state));
             self.scratch.features[k] = phi;
@@ -472,6 +513,8 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
                 state: h.state,
                 predicted,
                 covariance,
+                residual,
+                w: est.w_var,
             };
         }
         // 3: reference.
@@ -480,9 +523,9 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
         let neutral =
             risk_neutral::<D, N>(&obs.robot, &obs.robot_goal, cfg.robot.k_p, cfg.robot.k_v);
         let strategy = cfg.explore.strategy;
-        let (reference, objective) = match strategy {
-            Strategy::RiskNeutral => (neutral, f64::NAN),
-            Strategy::External => (obs.external_reference.unwrap_or(neutral), f64::NAN),
+        let (reference, objective, objective_neutral) = match strategy {
+            Strategy::RiskNeutral => (neutral, f64::NAN, f64::NAN),
+            Strategy::External => (obs.external_reference.unwrap_or(neutral), f64::NAN, f64::NAN),
             Strategy::RiskSeeking | Strategy::RiskAverse => {
                 // Sigma_theta(k+1) does not depend on u(k); Sigma_theta(k+2) does, through
                 // varphi(k+1) at the predicted human state and the robot state u(k) leads to.
@@ -505,15 +548,23 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
                     j
                 };
                 let maximize = strategy == Strategy::RiskSeeking;
-                optimize(
+                let radius = if cfg.explore.goal_aware {
+                    let clamped = SVector::<f64, D>::from_fn(|i, _| neutral[i].clamp(lo[i], hi[i]));
+                    cfg.explore.trust * clamped.norm()
+                } else {
+                    f64::INFINITY
+                };
+                let e = optimize(
                     &cfg.explore,
                     &mut self.rng,
                     maximize,
                     &lo,
                     &hi,
                     &neutral,
+                    radius,
                     objective,
-                )
+                );
+                (e.u, e.objective, e.objective_anchor)
             }
         };
         // 4: safety.
@@ -523,7 +574,7 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
             &obs.robot,
             &self.scratch.beliefs[..n],
             &mut self.scratch.evals[..n],
-            &mut self.scratch.halfspaces[..n],
+            &mut self.scratch.halfspaces[..n * monitor.rows_per_human()],
         );
         for (track, e) in self.tracks.iter_mut().zip(&self.scratch.evals) {
             track.report.phi = e.phi;
@@ -555,6 +606,8 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
             theta_uncertainty: h0.theta_uncertainty,
             reachable_set: reachable,
             objective,
+            objective_neutral,
+            backstop_phi: report.backstop_phi,
         })
     }
 

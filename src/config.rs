@@ -54,6 +54,19 @@ pub enum CovNorm {
     Trace,
 }
 
+/// How the parameter drift Delta theta = theta(k+1) - theta(k) enters Sigma_theta.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Drift {
+    /// Zero-mean drift (a random walk of variance d_theta^2 per step and parameter) with each
+    /// parameter's variance capped at `sigma_cap` times its prior: Sigma_theta stays bounded
+    /// over any horizon whatever the excitation (docs/design.md, "Bounded uncertainty").
+    Bounded,
+    /// The paper's deterministic drift d_theta (eq. msee_theta exactly): E[theta_tilde] grows
+    /// by d_theta every step, so Sigma_theta grows quadratically in unexcited directions.
+    Paper,
+}
+
 /// Initial guess of the estimated blocks of theta (the known blocks take the nominal model).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -98,6 +111,13 @@ pub struct SafetyConfig {
     /// constraint there; without this guard a sampled robot can jump from phi < 0 to phi > 0
     /// and below d_min between two samples).
     pub discrete_guard: bool,
+    /// Model-free backstop: whatever the model predicts, keep the separation d_min that the
+    /// robot can defend against any person moving at up to `human.v_max` (speed and
+    /// separation monitoring in the spirit of ISO/TS 15066; docs/design.md, "Backstop").
+    pub backstop: bool,
+    /// Deceleration (m/s^2) the backstop plans its escape with; below `robot.u_max` so that
+    /// the escape always has margin.
+    pub backstop_accel: f64,
 }
 
 /// Human-model estimator: RLS-PA with forgetting and the Sigma_theta propagation.
@@ -120,6 +140,17 @@ pub struct EstimatorConfig {
     pub f_trace_max: f64,
     /// Initial guess of the estimated blocks.
     pub initial: InitialGuess,
+    /// How the parameter drift enters Sigma_theta (`bounded`, or the paper's `paper`).
+    pub drift: Drift,
+    /// With bounded drift, the variance of every estimated parameter stays at most
+    /// `sigma_cap` times its prior variance (sigma0).
+    pub sigma_cap: f64,
+    /// Time constant (steps) of the running covariance of the prediction residuals that
+    /// widens the safety margin when the model's own Sigma_H is too small; 0 turns it off.
+    pub residual_window: f64,
+    /// Sigma_H never claims more uncertainty than a person within `human.a_max` can produce
+    /// in one period (keeps the prior from forcing interventions at the first step).
+    pub bound_prediction: bool,
 }
 
 /// Potential-field human (eq. u_H_sim): the nominal model of the robot and the simulated truth.
@@ -136,6 +167,11 @@ pub struct HumanParams {
     pub k2_v: f64,
     /// Influence gamma of the robot on the person.
     pub gamma: f64,
+    /// Largest speed (m/s) of any person the robot meets: the backstop's assumption.
+    pub v_max: f64,
+    /// Largest acceleration (m/s^2) of any person: Sigma_H never claims more uncertainty
+    /// than such a person can produce in one period.
+    pub a_max: f64,
 }
 
 /// Exploration optimizer for risk-seeking and risk-averse references.
@@ -152,6 +188,13 @@ pub struct ExploreConfig {
     pub samples: usize,
     /// Pattern-search refinement rounds around the best candidate.
     pub refine: usize,
+    /// Goal-aware exploration: the exploring reference stays within `trust` times
+    /// |u_neutral| of the risk-neutral reference, so the robot still does its task. False:
+    /// the paper's pure argmax / argmin over the whole control box.
+    pub goal_aware: bool,
+    /// Radius of the trust region relative to |u_neutral| (0: risk-neutral; below 1 the
+    /// reference always keeps a component towards the goal).
+    pub trust: f64,
 }
 
 /// The network human model (paper Section VIII). Its last layer is trained, so its prior is
@@ -227,6 +270,8 @@ impl Default for SafetyConfig {
             k_phi: 3.0,
             sigma_bound: 3.0,
             discrete_guard: true,
+            backstop: true,
+            backstop_accel: 5.0,
         }
     }
 }
@@ -242,6 +287,10 @@ impl Default for EstimatorConfig {
             w_var: 1e-4,
             f_trace_max: 1.0,
             initial: InitialGuess::Hold,
+            drift: Drift::Bounded,
+            sigma_cap: 1.0,
+            residual_window: 20.0,
+            bound_prediction: true,
         }
     }
 }
@@ -254,6 +303,8 @@ impl Default for HumanParams {
             k2_p: 0.05,
             k2_v: 0.0,
             gamma: 30.0,
+            v_max: 1.8,
+            a_max: 8.0,
         }
     }
 }
@@ -266,6 +317,8 @@ impl Default for ExploreConfig {
             grid: 5,
             samples: 8,
             refine: 3,
+            goal_aware: true,
+            trust: 0.5,
         }
     }
 }
@@ -288,8 +341,63 @@ impl Default for Config {
     }
 }
 
+impl Config {
+    /// The paper's algorithm as `safehri reproduce` runs it: the deterministic-drift recursion
+    /// (eq. msee_theta), Sigma_H = Phi Sigma_theta Phi^T + W only, the 3-sigma constraint as
+    /// the only guard, and pure argmax / argmin exploration. The co-simulation defaults
+    /// (`Config::default()`) differ in exactly these settings.
+    pub fn paper() -> Config {
+        let mut c = Config::default();
+        c.estimator.drift = Drift::Paper;
+        c.estimator.residual_window = 0.0;
+        c.estimator.bound_prediction = false;
+        c.safety.backstop = false;
+        c.explore.goal_aware = false;
+        c
+    }
+}
+
+/// The spelling of an enum value in the configuration (its serde name).
+pub fn config_name<T: Serialize>(value: &T) -> String {
+    match serde_json::to_value(value) {
+        Ok(serde_json::Value::String(s)) => s,
+        other => format!("{other:?}"),
+    }
+}
+
+/// Parses an enum value from its configuration spelling; the error lists what is accepted.
+pub fn parse_config_name<T: serde::de::DeserializeOwned>(text: &str, what: &str, accepted: &[&str]) -> Result<T> {
+    serde_json::from_value(serde_json::Value::String(text.to_string())).map_err(|_| {
+        Error::Parse(format!(
+            "unknown {what} `{text}` (one of: {})",
+            accepted.join(", ")
+        ))
+    })
+}
+
+impl std::str::FromStr for Strategy {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self> {
+        parse_config_name(
+            s,
+            "strategy",
+            &["risk_neutral", "risk_seeking", "risk_averse", "external"],
+        )
+    }
+}
+
+impl std::str::FromStr for Uncertainty {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self> {
+        parse_config_name(s, "uncertainty", &["intrinsic", "interactive", "full"])
+    }
+}
+
 /// Largest number of humans one agent takes.
 pub const MAX_HUMANS: usize = 16;
+
+/// Accepted control periods (s): a subnormal or tiny period would make every rate infinite.
+pub const DT_RANGE: (f64, f64) = (1e-4, 60.0);
 
 /// Largest magnitude of any numeric setting: beyond it products of settings could overflow.
 pub const SETTING_LIMIT: f64 = 1e9;
@@ -360,6 +468,15 @@ impl Config {
             ));
         }
         positive("dt", self.dt)?;
+        if !(DT_RANGE.0..=DT_RANGE.1).contains(&self.dt) {
+            return Err(Error::config(
+                "dt",
+                format!(
+                    "must be in [{:e}, {}] s, got {:e}",
+                    DT_RANGE.0, DT_RANGE.1, self.dt
+                ),
+            ));
+        }
         positive("network.f0", self.network.f0)?;
         non_negative("network.sigma0", self.network.sigma0)?;
         if self.model == HumanModelKind::Mlp {
@@ -387,6 +504,16 @@ impl Config {
         non_negative("safety.lambda0", s.lambda0)?;
         positive("safety.k_phi", s.k_phi)?;
         non_negative("safety.sigma_bound", s.sigma_bound)?;
+        positive("safety.backstop_accel", s.backstop_accel)?;
+        if s.backstop_accel > r.u_max {
+            return Err(Error::config(
+                "safety.backstop_accel",
+                format!(
+                    "must be at most robot.u_max = {}, got {}",
+                    r.u_max, s.backstop_accel
+                ),
+            ));
+        }
         let e = &self.estimator;
         positive("estimator.forgetting", e.forgetting)?;
         if e.forgetting > 1.0 {
@@ -405,6 +532,8 @@ impl Config {
                 format!("must be a finite number >= 1, got {}", e.f_trace_max),
             ));
         }
+        positive("estimator.sigma_cap", e.sigma_cap)?;
+        non_negative("estimator.residual_window", e.residual_window)?;
         if let InitialGuess::Scaled(k) = e.initial {
             finite("estimator.initial.scaled", k)?;
         }
@@ -414,6 +543,18 @@ impl Config {
         finite("human.k2_p", h.k2_p)?;
         finite("human.k2_v", h.k2_v)?;
         finite("human.gamma", h.gamma)?;
+        positive("human.v_max", h.v_max)?;
+        positive("human.a_max", h.a_max)?;
+        if s.enabled && s.backstop && h.v_max >= r.v_max {
+            return Err(Error::config(
+                "human.v_max",
+                format!(
+                    "the backstop keeps the robot out of reach only of people slower than the robot: \
+                     needs human.v_max < robot.v_max = {}, got {} (or set safety.backstop = false)",
+                    r.v_max, h.v_max
+                ),
+            ));
+        }
         let x = &self.explore;
         if !(2..=21).contains(&x.grid) {
             return Err(Error::config(
@@ -427,6 +568,7 @@ impl Config {
                 format!("must be <= 256, got {}", x.samples),
             ));
         }
+        non_negative("explore.trust", x.trust)?;
         if x.refine > 16 {
             return Err(Error::config(
                 "explore.refine",

@@ -7,6 +7,16 @@
 //! uncertainty, where the estimated features do not depend on the robot and J is constant)
 //! go to the candidate nearest the anchor, so exploration then falls back to the risk-neutral
 //! reference instead of an arbitrary box corner.
+//!
+//! Goal-aware exploration (the default; `explore.goal_aware`): the search runs over the control
+//! box intersected with the ball of radius `trust` |u_n| around the box-clamped risk-neutral
+//! reference u_n. Candidates are mapped into that region by the radial projection onto the
+//! ball followed by the clamp to the box (the clamp is non-expansive and fixes u_n, so the
+//! result stays in the ball). With trust < 1 every reference keeps a positive component along
+//! u_n (u . u_n >= (1 - trust) |u_n|^2): the robot explores on its way to the goal instead of
+//! abandoning it, and the region shrinks to u_n as the robot settles at the goal. Why this
+//! over a weighted objective: J's scale changes by orders of magnitude over a run, so a fixed
+//! weight would be either ignored or dominant; a relative trust region has one meaning.
 
 use crate::config::ExploreConfig;
 use nalgebra::SVector;
@@ -59,7 +69,20 @@ impl<const D: usize> Best<D> {
     }
 }
 
-/// argmax (or argmin) of `objective` over the box [lo, hi]; returns the control and its J.
+/// The exploration's result.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Exploration<const D: usize> {
+    /// The chosen reference.
+    pub u: SVector<f64, D>,
+    /// J at `u` (NaN if no candidate had a finite J).
+    pub objective: f64,
+    /// J at the box-clamped anchor (the risk-neutral reference).
+    pub objective_anchor: f64,
+}
+
+/// argmax (or argmin) of `objective` over the box [lo, hi], or over the box intersected with
+/// the ball of radius `radius` around the clamped anchor when `radius` is finite.
+#[allow(clippy::too_many_arguments)]
 pub fn optimize<const D: usize>(
     cfg: &ExploreConfig,
     rng: &mut ChaCha8Rng,
@@ -67,16 +90,52 @@ pub fn optimize<const D: usize>(
     lo: &SVector<f64, D>,
     hi: &SVector<f64, D>,
     anchor: &SVector<f64, D>,
+    radius: f64,
     mut objective: impl FnMut(&SVector<f64, D>) -> f64,
-) -> (SVector<f64, D>, f64) {
+) -> Exploration<D> {
     let anchor = SVector::<f64, D>::from_fn(|i, _| anchor[i].clamp(lo[i], hi[i]));
+    // The search box: the control box, within the ball's bounding box when there is a ball.
+    let (lo, hi) = if radius.is_finite() {
+        (
+            SVector::<f64, D>::from_fn(|i, _| lo[i].max(anchor[i] - radius)),
+            SVector::<f64, D>::from_fn(|i, _| hi[i].min(anchor[i] + radius)),
+        )
+    } else {
+        (*lo, *hi)
+    };
+    let (lo, hi) = (&lo, &hi);
+    let region = |u: SVector<f64, D>| {
+        if !radius.is_finite() {
+            return u;
+        }
+        let off = u - anchor;
+        let len = off.norm();
+        let u = if len > radius {
+            anchor + off * (radius / len)
+        } else {
+            u
+        };
+        SVector::<f64, D>::from_fn(|i, _| u[i].clamp(lo[i], hi[i]))
+    };
+    let mut objective = |u: SVector<f64, D>| {
+        let u = region(u);
+        (u, objective(&u))
+    };
     let mut best = Best {
         u: anchor,
         j: f64::NAN,
         dist: 0.0,
         maximize,
     };
-    best.offer(anchor, objective(&anchor), &anchor);
+    let (_, objective_anchor) = objective(anchor);
+    best.offer(anchor, objective_anchor, &anchor);
+    if radius <= 0.0 {
+        return Exploration {
+            u: anchor,
+            objective: objective_anchor,
+            objective_anchor,
+        };
+    }
     let g = cfg.grid;
     let total = g.pow(D as u32);
     for idx in 0..total {
@@ -86,11 +145,13 @@ pub fn optimize<const D: usize>(
             rest /= g;
             lo[i] + (hi[i] - lo[i]) * k as f64 / (g - 1) as f64
         });
-        best.offer(u, objective(&u), &anchor);
+        let (u, j) = objective(u);
+        best.offer(u, j, &anchor);
     }
     for _ in 0..cfg.samples {
         let u = SVector::<f64, D>::from_fn(|i, _| lo[i] + (hi[i] - lo[i]) * rng.random::<f64>());
-        best.offer(u, objective(&u), &anchor);
+        let (u, j) = objective(u);
+        best.offer(u, j, &anchor);
     }
     let mut step = (hi - lo) / (2.0 * (g - 1) as f64);
     for _ in 0..cfg.refine {
@@ -99,15 +160,24 @@ pub fn optimize<const D: usize>(
             for sign in [-1.0, 1.0] {
                 let mut u = centre;
                 u[i] = (u[i] + sign * step[i]).clamp(lo[i], hi[i]);
-                best.offer(u, objective(&u), &anchor);
+                let (u, j) = objective(u);
+                best.offer(u, j, &anchor);
             }
         }
         step *= 0.5;
     }
     if !best.j.is_finite() {
-        return (anchor, f64::NAN);
+        return Exploration {
+            u: anchor,
+            objective: f64::NAN,
+            objective_anchor,
+        };
     }
-    (best.u, best.j)
+    Exploration {
+        u: best.u,
+        objective: best.j,
+        objective_anchor,
+    }
 }
 
 #[cfg(test)]
@@ -124,9 +194,10 @@ mod tests {
         let hi = Vector2::new(10.0, 10.0);
         let target = Vector2::new(3.3, -7.1);
         let f = |u: &Vector2<f64>| -(u - target).norm_squared();
-        let (u, _) = optimize(&cfg, &mut rng, true, &lo, &hi, &Vector2::zeros(), f);
+        let inf = f64::INFINITY;
+        let u = optimize(&cfg, &mut rng, true, &lo, &hi, &Vector2::zeros(), inf, f).u;
         assert!((u - target).norm() < 0.7, "{u}");
-        let (u, _) = optimize(&cfg, &mut rng, false, &lo, &hi, &Vector2::zeros(), f);
+        let u = optimize(&cfg, &mut rng, false, &lo, &hi, &Vector2::zeros(), inf, f).u;
         // The minimum of -|u - t|^2 on the box is the corner farthest from t.
         assert!((u - Vector2::new(-10.0, 10.0)).norm() < 1e-12, "{u}");
     }
@@ -138,17 +209,42 @@ mod tests {
         let hi = Vector3::from_element(1.0);
         let anchor = Vector3::new(0.2, -0.4, 5.0); // clamped to (0.2, -0.4, 1)
         let mut rng = ChaCha8Rng::seed_from_u64(9);
-        let (u, j) = optimize(&cfg, &mut rng, true, &lo, &hi, &anchor, |_| 4.0);
-        assert_eq!(u, Vector3::new(0.2, -0.4, 1.0));
-        assert_eq!(j, 4.0);
+        let inf = f64::INFINITY;
+        let e = optimize(&cfg, &mut rng, true, &lo, &hi, &anchor, inf, |_| 4.0);
+        assert_eq!(e.u, Vector3::new(0.2, -0.4, 1.0));
+        assert_eq!((e.objective, e.objective_anchor), (4.0, 4.0));
         let run = |seed| {
             let mut rng = ChaCha8Rng::seed_from_u64(seed);
-            optimize(&cfg, &mut rng, true, &lo, &hi, &anchor, |u| {
+            optimize(&cfg, &mut rng, true, &lo, &hi, &anchor, inf, |u| {
                 (3.0 * u[0]).sin() + u[1] * u[2]
             })
-            .0
+            .u
         };
         assert_eq!(run(3), run(3));
+    }
+
+    /// In the trust region the answer stays within the ball and the box, reaches the ball's
+    /// boundary towards the unconstrained optimum, and radius 0 returns the anchor.
+    #[test]
+    fn the_trust_region_bounds_the_deviation_from_the_anchor() {
+        let cfg = ExploreConfig::default();
+        let lo = Vector2::new(-10.0, -10.0);
+        let hi = Vector2::new(10.0, 1.0);
+        let anchor = Vector2::new(4.0, 0.0);
+        let target = Vector2::new(-8.0, 9.0);
+        let f = |u: &Vector2<f64>| -(u - target).norm_squared();
+        let mut rng = ChaCha8Rng::seed_from_u64(2);
+        let e = optimize(&cfg, &mut rng, true, &lo, &hi, &anchor, 2.0, f);
+        assert!((e.u - anchor).norm() <= 2.0 + 1e-12 && e.u[1] <= 1.0, "{}", e.u);
+        // Unconstrained by the ball the optimum would be far away: the answer is on the
+        // boundary of box and ball, and better than the anchor.
+        assert!((e.u - anchor).norm() > 1.9 && e.objective > e.objective_anchor);
+        assert_eq!(e.objective_anchor, f(&anchor));
+        let e = optimize(&cfg, &mut rng, true, &lo, &hi, &anchor, 0.0, f);
+        assert_eq!(e.u, anchor);
+        // Without the ball the same search leaves it.
+        let e = optimize(&cfg, &mut rng, true, &lo, &hi, &anchor, f64::INFINITY, f);
+        assert!((e.u - anchor).norm() > 5.0);
     }
 
     #[test]

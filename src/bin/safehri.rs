@@ -1,65 +1,208 @@
-//! `safehri`: reproduce the paper's experiments, benchmark the step, print the default config.
+//! `safehri`: reproduce the paper's experiments, run long co-simulations against the people of
+//! the suite, benchmark the step, train the network model, print the default config.
 
-use safehri::config::Strategy;
+use clap::{Args, Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+use safehri::config::{config_name, Strategy, Uncertainty};
 use safehri::sim::experiments::{reproduce, ExperimentSettings};
+use safehri::sim::long_run::{aggregate, run_episodes, RunSettings};
+use safehri::sim::people::PersonKind;
 use safehri::sim::report;
 use safehri::Config;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-const USAGE: &str = "usage:
-  safehri reproduce [--out DIR] [--seed N] [--episodes N] [--steps N] [--config FILE.toml] [--quiet]
-      runs the paper's grid and influence study; writes summary.json, table.md and SVG figures
-      (default DIR: results)
-  safehri bench [--json] [--steps N]
-      median nanoseconds of one Agent step per strategy (full uncertainty, safety on, one human)
-  safehri train-mlp [--out FILE] [--seed N] [--epochs N] [--history N] [--quiet]
-      trains the network human model (paper Section VIII) on the gamma = 50 person and writes
-      its weights file (default FILE: mlp.json; the built-in one is assets/mlp_default.json,
-      made with the default seed)
-  safehri config
-      prints the default configuration as TOML";
-
-fn value<T: std::str::FromStr>(args: &[String], i: &mut usize, flag: &str) -> Result<T, String> {
-    *i += 1;
-    let v = args.get(*i).ok_or(format!("{flag} needs a value"))?;
-    v.parse().map_err(|_| format!("{flag}: cannot parse `{v}`"))
+/// Safe exploration of human models during human-robot interaction (Pandya & Liu).
+#[derive(Parser)]
+#[command(name = "safehri", version, about, propagate_version = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
 }
 
-fn run_reproduce(args: &[String]) -> Result<(), String> {
-    let mut s = ExperimentSettings::default();
-    let mut out = PathBuf::from("results");
-    let mut quiet = false;
-    let mut i = 0;
-    while i < args.len() {
-        match args[i].as_str() {
-            "--out" => out = PathBuf::from(value::<String>(args, &mut i, "--out")?),
-            "--seed" => s.seed = value(args, &mut i, "--seed")?,
-            "--episodes" => s.episodes = value(args, &mut i, "--episodes")?,
-            "--steps" => s.steps = value(args, &mut i, "--steps")?,
-            "--config" => {
-                let path: String = value(args, &mut i, "--config")?;
-                let text = std::fs::read_to_string(&path).map_err(|e| format!("{path}: {e}"))?;
-                s.base = Config::from_toml(&text).map_err(|e| format!("{path}: {e}"))?;
-            }
-            "--quiet" => quiet = true,
-            other => return Err(format!("unknown argument `{other}`\n{USAGE}")),
-        }
-        i += 1;
+#[derive(Subcommand)]
+enum Command {
+    /// Runs the paper's grid and influence study; writes summary.json, table.md and SVG figures.
+    Reproduce(ReproduceArgs),
+    /// One long run (or several) against a person of the suite, goals redrawn when reached.
+    Simulate(SimulateArgs),
+    /// Median nanoseconds of one Agent step per strategy (full uncertainty, safety on).
+    Bench(BenchArgs),
+    /// Trains the network human model (paper Section VIII) on the gamma = 50 person.
+    TrainMlp(TrainArgs),
+    /// Prints the default configuration as TOML.
+    Config(ConfigArgs),
+}
+
+#[derive(Args)]
+struct ReproduceArgs {
+    /// Output directory.
+    #[arg(long, default_value = "results")]
+    out: PathBuf,
+    /// Master seed.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Episodes per run.
+    #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u64).range(1..))]
+    episodes: u64,
+    /// Steps per episode.
+    #[arg(long, default_value_t = 100, value_parser = clap::value_parser!(u64).range(1..))]
+    steps: u64,
+    /// Base configuration (TOML, or JSON when the name ends in .json); default: the paper's.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// No progress output.
+    #[arg(long)]
+    quiet: bool,
+}
+
+#[derive(Args)]
+struct SimulateArgs {
+    /// Agent configuration (TOML, or JSON when the name ends in .json); default: built-in.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Control periods per run.
+    #[arg(long, default_value_t = 10_000, value_parser = clap::value_parser!(u64).range(1..))]
+    steps: u64,
+    /// Seed of scenes, people and agents.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// The person: model, noisy, erratic or walker.
+    #[arg(long, default_value = "model")]
+    person: PersonKind,
+    /// Independent runs (each its own scene), aggregated.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
+    episodes: u64,
+    /// Overrides explore.strategy (risk_neutral, risk_seeking, risk_averse).
+    #[arg(long)]
+    strategy: Option<Strategy>,
+    /// Overrides estimator.uncertainty (intrinsic, interactive, full).
+    #[arg(long)]
+    uncertainty: Option<Uncertainty>,
+    /// Worker threads (results do not depend on it).
+    #[arg(long, default_value_t = default_threads())]
+    threads: usize,
+    /// Prints a last line of JSON with the results.
+    #[arg(long)]
+    json: bool,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+}
+
+#[derive(Args)]
+struct BenchArgs {
+    /// Prints a last line of JSON.
+    #[arg(long)]
+    json: bool,
+    /// Timed steps (risk-neutral; a quarter of that when exploring).
+    #[arg(long, default_value_t = 20_000)]
+    steps: usize,
+}
+
+#[derive(Args)]
+struct TrainArgs {
+    /// Weights file to write.
+    #[arg(long, default_value = "mlp.json")]
+    out: PathBuf,
+    /// Training seed.
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Epochs.
+    #[arg(long)]
+    epochs: Option<usize>,
+    /// Length of the input window (samples of history).
+    #[arg(long)]
+    history: Option<usize>,
+    /// No progress output.
+    #[arg(long)]
+    quiet: bool,
+}
+
+#[derive(Args)]
+struct ConfigArgs {
+    /// The configuration of the paper's algorithm (what `reproduce` starts from) instead.
+    #[arg(long)]
+    paper: bool,
+}
+
+fn default_threads() -> usize {
+    std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1)
+        .min(8)
+}
+
+/// Reads a configuration file: JSON when its name ends in `.json`, TOML otherwise.
+fn read_config(path: &Path) -> Result<Config, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let parsed = if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json")) {
+        Config::from_json(&text)
+    } else {
+        Config::from_toml(&text)
+    };
+    parsed.map_err(|e| format!("{}: {e}", path.display()))
+}
+
+fn progress_bar(total: u64, quiet: bool, unit: &str) -> ProgressBar {
+    if quiet {
+        return ProgressBar::hidden();
     }
-    if s.episodes == 0 || s.steps == 0 {
-        return Err("--episodes and --steps must be at least 1".into());
+    let bar = ProgressBar::new(total);
+    bar.set_style(
+        ProgressStyle::with_template(&format!(
+            "{{elapsed_precise}} [{{bar:30}}] {{pos}}/{{len}} {unit} {{msg}}"
+        ))
+        .expect("valid template")
+        .progress_chars("#>."),
+    );
+    bar
+}
+
+fn run_reproduce(a: ReproduceArgs) -> Result<(), String> {
+    let mut s = ExperimentSettings {
+        seed: a.seed,
+        episodes: a.episodes as usize,
+        steps: a.steps as usize,
+        ..ExperimentSettings::default()
+    };
+    if let Some(path) = &a.config {
+        let c = read_config(path)?;
+        let varied = [
+            ("dim", c.dim != 2),
+            ("humans", c.humans != 1),
+            ("model", c.model != s.base.model),
+            ("explore.strategy", c.explore.strategy != s.base.explore.strategy),
+            (
+                "estimator.uncertainty",
+                c.estimator.uncertainty != s.base.estimator.uncertainty,
+            ),
+            ("safety.enabled", c.safety.enabled != s.base.safety.enabled),
+            ("human.gamma", c.human.gamma != s.base.human.gamma),
+        ];
+        for (field, differs) in varied {
+            if differs {
+                eprintln!(
+                    "warning: {}: reproduce ignores `{field}` (its grid sets it: planar, one \
+                     person, every model, strategy, uncertainty, safety and gamma)",
+                    path.display()
+                );
+            }
+        }
+        s.base = c;
     }
     let start = std::time::Instant::now();
+    let bar = progress_bar(0, a.quiet, "runs");
     let progress = |done: usize, total: usize, label: &str| {
-        if !quiet {
-            eprintln!("[{done:>2}/{total}] {label}");
-        }
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+        bar.set_message(label.to_string());
     };
     let (summary, results) = reproduce(&s, &progress).map_err(|e| e.to_string())?;
-    let files = report::write_all(&out, &summary, &results)
-        .map_err(|e| format!("{}: {e}", out.display()))?;
-    if !quiet {
+    bar.finish_and_clear();
+    let files = report::write_all(&a.out, &summary, &results)
+        .map_err(|e| format!("{}: {e}", a.out.display()))?;
+    if !a.quiet {
         eprintln!("done in {:.1} s", start.elapsed().as_secs_f64());
     }
     for f in files {
@@ -68,22 +211,96 @@ fn run_reproduce(args: &[String]) -> Result<(), String> {
     Ok(())
 }
 
-fn run_bench(args: &[String]) -> Result<(), String> {
-    let mut json = false;
-    let mut steps = 20_000usize;
-    let mut i = 0;
-    while i < args.len() {
-        match args[i].as_str() {
-            "--json" => json = true,
-            "--steps" => steps = value(args, &mut i, "--steps")?,
-            other => return Err(format!("unknown argument `{other}`\n{USAGE}")),
-        }
-        i += 1;
+fn run_simulate(a: SimulateArgs) -> Result<(), String> {
+    let mut config = match &a.config {
+        Some(path) => read_config(path)?,
+        None => Config::default(),
+    };
+    if config.humans != 1 {
+        eprintln!("warning: simulate runs one person: `humans` = {} ignored", config.humans);
+        config.humans = 1;
     }
+    if let Some(s) = a.strategy {
+        config.explore.strategy = s;
+    }
+    if let Some(u) = a.uncertainty {
+        config.estimator.uncertainty = u;
+    }
+    if config.explore.strategy == Strategy::External {
+        return Err("simulate has no external reference: choose another --strategy".into());
+    }
+    let settings = RunSettings {
+        steps: a.steps as usize,
+        person: a.person,
+        ..RunSettings::default()
+    };
+    let episodes = a.episodes as usize;
+    let bar = progress_bar(a.steps * a.episodes, a.quiet, "steps");
+    let start = std::time::Instant::now();
+    let runs = run_episodes(&config, &settings, episodes, a.seed, a.threads, &|n| {
+        bar.inc(n as u64)
+    })
+    .map_err(|e| e.to_string())?;
+    bar.finish_and_clear();
+    let wall = start.elapsed().as_secs_f64();
+    let agg = aggregate(&runs, config.safety.d_min);
+    let t = &agg.total;
+    let strategy = config_name(&config.explore.strategy);
+    let uncertainty = config_name(&config.estimator.uncertainty);
+    println!(
+        "{} person, {strategy}, {uncertainty} uncertainty, safety {}: {} episode(s) x {} steps in {wall:.1} s",
+        a.person,
+        if config.safety.enabled { "on" } else { "off" },
+        agg.episodes,
+        a.steps
+    );
+    println!(
+        "  goals reached {}, interventions {}, infeasible steps {}, backstop steps {}",
+        t.goals_reached, t.interventions, t.infeasible_steps, t.backstop_steps
+    );
+    println!(
+        "  min distance {:.3} m, steps below d_min {} (episodes {})",
+        t.min_distance, t.steps_below_d_min, agg.episodes_below_d_min
+    );
+    println!(
+        "  ||Sigma_theta|| first {:.3e} max {:.3e} final {:.3e}; lambda_SEA first {:.3} max {:.3} final {:.3}",
+        t.sigma_theta_norm.first,
+        t.sigma_theta_norm.max,
+        t.sigma_theta_norm.last,
+        t.lambda_sea.first,
+        t.lambda_sea.max,
+        t.lambda_sea.last
+    );
+    println!(
+        "  held-out error (final) {:.5}, J gain over risk-neutral {:+.4}",
+        t.heldout_error_final, t.j_gain
+    );
+    if a.json {
+        let mut v = serde_json::to_value(&agg).map_err(|e| e.to_string())?;
+        let extra = serde_json::json!({
+            "person": a.person.name(),
+            "strategy": strategy,
+            "uncertainty": uncertainty,
+            "safety": config.safety.enabled,
+            "backstop": config.safety.backstop,
+            "seed": a.seed,
+            "steps_per_episode": a.steps,
+            "wall_s": wall,
+        });
+        if let (Some(map), serde_json::Value::Object(more)) = (v.as_object_mut(), extra) {
+            map.extend(more);
+        }
+        // NaN (e.g. j_gain of a risk-neutral run) is not JSON: serde writes it as null.
+        println!("{v}");
+    }
+    Ok(())
+}
+
+fn run_bench(a: BenchArgs) -> Result<(), String> {
     let strategies = [
-        ("risk_neutral", Strategy::RiskNeutral, steps),
-        ("risk_seeking", Strategy::RiskSeeking, steps / 4),
-        ("risk_averse", Strategy::RiskAverse, steps / 4),
+        ("risk_neutral", Strategy::RiskNeutral, a.steps),
+        ("risk_seeking", Strategy::RiskSeeking, a.steps / 4),
+        ("risk_averse", Strategy::RiskAverse, a.steps / 4),
     ];
     let mut parts = Vec::new();
     for (name, st, n) in strategies {
@@ -98,7 +315,7 @@ fn run_bench(args: &[String]) -> Result<(), String> {
     // The risk-neutral step through the C ABI, on the same scenes.
     #[cfg(feature = "capi")]
     let capi = {
-        let n = steps.max(100);
+        let n = a.steps.max(100);
         let ns = safehri::bench::step_ns_capi(n);
         println!(
             "step {:<13} median {ns:>10.0} ns  ({n} steps, risk_neutral)",
@@ -115,7 +332,7 @@ fn run_bench(args: &[String]) -> Result<(), String> {
         println!("step {name:<13} median {ns:>10.0} ns  ({n} steps, network model)");
         mlp_parts.push(format!("\"{name}\": {}", ns.round() as u64));
     }
-    if json {
+    if a.json {
         println!(
             "{{\"step_ns\": {{{}}}{capi}, \"step_ns_mlp\": {{{}}}}}",
             parts.join(", "),
@@ -125,59 +342,50 @@ fn run_bench(args: &[String]) -> Result<(), String> {
     Ok(())
 }
 
-fn run_train_mlp(args: &[String]) -> Result<(), String> {
+fn run_train_mlp(a: TrainArgs) -> Result<(), String> {
     let mut cfg = safehri::nn::TrainConfig::default();
-    let mut out = PathBuf::from("mlp.json");
-    let mut quiet = false;
-    let mut i = 0;
-    while i < args.len() {
-        match args[i].as_str() {
-            "--out" => out = PathBuf::from(value::<String>(args, &mut i, "--out")?),
-            "--seed" => cfg.seed = value(args, &mut i, "--seed")?,
-            "--epochs" => cfg.epochs = value(args, &mut i, "--epochs")?,
-            "--history" => cfg.dataset.history = value(args, &mut i, "--history")?,
-            "--quiet" => quiet = true,
-            other => return Err(format!("unknown argument `{other}`\n{USAGE}")),
-        }
-        i += 1;
+    if let Some(seed) = a.seed {
+        cfg.seed = seed;
+    }
+    if let Some(epochs) = a.epochs {
+        cfg.epochs = epochs;
+    }
+    if let Some(history) = a.history {
+        cfg.dataset.history = history;
     }
     let start = std::time::Instant::now();
-    let epochs = cfg.epochs;
+    let bar = progress_bar(cfg.epochs as u64, a.quiet, "epochs");
     let mut progress = |epoch: usize, train: f64, heldout: f64| {
-        if !quiet {
-            let done = (epoch * 30) / epochs.max(1);
-            eprintln!(
-                "[{}{}] epoch {epoch:>3}/{epochs}  train loss {train:.5}  held-out loss {heldout:.5}",
-                "#".repeat(done),
-                ".".repeat(30 - done)
-            );
-        }
+        bar.set_position(epoch as u64);
+        bar.set_message(format!("train loss {train:.5}  held-out loss {heldout:.5}"));
     };
     let weights = safehri::nn::train(&cfg, &mut progress).map_err(|e| e.to_string())?;
-    std::fs::write(&out, weights.to_json_pretty())
-        .map_err(|e| format!("{}: {e}", out.display()))?;
-    if !quiet {
+    bar.finish_and_clear();
+    std::fs::write(&a.out, weights.to_json_pretty())
+        .map_err(|e| format!("{}: {e}", a.out.display()))?;
+    if !a.quiet {
         eprintln!("trained in {:.1} s", start.elapsed().as_secs_f64());
     }
-    println!("{}", out.display());
+    println!("{}", a.out.display());
     Ok(())
 }
 
 fn main() -> ExitCode {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    let result = match args.first().map(String::as_str) {
-        Some("reproduce") => run_reproduce(&args[1..]),
-        Some("bench") => run_bench(&args[1..]),
-        Some("train-mlp") => run_train_mlp(&args[1..]),
-        Some("config") => {
-            print!("{}", Config::default().to_toml());
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Reproduce(a) => run_reproduce(a),
+        Command::Simulate(a) => run_simulate(a),
+        Command::Bench(a) => run_bench(a),
+        Command::TrainMlp(a) => run_train_mlp(a),
+        Command::Config(a) => {
+            let c = if a.paper {
+                Config::paper()
+            } else {
+                Config::default()
+            };
+            print!("{}", c.to_toml());
             Ok(())
         }
-        Some("--help") | Some("-h") | Some("help") => {
-            println!("{USAGE}");
-            Ok(())
-        }
-        _ => Err(USAGE.to_string()),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -81,18 +81,22 @@ pub struct LinearHumanModel<const D: usize, const N: usize, const P: usize> {
     pub out_scale: f64,
 }
 
-/// Recursion settings for the estimated features `mask` with F(0) = f0 I, in an output space
-/// scaled by `scale` (W = w_var I becomes w_var / scale^2 I there).
+/// Recursion settings for the estimated features `mask` with F(0) = f0 I and
+/// Sigma_theta(0) = sigma0 I, in an output space scaled by `scale` (W = w_var I becomes
+/// w_var / scale^2 I there).
 fn recursion<const N: usize, const P: usize>(
     est: &EstimatorConfig,
     mask: &SVector<f64, P>,
     f0: f64,
+    sigma0: f64,
     scale: f64,
 ) -> RlsParams<P> {
     RlsParams {
         lambda: est.forgetting,
         w: est.w_var / (scale * scale),
         d_theta: mask * est.d_theta,
+        drift: est.drift,
+        cap: mask * (est.sigma_cap * sigma0),
         f_trace_max: est.f_trace_max * f0 * mask.sum(),
         rows: N,
     }
@@ -148,7 +152,7 @@ impl<const D: usize, const N: usize, const P: usize> LinearHumanModel<D, N, P> {
         Ok(LinearHumanModel {
             theta,
             cov: Covariance::initial(&mask, est.f0, est.sigma0),
-            params: recursion::<N, P>(est, &mask, est.f0, 1.0),
+            params: recursion::<N, P>(est, &mask, est.f0, est.sigma0, 1.0),
             mask,
             features: FeatureMap::Analytic,
             out_mean: SVector::zeros(),
@@ -191,7 +195,7 @@ impl<const D: usize, const N: usize, const P: usize> LinearHumanModel<D, N, P> {
         Ok(LinearHumanModel {
             theta,
             cov: Covariance::initial(&mask, prior.f0, prior.sigma0),
-            params: recursion::<N, P>(est, &mask, prior.f0, scale),
+            params: recursion::<N, P>(est, &mask, prior.f0, prior.sigma0, scale),
             mask,
             features: FeatureMap::Network(Box::new({
                 let mlp = weights.network();

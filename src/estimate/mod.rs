@@ -3,7 +3,10 @@
 
 pub mod linear;
 pub mod network;
+pub mod plausible;
+pub mod residual;
 pub mod rls;
 
 pub use linear::LinearHumanModel;
+pub use residual::ResidualCovariance;
 pub use rls::{Covariance, RlsParams};

@@ -2,6 +2,14 @@
 //! E[theta_tilde] and Sigma_theta (eq. msee_theta), for x(k+1) = Phi(k) theta with
 //! Phi = I_N (x) varphi^T (eq. Phi).
 //!
+//! Two drift models (`Drift`): the paper's deterministic drift d_theta, whose bias terms make
+//! Sigma_theta grow quadratically in directions the data does not excite, and the bounded
+//! default: a zero-mean drift of variance q = d_theta^2 per step and parameter (E[theta_tilde]
+//! stays zero) with every parameter's variance capped at `cap` by the congruence
+//! Sigma <- S Sigma S, S = diag(min(1, sqrt(cap_i / Sigma_ii))), which keeps Sigma_theta
+//! symmetric PSD and bounds every entry by the cap (|Sigma_ij| <= sqrt(Sigma_ii Sigma_jj)).
+//! With d_theta = 0 and the cap inactive both are eq. msee_theta.
+//!
 //! Structure used for speed: with F(0) = I_N (x) F_p, Sigma_theta(0) = I_N (x) A,
 //! W = w I and a uniform d_theta, the recursion keeps
 //!   F = I_N (x) f,  Sigma_theta = I_N (x) A + 1 1^T (x) B,  E[theta_tilde] = 1_N (x) e,
@@ -11,7 +19,7 @@
 //! g = f(k+1) varphi = f varphi / (lambda + varphi^T f varphi); Sigma_H = a I + b 1 1^T with
 //! a = varphi^T A varphi + w, b = varphi^T B varphi.
 
-use crate::config::CovNorm;
+use crate::config::{CovNorm, Drift};
 use nalgebra::{SMatrix, SVector};
 use serde::{Deserialize, Serialize};
 
@@ -24,6 +32,10 @@ pub struct RlsParams<const P: usize> {
     pub w: f64,
     /// d_theta per feature (zero on features whose parameters are known).
     pub d_theta: SVector<f64, P>,
+    /// How the drift enters Sigma_theta.
+    pub drift: Drift,
+    /// Bounded drift: variance cap per feature's parameters (zero on known features).
+    pub cap: SVector<f64, P>,
     /// Anti-windup bound on trace(f): above it a step uses lambda = 1.
     pub f_trace_max: f64,
     /// N, the number of predicted state entries (rows of Phi).
@@ -101,8 +113,9 @@ impl<const P: usize> Covariance<P> {
         (phi.dot(&(self.a * phi)) + w, phi.dot(&(self.b * phi)))
     }
 
-    /// One step of eqs. learning_gain, E[theta_tilde] and msee_theta with regressor varphi.
-    /// Returns the new statistics and g = f(k+1) varphi (the theta update's gain).
+    /// One step of eqs. learning_gain, E[theta_tilde] and msee_theta with regressor varphi
+    /// (bounded drift: the zero-mean variant and the cap, see the module doc). Returns the
+    /// new statistics and g = f(k+1) varphi (the theta update's gain).
     pub fn propagate(
         &self,
         phi: &SVector<f64, P>,
@@ -120,13 +133,38 @@ impl<const P: usize> Covariance<P> {
         let ub = self.b * phi;
         let (sa, sb) = (phi.dot(&ua) + params.w, phi.dot(&ub));
         let d = &params.d_theta;
-        // E[theta_tilde(k+1)] = (I - F(k+1) Phi^T Phi) E[theta_tilde(k)] + d_theta.
-        let e = self.e - g * phi.dot(&self.e) + d;
-        let a = joseph_update(&self.a, &ua, &g, sa, |_, _| 0.0);
-        let b = joseph_update(&self.b, &ub, &g, sb, |i, j| {
-            e[i] * d[j] + d[i] * e[j] - d[i] * d[j]
-        });
-        (Covariance { f, a, b, e }, g)
+        match params.drift {
+            Drift::Paper => {
+                // E[theta_tilde(k+1)] = (I - F(k+1) Phi^T Phi) E[theta_tilde(k)] + d_theta.
+                let e = self.e - g * phi.dot(&self.e) + d;
+                let a = joseph_update(&self.a, &ua, &g, sa, |_, _| 0.0);
+                let b = joseph_update(&self.b, &ub, &g, sb, |i, j| {
+                    e[i] * d[j] + d[i] * e[j] - d[i] * d[j]
+                });
+                (Covariance { f, a, b, e }, g)
+            }
+            Drift::Bounded => {
+                // Zero-mean drift: no bias term, q = d_theta^2 on the diagonal (each block).
+                let e = self.e - g * phi.dot(&self.e);
+                let mut a = joseph_update(&self.a, &ua, &g, sa, |i, j| {
+                    if i == j {
+                        d[i] * d[i]
+                    } else {
+                        0.0
+                    }
+                });
+                let mut b = joseph_update(&self.b, &ub, &g, sb, |_, _| 0.0);
+                let scale = cap_scale(&a, &b, &params.cap);
+                for j in 0..P {
+                    for i in 0..P {
+                        let k = scale[i] * scale[j];
+                        a[(i, j)] *= k;
+                        b[(i, j)] *= k;
+                    }
+                }
+                (Covariance { f, a, b, e }, g)
+            }
+        }
     }
 
     /// ||Sigma_theta|| after one more step with regressor varphi, without building it: the
@@ -137,17 +175,37 @@ impl<const P: usize> Covariance<P> {
         let ub = self.b * phi;
         let (sa, sb) = (phi.dot(&ua) + params.w, phi.dot(&ub));
         let d = &params.d_theta;
-        let e = self.e - g * phi.dot(&self.e) + d;
         let n = params.rows as f64;
+        // Entry (i, j) of the updated A and B, as `propagate` writes them (before the cap).
+        let (paper, e) = match params.drift {
+            Drift::Paper => (true, self.e - g * phi.dot(&self.e) + d),
+            Drift::Bounded => (false, SVector::zeros()),
+        };
+        let entry = |i: usize, j: usize| {
+            let mut a = self.a[(i, j)] - ua[i] * g[j] - g[i] * ua[j] + sa * g[i] * g[j];
+            let mut b = self.b[(i, j)] - ub[i] * g[j] - g[i] * ub[j] + sb * g[i] * g[j];
+            if paper {
+                b += e[i] * d[j] + d[i] * e[j] - d[i] * d[j];
+            } else if i == j {
+                a += d[i] * d[i];
+            }
+            (a, b)
+        };
+        let scale = if paper {
+            SVector::from_element(1.0)
+        } else {
+            let diag = SVector::<f64, P>::from_fn(|i, _| {
+                let (a, b) = entry(i, i);
+                a + b
+            });
+            SVector::<f64, P>::from_fn(|i, _| cap_factor(diag[i], params.cap[i]))
+        };
         match norm {
             CovNorm::Trace => {
                 let mut tr = 0.0;
                 for i in 0..P {
-                    let a = self.a[(i, i)] - 2.0 * ua[i] * g[i] + sa * g[i] * g[i];
-                    let b =
-                        self.b[(i, i)] - 2.0 * ub[i] * g[i] + sb * g[i] * g[i] + 2.0 * e[i] * d[i]
-                            - d[i] * d[i];
-                    tr += a + b;
+                    let (a, b) = entry(i, i);
+                    tr += (a + b) * scale[i] * scale[i];
                 }
                 n * tr
             }
@@ -156,22 +214,18 @@ impl<const P: usize> Covariance<P> {
                 // entries twice (half the work of the full double loop).
                 let (mut sum_ab, mut sum_b) = (0.0, 0.0);
                 for j in 0..P {
-                    let (gj, uaj, ubj, ej, dj) = (g[j], ua[j], ub[j], e[j], d[j]);
                     let (mut col_ab, mut col_b) = (0.0, 0.0);
                     for i in 0..j {
-                        let a = self.a[(i, j)] - ua[i] * gj - g[i] * uaj + sa * g[i] * gj;
-                        let b = self.b[(i, j)] - ub[i] * gj - g[i] * ubj
-                            + sb * g[i] * gj
-                            + e[i] * dj
-                            + d[i] * ej
-                            - d[i] * dj;
-                        col_ab += (a + b) * (a + b);
+                        let (a, b) = entry(i, j);
+                        let k = scale[i] * scale[j];
+                        let (ab, b) = ((a + b) * k, b * k);
+                        col_ab += ab * ab;
                         col_b += b * b;
                     }
-                    let a = self.a[(j, j)] - 2.0 * uaj * gj + sa * gj * gj;
-                    let b =
-                        self.b[(j, j)] - 2.0 * ubj * gj + sb * gj * gj + 2.0 * ej * dj - dj * dj;
-                    sum_ab += 2.0 * col_ab + (a + b) * (a + b);
+                    let (a, b) = entry(j, j);
+                    let k = scale[j] * scale[j];
+                    let (ab, b) = ((a + b) * k, b * k);
+                    sum_ab += 2.0 * col_ab + ab * ab;
                     sum_b += 2.0 * col_b + b * b;
                 }
                 (n * sum_ab + (n * n - n) * sum_b).max(0.0).sqrt()
@@ -218,6 +272,26 @@ impl<const P: usize> Covariance<P> {
     }
 }
 
+/// The cap's scale factor for one parameter of variance `var`: min(1, sqrt(cap / var)).
+#[inline]
+fn cap_factor(var: f64, cap: f64) -> f64 {
+    if var > cap {
+        (cap / var).sqrt()
+    } else {
+        1.0
+    }
+}
+
+/// S = diag(cap_factor(A_ii + B_ii, cap_i)): the diagonal of Sigma_theta is A_ii + B_ii in
+/// every block, so one S for all blocks keeps the structured form.
+fn cap_scale<const P: usize>(
+    a: &SMatrix<f64, P, P>,
+    b: &SMatrix<f64, P, P>,
+    cap: &SVector<f64, P>,
+) -> SVector<f64, P> {
+    SVector::from_fn(|i, _| cap_factor(a[(i, i)] + b[(i, i)], cap[i]))
+}
+
 /// Applies the theta update C <- C + x_tilde g^T (row i of C is theta block i); returns x_tilde.
 pub fn update_theta<const N: usize, const P: usize>(
     theta: &mut SMatrix<f64, N, P>,
@@ -240,6 +314,8 @@ mod tests {
             lambda,
             w: 0.02,
             d_theta: SVector::from_element(d),
+            drift: Drift::Paper,
+            cap: SVector::from_element(f64::INFINITY),
             f_trace_max: 1e12,
             rows,
         }

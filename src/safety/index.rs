@@ -64,6 +64,20 @@ pub fn evaluate<const D: usize, const N: usize>(
     x_h: &SVector<f64, N>,
     sigma_h: &SMatrix<f64, N, N>,
 ) -> SafetyEval<N> {
+    evaluate_with_residual::<D, N>(p, x_r, x_h, sigma_h, &SMatrix::zeros(), 0.0)
+}
+
+/// `evaluate` with the observed residual covariance `residual` and W = `w` I: lambda_SEA takes
+/// the variance of dphi/dx_H . x_tilde as g^T (Sigma_H - W) g + max(g^T W g, g^T R g), i.e.
+/// Sigma_H with W replaced by the residual covariance where, along g, that is larger.
+pub fn evaluate_with_residual<const D: usize, const N: usize>(
+    p: &IndexParams,
+    x_r: &SVector<f64, N>,
+    x_h: &SVector<f64, N>,
+    sigma_h: &SMatrix<f64, N, N>,
+    residual: &SMatrix<f64, N, N>,
+    w: f64,
+) -> SafetyEval<N> {
     let mut rel_p = SVector::<f64, D>::zeros();
     let mut rel_v = SVector::<f64, D>::zeros();
     for i in 0..D {
@@ -86,7 +100,9 @@ pub fn evaluate<const D: usize, const N: usize>(
         grad_robot[D + i] = -p.k_phi * n[i];
     }
     let grad_human = -grad_robot;
-    let var = grad_human.dot(&(sigma_h * grad_human)).max(0.0);
+    let model = grad_human.dot(&(sigma_h * grad_human)).max(0.0);
+    let observed = grad_human.dot(&(residual * grad_human));
+    let var = model + (observed - w * grad_human.norm_squared()).max(0.0);
     let lambda_sea = p.sigma_bound / p.dt * var.sqrt() + p.lambda0;
     let rho = (p.eta + lambda_sea) * p.dt;
     let phi = p.d_min * p.d_min + rho - d * d - p.k_phi * d_dot;

@@ -1,10 +1,12 @@
-//! SafetyMonitor: for each human, phi and the 3-sigma robust halfspace; then the projection
-//! of the reference onto the halfspaces and the control box (closed form for one human,
-//! clarabel for several).
+//! SafetyMonitor: for each human, phi and the 3-sigma robust halfspace (and, with the
+//! backstop, the model-free halfspace of `backstop`); then the projection of the reference onto
+//! the halfspaces and the control box (closed form while one halfspace is active, clarabel
+//! for several).
 
 use crate::dynamics::{control_box, DoubleIntegrator};
-use crate::safety::index::{constraint, evaluate, Halfspace, IndexParams, SafetyEval};
-use crate::safety::qp::{project_general, project_halfspace_box, QpSettings};
+use crate::safety::backstop::{self, BackstopParams};
+use crate::safety::index::{constraint, evaluate_with_residual, Halfspace, IndexParams, SafetyEval};
+use crate::safety::qp::{project_general, project_halfspace_box, Projection, QpSettings};
 use nalgebra::{SMatrix, SVector};
 
 /// The robot's belief about one human at this step.
@@ -16,6 +18,10 @@ pub struct HumanBelief<const N: usize> {
     pub predicted: SVector<f64, N>,
     /// Sigma_H(k+1).
     pub covariance: SMatrix<f64, N, N>,
+    /// Observed covariance of the prediction residuals (zero when not tracked).
+    pub residual: SMatrix<f64, N, N>,
+    /// W = w I, the process noise the model assumes.
+    pub w: f64,
 }
 
 /// What the monitor did this step.
@@ -37,6 +43,8 @@ pub struct MonitorReport<const D: usize> {
     pub infeasible: bool,
     /// The general solver failed; u is the exact projection for the critical human alone.
     pub solver_fallback: bool,
+    /// Largest backstop index phi_B over the humans (m; -inf without the backstop).
+    pub backstop_phi: f64,
 }
 
 /// The safe set algorithm's monitor.
@@ -54,6 +62,8 @@ pub struct SafetyMonitor<const D: usize, const N: usize> {
     pub v_max: f64,
     /// Settings of the general QP layer.
     pub qp: QpSettings,
+    /// The model-free backstop, when on.
+    pub backstop: Option<BackstopParams>,
 }
 
 /// Relative change below which the monitor is said not to have acted.
@@ -71,13 +81,31 @@ impl<const D: usize, const N: usize> SafetyMonitor<D, N> {
         x_r: &SVector<f64, N>,
         h: &HumanBelief<N>,
     ) -> (SafetyEval<N>, Halfspace<D>) {
-        let e = evaluate::<D, N>(&self.params, x_r, &h.state, &h.covariance);
+        let e = evaluate_with_residual::<D, N>(
+            &self.params,
+            x_r,
+            &h.state,
+            &h.covariance,
+            &h.residual,
+            h.w,
+        );
         let c = constraint(&self.params, &e, &self.robot, x_r, &h.state, &h.predicted);
         (e, c)
     }
 
+    /// Halfspaces per human: 2 with the backstop, 1 without.
+    pub fn rows_per_human(&self) -> usize {
+        if self.backstop.is_some() {
+            2
+        } else {
+            1
+        }
+    }
+
     /// Filters `u_ref` at robot state `x_r` against every human; writes each human's
-    /// evaluation into `evals` (same length as `humans`). Allocation-free for one human.
+    /// evaluation into `evals` (same length as `humans`) and the halfspaces into `halfspaces`
+    /// (`rows_per_human()` per human: the model's for human k at k, the backstop's at n + k).
+    /// Allocation-free while at most one halfspace is active.
     pub fn filter(
         &self,
         u_ref: &SVector<f64, D>,
@@ -86,9 +114,11 @@ impl<const D: usize, const N: usize> SafetyMonitor<D, N> {
         evals: &mut [SafetyEval<N>],
         halfspaces: &mut [Halfspace<D>],
     ) -> MonitorReport<D> {
+        let n = humans.len();
         let (lo, hi) = self.control_box(x_r);
         let clamped = SVector::<f64, D>::from_fn(|i, _| u_ref[i].clamp(lo[i], hi[i]));
         let mut critical = 0;
+        let mut backstop_phi = f64::NEG_INFINITY;
         for (k, h) in humans.iter().enumerate() {
             let (e, c) = self.assess(x_r, h);
             evals[k] = e;
@@ -96,11 +126,14 @@ impl<const D: usize, const N: usize> SafetyMonitor<D, N> {
             if e.phi > evals[critical].phi {
                 critical = k;
             }
+            if let Some(bp) = &self.backstop {
+                let b = backstop::evaluate::<D, N>(bp, x_r, &h.state);
+                backstop_phi = backstop_phi.max(b.phi);
+                halfspaces[n + k] = backstop::constraint(bp, &b, &self.robot, x_r);
+            }
         }
-        let distance = evals[..humans.len()]
-            .iter()
-            .map(|e| e.d)
-            .fold(f64::INFINITY, f64::min);
+        let rows = &halfspaces[..n * self.rows_per_human()];
+        let distance = evals[..n].iter().map(|e| e.d).fold(f64::INFINITY, f64::min);
         let mut report = MonitorReport {
             u: clamped,
             phi: evals[critical].phi,
@@ -110,27 +143,42 @@ impl<const D: usize, const N: usize> SafetyMonitor<D, N> {
             intervention: false,
             infeasible: false,
             solver_fallback: false,
+            backstop_phi,
         };
-        if !self.enabled
-            || halfspaces[..humans.len()]
-                .iter()
-                .all(|c| c.s == f64::INFINITY)
-        {
+        let violated = |c: &Halfspace<D>| c.s.is_finite() && c.l.dot(&clamped) > c.s;
+        if !self.enabled || !rows.iter().any(violated) {
             return report;
         }
         let single = |c: &Halfspace<D>| project_halfspace_box(&clamped, &c.l, c.s, &lo, &hi);
-        let projection = if humans.len() == 1 {
-            single(&halfspaces[0])
-        } else {
-            let rows: Vec<(SVector<f64, D>, f64)> = halfspaces[..humans.len()]
-                .iter()
-                .map(|c| (c.l, c.s))
-                .collect();
-            match project_general(&clamped, &rows, &lo, &hi, &self.qp) {
-                Ok(p) => p,
-                Err(_) => {
-                    report.solver_fallback = true;
-                    single(&halfspaces[critical])
+        let satisfies_all = |u: &SVector<f64, D>| {
+            rows.iter()
+                .all(|c| !c.s.is_finite() || c.l.dot(u) <= c.s + 1e-12 * (1.0 + c.s.abs()))
+        };
+        // The projection onto the box and one violated halfspace, when it satisfies every other
+        // constraint, is the projection onto all of them (it solves a relaxation and is
+        // feasible): no general solve in the common case of one active constraint.
+        let mut projection: Option<Projection<D>> = None;
+        for c in rows.iter().filter(|c| violated(c)) {
+            let p = single(c);
+            if p.feasible && satisfies_all(&p.u) {
+                projection = Some(p);
+                break;
+            }
+        }
+        let projection = match projection {
+            Some(p) => p,
+            None if rows.iter().filter(|c| c.s.is_finite()).count() == 1 => {
+                single(rows.iter().find(|c| c.s.is_finite()).expect("one finite row"))
+            }
+            None => {
+                let general: Vec<(SVector<f64, D>, f64)> =
+                    rows.iter().map(|c| (c.l, c.s)).collect();
+                match project_general(&clamped, &general, &lo, &hi, &self.qp) {
+                    Ok(p) => p,
+                    Err(_) => {
+                        report.solver_fallback = true;
+                        single(&halfspaces[critical])
+                    }
                 }
             }
         };
@@ -145,6 +193,7 @@ impl<const D: usize, const N: usize> SafetyMonitor<D, N> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::safety::index::evaluate;
     use nalgebra::{Matrix4, Vector2, Vector4};
 
     fn monitor() -> SafetyMonitor<2, 4> {
@@ -163,6 +212,7 @@ mod tests {
             u_max: 10.0,
             v_max: 5.0,
             qp: QpSettings::default(),
+            backstop: None,
         }
     }
 
@@ -171,6 +221,8 @@ mod tests {
             state: x,
             predicted: x,
             covariance: Matrix4::zeros(),
+            residual: Matrix4::zeros(),
+            w: 0.0,
         }
     }
 

@@ -3,7 +3,7 @@
 //! uncertainty, with the influence map.
 
 use crate::agent::{PlanarAgent, PlanarMlpAgent};
-use crate::config::{Config, HumanModelKind, Strategy, Uncertainty};
+use crate::config::{config_name, Config, HumanModelKind, Strategy, Uncertainty};
 use crate::error::{Error, Result};
 use crate::estimate::network::configured_weights;
 use crate::estimate::LinearHumanModel;
@@ -33,7 +33,8 @@ pub struct ExperimentSettings {
     pub gamma: f64,
     /// gamma values of the influence study.
     pub influence_gammas: Vec<f64>,
-    /// Agent configuration the runs start from (uncertainty, strategy, safety, gamma vary).
+    /// Agent configuration the runs start from (uncertainty, strategy, safety, gamma vary);
+    /// by default the paper's algorithm (`Config::paper()`).
     pub base: Config,
     /// Also run the network human model (paper Section VIII: full uncertainty, every strategy,
     /// safety on and off; weights from `base.network.weights` or the built-in ones).
@@ -61,7 +62,7 @@ impl Default for ExperimentSettings {
             heldout_steps: 100,
             gamma: 30.0,
             influence_gammas: vec![30.0, 70.0],
-            base: Config::default(),
+            base: Config::paper(),
             network: true,
             threads: default_threads(),
         }
@@ -419,8 +420,12 @@ pub fn reproduce(
                 *slots[i].lock().expect("no poisoned slot") = Some(r);
                 let n = done.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1;
                 let label = format!(
-                    "{:?} {:?} {:?} safety={} gamma={}",
-                    spec.model, spec.uncertainty, spec.strategy, spec.safety, spec.gamma
+                    "{} {} {} safety={} gamma={}",
+                    config_name(&spec.model),
+                    config_name(&spec.uncertainty),
+                    config_name(&spec.strategy),
+                    if spec.safety { "on" } else { "off" },
+                    spec.gamma
                 );
                 progress(n, total, &label);
             });

@@ -4,7 +4,9 @@
 
 pub mod episode;
 pub mod experiments;
+pub mod long_run;
 pub mod metrics;
+pub mod people;
 pub mod report;
 pub mod svg;
 

@@ -1,0 +1,375 @@
+//! Runs as a co-simulation uses the agent: one scene, many control periods, goals redrawn
+//! when reached, against a person of the suite (`people`). What `safehri simulate` and the
+//! safety campaigns report.
+
+use crate::agent::{Agent, HumanObservation, Observation};
+use crate::dynamics::DoubleIntegrator;
+use crate::error::Result;
+use crate::explore::risk_neutral;
+use crate::sim::episode::{Scene, SceneSettings};
+use crate::sim::metrics::HeldOutSet;
+use crate::sim::people::{Person, PersonKind};
+use nalgebra::SVector;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+/// The random generator of episode `episode` of a run seeded `seed`: the pair is written
+/// into the generator's 32-byte seed, so two (seed, episode) pairs never share a stream.
+pub fn episode_rng(seed: u64, episode: u64) -> ChaCha8Rng {
+    let mut bytes = [0u8; 32];
+    bytes[..8].copy_from_slice(&seed.to_le_bytes());
+    bytes[8..16].copy_from_slice(&episode.to_le_bytes());
+    bytes[16..].copy_from_slice(b"safehri episode\0");
+    ChaCha8Rng::from_seed(bytes)
+}
+
+/// What a run draws and how long it lasts.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RunSettings {
+    /// Control periods.
+    pub steps: usize,
+    /// The person.
+    pub person: PersonKind,
+    /// Scene drawing and goal radius.
+    pub scene: SceneSettings,
+    /// The person's goals are drawn within this distance (per axis) of where the person
+    /// stands, inside the world: a walking person (the potential field's speed grows with the
+    /// distance to the goal: 0.18 m/s per metre from rest, so goals across a 20 m world make
+    /// a 5 m/s runner no robot limited to 2 m/s can keep away from).
+    pub goal_reach: f64,
+    /// Held-out rollouts for the final held-out error (0: not measured).
+    pub heldout_rollouts: usize,
+    /// Steps per held-out rollout.
+    pub heldout_steps: usize,
+}
+
+impl Default for RunSettings {
+    fn default() -> Self {
+        RunSettings {
+            steps: 10_000,
+            person: PersonKind::Model,
+            scene: SceneSettings::default(),
+            goal_reach: 6.0,
+            heldout_rollouts: 5,
+            heldout_steps: 100,
+        }
+    }
+}
+
+/// First, largest and last value of a quantity over a run.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Extremes {
+    /// At the first step.
+    pub first: f64,
+    /// Largest.
+    pub max: f64,
+    /// At the last step.
+    #[serde(rename = "final")]
+    pub last: f64,
+}
+
+impl Extremes {
+    fn new() -> Self {
+        Extremes {
+            first: f64::NAN,
+            max: f64::NEG_INFINITY,
+            last: f64::NAN,
+        }
+    }
+
+    fn push(&mut self, v: f64) {
+        if self.first.is_nan() {
+            self.first = v;
+        }
+        self.max = self.max.max(v);
+        self.last = v;
+    }
+}
+
+/// What one run produced.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RunReport {
+    /// Control periods run.
+    pub steps: usize,
+    /// Robot goals reached (each is redrawn when reached).
+    pub goals_reached: u64,
+    /// Steps where the monitor found no control satisfying every constraint.
+    pub infeasible_steps: u64,
+    /// Steps where the monitor changed the reference.
+    pub interventions: u64,
+    /// Steps where the backstop's index was non-negative (it constrained the robot).
+    pub backstop_steps: u64,
+    /// Smallest robot-person distance (m) after any step.
+    pub min_distance: f64,
+    /// Steps ending closer than d_min.
+    pub steps_below_d_min: u64,
+    /// ||Sigma_theta|| of the person's model.
+    pub sigma_theta_norm: Extremes,
+    /// lambda_SEA.
+    pub lambda_sea: Extremes,
+    /// Held-out error of the final model (mean 1-step error on rollouts of the same person
+    /// kind from other scenes; NaN when not measured).
+    pub heldout_error_final: f64,
+    /// Mean relative J gained by the exploring reference over the risk-neutral one,
+    /// (J(u_ref) - J(u_neutral)) / J(u_neutral): positive when seeking, negative when averse;
+    /// NaN for the other strategies.
+    pub j_gain: f64,
+    /// Distance travelled by the robot (m).
+    pub robot_travel: f64,
+}
+
+/// A goal within `reach` (per axis) of position `p`, inside the world.
+fn goal_near<const D: usize, const N: usize, R: Rng>(
+    x: &SVector<f64, N>,
+    reach: f64,
+    world: f64,
+    rng: &mut R,
+) -> SVector<f64, D> {
+    SVector::from_fn(|i, _| {
+        let lo = (x[i] - reach).clamp(-world, world);
+        let hi = (x[i] + reach).clamp(-world, world);
+        rng.random_range(lo..=hi)
+    })
+}
+
+/// Held-out samples of `kind`: rollouts from other scenes with the robot on its risk-neutral
+/// controller (no monitor), targets the noise-free next states.
+pub fn heldout_set<const D: usize, const N: usize, const P: usize>(
+    agent: &Agent<D, N, P>,
+    kind: PersonKind,
+    settings: &RunSettings,
+    rng: &mut ChaCha8Rng,
+) -> HeldOutSet<D, N, P> {
+    let c = agent.config();
+    let robot = DoubleIntegrator::<D, N>::new(c.dt);
+    let mut samples = Vec::with_capacity(settings.heldout_rollouts * settings.heldout_steps);
+    let Some(model) = agent.model(0) else {
+        return HeldOutSet { samples };
+    };
+    for _ in 0..settings.heldout_rollouts {
+        let mut s = Scene::<D, N>::draw(&settings.scene, rng);
+        s.human_goal = goal_near::<D, N, _>(&s.human, settings.goal_reach, settings.scene.world, rng);
+        let mut person = Person::<D, N>::new(kind, &c.human, c.dt);
+        let (mut x_r, mut x_h) = (s.robot, s.human);
+        let mut features = model.clone();
+        for _ in 0..settings.heldout_steps {
+            let u = risk_neutral::<D, N>(&x_r, &s.robot_goal, c.robot.k_p, c.robot.k_v);
+            let (lo, hi) =
+                crate::dynamics::control_box::<D, N>(&x_r, c.dt, c.robot.u_max, c.robot.v_max);
+            let u = SVector::<f64, D>::from_fn(|i, _| u[i].clamp(lo[i], hi[i]));
+            let goal = person.observed_goal(&s.human_goal, &x_r);
+            let phi = features.regressor(&x_h, &x_r, &goal);
+            let (mean, next) = person.step(&x_h, &x_r, &s.human_goal, rng);
+            samples.push((phi, mean - x_h));
+            x_r = robot.step(&x_r, &u);
+            x_h = next;
+        }
+    }
+    HeldOutSet { samples }
+}
+
+/// Runs `agent` for `settings.steps` periods in the scene drawn from `rng`, against a person
+/// of `settings.person`; `progress(done)` is called every 1000 steps.
+pub fn run<const D: usize, const N: usize, const P: usize>(
+    mut agent: Agent<D, N, P>,
+    settings: &RunSettings,
+    rng: &mut ChaCha8Rng,
+    progress: &mut dyn FnMut(usize),
+) -> Result<RunReport> {
+    let c = agent.config().clone();
+    let robot = DoubleIntegrator::<D, N>::new(c.dt);
+    let mut person = Person::<D, N>::new(settings.person, &c.human, c.dt);
+    let scene = Scene::<D, N>::draw(&settings.scene, rng);
+    let (mut x_r, mut x_h) = (scene.robot, scene.human);
+    let world = settings.scene.world;
+    let mut g_h = goal_near::<D, N, _>(&x_h, settings.goal_reach, world, rng);
+    let mut g_r = scene.robot_goal;
+    let mut report = RunReport {
+        steps: 0,
+        goals_reached: 0,
+        infeasible_steps: 0,
+        interventions: 0,
+        backstop_steps: 0,
+        min_distance: f64::INFINITY,
+        steps_below_d_min: 0,
+        sigma_theta_norm: Extremes::new(),
+        lambda_sea: Extremes::new(),
+        heldout_error_final: f64::NAN,
+        j_gain: f64::NAN,
+        robot_travel: 0.0,
+    };
+    let (mut gain_sum, mut gain_n) = (0.0, 0u64);
+    for k in 0..settings.steps {
+        let humans = [HumanObservation {
+            state: x_h,
+            goal: person.observed_goal(&g_h, &x_r),
+        }];
+        let out = agent.step(&Observation {
+            robot: x_r,
+            robot_goal: g_r,
+            humans: &humans,
+            external_reference: None,
+        })?;
+        let (_, next_h) = person.step(&x_h, &x_r, &g_h, rng);
+        let next_r = robot.step(&x_r, &out.u);
+        report.robot_travel +=
+            (next_r.fixed_rows::<D>(0) - x_r.fixed_rows::<D>(0)).norm();
+        x_r = next_r;
+        x_h = next_h;
+        report.steps += 1;
+        report.infeasible_steps += out.infeasible as u64;
+        report.interventions += out.intervention as u64;
+        report.backstop_steps += (out.backstop_phi >= 0.0) as u64;
+        report.sigma_theta_norm.push(out.theta_uncertainty);
+        report.lambda_sea.push(out.lambda_sea);
+        if out.objective.is_finite() && out.objective_neutral.is_finite() {
+            let scale = out.objective_neutral.abs().max(f64::MIN_POSITIVE);
+            gain_sum += (out.objective - out.objective_neutral) / scale;
+            gain_n += 1;
+        }
+        let d = (x_r.fixed_rows::<D>(0) - x_h.fixed_rows::<D>(0)).norm();
+        report.min_distance = report.min_distance.min(d);
+        report.steps_below_d_min += (d < c.safety.d_min) as u64;
+        if (x_h.fixed_rows::<D>(0) - g_h).norm() < settings.scene.goal_radius {
+            g_h = goal_near::<D, N, _>(&x_h, settings.goal_reach, world, rng);
+        }
+        if (x_r.fixed_rows::<D>(0) - g_r).norm() < settings.scene.goal_radius {
+            g_r = SVector::from_fn(|_, _| rng.random_range(-world..=world));
+            report.goals_reached += 1;
+        }
+        if (k + 1) % 1000 == 0 {
+            progress(k + 1);
+        }
+    }
+    if gain_n > 0 {
+        report.j_gain = gain_sum / gain_n as f64;
+    }
+    if settings.heldout_rollouts > 0 {
+        let set = heldout_set(&agent, settings.person, settings, rng);
+        if let Some(model) = agent.model(0) {
+            report.heldout_error_final = set.error(model);
+        }
+    }
+    Ok(report)
+}
+
+/// Aggregate of several runs (`safehri simulate --episodes E`): sums of counts, the smallest
+/// distance, `first` / `final` averaged over the runs and `max` the largest.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RunAggregate {
+    /// Runs.
+    pub episodes: usize,
+    /// Runs that came closer than d_min at some step.
+    pub episodes_below_d_min: u64,
+    /// Runs that came closer than 0.9 d_min at some step.
+    pub episodes_below_0_9_d_min: u64,
+    /// The counts and extremes, aggregated as described above.
+    #[serde(flatten)]
+    pub total: RunReport,
+}
+
+fn mean_finite(values: impl Iterator<Item = f64>) -> f64 {
+    let (mut sum, mut n) = (0.0, 0usize);
+    for v in values.filter(|v| v.is_finite()) {
+        sum += v;
+        n += 1;
+    }
+    if n == 0 {
+        f64::NAN
+    } else {
+        sum / n as f64
+    }
+}
+
+/// Aggregates `runs` of an agent with minimum distance `d_min`.
+pub fn aggregate(runs: &[RunReport], d_min: f64) -> RunAggregate {
+    let ext = |f: fn(&RunReport) -> Extremes| Extremes {
+        first: mean_finite(runs.iter().map(|r| f(r).first)),
+        max: runs.iter().map(|r| f(r).max).fold(f64::NEG_INFINITY, f64::max),
+        last: mean_finite(runs.iter().map(|r| f(r).last)),
+    };
+    RunAggregate {
+        episodes: runs.len(),
+        episodes_below_d_min: runs.iter().filter(|r| r.min_distance < d_min).count() as u64,
+        episodes_below_0_9_d_min: runs
+            .iter()
+            .filter(|r| r.min_distance < 0.9 * d_min)
+            .count() as u64,
+        total: RunReport {
+            steps: runs.iter().map(|r| r.steps).sum(),
+            goals_reached: runs.iter().map(|r| r.goals_reached).sum(),
+            infeasible_steps: runs.iter().map(|r| r.infeasible_steps).sum(),
+            interventions: runs.iter().map(|r| r.interventions).sum(),
+            backstop_steps: runs.iter().map(|r| r.backstop_steps).sum(),
+            min_distance: runs.iter().map(|r| r.min_distance).fold(f64::INFINITY, f64::min),
+            steps_below_d_min: runs.iter().map(|r| r.steps_below_d_min).sum(),
+            sigma_theta_norm: ext(|r| r.sigma_theta_norm),
+            lambda_sea: ext(|r| r.lambda_sea),
+            heldout_error_final: mean_finite(runs.iter().map(|r| r.heldout_error_final)),
+            j_gain: mean_finite(runs.iter().map(|r| r.j_gain)),
+            robot_travel: runs.iter().map(|r| r.robot_travel).sum(),
+        },
+    }
+}
+
+/// Runs `episodes` runs of `config` (any dimension and human model) on `threads` threads;
+/// run i draws its scene, person and agent seed from `episode_rng(seed, i)`, so the result
+/// does not depend on the thread count. `progress(steps)` gets the steps done since its
+/// last call.
+pub fn run_episodes(
+    config: &crate::config::Config,
+    settings: &RunSettings,
+    episodes: usize,
+    seed: u64,
+    threads: usize,
+    progress: &(dyn Fn(usize) + Sync),
+) -> Result<Vec<RunReport>> {
+    use crate::config::HumanModelKind;
+    config.validate()?;
+    fn one<const D: usize, const N: usize, const P: usize>(
+        config: &crate::config::Config,
+        settings: &RunSettings,
+        seed: u64,
+        i: usize,
+        progress: &(dyn Fn(usize) + Sync),
+    ) -> Result<RunReport> {
+        let mut rng = episode_rng(seed, i as u64);
+        let mut c = config.clone();
+        c.seed = rng.random();
+        let agent = Agent::<D, N, P>::new(c)?;
+        let mut last = 0;
+        let report = run(agent, settings, &mut rng, &mut |done| {
+            progress(done - last);
+            last = done;
+        })?;
+        progress(report.steps - last);
+        Ok(report)
+    }
+    let run_one = |i: usize| match (config.dim, config.model) {
+        (2, HumanModelKind::Linear) => one::<2, 4, 8>(config, settings, seed, i, progress),
+        (2, HumanModelKind::Mlp) => {
+            one::<2, 4, { crate::nn::LAST_HIDDEN + 1 }>(config, settings, seed, i, progress)
+        }
+        _ => one::<3, 6, 12>(config, settings, seed, i, progress),
+    };
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let slots: Vec<std::sync::Mutex<Option<Result<RunReport>>>> =
+        (0..episodes).map(|_| std::sync::Mutex::new(None)).collect();
+    std::thread::scope(|scope| {
+        for _ in 0..threads.clamp(1, episodes.max(1)) {
+            scope.spawn(|| loop {
+                let i = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+                if i >= episodes {
+                    break;
+                }
+                let r = run_one(i);
+                *slots[i].lock().expect("no poisoned slot") = Some(r);
+            });
+        }
+    });
+    slots
+        .into_iter()
+        .map(|s| s.into_inner().expect("no poisoned slot").expect("every run ran"))
+        .collect()
+}
