@@ -70,6 +70,10 @@ struct SimulateArgs {
     /// The person: model, noisy, erratic or walker.
     #[arg(long, default_value = "model")]
     person: PersonKind,
+    /// The person's goals are drawn within this distance (m, per axis) of where the person
+    /// stands (the potential-field person walks faster the farther its goal).
+    #[arg(long, default_value_t = RunSettings::default().goal_reach)]
+    goal_reach: f64,
     /// Independent runs (each its own scene), aggregated.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
     episodes: u64,
@@ -232,6 +236,7 @@ fn run_simulate(a: SimulateArgs) -> Result<(), String> {
     let settings = RunSettings {
         steps: a.steps as usize,
         person: a.person,
+        goal_reach: a.goal_reach,
         ..RunSettings::default()
     };
     let episodes = a.episodes as usize;

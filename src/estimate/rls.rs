@@ -464,4 +464,88 @@ mod tests {
             }
         }
     }
+
+    fn bounded<const P: usize>(d: f64, cap: f64, rows: usize) -> RlsParams<P> {
+        RlsParams {
+            drift: Drift::Bounded,
+            cap: SVector::from_element(cap),
+            ..params::<P>(0.97, d, rows)
+        }
+    }
+
+    /// With d_theta = 0 (and the cap out of reach) the bounded recursion is the paper's.
+    #[test]
+    fn bounded_drift_without_drift_is_the_papers_recursion() {
+        const P: usize = 3;
+        let (mut a, mut b) = (
+            Covariance::<P>::initial(&SVector::from_element(1.0), 1.0, 0.05),
+            Covariance::<P>::initial(&SVector::from_element(1.0), 1.0, 0.05),
+        );
+        let (pa, pb) = (params::<P>(0.97, 0.0, 2), bounded::<P>(0.0, 1e9, 2));
+        let mut seed = 5u64;
+        for _ in 0..50 {
+            let phi = SVector::<f64, P>::from_fn(|_, _| lcg(&mut seed));
+            a = a.propagate(&phi, &pa).0;
+            b = b.propagate(&phi, &pb).0;
+        }
+        assert_eq!(a, b);
+    }
+
+    /// Unexcited, each parameter's variance grows by q = d_theta^2 per step up to the cap,
+    /// exactly; correlations shrink with it, and the result stays PSD.
+    #[test]
+    fn bounded_drift_adds_q_per_step_and_stops_at_the_cap() {
+        const P: usize = 2;
+        let prm = bounded::<P>(0.01, 0.05, 2);
+        let mut cov = Covariance::<P>::initial(&SVector::from_element(1.0), 1.0, 0.01);
+        cov.b = SMatrix::<f64, P, P>::from_element(0.005);
+        let zero = SVector::<f64, P>::zeros();
+        let after = cov.propagate(&zero, &prm).0;
+        // Diagonal: 0.01 + 0.005 + 1e-4 per parameter.
+        assert!((after.a[(0, 0)] + after.b[(0, 0)] - 0.0151).abs() < 1e-15);
+        let mut cov = after;
+        for _ in 0..1000 {
+            cov = cov.propagate(&zero, &prm).0;
+        }
+        for i in 0..P {
+            assert!((cov.a[(i, i)] + cov.b[(i, i)] - 0.05).abs() < 1e-12, "{}", cov.a);
+        }
+        let full = cov.sigma_theta_full(2);
+        assert!(full.symmetric_eigenvalues().min() > -1e-15);
+        assert_eq!(cov.e, SVector::<f64, P>::zeros());
+        // The paper's drift on the same steps keeps growing, quadratically.
+        let mut paper = Covariance::<P>::initial(&SVector::from_element(1.0), 1.0, 0.01);
+        let pp = params::<P>(0.97, 0.01, 2);
+        for _ in 0..1000 {
+            paper = paper.propagate(&zero, &pp).0;
+        }
+        // b_ii = sum_k (2 k d^2 - d^2) = d^2 (1000^2) ~ 100.
+        assert!(paper.b[(0, 0)] > 90.0, "{}", paper.b);
+    }
+
+    /// norm_after is the norm of what propagate returns, in both drift modes and with the cap
+    /// active.
+    #[test]
+    fn the_objective_is_the_norm_of_the_propagated_covariance() {
+        const P: usize = 4;
+        let mut seed = 9u64;
+        for prm in [params::<P>(0.97, 1e-2, 3), bounded::<P>(0.05, 0.02, 3)] {
+            let mut cov = Covariance::<P>::initial(&SVector::from_element(1.0), 1.0, 0.02);
+            for step in 0..60 {
+                let mut phi = SVector::<f64, P>::from_fn(|_, _| lcg(&mut seed));
+                if step % 3 == 0 {
+                    phi[3] = 0.0; // leave a direction unexcited: the cap binds there
+                }
+                for norm in [CovNorm::Frobenius, CovNorm::Trace] {
+                    let predicted = cov.norm_after(&phi, &prm, norm);
+                    let actual = cov.propagate(&phi, &prm).0.norm(3, norm);
+                    assert!(
+                        (predicted - actual).abs() <= 1e-12 * (1.0 + actual.abs()),
+                        "{norm:?} {predicted} vs {actual}"
+                    );
+                }
+                cov = cov.propagate(&phi, &prm).0;
+            }
+        }
+    }
 }

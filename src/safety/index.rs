@@ -203,4 +203,33 @@ mod tests {
         assert!((e.lambda_sea - expect).abs() < 1e-12);
         assert!((e.rho - (1.0 + expect) * 0.1).abs() < 1e-12);
     }
+
+    /// The residual covariance replaces W along dphi/dx_H only where it is larger:
+    /// var = g^T (Sigma_H - W) g + max(g^T W g, g^T R g).
+    #[test]
+    fn residuals_widen_lambda_only_where_they_exceed_w() {
+        let p = params();
+        let xr = Vector4::new(3.0, 0.0, 0.0, 0.0);
+        let xh = Vector4::zeros();
+        let w = 0.01;
+        let sigma = Matrix4::identity() * w; // the model: W alone
+        // g = grad_human = (6, 0, 2, 0), |g|^2 = 40: g^T W g = 0.4.
+        let base = evaluate::<2, 4>(&p, &xr, &xh, &sigma);
+        // A residual smaller than W along g changes nothing.
+        let small = Matrix4::identity() * 0.001;
+        let e = evaluate_with_residual::<2, 4>(&p, &xr, &xh, &sigma, &small, w);
+        assert_eq!(e.lambda_sea, base.lambda_sea);
+        // A residual orthogonal to g changes nothing either (y entries only).
+        let mut side = Matrix4::zeros();
+        side[(1, 1)] = 5.0;
+        side[(3, 3)] = 5.0;
+        let e = evaluate_with_residual::<2, 4>(&p, &xr, &xh, &sigma, &side, w);
+        assert_eq!(e.lambda_sea, base.lambda_sea);
+        // A large residual on x: g^T R g = 36 * 0.1 = 3.6 replaces 0.4.
+        let mut big = Matrix4::zeros();
+        big[(0, 0)] = 0.1;
+        let e = evaluate_with_residual::<2, 4>(&p, &xr, &xh, &sigma, &big, w);
+        let expect = 30.0 * (0.4f64 - 0.4 + 3.6).sqrt() + 1.0;
+        assert!((e.lambda_sea - expect).abs() < 1e-12, "{} vs {expect}", e.lambda_sea);
+    }
 }

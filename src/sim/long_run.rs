@@ -57,11 +57,16 @@ impl Default for RunSettings {
     }
 }
 
+/// Steps that count as the start of a run for `Extremes::early_max`.
+pub const EARLY_STEPS: usize = 1000;
+
 /// First, largest and last value of a quantity over a run.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Extremes {
     /// At the first step.
     pub first: f64,
+    /// Largest over the first `EARLY_STEPS` steps.
+    pub early_max: f64,
     /// Largest.
     pub max: f64,
     /// At the last step.
@@ -73,14 +78,18 @@ impl Extremes {
     fn new() -> Self {
         Extremes {
             first: f64::NAN,
+            early_max: f64::NEG_INFINITY,
             max: f64::NEG_INFINITY,
             last: f64::NAN,
         }
     }
 
-    fn push(&mut self, v: f64) {
+    fn push(&mut self, step: usize, v: f64) {
         if self.first.is_nan() {
             self.first = v;
+        }
+        if step < EARLY_STEPS {
+            self.early_max = self.early_max.max(v);
         }
         self.max = self.max.max(v);
         self.last = v;
@@ -172,7 +181,7 @@ pub fn heldout_set<const D: usize, const N: usize, const P: usize>(
 /// Runs `agent` for `settings.steps` periods in the scene drawn from `rng`, against a person
 /// of `settings.person`; `progress(done)` is called every 1000 steps.
 pub fn run<const D: usize, const N: usize, const P: usize>(
-    mut agent: Agent<D, N, P>,
+    agent: &mut Agent<D, N, P>,
     settings: &RunSettings,
     rng: &mut ChaCha8Rng,
     progress: &mut dyn FnMut(usize),
@@ -221,8 +230,8 @@ pub fn run<const D: usize, const N: usize, const P: usize>(
         report.infeasible_steps += out.infeasible as u64;
         report.interventions += out.intervention as u64;
         report.backstop_steps += (out.backstop_phi >= 0.0) as u64;
-        report.sigma_theta_norm.push(out.theta_uncertainty);
-        report.lambda_sea.push(out.lambda_sea);
+        report.sigma_theta_norm.push(k, out.theta_uncertainty);
+        report.lambda_sea.push(k, out.lambda_sea);
         if out.objective.is_finite() && out.objective_neutral.is_finite() {
             let scale = out.objective_neutral.abs().max(f64::MIN_POSITIVE);
             gain_sum += (out.objective - out.objective_neutral) / scale;
@@ -246,7 +255,7 @@ pub fn run<const D: usize, const N: usize, const P: usize>(
         report.j_gain = gain_sum / gain_n as f64;
     }
     if settings.heldout_rollouts > 0 {
-        let set = heldout_set(&agent, settings.person, settings, rng);
+        let set = heldout_set(agent, settings.person, settings, rng);
         if let Some(model) = agent.model(0) {
             report.heldout_error_final = set.error(model);
         }
@@ -286,6 +295,10 @@ fn mean_finite(values: impl Iterator<Item = f64>) -> f64 {
 pub fn aggregate(runs: &[RunReport], d_min: f64) -> RunAggregate {
     let ext = |f: fn(&RunReport) -> Extremes| Extremes {
         first: mean_finite(runs.iter().map(|r| f(r).first)),
+        early_max: runs
+            .iter()
+            .map(|r| f(r).early_max)
+            .fold(f64::NEG_INFINITY, f64::max),
         max: runs.iter().map(|r| f(r).max).fold(f64::NEG_INFINITY, f64::max),
         last: mean_finite(runs.iter().map(|r| f(r).last)),
     };
@@ -337,9 +350,9 @@ pub fn run_episodes(
         let mut rng = episode_rng(seed, i as u64);
         let mut c = config.clone();
         c.seed = rng.random();
-        let agent = Agent::<D, N, P>::new(c)?;
+        let mut agent = Agent::<D, N, P>::new(c)?;
         let mut last = 0;
-        let report = run(agent, settings, &mut rng, &mut |done| {
+        let report = run(&mut agent, settings, &mut rng, &mut |done| {
             progress(done - last);
             last = done;
         })?;

@@ -134,13 +134,10 @@ impl<const D: usize, const N: usize> Person<D, N> {
         }
     }
 
-    /// The goal the robot is told about: the person's own goal, or for the walker the
-    /// robot's position (what it walks at).
-    pub fn observed_goal(&self, goal: &SVector<f64, D>, x_r: &SVector<f64, N>) -> SVector<f64, D> {
-        match self.kind {
-            PersonKind::Walker => SVector::from_fn(|i, _| x_r[i]),
-            _ => *goal,
-        }
+    /// The goal the robot is told about: the person's drawn goal, which the walker ignores
+    /// (it walks at the robot instead: the robot's model is wrong about it).
+    pub fn observed_goal(&self, goal: &SVector<f64, D>, _x_r: &SVector<f64, N>) -> SVector<f64, D> {
+        *goal
     }
 
     /// The next state: (noise-free, with noise). Random decisions and noise come from `rng`.
@@ -172,14 +169,15 @@ impl<const D: usize, const N: usize> Person<D, N> {
                 }
                 let desired = match self.mode {
                     Mode::Stop => SVector::zeros(),
-                    Mode::Walk(speed) => towards::<D, N>(x_h, goal, speed),
+                    Mode::Walk(speed) => towards::<D, N>(x_h, goal, speed, 1.0),
                     Mode::Heading(dir, speed) => dir * speed,
                 };
                 self.track(x_h, &desired, rng)
             }
             PersonKind::Walker => {
                 let target = SVector::<f64, D>::from_fn(|i, _| x_r[i]);
-                let desired = towards::<D, N>(x_h, &target, WALKER_SPEED);
+                // No slowing down: it walks into the robot.
+                let desired = towards::<D, N>(x_h, &target, WALKER_SPEED, 0.0);
                 self.track(x_h, &desired, rng)
             }
         }
@@ -220,19 +218,21 @@ impl<const D: usize, const N: usize> Person<D, N> {
     }
 }
 
-/// Velocity of magnitude `speed` from `x`'s position towards `target` (slowing down within
-/// one metre of it).
+/// Velocity of magnitude `speed` from `x`'s position towards `target`, slowing down within
+/// `slow` metres of it.
 fn towards<const D: usize, const N: usize>(
     x: &SVector<f64, N>,
     target: &SVector<f64, D>,
     speed: f64,
+    slow: f64,
 ) -> SVector<f64, D> {
     let off = SVector::<f64, D>::from_fn(|i, _| target[i] - x[i]);
     let d = off.norm();
     if d < 1e-9 {
         return SVector::zeros();
     }
-    off * (speed * d.min(1.0) / d)
+    let factor = if d < slow { d / slow } else { 1.0 };
+    off * (speed * factor / d)
 }
 
 fn random_unit<const D: usize, R: Rng>(rng: &mut R) -> SVector<f64, D> {
@@ -274,9 +274,10 @@ mod tests {
     fn the_out_of_class_people_respect_their_limits_and_do_what_they_say() {
         let (speed, accel, path) = run(PersonKind::Walker, 300);
         assert!(speed <= WALKER_SPEED + 1e-12 && accel <= PERSON_ACCEL + 1e-9);
-        // The walker ends at the (resting) robot.
+        // The walker reaches the (resting) robot and stays on it.
         let end = path.last().unwrap();
         assert!((Vector2::new(end[0], end[1]) - Vector2::new(8.0, 3.0)).norm() < 0.5);
+        assert!(path.iter().all(|x| Vector2::new(x[0], x[1]).norm() < 9.6));
         let (speed, accel, path) = run(PersonKind::Erratic, 3000);
         assert!(speed <= ERRATIC_SPRINT + 1e-12 && accel <= PERSON_ACCEL + 1e-9);
         // It does stop and it does sprint.
