@@ -2,7 +2,7 @@
 //! when reached, against a person of the suite (`people`). What `safehri simulate` and the
 //! safety campaigns report.
 
-use crate::agent::{Agent, HumanObservation, Observation};
+use crate::agent::{Agent, HumanObservation, Observation, StepOutput};
 use crate::dynamics::DoubleIntegrator;
 use crate::error::Result;
 use crate::explore::risk_neutral;
@@ -178,6 +178,20 @@ pub fn heldout_set<const D: usize, const N: usize, const P: usize>(
     HeldOutSet { samples }
 }
 
+/// One period of a run, as `run_traced` reports it.
+pub struct StepRecord<'a, const D: usize, const N: usize> {
+    /// Step index.
+    pub k: usize,
+    /// Robot state before the step.
+    pub robot: &'a SVector<f64, N>,
+    /// Person state before the step.
+    pub person: &'a SVector<f64, N>,
+    /// What the agent answered.
+    pub output: &'a StepOutput<D, N>,
+    /// Robot and person states after the step.
+    pub next: (&'a SVector<f64, N>, &'a SVector<f64, N>),
+}
+
 /// Runs `agent` for `settings.steps` periods in the scene drawn from `rng`, against a person
 /// of `settings.person`; `progress(done)` is called every 1000 steps.
 pub fn run<const D: usize, const N: usize, const P: usize>(
@@ -185,6 +199,17 @@ pub fn run<const D: usize, const N: usize, const P: usize>(
     settings: &RunSettings,
     rng: &mut ChaCha8Rng,
     progress: &mut dyn FnMut(usize),
+) -> Result<RunReport> {
+    run_traced(agent, settings, rng, progress, &mut |_| {})
+}
+
+/// `run`, calling `trace` after every period.
+pub fn run_traced<const D: usize, const N: usize, const P: usize>(
+    agent: &mut Agent<D, N, P>,
+    settings: &RunSettings,
+    rng: &mut ChaCha8Rng,
+    progress: &mut dyn FnMut(usize),
+    trace: &mut dyn FnMut(&StepRecord<'_, D, N>),
 ) -> Result<RunReport> {
     let c = agent.config().clone();
     let robot = DoubleIntegrator::<D, N>::new(c.dt);
@@ -222,6 +247,13 @@ pub fn run<const D: usize, const N: usize, const P: usize>(
         })?;
         let (_, next_h) = person.step(&x_h, &x_r, &g_h, rng);
         let next_r = robot.step(&x_r, &out.u);
+        trace(&StepRecord {
+            k,
+            robot: &x_r,
+            person: &x_h,
+            output: &out,
+            next: (&next_r, &next_h),
+        });
         report.robot_travel +=
             (next_r.fixed_rows::<D>(0) - x_r.fixed_rows::<D>(0)).norm();
         x_r = next_r;
