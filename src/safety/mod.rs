@@ -1,6 +1,7 @@
 //! Safety monitor: the safe set algorithm (paper Section III-C) with the 3-sigma robust
 //! constraint and the QP projection of the reference control.
 
+pub mod active_set;
 pub mod index;
 pub mod monitor;
 pub mod qp;
