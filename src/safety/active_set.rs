@@ -1,4 +1,4 @@
-//! Exact, allocation-free solver of the monitor's projection
+//! Exact, allocation-free solver of the monitor's projection.
 //!
 //! ```text
 //! u* = argmin 1/2 |u - r|^2   s.t.   a_i.u <= b_i  (i = 1..m),   lo <= u <= hi,
@@ -32,22 +32,26 @@
 //!    with one reorthogonalisation, "twice is enough", Giraud et al., Numer. Math. 101, 2005).
 //!    The typical monitor call (r feasible, or one or two rows active) costs one to three
 //!    scans of the rows.
-//! 2. **Least violation (only after a certificate of infeasibility): the LP**
+//! 2. **Least violation (only when phase 1 ends without a feasible answer): the LP**
 //!    min t s.t. a_i.u - t <= b_i, lo <= u <= hi in the D + 1 variables (u, t), by the primal
 //!    active-set (simplex) method on the inequality form: move along -P c (P the projector
 //!    onto the null space of the working normals) to the first blocking constraint, and at a
 //!    point where c is in their span drop a constraint with a negative multiplier. This is the
-//!    dual simplex method of the standard-form dual, so **Bland's rule** (smallest index to
-//!    leave and to enter, ties made exact by snapping slacks within tolerance to 0) rules out
-//!    cycling: exact in finitely many steps. It starts from (clamp(r), max violation) and
-//!    reuses the QR code above (at most 4 working normals). Chosen over Seidel's randomised
+//!    dual simplex method of the standard-form dual. Dantzig's rule (most negative
+//!    multiplier) until the first degenerate step, then **Bland's rule** (smallest index to
+//!    leave and to enter, ties made exact by snapping slacks within tolerance to 0):
+//!    nondegenerate steps strictly lower t, and Bland's rule rules out cycling among the
+//!    degenerate ones, so the LP is exact in finitely many steps. It starts from
+//!    (clamp(r), max violation) and reuses the QR code above (at most 4 working normals).
+//!    Chosen over Seidel's randomised
 //!    incremental LP because it is deterministic, needs no recursion onto hyperplanes (where
 //!    the box stops being a box), warm-starts at the clamp, and the degenerate vertices that
 //!    matter here (many rows through one point, symmetric crowds) are exactly what Bland's
 //!    rule handles; for m <= 64 Seidel's expected O(m) has nothing to gain.
 //! 3. **Relaxed projection:** the primal active-set method (Nocedal and Wright, Numerical
 //!    Optimization, Alg. 16.3) with H = I on the rows b_i + max(t*, 0), started at the LP's
-//!    point, which lies in that set. The relaxed set is often thin (a point, a segment), where
+//!    point, which lies in that set, with the LP's constraints tight there as working set.
+//!    The relaxed set is often thin (a point, a segment), where
 //!    a dual path can pass through badly conditioned vertices far away; the primal method
 //!    stays inside the set and never has to decide feasibility. It ends after finitely many
 //!    steps for the same reason as phase 1 (the objective decreases, no working set repeats
@@ -60,9 +64,12 @@
 //! eps (|a||u| + |b|) <= 4e-16 (S + |b|), so 1e-12 leaves a margin of ~2500 for the path.
 //! A normal is dependent on the active ones when its part off their span is below 1e-13
 //! (normals have unit length); with the violation tolerance above this only merges rows whose
-//! intersection lies more than 10 S from the iterate, outside any point the box can offer, so
-//! no feasible problem is declared infeasible by it. `feasible` is true when the returned
-//! point satisfies every row to the tolerance. The output is clamped into the box (a move of
+//! intersection lies more than 10 S from the iterate, outside any point the box can offer.
+//! `feasible` means every row holds to the tolerance: at phase 1's answer, or else at the LP's
+//! point (t* <= tolerance). Phase 1 can end inconclusive on a feasible problem when rounding
+//! spoils its certificate (rows within ~1e-9 of parallel, multipliers ~1e10); phases 2 and 3
+//! then give the exact projection all the same (about 1 in 2000 of the deliberately
+//! ill-conditioned problems of the unit test). The output is clamped into the box (a move of
 //! at most the tolerance).
 //!
 //! # Contract
@@ -269,26 +276,35 @@ impl<const D: usize> Problem<D> {
             if finite > MAX_ROWS {
                 continue; // keep counting for the error
             }
-            // |l| by scaling with the largest entry (no overflow or underflow of |l|^2).
-            let amax = h.l.iter().fold(0.0f64, |m, v| m.max(v.abs()));
             let k = p.m;
-            if amax == 0.0 {
-                if h.s < 0.0 {
-                    p.b[k] = -1.0; // 0.u <= s < 0: violated by 1 whatever u is
-                    p.m += 1;
+            let n2 = h.l.norm_squared();
+            let b = if n2 > 1e-290 && n2 < 1e290 {
+                let inv = 1.0 / n2.sqrt();
+                for j in 0..D {
+                    p.a[k][j] = h.l[j] * inv;
                 }
-                continue;
-            }
-            let mut n2 = 0.0;
-            for j in 0..D {
-                p.a[k][j] = h.l[j] / amax;
-                n2 += p.a[k][j] * p.a[k][j];
-            }
-            let n = n2.sqrt();
-            for j in 0..D {
-                p.a[k][j] /= n;
-            }
-            let b = h.s / amax / n;
+                h.s * inv
+            } else {
+                // |l| by scaling with the largest entry (|l|^2 would under- or overflow).
+                let amax = h.l.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                if amax == 0.0 {
+                    if h.s < 0.0 {
+                        p.b[k] = -1.0; // 0.u <= s < 0: violated by 1 whatever u is
+                        p.m += 1;
+                    }
+                    continue;
+                }
+                let mut n2 = 0.0;
+                for j in 0..D {
+                    p.a[k][j] = h.l[j] / amax;
+                    n2 += p.a[k][j] * p.a[k][j];
+                }
+                let n = n2.sqrt();
+                for j in 0..D {
+                    p.a[k][j] /= n;
+                }
+                h.s / amax / n
+            };
             if b == f64::INFINITY {
                 continue; // s/|l| beyond f64: never binding
             }
@@ -540,41 +556,49 @@ fn dual<const D: usize>(p: &Problem<D>) -> Dual {
     Dual::Infeasible
 }
 
-/// The least worst-case violation t* and a point of the box attaining it (module doc, step 2).
-fn least_violation<const D: usize>(p: &Problem<D>) -> (V, f64) {
+/// The least worst-case violation t* and a point of the box attaining it (module doc, step 2),
+/// with the final working set (constraints tight there: the warm start of step 3).
+fn least_violation<const D: usize>(p: &Problem<D>) -> (V, f64, Working) {
     let n = D + 1;
     let mut x = p.clamp(&p.r);
     let (k0, t0) = p.worst_row(&x);
+    let mut w = Working::new();
     if k0 == usize::MAX {
-        return (x, f64::NEG_INFINITY); // no rows: nothing to violate
+        return (x, f64::NEG_INFINITY, w); // no rows: nothing to violate
     }
     x[D] = t0;
-    let mut w = Working::new();
     w.add(p, k0, 0.0, true);
     let mut c = [0.0; 4];
     c[D] = 1.0;
-    // LP value of constraint k at x = (u, t).
-    let value = |k: usize, x: &V| {
+    // g_k.x for the LP's normals: rows (a_k, -1), faces (+-e_j, 0); and |g_k|.
+    let lp_dot = |k: usize, x: &V| {
         if k < p.m {
             p.value(k, x) - x[D]
         } else {
             p.value(k, x)
         }
     };
+    let lp_norm = |k: usize| {
+        if k < p.m && p.a[k] != [0.0; 4] {
+            std::f64::consts::SQRT_2
+        } else {
+            1.0
+        }
+    };
+    // Dantzig's rule (most negative multiplier) until the first degenerate step, Bland's rule
+    // from then on: nondegenerate steps strictly lower t, so only degenerate ones can cycle,
+    // and under Bland's rule they cannot.
+    let mut bland = false;
     for _ in 0..50 * p.ncons() + 100 {
         let (z, v) = w.qr.split(&c, n);
         let dn = dot(&z, &z, n).sqrt();
         if dn > 1e-12 {
-            // Ratio test along d = -z; Bland: the smallest index among the tied blockers.
+            // Ratio test along d = -z; the smallest index among tied blockers.
             let (mut alpha, mut enter) = (f64::INFINITY, usize::MAX);
             for k in 0..p.ncons() {
-                if w.contains(k) {
-                    continue;
-                }
-                let g = p.normal(k, true);
-                let gd = -dot(&g, &z, n);
-                if gd > 1e-12 * dn * dot(&g, &g, n).sqrt() {
-                    let mut slack = p.rhs(k) - value(k, &x);
+                let gd = -lp_dot(k, &z);
+                if gd > 1e-12 * dn * lp_norm(k) && !w.contains(k) {
+                    let mut slack = p.rhs(k) - lp_dot(k, &x);
                     if slack <= p.tol(k) + TOL * x[D].abs() {
                         slack = 0.0;
                     }
@@ -588,6 +612,7 @@ fn least_violation<const D: usize>(p: &Problem<D>) -> (V, f64) {
             if enter == usize::MAX {
                 break; // unbounded below: impossible with a finite box and m >= 1
             }
+            bland |= alpha == 0.0;
             for j in 0..n {
                 x[j] -= alpha * z[j];
             }
@@ -601,9 +626,12 @@ fn least_violation<const D: usize>(p: &Problem<D>) -> (V, f64) {
                 mv[i] = -v[i];
             }
             let y = w.qr.solve_r(&mv);
-            let leave = (0..w.len)
-                .filter(|&i| y[i] < -1e-12)
-                .min_by_key(|&i| w.k[i]);
+            let negative = (0..w.len).filter(|&i| y[i] < -1e-12);
+            let leave = if bland {
+                negative.min_by_key(|&i| w.k[i])
+            } else {
+                negative.min_by(|&i, &j| y[i].total_cmp(&y[j]))
+            };
             match leave {
                 Some(i) => w.remove(p, i, true),
                 None => break,
@@ -612,7 +640,7 @@ fn least_violation<const D: usize>(p: &Problem<D>) -> (V, f64) {
     }
     let u = p.clamp(&x);
     let (_, t) = p.worst_row(&u);
-    (u, t)
+    (u, t, w)
 }
 
 /// Primal active-set method (Nocedal and Wright, Numerical Optimization, 2nd ed., Alg. 16.3)
@@ -620,11 +648,19 @@ fn least_violation<const D: usize>(p: &Problem<D>) -> (V, f64) {
 /// p = P (r - x), P the projector onto the null space of the working normals, as far as 1 or
 /// the first blocking constraint (added); at p = 0 the constraint with the most negative
 /// multiplier of r - x = N lambda is dropped, and if there is none x is the projection. x
-/// stays feasible throughout, so nothing has to be decided about feasibility here. Returns
+/// stays feasible throughout, so nothing has to be decided about feasibility here. The
+/// working set starts with those of `tight` (the LP's) that are tight at x0 and independent.
+/// Returns
 /// the point and whether it converged (else: the last feasible iterate).
-fn primal<const D: usize>(p: &Problem<D>, x0: &V) -> (V, bool) {
+fn primal<const D: usize>(p: &Problem<D>, x0: &V, tight: &[usize]) -> (V, bool) {
     let mut x = *x0;
     let mut w = Working::new();
+    for &k in tight {
+        // Tight for the LP need not mean tight here (t* < 0 relaxes nothing): check.
+        if p.violation(k, &x).abs() <= p.tol(k) {
+            w.add(p, k, 0.0, false);
+        }
+    }
     for _ in 0..8 * (p.ncons() + 4) {
         let mut g = [0.0; 4];
         for j in 0..D {
@@ -713,10 +749,10 @@ pub(crate) fn solve<const D: usize>(
     }
     // Infeasible (or, numerically, not certified feasible): t* decides, and the relaxed set
     // {b + max(t*, 0)} contains the LP point, the feasible start of the primal method.
-    let (u_lp, t) = least_violation(&p);
+    let (u_lp, t, lp) = least_violation(&p);
     let feasible = (0..p.m).all(|k| p.violation(k, &u_lp) <= p.tol(k));
     p.shift = t.max(0.0);
-    let (u, converged) = primal(&p, &u_lp);
+    let (u, converged) = primal(&p, &u_lp, &lp.k[..lp.len]);
     let path = if converged {
         Path::Relaxed
     } else {
