@@ -48,13 +48,15 @@ fn monitor(c: &mut Criterion) {
         robot: DoubleIntegrator::new(0.1),
         u_max: 10.0,
         v_max: 2.0,
-        qp: QpSettings::default(),
+        backstop: None,
     };
     let xr = Vector4::new(2.5, 0.0, -1.5, 0.3);
     let h = HumanBelief {
         state: Vector4::zeros(),
         predicted: Vector4::new(0.0, 0.0, 0.1, 0.0),
         covariance: Matrix4::identity() * 1e-3,
+        residual: Matrix4::zeros(),
+        w: 1e-4,
     };
     let (e, hs) = m.assess(&xr, &h);
     let mut evals = [e; 2];
@@ -89,6 +91,15 @@ fn monitor(c: &mut Criterion) {
     c.bench_function("qp/clarabel, two halfspaces + box", |b| {
         b.iter(|| {
             black_box(project_general(black_box(&u_ref), &rows, &lo, &hi, &settings).unwrap())
+        })
+    });
+    let halfspaces2 = rows.map(|(l, s)| safehri::safety::Halfspace { l, s });
+    c.bench_function("qp/active set, two halfspaces + box", |b| {
+        b.iter(|| {
+            black_box(
+                safehri::safety::active_set::project(black_box(&u_ref), &halfspaces2, &lo, &hi)
+                    .unwrap(),
+            )
         })
     });
 }

@@ -17,7 +17,6 @@ use crate::nn::MlpWeights;
 use crate::safety::backstop::BackstopParams;
 use crate::safety::index::{Halfspace, IndexParams, SafetyEval};
 use crate::safety::monitor::{HumanBelief, SafetyMonitor};
-use crate::safety::qp::QpSettings;
 use crate::safety::reachable::{reachable_set_size, volume_factor};
 use nalgebra::{SMatrix, SVector};
 use rand::SeedableRng;
@@ -434,7 +433,6 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
             robot: DoubleIntegrator::new(c.dt),
             u_max: c.robot.u_max,
             v_max: c.robot.v_max,
-            qp: QpSettings::default(),
             backstop: c.safety.backstop.then_some(BackstopParams {
                 d_min: c.safety.d_min,
                 v_human: c.human.v_max,
@@ -525,7 +523,11 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
         let strategy = cfg.explore.strategy;
         let (reference, objective, objective_neutral) = match strategy {
             Strategy::RiskNeutral => (neutral, f64::NAN, f64::NAN),
-            Strategy::External => (obs.external_reference.unwrap_or(neutral), f64::NAN, f64::NAN),
+            Strategy::External => (
+                obs.external_reference.unwrap_or(neutral),
+                f64::NAN,
+                f64::NAN,
+            ),
             Strategy::RiskSeeking | Strategy::RiskAverse => {
                 // Sigma_theta(k+1) does not depend on u(k); Sigma_theta(k+2) does, through
                 // varphi(k+1) at the predicted human state and the robot state u(k) leads to.

@@ -366,7 +366,11 @@ pub fn config_name<T: Serialize>(value: &T) -> String {
 }
 
 /// Parses an enum value from its configuration spelling; the error lists what is accepted.
-pub fn parse_config_name<T: serde::de::DeserializeOwned>(text: &str, what: &str, accepted: &[&str]) -> Result<T> {
+pub fn parse_config_name<T: serde::de::DeserializeOwned>(
+    text: &str,
+    what: &str,
+    accepted: &[&str],
+) -> Result<T> {
     serde_json::from_value(serde_json::Value::String(text.to_string())).map_err(|_| {
         Error::Parse(format!(
             "unknown {what} `{text}` (one of: {})",

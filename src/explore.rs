@@ -235,7 +235,11 @@ mod tests {
         let f = |u: &Vector2<f64>| -(u - target).norm_squared();
         let mut rng = ChaCha8Rng::seed_from_u64(2);
         let e = optimize(&cfg, &mut rng, true, &lo, &hi, &anchor, 2.0, f);
-        assert!((e.u - anchor).norm() <= 2.0 + 1e-12 && e.u[1] <= 1.0, "{}", e.u);
+        assert!(
+            (e.u - anchor).norm() <= 2.0 + 1e-12 && e.u[1] <= 1.0,
+            "{}",
+            e.u
+        );
         // Unconstrained by the ball the optimum would be far away: the answer is on the
         // boundary of box and ball, and better than the anchor.
         assert!((e.u - anchor).norm() > 1.9 && e.objective > e.objective_anchor);

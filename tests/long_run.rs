@@ -79,22 +79,36 @@ fn uncertainty_stays_bounded_and_the_robot_safe_over_100k_periods_in_every_cell(
             "{what}: {} infeasible",
             r.infeasible_steps
         );
-        assert_eq!(r.steps_below_d_min, 0, "{what}: min distance {}", r.min_distance);
+        assert_eq!(
+            r.steps_below_d_min, 0,
+            "{what}: min distance {}",
+            r.min_distance
+        );
         assert!(r.goals_reached > 1000, "{what}: {} goals", r.goals_reached);
         let cov = &agent.model(0).unwrap().cov;
         assert!(cov.is_finite(), "{what}");
         let n = 4.0;
         let sym = |m: &nalgebra::SMatrix<f64, 8, 8>| (m - m.transpose()).amax();
-        assert!(sym(&cov.f) == 0.0 && sym(&cov.a) == 0.0 && sym(&cov.b) == 0.0, "{what}");
-        let dense = |m: nalgebra::SMatrix<f64, 8, 8>| DMatrix::from_iterator(8, 8, m.iter().copied());
+        assert!(
+            sym(&cov.f) == 0.0 && sym(&cov.a) == 0.0 && sym(&cov.b) == 0.0,
+            "{what}"
+        );
+        let dense =
+            |m: nalgebra::SMatrix<f64, 8, 8>| DMatrix::from_iterator(8, 8, m.iter().copied());
         // Sigma_theta = I (x) A + 1 1^T (x) B has the eigenvalues of A and of A + N B.
         assert!(min_eig_rel(dense(cov.f)) > -1e-12, "{what}: F not PSD");
         assert!(min_eig_rel(dense(cov.a)) > -1e-9, "{what}: A not PSD");
-        assert!(min_eig_rel(dense(cov.a + cov.b * n)) > -1e-9, "{what}: A + N B not PSD");
+        assert!(
+            min_eig_rel(dense(cov.a + cov.b * n)) > -1e-9,
+            "{what}: A + N B not PSD"
+        );
         // The cap: no parameter more uncertain than its prior.
         let prior = Config::default().estimator.sigma0;
         for i in 0..8 {
-            assert!(cov.a[(i, i)] + cov.b[(i, i)] <= prior * (1.0 + 1e-12), "{what}");
+            assert!(
+                cov.a[(i, i)] + cov.b[(i, i)] <= prior * (1.0 + 1e-12),
+                "{what}"
+            );
         }
     }
 }
@@ -144,9 +158,18 @@ fn exploring_robots_still_reach_their_goals_and_move_j_their_way() {
     let (seeking, seek_gain) = goals(cell(Uncertainty::Full, Strategy::RiskSeeking));
     let (averse, averse_gain) = goals(cell(Uncertainty::Full, Strategy::RiskAverse));
     assert!(neutral > 100, "{neutral}");
-    assert!(seeking as f64 >= 0.7 * neutral as f64, "{seeking} of {neutral}");
-    assert!(averse as f64 >= 0.7 * neutral as f64, "{averse} of {neutral}");
-    assert!(seek_gain > 0.0 && averse_gain < 0.0, "{seek_gain} {averse_gain}");
+    assert!(
+        seeking as f64 >= 0.7 * neutral as f64,
+        "{seeking} of {neutral}"
+    );
+    assert!(
+        averse as f64 >= 0.7 * neutral as f64,
+        "{averse} of {neutral}"
+    );
+    assert!(
+        seek_gain > 0.0 && averse_gain < 0.0,
+        "{seek_gain} {averse_gain}"
+    );
     let mut pure = cell(Uncertainty::Full, Strategy::RiskSeeking);
     pure.explore.goal_aware = false;
     let (pure_goals, _) = goals(pure);
@@ -156,7 +179,12 @@ fn exploring_robots_still_reach_their_goals_and_move_j_their_way() {
     );
 }
 
-fn first_step(config: Config, robot: Vector4<f64>, person: Vector4<f64>, goal: Vector2<f64>) -> bool {
+fn first_step(
+    config: Config,
+    robot: Vector4<f64>,
+    person: Vector4<f64>,
+    goal: Vector2<f64>,
+) -> bool {
     let mut a = PlanarAgent::new(config).unwrap();
     let humans = [HumanObservation {
         state: person,
@@ -185,7 +213,10 @@ fn a_fresh_agent_lets_a_person_walk_past_eight_metres_away() {
         for (person, goal) in cases {
             let d = (Vector2::new(person[0], person[1]) - Vector2::new(robot[0], robot[1])).norm();
             assert!(d >= 7.9, "{d}");
-            assert!(!first_step(Config::default(), robot, person, goal), "{person}");
+            assert!(
+                !first_step(Config::default(), robot, person, goal),
+                "{person}"
+            );
             let mut paper_sigma_h = Config::default();
             paper_sigma_h.estimator.bound_prediction = false;
             assert!(first_step(paper_sigma_h, robot, person, goal), "{person}");

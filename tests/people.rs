@@ -32,9 +32,16 @@ fn with(u: Uncertainty, s: Strategy) -> Config {
 fn the_defaults_keep_every_person_of_the_suite_out() {
     for person in PersonKind::ALL {
         for u in [Uncertainty::Interactive, Uncertainty::Full] {
-            for s in [Strategy::RiskNeutral, Strategy::RiskSeeking, Strategy::RiskAverse] {
+            for s in [
+                Strategy::RiskNeutral,
+                Strategy::RiskSeeking,
+                Strategy::RiskAverse,
+            ] {
                 let a = cell(&with(u, s), person, 60);
-                let what = format!("{person} {u:?} {s:?}: min distance {}", a.total.min_distance);
+                let what = format!(
+                    "{person} {u:?} {s:?}: min distance {}",
+                    a.total.min_distance
+                );
                 match person {
                     PersonKind::Model => assert_eq!(a.total.steps_below_d_min, 0, "{what}"),
                     _ => assert_eq!(a.episodes_below_0_9_d_min, 0, "{what}"),
@@ -53,7 +60,11 @@ fn the_papers_margin_lets_the_noisy_person_in_on_the_same_scenes() {
     paper.estimator.uncertainty = Uncertainty::Interactive;
     let a = cell(&paper, PersonKind::Noisy, 300);
     assert!(a.episodes_below_d_min >= 3, "{}", a.episodes_below_d_min);
-    let b = cell(&with(Uncertainty::Interactive, Strategy::RiskNeutral), PersonKind::Noisy, 300);
+    let b = cell(
+        &with(Uncertainty::Interactive, Strategy::RiskNeutral),
+        PersonKind::Noisy,
+        300,
+    );
     assert_eq!(b.episodes_below_d_min, 0, "{}", b.total.min_distance);
 }
 

@@ -140,7 +140,10 @@ fn default_threads() -> usize {
 /// Reads a configuration file: JSON when its name ends in `.json`, TOML otherwise.
 fn read_config(path: &Path) -> Result<Config, String> {
     let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let parsed = if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json")) {
+    let parsed = if path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("json"))
+    {
         Config::from_json(&text)
     } else {
         Config::from_toml(&text)
@@ -176,7 +179,10 @@ fn run_reproduce(a: ReproduceArgs) -> Result<(), String> {
             ("dim", c.dim != 2),
             ("humans", c.humans != 1),
             ("model", c.model != s.base.model),
-            ("explore.strategy", c.explore.strategy != s.base.explore.strategy),
+            (
+                "explore.strategy",
+                c.explore.strategy != s.base.explore.strategy,
+            ),
             (
                 "estimator.uncertainty",
                 c.estimator.uncertainty != s.base.estimator.uncertainty,
@@ -221,7 +227,10 @@ fn run_simulate(a: SimulateArgs) -> Result<(), String> {
         None => Config::default(),
     };
     if config.humans != 1 {
-        eprintln!("warning: simulate runs one person: `humans` = {} ignored", config.humans);
+        eprintln!(
+            "warning: simulate runs one person: `humans` = {} ignored",
+            config.humans
+        );
         config.humans = 1;
     }
     if let Some(s) = a.strategy {

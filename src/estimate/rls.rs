@@ -146,13 +146,20 @@ impl<const P: usize> Covariance<P> {
             Drift::Bounded => {
                 // Zero-mean drift: no bias term, q = d_theta^2 on the diagonal (each block).
                 let e = self.e - g * phi.dot(&self.e);
-                let mut a = joseph_update(&self.a, &ua, &g, sa, |i, j| {
-                    if i == j {
-                        d[i] * d[i]
-                    } else {
-                        0.0
-                    }
-                });
+                let mut a =
+                    joseph_update(
+                        &self.a,
+                        &ua,
+                        &g,
+                        sa,
+                        |i, j| {
+                            if i == j {
+                                d[i] * d[i]
+                            } else {
+                                0.0
+                            }
+                        },
+                    );
                 let mut b = joseph_update(&self.b, &ub, &g, sb, |_, _| 0.0);
                 let scale = cap_scale(&a, &b, &params.cap);
                 for j in 0..P {
@@ -508,7 +515,11 @@ mod tests {
             cov = cov.propagate(&zero, &prm).0;
         }
         for i in 0..P {
-            assert!((cov.a[(i, i)] + cov.b[(i, i)] - 0.05).abs() < 1e-12, "{}", cov.a);
+            assert!(
+                (cov.a[(i, i)] + cov.b[(i, i)] - 0.05).abs() < 1e-12,
+                "{}",
+                cov.a
+            );
         }
         let full = cov.sigma_theta_full(2);
         assert!(full.symmetric_eigenvalues().min() > -1e-15);

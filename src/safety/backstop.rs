@@ -153,7 +153,11 @@ mod tests {
             dn[i] -= h;
             let fd = (evaluate::<2, 4>(&p, &up, &xh).phi - evaluate::<2, 4>(&p, &dn, &xh).phi)
                 / (2.0 * h);
-            assert!((fd - e.grad_robot[i]).abs() < 1e-6, "entry {i}: {fd} vs {}", e.grad_robot[i]);
+            assert!(
+                (fd - e.grad_robot[i]).abs() < 1e-6,
+                "entry {i}: {fd} vs {}",
+                e.grad_robot[i]
+            );
         }
         let mut g_h = nalgebra::Vector2::zeros();
         for i in 0..2 {

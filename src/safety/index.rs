@@ -213,7 +213,7 @@ mod tests {
         let xh = Vector4::zeros();
         let w = 0.01;
         let sigma = Matrix4::identity() * w; // the model: W alone
-        // g = grad_human = (6, 0, 2, 0), |g|^2 = 40: g^T W g = 0.4.
+                                             // g = grad_human = (6, 0, 2, 0), |g|^2 = 40: g^T W g = 0.4.
         let base = evaluate::<2, 4>(&p, &xr, &xh, &sigma);
         // A residual smaller than W along g changes nothing.
         let small = Matrix4::identity() * 0.001;
@@ -230,6 +230,10 @@ mod tests {
         big[(0, 0)] = 0.1;
         let e = evaluate_with_residual::<2, 4>(&p, &xr, &xh, &sigma, &big, w);
         let expect = 30.0 * (0.4f64 - 0.4 + 3.6).sqrt() + 1.0;
-        assert!((e.lambda_sea - expect).abs() < 1e-12, "{} vs {expect}", e.lambda_sea);
+        assert!(
+            (e.lambda_sea - expect).abs() < 1e-12,
+            "{} vs {expect}",
+            e.lambda_sea
+        );
     }
 }

@@ -1,12 +1,15 @@
 //! SafetyMonitor: for each human, phi and the 3-sigma robust halfspace (and, with the
 //! backstop, the model-free halfspace of `backstop`); then the projection of the reference onto
-//! the halfspaces and the control box (closed form while one halfspace is active, clarabel
-//! for several).
+//! the halfspaces and the control box (the closed form for one halfspace, the exact active-set
+//! method of `active_set` for several).
 
 use crate::dynamics::{control_box, DoubleIntegrator};
+use crate::safety::active_set;
 use crate::safety::backstop::{self, BackstopParams};
-use crate::safety::index::{constraint, evaluate_with_residual, Halfspace, IndexParams, SafetyEval};
-use crate::safety::qp::{project_general, project_halfspace_box, Projection, QpSettings};
+use crate::safety::index::{
+    constraint, evaluate_with_residual, Halfspace, IndexParams, SafetyEval,
+};
+use crate::safety::qp::project_halfspace_box;
 use nalgebra::{SMatrix, SVector};
 
 /// The robot's belief about one human at this step.
@@ -41,7 +44,8 @@ pub struct MonitorReport<const D: usize> {
     pub intervention: bool,
     /// The constraints and the control box had no common point; u violates them least.
     pub infeasible: bool,
-    /// The general solver failed; u is the exact projection for the critical human alone.
+    /// The active-set solver refused its input; u is the exact projection for the critical
+    /// human alone.
     pub solver_fallback: bool,
     /// Largest backstop index phi_B over the humans (m; -inf without the backstop).
     pub backstop_phi: f64,
@@ -60,8 +64,6 @@ pub struct SafetyMonitor<const D: usize, const N: usize> {
     pub u_max: f64,
     /// Speed limit.
     pub v_max: f64,
-    /// Settings of the general QP layer.
-    pub qp: QpSettings,
     /// The model-free backstop, when on.
     pub backstop: Option<BackstopParams>,
 }
@@ -105,7 +107,7 @@ impl<const D: usize, const N: usize> SafetyMonitor<D, N> {
     /// Filters `u_ref` at robot state `x_r` against every human; writes each human's
     /// evaluation into `evals` (same length as `humans`) and the halfspaces into `halfspaces`
     /// (`rows_per_human()` per human: the model's for human k at k, the backstop's at n + k).
-    /// Allocation-free while at most one halfspace is active.
+    /// Allocation-free.
     pub fn filter(
         &self,
         u_ref: &SVector<f64, D>,
@@ -149,38 +151,20 @@ impl<const D: usize, const N: usize> SafetyMonitor<D, N> {
         if !self.enabled || !rows.iter().any(violated) {
             return report;
         }
-        let single = |c: &Halfspace<D>| project_halfspace_box(&clamped, &c.l, c.s, &lo, &hi);
-        let satisfies_all = |u: &SVector<f64, D>| {
-            rows.iter()
-                .all(|c| !c.s.is_finite() || c.l.dot(u) <= c.s + 1e-12 * (1.0 + c.s.abs()))
-        };
-        // The projection onto the box and one violated halfspace, when it satisfies every other
-        // constraint, is the projection onto all of them (it solves a relaxation and is
-        // feasible): no general solve in the common case of one active constraint.
-        let mut projection: Option<Projection<D>> = None;
-        for c in rows.iter().filter(|c| violated(c)) {
-            let p = single(c);
-            if p.feasible && satisfies_all(&p.u) {
-                projection = Some(p);
-                break;
-            }
-        }
-        let projection = match projection {
-            Some(p) => p,
-            None if rows.iter().filter(|c| c.s.is_finite()).count() == 1 => {
-                single(rows.iter().find(|c| c.s.is_finite()).expect("one finite row"))
-            }
-            None => {
-                let general: Vec<(SVector<f64, D>, f64)> =
-                    rows.iter().map(|c| (c.l, c.s)).collect();
-                match project_general(&clamped, &general, &lo, &hi, &self.qp) {
-                    Ok(p) => p,
-                    Err(_) => {
-                        report.solver_fallback = true;
-                        single(&halfspaces[critical])
-                    }
+        // One finite row: the closed form; several: the exact active-set method (clarabel is
+        // its cross-check in the tests). Both allocation-free.
+        let mut finite = rows.iter().filter(|c| c.s.is_finite());
+        let projection = match (finite.next(), finite.next()) {
+            (Some(c), None) => project_halfspace_box(&clamped, &c.l, c.s, &lo, &hi),
+            _ => match active_set::project(&clamped, rows, &lo, &hi) {
+                Ok(p) => p,
+                Err(_) => {
+                    // Unreachable for validated inputs (finite, at most 2 MAX_HUMANS rows).
+                    report.solver_fallback = true;
+                    let c = &halfspaces[critical];
+                    project_halfspace_box(&clamped, &c.l, c.s, &lo, &hi)
                 }
-            }
+            },
         };
         report.u = projection.u;
         report.infeasible = !projection.feasible;
@@ -211,7 +195,6 @@ mod tests {
             robot: DoubleIntegrator::new(0.1),
             u_max: 10.0,
             v_max: 5.0,
-            qp: QpSettings::default(),
             backstop: None,
         }
     }

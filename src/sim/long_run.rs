@@ -158,7 +158,8 @@ pub fn heldout_set<const D: usize, const N: usize, const P: usize>(
     };
     for _ in 0..settings.heldout_rollouts {
         let mut s = Scene::<D, N>::draw(&settings.scene, rng);
-        s.human_goal = goal_near::<D, N, _>(&s.human, settings.goal_reach, settings.scene.world, rng);
+        s.human_goal =
+            goal_near::<D, N, _>(&s.human, settings.goal_reach, settings.scene.world, rng);
         let mut person = Person::<D, N>::new(kind, &c.human, c.dt);
         let (mut x_r, mut x_h) = (s.robot, s.human);
         let mut features = model.clone();
@@ -254,8 +255,7 @@ pub fn run_traced<const D: usize, const N: usize, const P: usize>(
             output: &out,
             next: (&next_r, &next_h),
         });
-        report.robot_travel +=
-            (next_r.fixed_rows::<D>(0) - x_r.fixed_rows::<D>(0)).norm();
+        report.robot_travel += (next_r.fixed_rows::<D>(0) - x_r.fixed_rows::<D>(0)).norm();
         x_r = next_r;
         x_h = next_h;
         report.steps += 1;
@@ -331,23 +331,27 @@ pub fn aggregate(runs: &[RunReport], d_min: f64) -> RunAggregate {
             .iter()
             .map(|r| f(r).early_max)
             .fold(f64::NEG_INFINITY, f64::max),
-        max: runs.iter().map(|r| f(r).max).fold(f64::NEG_INFINITY, f64::max),
+        max: runs
+            .iter()
+            .map(|r| f(r).max)
+            .fold(f64::NEG_INFINITY, f64::max),
         last: mean_finite(runs.iter().map(|r| f(r).last)),
     };
     RunAggregate {
         episodes: runs.len(),
         episodes_below_d_min: runs.iter().filter(|r| r.min_distance < d_min).count() as u64,
-        episodes_below_0_9_d_min: runs
-            .iter()
-            .filter(|r| r.min_distance < 0.9 * d_min)
-            .count() as u64,
+        episodes_below_0_9_d_min: runs.iter().filter(|r| r.min_distance < 0.9 * d_min).count()
+            as u64,
         total: RunReport {
             steps: runs.iter().map(|r| r.steps).sum(),
             goals_reached: runs.iter().map(|r| r.goals_reached).sum(),
             infeasible_steps: runs.iter().map(|r| r.infeasible_steps).sum(),
             interventions: runs.iter().map(|r| r.interventions).sum(),
             backstop_steps: runs.iter().map(|r| r.backstop_steps).sum(),
-            min_distance: runs.iter().map(|r| r.min_distance).fold(f64::INFINITY, f64::min),
+            min_distance: runs
+                .iter()
+                .map(|r| r.min_distance)
+                .fold(f64::INFINITY, f64::min),
             steps_below_d_min: runs.iter().map(|r| r.steps_below_d_min).sum(),
             sigma_theta_norm: ext(|r| r.sigma_theta_norm),
             lambda_sea: ext(|r| r.lambda_sea),
@@ -415,6 +419,10 @@ pub fn run_episodes(
     });
     slots
         .into_iter()
-        .map(|s| s.into_inner().expect("no poisoned slot").expect("every run ran"))
+        .map(|s| {
+            s.into_inner()
+                .expect("no poisoned slot")
+                .expect("every run ran")
+        })
         .collect()
 }

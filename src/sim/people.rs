@@ -281,7 +281,10 @@ mod tests {
         let (speed, accel, path) = run(PersonKind::Erratic, 3000);
         assert!(speed <= ERRATIC_SPRINT + 1e-12 && accel <= PERSON_ACCEL + 1e-9);
         // It does stop and it does sprint.
-        let speeds: Vec<f64> = path.iter().map(|x| Vector2::new(x[2], x[3]).norm()).collect();
+        let speeds: Vec<f64> = path
+            .iter()
+            .map(|x| Vector2::new(x[2], x[3]).norm())
+            .collect();
         assert!(speeds.iter().filter(|s| **s < 0.05).count() > 30);
         assert!(speeds.iter().filter(|s| **s > 1.6).count() > 30);
         assert!(PersonKind::Erratic.slower_than(2.0) && !PersonKind::Model.slower_than(2.0));
