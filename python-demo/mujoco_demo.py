@@ -129,6 +129,7 @@ def run(strategy=0, safety=True, steps=400, seed=1, fmu_path=fmu_util.FMU_PATH, 
     return {
         "strategy": STRATEGIES[strategy], "safety": safety, "d_min": d_min,
         "interventions": out["interventions"], "min_distance": min(distances),
+        "goals_reached": robot_goal_k - 1,
         "robot": np.array(traj_r), "person": np.array(traj_h),
         "active": np.array(flags, dtype=bool),
         "distances": np.array(distances),
@@ -174,13 +175,13 @@ def main(argv=None):
 
     unzipdir = extract(args.fmu)
     results = []
-    print(f"{'strategy':<14}{'safety':<8}{'interventions':>14}{'min distance [m]':>18}")
+    print(f"{'strategy':<14}{'safety':<8}{'interventions':>14}{'min distance [m]':>18}{'goals':>7}")
     for strategy in (0, 1, 2):
         for safety in (True, False):
             res = run(strategy, safety, args.steps, args.seed, args.fmu, unzipdir)
             results.append(res)
             print(f"{res['strategy']:<14}{'on' if safety else 'off':<8}"
-                  f"{res['interventions']:>14}{res['min_distance']:>18.3f}")
+                  f"{res['interventions']:>14}{res['min_distance']:>18.3f}{res['goals_reached']:>7}")
     plot(results, args.out)
     print(f"d_min = {results[0]['d_min']} m; trajectory plot: {args.out}")
     return results

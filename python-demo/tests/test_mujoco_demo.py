@@ -20,6 +20,13 @@ def test_safety_on_keeps_every_distance_above_d_min(runs):
         assert res["min_distance"] > res["d_min"], (res["strategy"], res["min_distance"])
 
 
+def test_every_strategy_with_safety_on_reaches_its_goals(runs):
+    # Goal-aware exploration: the exploring robots do the task too.
+    for strategy in (0, 1, 2):
+        res = runs[(strategy, True)]
+        assert res["goals_reached"] >= 1, (res["strategy"], res["goals_reached"])
+
+
 def test_the_scene_is_dangerous_without_the_monitor(runs):
     # Without this, the test above would pass on a scene where nobody comes close.
     on, off = runs[(0, True)], runs[(0, False)]
@@ -39,7 +46,7 @@ def test_main_prints_the_table_and_saves_the_plot(tmp_path, fmu_path, capsys):
     results = mujoco_demo.main(["--steps", "60", "--out", str(out), "--fmu", str(fmu_path)])
     text = capsys.readouterr().out
     assert len(results) == 6
-    for name in ("risk_neutral", "risk_seeking", "risk_averse", "interventions", "min distance"):
+    for name in ("risk_neutral", "risk_seeking", "risk_averse", "interventions", "min distance", "goals"):
         assert name in text
     assert out.stat().st_size > 10_000
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -40,6 +40,14 @@ def test_safety_on_keeps_every_distance_above_d_min(demo_runs):
         assert run["min_distance"] > d_min, (strategy, run)
 
 
+def test_every_strategy_with_safety_on_reaches_its_goal(demo_runs):
+    # Goal-aware exploration: the exploring robots cross the street too.
+    summary, _, _ = demo_runs
+    for r in summary["runs"]:
+        if r["safety"]:
+            assert r["reached_goal"], (r["strategy"], r)
+
+
 def test_the_scene_is_dangerous_without_the_monitor(demo_runs):
     # Without this, the safety test above would pass on a scene where nobody comes close.
     summary, _, _ = demo_runs
