@@ -156,6 +156,52 @@ pub const STATE_VERSION: u16 = 2;
 /// Bytes before the payload: magic (4), version (2), D (1), P (1).
 pub const STATE_HEADER: usize = 8;
 
+/// The header of a saved agent state: what `from_bytes` checks before the payload, and what
+/// `AnyAgent` dispatches on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct StateHeader {
+    /// Layout version.
+    pub version: u16,
+    /// Position dimension D.
+    pub dim: usize,
+    /// Features per human P (the linear and the network model differ).
+    pub features: usize,
+}
+
+impl StateHeader {
+    /// Reads the header of `bytes` (magic, then version, D and P); errors on a short or
+    /// foreign buffer or another version.
+    pub fn peek(bytes: &[u8]) -> Result<StateHeader> {
+        let Some(head) = bytes.get(..STATE_HEADER) else {
+            return Err(Error::State(format!(
+                "not a safehri state ({} bytes, shorter than its {STATE_HEADER}-byte header)",
+                bytes.len()
+            )));
+        };
+        if &head[..4] != STATE_MAGIC {
+            return Err(Error::State("not a safehri state (bad magic)".into()));
+        }
+        let version = u16::from_le_bytes([head[4], head[5]]);
+        if version != STATE_VERSION {
+            return Err(Error::State(format!(
+                "state version {version}, this build reads {STATE_VERSION}"
+            )));
+        }
+        Ok(StateHeader {
+            version,
+            dim: head[6] as usize,
+            features: head[7] as usize,
+        })
+    }
+
+    fn write(&self, out: &mut Vec<u8>) {
+        out.extend_from_slice(STATE_MAGIC);
+        out.extend_from_slice(&self.version.to_le_bytes());
+        out.push(self.dim as u8);
+        out.push(self.features as u8);
+    }
+}
+
 /// Largest magnitude accepted for any input coordinate (m, m/s, m/s^2): far beyond any scene,
 /// small enough that every intermediate result stays finite.
 pub const INPUT_LIMIT: f64 = 1e6;
@@ -342,68 +388,8 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
             .tracks
             .get_mut(i)
             .ok_or_else(|| Error::input("human", format!("index {i} out of range (0..{n})")))?;
-        let np = N * P;
-        if full.nrows() != np || full.ncols() != np {
-            return Err(Error::input(
-                "sigma_theta",
-                format!(
-                    "must be {np} x {np}, got {} x {}",
-                    full.nrows(),
-                    full.ncols()
-                ),
-            ));
-        }
-        if full.iter().any(|v| !v.is_finite()) {
-            return Err(Error::input("sigma_theta", "must be finite"));
-        }
-        let scale = full.amax().max(f64::MIN_POSITIVE);
-        let tol = 1e-9 * scale;
-        let block = |bi: usize, bj: usize| {
-            SMatrix::<f64, P, P>::from_fn(|r, c| full[(bi * P + r, bj * P + c)])
-        };
-        let b = if N > 1 { block(0, 1) } else { SMatrix::zeros() };
-        let a = block(0, 0) - b;
-        for bi in 0..N {
-            for bj in 0..N {
-                let expect = if bi == bj { a + b } else { b };
-                if (block(bi, bj) - expect).amax() > tol {
-                    return Err(Error::input(
-                        "sigma_theta",
-                        format!("block ({bi}, {bj}) breaks the I (x) A + 1 1^T (x) B structure"),
-                    ));
-                }
-            }
-        }
-        if (full - full.transpose()).amax() > tol {
-            return Err(Error::input("sigma_theta", "must be symmetric"));
-        }
         let mask = track.model.mask;
-        for r in 0..P {
-            for c in 0..P {
-                if (mask[r] == 0.0 || mask[c] == 0.0)
-                    && (a[(r, c)].abs() > tol || b[(r, c)].abs() > tol)
-                {
-                    return Err(Error::input(
-                        "sigma_theta",
-                        format!("feature {} is known under this uncertainty: its covariance must be zero", r.min(c)),
-                    ));
-                }
-            }
-        }
-        let min_eig = full.clone().symmetric_eigenvalues().min();
-        if min_eig < -tol {
-            return Err(Error::input(
-                "sigma_theta",
-                format!("must be positive semi-definite (eigenvalue {min_eig})"),
-            ));
-        }
-        let sym = |m: SMatrix<f64, P, P>| (m + m.transpose()) * 0.5;
-        let masked = |m: SMatrix<f64, P, P>| {
-            SMatrix::<f64, P, P>::from_fn(|r, c| m[(r, c)] * mask[r] * mask[c])
-        };
-        track.model.cov.a = masked(sym(a));
-        track.model.cov.b = masked(sym(b));
-        Ok(())
+        track.model.cov.set_sigma_theta_full(full, N, &mask)
     }
 
     /// The latest report for human `i`.
@@ -617,10 +603,12 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
     /// count P, payload.
     pub fn to_bytes(&self) -> Vec<u8> {
         let mut out = Vec::with_capacity(4096);
-        out.extend_from_slice(STATE_MAGIC);
-        out.extend_from_slice(&STATE_VERSION.to_le_bytes());
-        out.push(D as u8);
-        out.push(P as u8);
+        StateHeader {
+            version: STATE_VERSION,
+            dim: D,
+            features: P,
+        }
+        .write(&mut out);
         let payload = postcard::to_allocvec(self).expect("agent state always serializes");
         out.extend_from_slice(&payload);
         out
@@ -628,27 +616,17 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
 
     /// Restores an agent saved by `to_bytes`; continuing it is bit-identical to the original.
     pub fn from_bytes(bytes: &[u8]) -> Result<Self> {
-        if bytes.len() < STATE_HEADER || &bytes[..4] != STATE_MAGIC {
-            return Err(Error::State(
-                "not a safehri state (bad magic or too short)".into(),
-            ));
-        }
-        let version = u16::from_le_bytes([bytes[4], bytes[5]]);
-        if version != STATE_VERSION {
-            return Err(Error::State(format!(
-                "state version {version}, this build reads {STATE_VERSION}"
-            )));
-        }
-        if bytes[6] as usize != D {
+        let header = StateHeader::peek(bytes)?;
+        if header.dim != D {
             return Err(Error::State(format!(
                 "state is {}-dimensional, this agent is {D}-dimensional",
-                bytes[6]
+                header.dim
             )));
         }
-        if bytes[7] as usize != P {
+        if header.features != P {
             return Err(Error::State(format!(
                 "state has {} features per human, this agent has {P} (linear and network models differ)",
-                bytes[7]
+                header.features
             )));
         }
         let (mut agent, rest): (Self, &[u8]) = postcard::take_from_bytes(&bytes[STATE_HEADER..])

@@ -8,6 +8,59 @@
 use crate::error::{Error, Result};
 use serde::{Deserialize, Serialize};
 
+/// The integer code and the configuration spelling of every value of a settings enum: the one
+/// table the C ABI, the FMU, the reports and Python translate from (never redefine).
+macro_rules! codes {
+    ($ty:ident { $($variant:ident = $code:literal, $name:literal;)+ }) => {
+        impl $ty {
+            /// Every value, in code order.
+            pub const ALL: &'static [$ty] = &[$($ty::$variant),+];
+
+            /// The integer code (C ABI, FMU parameters).
+            pub fn code(self) -> i32 {
+                match self {
+                    $($ty::$variant => $code,)+
+                }
+            }
+
+            /// The value of an integer code.
+            pub fn from_code(code: i32) -> Option<Self> {
+                match code {
+                    $($code => Some($ty::$variant),)+
+                    _ => None,
+                }
+            }
+
+            /// The spelling in configuration text.
+            pub fn name(self) -> &'static str {
+                match self {
+                    $($ty::$variant => $name,)+
+                }
+            }
+        }
+
+        impl std::fmt::Display for $ty {
+            fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str(self.name())
+            }
+        }
+
+        impl std::str::FromStr for $ty {
+            type Err = Error;
+            fn from_str(s: &str) -> Result<Self> {
+                $ty::ALL.iter().copied().find(|v| v.name() == s).ok_or_else(|| {
+                    let names: Vec<&str> = $ty::ALL.iter().map(|v| v.name()).collect();
+                    Error::Parse(format!(
+                        "unknown {} `{s}` (one of: {})",
+                        stringify!($ty).to_lowercase(),
+                        names.join(", ")
+                    ))
+                })
+            }
+        }
+    };
+}
+
 /// The robot's model of the person.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -357,45 +410,23 @@ impl Config {
     }
 }
 
-/// The spelling of an enum value in the configuration (its serde name).
-pub fn config_name<T: Serialize>(value: &T) -> String {
-    match serde_json::to_value(value) {
-        Ok(serde_json::Value::String(s)) => s,
-        other => format!("{other:?}"),
-    }
-}
+codes!(HumanModelKind {
+    Linear = 0, "linear";
+    Mlp = 1, "mlp";
+});
 
-/// Parses an enum value from its configuration spelling; the error lists what is accepted.
-pub fn parse_config_name<T: serde::de::DeserializeOwned>(
-    text: &str,
-    what: &str,
-    accepted: &[&str],
-) -> Result<T> {
-    serde_json::from_value(serde_json::Value::String(text.to_string())).map_err(|_| {
-        Error::Parse(format!(
-            "unknown {what} `{text}` (one of: {})",
-            accepted.join(", ")
-        ))
-    })
-}
+codes!(Uncertainty {
+    Intrinsic = 0, "intrinsic";
+    Interactive = 1, "interactive";
+    Full = 2, "full";
+});
 
-impl std::str::FromStr for Strategy {
-    type Err = Error;
-    fn from_str(s: &str) -> Result<Self> {
-        parse_config_name(
-            s,
-            "strategy",
-            &["risk_neutral", "risk_seeking", "risk_averse", "external"],
-        )
-    }
-}
-
-impl std::str::FromStr for Uncertainty {
-    type Err = Error;
-    fn from_str(s: &str) -> Result<Self> {
-        parse_config_name(s, "uncertainty", &["intrinsic", "interactive", "full"])
-    }
-}
+codes!(Strategy {
+    RiskNeutral = 0, "risk_neutral";
+    RiskSeeking = 1, "risk_seeking";
+    RiskAverse = 2, "risk_averse";
+    External = 3, "external";
+});
 
 /// Largest number of humans one agent takes.
 pub const MAX_HUMANS: usize = 16;
@@ -627,6 +658,48 @@ mod tests {
                 other => panic!("{text}: expected a config error, got {other:?}"),
             }
         }
+    }
+
+    /// The code table's spellings are the serde spellings, and codes round-trip.
+    #[test]
+    fn enum_names_are_the_config_spellings_and_codes_round_trip() {
+        fn check<T: Serialize + Copy + PartialEq + std::fmt::Debug>(
+            all: &[T],
+            code: fn(T) -> i32,
+            from: fn(i32) -> Option<T>,
+            name: fn(T) -> &'static str,
+        ) {
+            for (i, &v) in all.iter().enumerate() {
+                assert_eq!(code(v), i as i32);
+                assert_eq!(from(code(v)), Some(v));
+                assert_eq!(serde_json::to_value(v).unwrap(), name(v));
+            }
+            assert_eq!(from(all.len() as i32), None);
+            assert_eq!(from(-1), None);
+        }
+        check(
+            Strategy::ALL,
+            Strategy::code,
+            Strategy::from_code,
+            Strategy::name,
+        );
+        check(
+            Uncertainty::ALL,
+            Uncertainty::code,
+            Uncertainty::from_code,
+            Uncertainty::name,
+        );
+        check(
+            HumanModelKind::ALL,
+            HumanModelKind::code,
+            HumanModelKind::from_code,
+            HumanModelKind::name,
+        );
+        assert_eq!(
+            "risk_averse".parse::<Strategy>().unwrap(),
+            Strategy::RiskAverse
+        );
+        assert!("brave".parse::<Strategy>().is_err());
     }
 
     #[test]

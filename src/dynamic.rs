@@ -258,16 +258,18 @@ impl AnyAgent {
 
     /// Restores from `to_bytes` output of either dimension.
     pub fn from_bytes(bytes: &[u8]) -> Result<Self> {
-        const MLP_P: u8 = (LAST_HIDDEN + 1) as u8;
-        match (bytes.get(6), bytes.get(7)) {
-            (Some(2), Some(8)) => Ok(AnyAgent::Planar(Box::new(PlanarAgent::from_bytes(bytes)?))),
-            (Some(2), Some(&MLP_P)) => Ok(AnyAgent::PlanarMlp(Box::new(
+        let h = crate::agent::StateHeader::peek(bytes)?;
+        match (h.dim, h.features) {
+            (2, 8) => Ok(AnyAgent::Planar(Box::new(PlanarAgent::from_bytes(bytes)?))),
+            (2, p) if p == LAST_HIDDEN + 1 => Ok(AnyAgent::PlanarMlp(Box::new(
                 PlanarMlpAgent::from_bytes(bytes)?,
             ))),
-            (Some(3), _) => Ok(AnyAgent::Spatial(Box::new(SpatialAgent::from_bytes(
+            (3, _) => Ok(AnyAgent::Spatial(Box::new(SpatialAgent::from_bytes(
                 bytes,
             )?))),
-            _ => Err(Error::State("not a safehri state (bad header)".into())),
+            (d, p) => Err(Error::State(format!(
+                "no agent with dimension {d} and {p} features per human"
+            ))),
         }
     }
 

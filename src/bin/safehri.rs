@@ -3,7 +3,7 @@
 
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
-use safehri::config::{config_name, Strategy, Uncertainty};
+use safehri::config::{Strategy, Uncertainty};
 use safehri::sim::experiments::{reproduce, ExperimentSettings};
 use safehri::sim::long_run::{aggregate, run_episodes, RunSettings};
 use safehri::sim::people::PersonKind;
@@ -259,8 +259,8 @@ fn run_simulate(a: SimulateArgs) -> Result<(), String> {
     let wall = start.elapsed().as_secs_f64();
     let agg = aggregate(&runs, config.safety.d_min);
     let t = &agg.total;
-    let strategy = config_name(&config.explore.strategy);
-    let uncertainty = config_name(&config.estimator.uncertainty);
+    let strategy = config.explore.strategy.name();
+    let uncertainty = config.estimator.uncertainty.name();
     println!(
         "{} person, {strategy}, {uncertainty} uncertainty, safety {}: {} episode(s) x {} steps in {wall:.1} s",
         a.person,

@@ -5,7 +5,7 @@ use super::boundary::{
 };
 use super::config::SafeHriConfig;
 use super::SafeHriStatus::{self, *};
-use super::{SafeHriStrategy, SAFEHRI_COVARIANCE_LEN, SAFEHRI_MAX_POS, SAFEHRI_MAX_STATE};
+use super::{SAFEHRI_COVARIANCE_LEN, SAFEHRI_MAX_POS, SAFEHRI_MAX_STATE};
 use crate::agent::Agent;
 use crate::config::Strategy;
 use crate::dynamic::{step_flat, AnyAgent, FlatInput, FlatOutput};
@@ -387,22 +387,12 @@ pub unsafe extern "C" fn safehri_agent_set_strategy(
     strategy: i32,
 ) -> SafeHriStatus {
     with_agent("safehri_agent_set_strategy", agent, false, |a| {
-        let s = match strategy {
-            x if x == SafeHriStrategy::SAFEHRI_STRATEGY_RISK_NEUTRAL as i32 => {
-                Strategy::RiskNeutral
-            }
-            x if x == SafeHriStrategy::SAFEHRI_STRATEGY_RISK_SEEKING as i32 => {
-                Strategy::RiskSeeking
-            }
-            x if x == SafeHriStrategy::SAFEHRI_STRATEGY_RISK_AVERSE as i32 => Strategy::RiskAverse,
-            x if x == SafeHriStrategy::SAFEHRI_STRATEGY_EXTERNAL as i32 => Strategy::External,
-            other => {
-                return Err(Failure::new(
-                    SAFEHRI_STATUS_INVALID_ARGUMENT,
-                    format!("{other} is not a SafeHriStrategy value (0 to 3)"),
-                ))
-            }
-        };
+        let s = Strategy::from_code(strategy).ok_or_else(|| {
+            Failure::new(
+                SAFEHRI_STATUS_INVALID_ARGUMENT,
+                format!("{strategy} is not a SafeHriStrategy value (0 to 3)"),
+            )
+        })?;
         a.agent.set_strategy(s);
         Ok(())
     })

@@ -138,4 +138,32 @@ mod tests {
         let c = unsafe { std::ffi::CStr::from_ptr(safehri_status_name(42)) };
         assert_eq!(c.to_str().unwrap(), "SAFEHRI_STATUS_UNKNOWN");
     }
+
+    /// The C enum's values are the code table of `config::Strategy` (one definition).
+    #[test]
+    fn strategy_values_are_the_config_codes() {
+        use crate::config::Strategy;
+        let pairs = [
+            (
+                SafeHriStrategy::SAFEHRI_STRATEGY_RISK_NEUTRAL,
+                Strategy::RiskNeutral,
+            ),
+            (
+                SafeHriStrategy::SAFEHRI_STRATEGY_RISK_SEEKING,
+                Strategy::RiskSeeking,
+            ),
+            (
+                SafeHriStrategy::SAFEHRI_STRATEGY_RISK_AVERSE,
+                Strategy::RiskAverse,
+            ),
+            (
+                SafeHriStrategy::SAFEHRI_STRATEGY_EXTERNAL,
+                Strategy::External,
+            ),
+        ];
+        assert_eq!(pairs.len(), Strategy::ALL.len());
+        for (c, s) in pairs {
+            assert_eq!(c as i32, s.code());
+        }
+    }
 }

@@ -268,6 +268,87 @@ impl<const P: usize> Covariance<P> {
         m
     }
 
+    /// Replaces Sigma_theta by `full`, (N P) x (N P) with N = `rows` (theta ordered row by row
+    /// of C). It must be finite, symmetric, positive semi-definite, of the form
+    /// I_N (x) A + 1 1^T (x) B that the recursion keeps, and zero on the known features
+    /// (`mask` 0); otherwise the error names what is wrong and nothing changes.
+    pub fn set_sigma_theta_full(
+        &mut self,
+        full: &nalgebra::DMatrix<f64>,
+        rows: usize,
+        mask: &SVector<f64, P>,
+    ) -> crate::error::Result<()> {
+        use crate::error::Error;
+        let np = rows * P;
+        if full.nrows() != np || full.ncols() != np {
+            return Err(Error::input(
+                "sigma_theta",
+                format!(
+                    "must be {np} x {np}, got {} x {}",
+                    full.nrows(),
+                    full.ncols()
+                ),
+            ));
+        }
+        if full.iter().any(|v| !v.is_finite()) {
+            return Err(Error::input("sigma_theta", "must be finite"));
+        }
+        let scale = full.amax().max(f64::MIN_POSITIVE);
+        let tol = 1e-9 * scale;
+        let block = |bi: usize, bj: usize| {
+            SMatrix::<f64, P, P>::from_fn(|r, c| full[(bi * P + r, bj * P + c)])
+        };
+        let b = if rows > 1 {
+            block(0, 1)
+        } else {
+            SMatrix::zeros()
+        };
+        let a = block(0, 0) - b;
+        for bi in 0..rows {
+            for bj in 0..rows {
+                let expect = if bi == bj { a + b } else { b };
+                if (block(bi, bj) - expect).amax() > tol {
+                    return Err(Error::input(
+                        "sigma_theta",
+                        format!("block ({bi}, {bj}) breaks the I (x) A + 1 1^T (x) B structure"),
+                    ));
+                }
+            }
+        }
+        if (full - full.transpose()).amax() > tol {
+            return Err(Error::input("sigma_theta", "must be symmetric"));
+        }
+        for r in 0..P {
+            for c in 0..P {
+                if (mask[r] == 0.0 || mask[c] == 0.0)
+                    && (a[(r, c)].abs() > tol || b[(r, c)].abs() > tol)
+                {
+                    return Err(Error::input(
+                        "sigma_theta",
+                        format!(
+                            "feature {} is known under this uncertainty: its covariance must be zero",
+                            r.min(c)
+                        ),
+                    ));
+                }
+            }
+        }
+        let min_eig = full.clone().symmetric_eigenvalues().min();
+        if min_eig < -tol {
+            return Err(Error::input(
+                "sigma_theta",
+                format!("must be positive semi-definite (eigenvalue {min_eig})"),
+            ));
+        }
+        let sym = |m: SMatrix<f64, P, P>| (m + m.transpose()) * 0.5;
+        let masked = |m: SMatrix<f64, P, P>| {
+            SMatrix::<f64, P, P>::from_fn(|r, c| m[(r, c)] * mask[r] * mask[c])
+        };
+        self.a = masked(sym(a));
+        self.b = masked(sym(b));
+        Ok(())
+    }
+
     /// Whether every entry is finite.
     pub fn is_finite(&self) -> bool {
         self.f

@@ -3,7 +3,7 @@
 //! uncertainty, with the influence map.
 
 use crate::agent::{PlanarAgent, PlanarMlpAgent};
-use crate::config::{config_name, Config, HumanModelKind, Strategy, Uncertainty};
+use crate::config::{Config, HumanModelKind, Strategy, Uncertainty};
 use crate::error::{Error, Result};
 use crate::estimate::network::configured_weights;
 use crate::estimate::LinearHumanModel;
@@ -421,9 +421,9 @@ pub fn reproduce(
                 let n = done.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1;
                 let label = format!(
                     "{} {} {} safety={} gamma={}",
-                    config_name(&spec.model),
-                    config_name(&spec.uncertainty),
-                    config_name(&spec.strategy),
+                    spec.model.name(),
+                    spec.uncertainty.name(),
+                    spec.strategy.name(),
                     if spec.safety { "on" } else { "off" },
                     spec.gamma
                 );

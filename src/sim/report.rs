@@ -7,23 +7,14 @@ use crate::sim::svg::{figure, Cell, Heatmap, Panel, Path, PathPanel, Series};
 use std::fmt::Write as _;
 use std::path::{Path as FsPath, PathBuf};
 
-/// Name used in files and tables.
+/// Name used in files and tables (the configuration spelling).
 pub fn strategy_name(s: Strategy) -> &'static str {
-    match s {
-        Strategy::RiskNeutral => "risk_neutral",
-        Strategy::RiskSeeking => "risk_seeking",
-        Strategy::RiskAverse => "risk_averse",
-        Strategy::External => "external",
-    }
+    s.name()
 }
 
-/// Name used in files and tables.
+/// Name used in files and tables (the configuration spelling).
 pub fn uncertainty_name(u: Uncertainty) -> &'static str {
-    match u {
-        Uncertainty::Intrinsic => "intrinsic",
-        Uncertainty::Interactive => "interactive",
-        Uncertainty::Full => "full",
-    }
+    u.name()
 }
 
 fn find<'a>(
