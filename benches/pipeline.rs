@@ -6,7 +6,7 @@ use nalgebra::{Matrix4, Vector2, Vector4};
 use safehri::agent::{HumanObservation, Observation, PlanarAgent};
 use safehri::config::{Config, CovNorm, HumanParams, Strategy};
 use safehri::dynamics::DoubleIntegrator;
-use safehri::estimate::LinearHumanModel;
+use safehri::estimate::HumanModel;
 use safehri::safety::index::IndexParams;
 use safehri::safety::monitor::{HumanBelief, SafetyMonitor};
 use safehri::safety::qp::{project_general, project_halfspace_box, QpSettings};
@@ -14,7 +14,7 @@ use safehri::safety::qp::{project_general, project_halfspace_box, QpSettings};
 fn estimator(c: &mut Criterion) {
     let cfg = Config::default();
     let mut model =
-        LinearHumanModel::<2, 4, 8>::new(&cfg.estimator, &HumanParams::default(), 0.1).unwrap();
+        HumanModel::<2, 4, 8>::new(&cfg.estimator, &HumanParams::default(), 0.1).unwrap();
     let xh = Vector4::new(1.0, 0.5, 0.2, -0.1);
     let xr = Vector4::new(3.0, 1.0, -0.5, 0.0);
     let g = Vector2::new(-4.0, 2.0);

@@ -9,9 +9,9 @@
 use crate::config::{Config, HumanModelKind, Strategy};
 use crate::dynamics::DoubleIntegrator;
 use crate::error::{Error, Result};
-use crate::estimate::network::configured_weights;
+use crate::estimate::network::default_weights;
 use crate::estimate::plausible::bound_prediction_covariance;
-use crate::estimate::{Covariance, LinearHumanModel, ResidualCovariance};
+use crate::estimate::{Covariance, HumanModel, ResidualCovariance};
 use crate::explore::{optimize, risk_neutral};
 use crate::nn::MlpWeights;
 use crate::safety::backstop::BackstopParams;
@@ -114,7 +114,7 @@ pub struct HumanReport<const N: usize> {
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 struct HumanTrack<const D: usize, const N: usize, const P: usize> {
-    model: LinearHumanModel<D, N, P>,
+    model: HumanModel<D, N, P>,
     /// varphi(k-1) and x_H(k-1), once a step has run.
     previous: Option<(SVector<f64, P>, SVector<f64, N>)>,
     /// Running covariance of the prediction residuals.
@@ -227,14 +227,22 @@ fn check_finite<const R: usize>(what: impl Fn() -> String, v: &SVector<f64, R>) 
 }
 
 impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
-    /// A new agent; fails if the configuration is invalid or its `dim` is not D.
+    /// A new agent; fails if the configuration is invalid or its `dim` is not D. The network
+    /// model takes the built-in weights; a `network.weights` file is read by the front ends
+    /// (`files::agent_for`), which then call `with_network`: the agent reads no files.
     pub fn new(config: Config) -> Result<Self> {
         match config.model {
             HumanModelKind::Linear => Self::build(config, None),
             HumanModelKind::Mlp => {
                 config.validate()?;
-                let weights = configured_weights(&config)?;
-                Self::build(config, Some(&weights))
+                if !config.network.weights.is_empty() {
+                    return Err(Error::Weights(format!(
+                        "network.weights = `{}`: the agent reads no files; read it with \
+                         safehri::files::read_weights and use Agent::with_network",
+                        config.network.weights
+                    )));
+                }
+                Self::build(config, Some(&default_weights()?))
             }
         }
     }
@@ -257,8 +265,8 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
             ));
         }
         let model = match weights {
-            None => LinearHumanModel::<D, N, P>::new(&config.estimator, &config.human, config.dt)?,
-            Some(w) => LinearHumanModel::<D, N, P>::network(w, &config.estimator, &config.network)?,
+            None => HumanModel::<D, N, P>::new(&config.estimator, &config.human, config.dt)?,
+            Some(w) => HumanModel::<D, N, P>::network(w, &config.estimator, &config.network)?,
         };
         let report = HumanReport {
             predicted: SVector::zeros(),
@@ -361,7 +369,7 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
     }
 
     /// The linear model of human `i`.
-    pub fn model(&self, i: usize) -> Option<&LinearHumanModel<D, N, P>> {
+    pub fn model(&self, i: usize) -> Option<&HumanModel<D, N, P>> {
         self.tracks.get(i).map(|t| &t.model)
     }
 

@@ -7,26 +7,38 @@
 //! parameter-covariance propagation), picks a reference (risk-neutral, risk-seeking,
 //! risk-averse or external) and projects it onto the safe controls of the safe set algorithm.
 //!
-//! Layers: `estimate`, `safety`, `explore`, `dynamics`, `human` are pure math; `agent` is the
-//! per-step pipeline; `sim` runs the paper's experiments on the same agent.
+//! Layers (data flows one way, each layer knows only the ones below it):
+//! - **core**: `estimate`, `safety`, `explore`, `dynamics`, `human`, `nn` (inference) are pure
+//!   math; `agent` is the per-step pipeline over them and `any_agent` the same agent with the
+//!   dimension chosen at run time; `config` and `error` are shared by all. No file I/O, no
+//!   threads, no plotting (`tests/layers.rs` checks the sources).
+//! - **front ends**: `capi` (the C ABI; the FMU is the `safehri-fmu` crate) translate and
+//!   validate, and hold no math; `files` reads what the front ends are given (weights files).
+//! - **lab** (`lab` feature): the simulated people, the paper's experiments, long runs,
+//!   network training, figures and the bench, on top of the same agent.
 
 pub mod agent;
-pub mod bench;
+pub mod any_agent;
 #[cfg(feature = "capi")]
 pub mod capi;
 pub mod config;
-pub mod dynamic;
 pub mod dynamics;
 pub mod error;
 pub mod estimate;
 pub mod explore;
+pub mod files;
+pub mod gaussian;
 pub mod human;
+#[cfg(feature = "lab")]
+pub mod lab;
 pub mod nn;
 pub mod safety;
-pub mod sim;
 
 pub use agent::{
     Agent, HumanObservation, HumanReport, Observation, PlanarAgent, SpatialAgent, StepOutput,
 };
 pub use config::{Config, CovNorm, Strategy, Uncertainty};
 pub use error::{Error, Result};
+/// The nalgebra the API's vectors and matrices come from (use this one: another version's
+/// types do not mix).
+pub use nalgebra;

@@ -5,7 +5,7 @@ use nalgebra::{SVector, Vector2, Vector3, Vector4, Vector6};
 use safehri::agent::{HumanObservation, Observation, PlanarAgent, SpatialAgent, StepOutput};
 use safehri::config::{Config, Strategy, Uncertainty};
 use safehri::dynamics::DoubleIntegrator;
-use safehri::human::PotentialFieldHuman;
+use safehri::lab::PotentialFieldHuman;
 use safehri::Error;
 
 fn scene_step(

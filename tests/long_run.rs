@@ -7,7 +7,7 @@ use nalgebra::{DMatrix, Vector2, Vector4};
 use rand::Rng;
 use safehri::agent::{HumanObservation, Observation, PlanarAgent};
 use safehri::config::{Config, Strategy, Uncertainty};
-use safehri::sim::long_run::{episode_rng, run, RunReport, RunSettings};
+use safehri::lab::long_run::{episode_rng, run, RunReport, RunSettings};
 
 const CELLS: [(Uncertainty, Strategy); 9] = [
     (Uncertainty::Intrinsic, Strategy::RiskNeutral),

@@ -6,11 +6,13 @@ use nalgebra::{Vector2, Vector4};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use safehri::agent::{HumanObservation, Observation, PlanarMlpAgent};
+use safehri::any_agent::AnyAgent;
 use safehri::config::{Config, HumanModelKind, Strategy};
-use safehri::dynamic::AnyAgent;
 use safehri::estimate::network::{default_weights, DEFAULT_WEIGHTS_JSON};
-use safehri::nn::{MlpScratch, TrainConfig};
-use safehri::sim::episode::{run_episode, Scene, SceneSettings};
+use safehri::lab::episode::run_episode;
+use safehri::lab::scene::{Scene, SceneSettings};
+use safehri::lab::TrainConfig;
+use safehri::nn::MlpScratch;
 use safehri::Error;
 
 fn mlp_config() -> Config {
@@ -69,7 +71,7 @@ fn runtime_error(config: &Config, episodes: u64) -> f64 {
         let mut rng = ChaCha8Rng::seed_from_u64(300 + e);
         let scene = Scene::<2, 4>::draw(&settings, &mut rng);
         let agent = PlanarMlpAgent::with_network(config.clone(), &w).unwrap();
-        let log = run_episode(agent, &scene, &settings, 100, 700 + e, None).unwrap();
+        let log = run_episode(agent, &config.human, &scene, &settings, 100, 700 + e, None).unwrap();
         sum += log.runtime_error[20..].iter().sum::<f64>();
         n += 80.0;
     }
@@ -108,7 +110,8 @@ fn with_safety_on_the_network_agent_never_comes_closer_than_d_min() {
                 let mut rng = ChaCha8Rng::seed_from_u64(10_000 + e);
                 let scene = Scene::<2, 4>::draw(&settings, &mut rng);
                 let agent = PlanarMlpAgent::with_network(c.clone(), &w).unwrap();
-                let log = run_episode(agent, &scene, &settings, 100, 20_000 + e, None).unwrap();
+                let log =
+                    run_episode(agent, &c.human, &scene, &settings, 100, 20_000 + e, None).unwrap();
                 let below = log.distance.iter().filter(|d| **d < c.safety.d_min).count();
                 if safety {
                     close += below;
@@ -135,7 +138,7 @@ fn network_state_round_trips_bit_identically() {
     let input = |h: &[f64; 6], r: &[f64; 4]| (*h, *r);
     for k in 0..15 {
         let (h, r) = input(&human(k as f64), &robot(k as f64));
-        a.step(&safehri::dynamic::FlatInput {
+        a.step(&safehri::any_agent::FlatInput {
             robot: &r,
             robot_goal: &[8.0, 0.0],
             humans: &h,
@@ -147,7 +150,7 @@ fn network_state_round_trips_bit_identically() {
     let mut b = AnyAgent::from_bytes(&bytes).unwrap();
     for k in 15..30 {
         let (h, r) = input(&human(k as f64), &robot(k as f64));
-        let inp = safehri::dynamic::FlatInput {
+        let inp = safehri::any_agent::FlatInput {
             robot: &r,
             robot_goal: &[8.0, 0.0],
             humans: &h,
@@ -172,16 +175,22 @@ fn bad_weights_are_clear_errors() {
     std::fs::create_dir_all(&dir).unwrap();
     let mut c = mlp_config();
     c.network.weights = dir.join("missing.json").to_string_lossy().into_owned();
+    // The agent itself reads no files: it says so and points to the reader.
     assert!(
-        matches!(AnyAgent::new(c.clone()), Err(Error::Weights(m)) if m.contains("cannot read"))
+        matches!(AnyAgent::new(c.clone()), Err(Error::Weights(m)) if m.contains("reads no files"))
     );
+    let agent_for = safehri::files::agent_for;
+    assert!(matches!(agent_for(c.clone()), Err(Error::Weights(m)) if m.contains("cannot read")));
     let wrong = DEFAULT_WEIGHTS_JSON.replacen("\"version\": 1", "\"version\": 9", 1);
     let path = dir.join("v9.json");
     std::fs::write(&path, wrong).unwrap();
     c.network.weights = path.to_string_lossy().into_owned();
-    assert!(matches!(AnyAgent::new(c.clone()), Err(Error::Weights(m)) if m.contains("version")));
+    assert!(matches!(agent_for(c.clone()), Err(Error::Weights(m)) if m.contains("version")));
     std::fs::write(&path, &DEFAULT_WEIGHTS_JSON[..1000]).unwrap();
-    assert!(matches!(AnyAgent::new(c.clone()), Err(Error::Weights(_))));
+    assert!(matches!(agent_for(c.clone()), Err(Error::Weights(_))));
+    // A good file works through the reader.
+    std::fs::write(&path, DEFAULT_WEIGHTS_JSON).unwrap();
+    assert!(agent_for(c.clone()).is_ok());
     std::fs::remove_dir_all(&dir).ok();
     // The network model is planar and adapts its whole last layer.
     let mut c3 = mlp_config();
@@ -196,7 +205,7 @@ fn bad_weights_are_clear_errors() {
 /// draws differently, so there the losses must agree to 1e-3 relative.
 #[test]
 fn retraining_with_the_default_seed_reproduces_the_shipped_weights() {
-    let trained = safehri::nn::train(&TrainConfig::default(), &mut |_, _, _| {}).unwrap();
+    let trained = safehri::lab::train(&TrainConfig::default(), &mut |_, _, _| {}).unwrap();
     let shipped = default_weights().unwrap();
     if cfg!(all(target_arch = "x86_64", target_os = "linux")) {
         assert!(trained.to_json_pretty() == DEFAULT_WEIGHTS_JSON, "assets/mlp_default.json is stale: run `safehri train-mlp --out assets/mlp_default.json`");

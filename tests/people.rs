@@ -3,8 +3,8 @@
 //! `safehri simulate --person KIND --episodes N`). Every property has its twin that fails.
 
 use safehri::config::{Config, Strategy, Uncertainty};
-use safehri::sim::long_run::{aggregate, run_episodes, RunAggregate, RunSettings};
-use safehri::sim::people::PersonKind;
+use safehri::lab::long_run::{aggregate, run_episodes, RunAggregate, RunSettings};
+use safehri::lab::people::PersonKind;
 
 const SEED: u64 = 20_261_215;
 

@@ -1,8 +1,8 @@
 //! `reproduce` is deterministic (same seed, same bytes, whatever the thread count) and its
 //! summary.json carries the documented field names.
 
-use safehri::sim::experiments::{reproduce, ExperimentSettings};
-use safehri::sim::report::write_all;
+use safehri::lab::experiments::{reproduce, ExperimentSettings};
+use safehri::lab::report::write_all;
 
 fn run(threads: usize, seed: u64, dir: &std::path::Path) -> Vec<(String, Vec<u8>)> {
     let s = ExperimentSettings {

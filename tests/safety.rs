@@ -6,7 +6,8 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use safehri::agent::PlanarAgent;
 use safehri::config::{Config, Strategy, Uncertainty};
-use safehri::sim::episode::{run_episode, Scene, SceneSettings};
+use safehri::lab::episode::run_episode;
+use safehri::lab::scene::{Scene, SceneSettings};
 
 fn min_distance(safety: bool, episodes: u64) -> (f64, u64) {
     let settings = SceneSettings::default();
@@ -32,6 +33,7 @@ fn min_distance(safety: bool, episodes: u64) -> (f64, u64) {
                 let scene = Scene::<2, 4>::draw(&settings, &mut rng);
                 let log = run_episode(
                     PlanarAgent::new(c.clone()).unwrap(),
+                    &c.human,
                     &scene,
                     &settings,
                     100,

@@ -5,9 +5,9 @@ use nalgebra::{DMatrix, SMatrix, Vector2, Vector4};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use safehri::config::{EstimatorConfig, HumanParams, Uncertainty};
-use safehri::estimate::LinearHumanModel;
-use safehri::human::potential_field::standard_normal;
-use safehri::human::PotentialFieldHuman;
+use safehri::estimate::HumanModel;
+use safehri::gaussian::standard_normal;
+use safehri::lab::PotentialFieldHuman;
 
 fn min_eig_ratio(m: &SMatrix<f64, 8, 8>) -> f64 {
     let e = m.symmetric_eigenvalues();
@@ -18,7 +18,7 @@ fn min_eig_ratio(m: &SMatrix<f64, 8, 8>) -> f64 {
     e.iter().copied().fold(f64::INFINITY, f64::min) / max
 }
 
-fn check(model: &LinearHumanModel<2, 4, 8>, step: usize) {
+fn check(model: &HumanModel<2, 4, 8>, step: usize) {
     let c = &model.cov;
     assert!(c.is_finite(), "non-finite at step {step}");
     assert!(model.theta.iter().all(|v| v.is_finite()));
@@ -50,7 +50,7 @@ fn a_million_steps_stay_symmetric_psd_and_finite() {
             ..Default::default()
         };
         let human = HumanParams::default();
-        let mut model = LinearHumanModel::<2, 4, 8>::new(&est, &human, 0.1).unwrap();
+        let mut model = HumanModel::<2, 4, 8>::new(&est, &human, 0.1).unwrap();
         let sim = PotentialFieldHuman::<2, 4>::new(human, 0.1, 1e-4);
         let mut rng = ChaCha8Rng::seed_from_u64(5);
         let mut xh = Vector4::new(0.0, 0.0, 0.0, 0.0);

@@ -1,6 +1,6 @@
 //! # safehri-fmu
 //!
-//! SafeHri.fmu: an FMI 2.0 Co-Simulation FMU over safehri's [`safehri::dynamic::AnyAgent`].
+//! SafeHri.fmu: an FMI 2.0 Co-Simulation FMU over safehri's [`safehri::any_agent::AnyAgent`].
 //! A sampled controller: `fmi2DoStep(t, h)` reads the inputs (robot, person and goals at t),
 //! runs one agent step and leaves in the outputs the safe control for [t, t+h].
 //!

@@ -5,8 +5,8 @@ use crate::ffi::*;
 use crate::instance::{Instance, Mode};
 use crate::types::*;
 use crate::variables::vr_of;
+use safehri::any_agent::{AnyAgent, FlatInput};
 use safehri::config::Config;
-use safehri::dynamic::{AnyAgent, FlatInput};
 use std::cell::RefCell;
 use std::ffi::{c_char, c_int, c_void, CStr, CString};
 use std::ptr;
@@ -450,7 +450,7 @@ fn parameters_fixed_tunable_and_the_neural_network() {
     initialize(c);
     assert!(matches!(
         inst(c).model.agent.as_ref().unwrap(),
-        safehri::dynamic::AnyAgent::PlanarMlp(_)
+        safehri::any_agent::AnyAgent::PlanarMlp(_)
     ));
     unsafe { assert_eq!(fmi2Reset(c), FMI2_OK) };
     assert_eq!(set_int(c, "strategy", 3), FMI2_OK);

@@ -4,10 +4,10 @@
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use safehri::config::{Strategy, Uncertainty};
-use safehri::sim::experiments::{reproduce, ExperimentSettings};
-use safehri::sim::long_run::{aggregate, run_episodes, RunSettings};
-use safehri::sim::people::PersonKind;
-use safehri::sim::report;
+use safehri::lab::experiments::{reproduce, ExperimentSettings};
+use safehri::lab::long_run::{aggregate, run_episodes, RunSettings};
+use safehri::lab::people::PersonKind;
+use safehri::lab::report;
 use safehri::Config;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -318,7 +318,7 @@ fn run_bench(a: BenchArgs) -> Result<(), String> {
     ];
     let mut parts = Vec::new();
     for (name, st, n) in strategies {
-        let ns = safehri::bench::step_ns(st, n.max(100));
+        let ns = safehri::lab::bench::step_ns(st, n.max(100));
         println!(
             "step {name:<13} median {:>10.0} ns  ({} steps)",
             ns,
@@ -330,7 +330,7 @@ fn run_bench(a: BenchArgs) -> Result<(), String> {
     #[cfg(feature = "capi")]
     let capi = {
         let n = a.steps.max(100);
-        let ns = safehri::bench::step_ns_capi(n);
+        let ns = safehri::lab::bench::step_ns_capi(n);
         println!(
             "step {:<13} median {ns:>10.0} ns  ({n} steps, risk_neutral)",
             "via C ABI"
@@ -342,7 +342,7 @@ fn run_bench(a: BenchArgs) -> Result<(), String> {
     let mut mlp_parts = Vec::new();
     for (name, st, n) in strategies {
         let n = (n / 4).max(100);
-        let ns = safehri::bench::step_ns_mlp(st, n);
+        let ns = safehri::lab::bench::step_ns_mlp(st, n);
         println!("step {name:<13} median {ns:>10.0} ns  ({n} steps, network model)");
         mlp_parts.push(format!("\"{name}\": {}", ns.round() as u64));
     }
@@ -357,7 +357,7 @@ fn run_bench(a: BenchArgs) -> Result<(), String> {
 }
 
 fn run_train_mlp(a: TrainArgs) -> Result<(), String> {
-    let mut cfg = safehri::nn::TrainConfig::default();
+    let mut cfg = safehri::lab::TrainConfig::default();
     if let Some(seed) = a.seed {
         cfg.seed = seed;
     }
@@ -373,7 +373,7 @@ fn run_train_mlp(a: TrainArgs) -> Result<(), String> {
         bar.set_position(epoch as u64);
         bar.set_message(format!("train loss {train:.5}  held-out loss {heldout:.5}"));
     };
-    let weights = safehri::nn::train(&cfg, &mut progress).map_err(|e| e.to_string())?;
+    let weights = safehri::lab::train(&cfg, &mut progress).map_err(|e| e.to_string())?;
     bar.finish_and_clear();
     std::fs::write(&a.out, weights.to_json_pretty())
         .map_err(|e| format!("{}: {e}", a.out.display()))?;

@@ -7,8 +7,8 @@ use super::config::SafeHriConfig;
 use super::SafeHriStatus::{self, *};
 use super::{SAFEHRI_COVARIANCE_LEN, SAFEHRI_MAX_POS, SAFEHRI_MAX_STATE};
 use crate::agent::Agent;
+use crate::any_agent::{step_flat, AnyAgent, FlatInput, FlatOutput};
 use crate::config::Strategy;
-use crate::dynamic::{step_flat, AnyAgent, FlatInput, FlatOutput};
 
 /// A safehri agent (opaque): the human-model estimator, the exploration strategy and the
 /// safety monitor of one robot, planar or spatial as its configuration says. Create it with
@@ -220,7 +220,7 @@ pub unsafe extern "C" fn safehri_agent_new(
     guard("safehri_agent_new", || unsafe {
         put(out, "out", std::ptr::null_mut())?;
         let config = get_ref(config, "config")?;
-        let agent = AnyAgent::new(config.inner.clone())?;
+        let agent = crate::files::agent_for(config.inner.clone())?;
         *out = Box::into_raw(Box::new(SafeHriAgent::new(agent)));
         Ok(())
     })
@@ -369,8 +369,9 @@ fn step_into<const D: usize, const N: usize, const P: usize>(
 #[no_mangle]
 pub unsafe extern "C" fn safehri_agent_reset(agent: *mut SafeHriAgent) -> SafeHriStatus {
     with_agent("safehri_agent_reset", agent, true, |a| {
-        let config = a.agent.config().clone();
-        let fresh = AnyAgent::new(config)?;
+        // The agent's own reset (its template: no weights file is read again).
+        let mut fresh = a.agent.clone();
+        fresh.reset();
         *a = SafeHriAgent::new(fresh);
         Ok(())
     })

@@ -44,8 +44,8 @@ pub const SAFEHRI_MAX_STATE: usize = 6;
 pub const SAFEHRI_COVARIANCE_LEN: usize = 36;
 
 const _: () = assert!(
-    SAFEHRI_MAX_POS == crate::dynamic::MAX_POS
-        && SAFEHRI_MAX_STATE == crate::dynamic::MAX_STATE
+    SAFEHRI_MAX_POS == crate::any_agent::MAX_POS
+        && SAFEHRI_MAX_STATE == crate::any_agent::MAX_STATE
         && SAFEHRI_COVARIANCE_LEN == SAFEHRI_MAX_STATE * SAFEHRI_MAX_STATE
 );
 

@@ -4,7 +4,7 @@
 use super::agent::{with_agent, with_agent_ref, SafeHriAgent};
 use super::boundary::{get_slice, get_slice_mut, guard, put, CResult, Failure};
 use super::SafeHriStatus::{self, *};
-use crate::dynamic::AnyAgent;
+use crate::any_agent::AnyAgent;
 
 /// Copies `values` into the caller's `buf` of `len` doubles.
 ///

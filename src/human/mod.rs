@@ -1,8 +1,10 @@
-//! The person: the simulated potential-field human (the truth in experiments) and the
-//! features g_H / varphi the robot's linear human model is built on.
+//! What the robot knows about people: the features g_H / varphi its human model is built on
+//! and the nominal model (the potential field of eq. u_H_sim written in those features). The
+//! simulated people of the experiments are in the lab (`lab::potential_field`,
+//! `lab::people`).
 
 pub mod features;
-pub mod potential_field;
+pub mod nominal;
 
 pub use features::{feature_vector, FeatureLayout};
-pub use potential_field::PotentialFieldHuman;
+pub use nominal::nominal_theta;

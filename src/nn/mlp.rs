@@ -90,6 +90,7 @@ impl Layer {
         &self.weight[i * self.inputs..(i + 1) * self.inputs]
     }
 
+    #[cfg(feature = "lab")] // used by lab::train only
     /// out = W x + b.
     #[inline]
     pub(crate) fn affine(&self, x: &[f64], out: &mut [f64]) {
@@ -99,6 +100,7 @@ impl Layer {
         }
     }
 
+    #[cfg(feature = "lab")] // used by lab::train only
     /// out = max(W x + b, 0).
     #[inline]
     pub(crate) fn affine_relu(&self, x: &[f64], out: &mut [f64]) {
@@ -109,6 +111,7 @@ impl Layer {
     }
 }
 
+#[cfg(feature = "lab")] // used by lab::train only
 /// Dot product with four independent accumulators (vectorizes; fixed order, so deterministic).
 #[inline]
 pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
@@ -289,7 +292,7 @@ impl Mlp {
             let mut l = Layer::zeros(sizes[i], sizes[i + 1]);
             let std = (2.0 / sizes[i] as f64).sqrt();
             for w in l.weight.iter_mut() {
-                *w = std * crate::human::potential_field::standard_normal(rng);
+                *w = std * crate::gaussian::standard_normal(rng);
             }
             l
         });
@@ -301,6 +304,7 @@ impl Mlp {
         &self.layers
     }
 
+    #[cfg(feature = "lab")] // used by lab::train only
     /// Changes the layers in place (shapes must stay) and rebuilds the transposed copies.
     pub(crate) fn update(&mut self, f: impl FnOnce(&mut [Layer; 4])) {
         f(&mut self.layers);

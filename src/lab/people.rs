@@ -13,8 +13,8 @@
 
 use crate::config::HumanParams;
 use crate::dynamics::DoubleIntegrator;
-use crate::human::potential_field::standard_normal;
-use crate::human::PotentialFieldHuman;
+use crate::gaussian::standard_normal;
+use crate::lab::potential_field::PotentialFieldHuman;
 use nalgebra::SVector;
 use rand::Rng;
 use serde::{Deserialize, Serialize};

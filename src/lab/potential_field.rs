@@ -1,10 +1,12 @@
-//! The simulated person of the experiments: a double integrator driven by the potential field
+//! The simulated person of the experiments (the lab's ground truth, not the robot's model): a double integrator driven by the potential field
 //! u_H = -K1 (x_H - x_G) + gamma / d^2 K2 (x_H - x_R) (eq. u_H_sim), with optional Gaussian
 //! process noise of covariance W = w_var I.
 
 use crate::config::HumanParams;
 use crate::dynamics::DoubleIntegrator;
+use crate::gaussian::standard_normal;
 use crate::human::features::MIN_DIST_SQ;
+use crate::human::nominal::nominal_theta;
 use nalgebra::{SMatrix, SVector};
 use rand::Rng;
 
@@ -81,37 +83,6 @@ impl<const D: usize, const N: usize> PotentialFieldHuman<D, N> {
     pub fn true_theta<const P: usize>(&self) -> SMatrix<f64, N, P> {
         nominal_theta::<D, N, P>(&self.params, self.model.dt)
     }
-}
-
-/// C of the model x_H(k+1) = x_H(k) + C varphi for the potential-field human with `params`:
-/// the person's displacement [dt v + dt^2/2 u; dt u] written in the features.
-pub fn nominal_theta<const D: usize, const N: usize, const P: usize>(
-    params: &HumanParams,
-    dt: f64,
-) -> SMatrix<f64, N, P> {
-    // u = c . [p_H - g, v_H, r_p, r_v] per axis.
-    let c = [
-        -params.k1_p,
-        -params.k1_v,
-        params.gamma * params.k2_p,
-        params.gamma * params.k2_v,
-    ];
-    let mut theta = SMatrix::<f64, N, P>::zeros();
-    for i in 0..D {
-        for (blk, ci) in c.iter().enumerate() {
-            theta[(i, blk * D + i)] = 0.5 * dt * dt * ci;
-            theta[(D + i, blk * D + i)] = dt * ci;
-        }
-        theta[(i, D + i)] += dt;
-    }
-    theta
-}
-
-/// A standard normal draw (Box-Muller), so that only `rand`'s uniform generator is needed.
-pub fn standard_normal<R: Rng>(rng: &mut R) -> f64 {
-    let u1: f64 = 1.0 - rng.random::<f64>();
-    let u2: f64 = rng.random::<f64>();
-    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
 }
 
 #[cfg(test)]

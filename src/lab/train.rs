@@ -11,7 +11,7 @@
 //! The learning rate follows a cosine from `learning_rate` down to 5 % of it over the epochs.
 
 use crate::error::{Error, Result};
-use crate::nn::dataset::{generate, Dataset, DatasetConfig};
+use crate::lab::dataset::{generate, Dataset, DatasetConfig};
 use crate::nn::mlp::{Layer, Mlp, MlpScratch, DEFAULT_WIDTHS};
 use crate::nn::normalize::Normalization;
 use crate::nn::weights::{MlpWeights, TrainingInfo, FORMAT, VERSION};
@@ -574,7 +574,7 @@ mod tests {
 mod timing {
     use super::*;
     use crate::config::HumanParams;
-    use crate::human::PotentialFieldHuman;
+    use crate::lab::potential_field::PotentialFieldHuman;
     use crate::nn::input::robot_columns;
     use crate::nn::mlp::LAST_HIDDEN;
     use nalgebra::{Vector2, Vector4};

@@ -24,9 +24,9 @@
 use crate::config::{HumanParams, RobotConfig};
 use crate::dynamics::{control_box, DoubleIntegrator};
 use crate::explore::risk_neutral;
-use crate::human::PotentialFieldHuman;
+use crate::lab::potential_field::PotentialFieldHuman;
+use crate::lab::scene::{Scene, SceneSettings};
 use crate::nn::input::{input_len, History, DEFAULT_HISTORY};
-use crate::sim::episode::{Scene, SceneSettings};
 use nalgebra::{SVector, Vector2, Vector4};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

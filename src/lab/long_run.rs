@@ -3,12 +3,13 @@
 //! safety campaigns report.
 
 use crate::agent::{Agent, HumanObservation, Observation, StepOutput};
+use crate::config::HumanParams;
 use crate::dynamics::DoubleIntegrator;
 use crate::error::Result;
 use crate::explore::risk_neutral;
-use crate::sim::episode::{Scene, SceneSettings};
-use crate::sim::metrics::HeldOutSet;
-use crate::sim::people::{Person, PersonKind};
+use crate::lab::heldout::HeldOutSet;
+use crate::lab::people::{Person, PersonKind};
+use crate::lab::scene::{Scene, SceneSettings};
 use nalgebra::SVector;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -31,6 +32,9 @@ pub struct RunSettings {
     pub steps: usize,
     /// The person.
     pub person: PersonKind,
+    /// Gains of the potential-field people (`model`, `noisy`); `None`: the robot's nominal
+    /// model `config.human`, so that the model-class person is exactly in the model class.
+    pub gains: Option<HumanParams>,
     /// Scene drawing and goal radius.
     pub scene: SceneSettings,
     /// The person's goals are drawn within this distance (per axis) of where the person
@@ -49,6 +53,7 @@ impl Default for RunSettings {
         RunSettings {
             steps: 10_000,
             person: PersonKind::Model,
+            gains: None,
             scene: SceneSettings::default(),
             goal_reach: 6.0,
             heldout_rollouts: 5,
@@ -160,7 +165,8 @@ pub fn heldout_set<const D: usize, const N: usize, const P: usize>(
         let mut s = Scene::<D, N>::draw(&settings.scene, rng);
         s.human_goal =
             goal_near::<D, N, _>(&s.human, settings.goal_reach, settings.scene.world, rng);
-        let mut person = Person::<D, N>::new(kind, &c.human, c.dt);
+        let mut person =
+            Person::<D, N>::new(kind, settings.gains.as_ref().unwrap_or(&c.human), c.dt);
         let (mut x_r, mut x_h) = (s.robot, s.human);
         let mut features = model.clone();
         for _ in 0..settings.heldout_steps {
@@ -214,7 +220,11 @@ pub fn run_traced<const D: usize, const N: usize, const P: usize>(
 ) -> Result<RunReport> {
     let c = agent.config().clone();
     let robot = DoubleIntegrator::<D, N>::new(c.dt);
-    let mut person = Person::<D, N>::new(settings.person, &c.human, c.dt);
+    let mut person = Person::<D, N>::new(
+        settings.person,
+        settings.gains.as_ref().unwrap_or(&c.human),
+        c.dt,
+    );
     let scene = Scene::<D, N>::draw(&settings.scene, rng);
     let (mut x_r, mut x_h) = (scene.robot, scene.human);
     let world = settings.scene.world;

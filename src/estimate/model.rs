@@ -12,7 +12,7 @@ use crate::config::{
 use crate::error::{Error, Result};
 use crate::estimate::rls::{update_theta, Covariance, RlsParams};
 use crate::human::features::{feature_vector, FeatureLayout};
-use crate::human::potential_field::nominal_theta;
+use crate::human::nominal::nominal_theta;
 use crate::nn::{History, Mlp, MlpScratch, MlpWeights, LAST_HIDDEN};
 use nalgebra::{SMatrix, SVector};
 use serde::{Deserialize, Serialize};
@@ -64,7 +64,7 @@ impl NetworkFeatures {
 
 /// Human model with online adaptation, position dimension D, N = 2D states, P features.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct LinearHumanModel<const D: usize, const N: usize, const P: usize> {
+pub struct HumanModel<const D: usize, const N: usize, const P: usize> {
     /// C (N x P): row i is theta block i.
     pub theta: SMatrix<f64, N, P>,
     /// Learning gain and parameter-error statistics.
@@ -119,7 +119,7 @@ pub fn estimated_mask<const P: usize>(d: usize, uncertainty: Uncertainty) -> SVe
     m
 }
 
-impl<const D: usize, const N: usize, const P: usize> LinearHumanModel<D, N, P> {
+impl<const D: usize, const N: usize, const P: usize> HumanModel<D, N, P> {
     const SHAPE_OK: () = assert!(N == 2 * D, "need N = 2D");
 
     /// A model whose known blocks are the nominal `human` model and whose estimated blocks start
@@ -149,7 +149,7 @@ impl<const D: usize, const N: usize, const P: usize> LinearHumanModel<D, N, P> {
                 }
             }
         }
-        Ok(LinearHumanModel {
+        Ok(HumanModel {
             theta,
             cov: Covariance::initial(&mask, est.f0, est.sigma0),
             params: recursion::<N, P>(est, &mask, est.f0, est.sigma0, 1.0),
@@ -192,7 +192,7 @@ impl<const D: usize, const N: usize, const P: usize> LinearHumanModel<D, N, P> {
         let nm = &weights.normalization;
         let mask = SVector::<f64, P>::from_element(1.0);
         let scale = nm.output_scale;
-        Ok(LinearHumanModel {
+        Ok(HumanModel {
             theta,
             cov: Covariance::initial(&mask, prior.f0, prior.sigma0),
             params: recursion::<N, P>(est, &mask, prior.f0, prior.sigma0, scale),
@@ -284,7 +284,7 @@ impl<const D: usize, const N: usize, const P: usize> LinearHumanModel<D, N, P> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::human::PotentialFieldHuman;
+    use crate::human::nominal_theta;
     use nalgebra::{Vector2, Vector4};
 
     #[test]
@@ -306,10 +306,11 @@ mod tests {
             ..Default::default()
         };
         let human = HumanParams::default();
-        let mut m = LinearHumanModel::<2, 4, 8>::new(&est, &human, 0.1).unwrap();
+        let mut m = HumanModel::<2, 4, 8>::new(&est, &human, 0.1).unwrap();
         assert!(m.theta.norm() == 0.0 || m.theta.iter().all(|v| *v == 0.0));
-        let sim = PotentialFieldHuman::<2, 4>::new(human, 0.1, 0.0);
-        let truth: SMatrix<f64, 4, 8> = sim.true_theta();
+        // The potential-field person lies in the model class: its next state is
+        // x + C varphi with C the nominal model (the lab checks this against its simulator).
+        let truth: SMatrix<f64, 4, 8> = nominal_theta::<2, 4, 8>(&human, 0.1);
         // Rich excitation: robot circling, goal switching.
         let mut xh = Vector4::new(0.0, 0.0, 0.0, 0.0);
         for k in 0..400 {
@@ -322,7 +323,7 @@ mod tests {
             );
             let g = Vector2::new(5.0 * (0.3 * t).cos(), 4.0 * (0.2 * t).sin());
             let phi = m.regressor(&xh, &xr, &g);
-            let next = sim.next_mean(&xh, &xr, &g);
+            let next = xh + truth * feature_vector::<2, 4, 8>(&xh, &xr, &g);
             m.update(&phi, &xh, &next);
             xh = next;
         }

@@ -1,4 +1,5 @@
-//! A runtime-dimension facade over the planar and spatial agents, with flat `f64` slices in
+//! `AnyAgent`: the agent with its dimension (and human model) chosen at run time from the
+//! configuration: a facade over the planar and spatial agents, with flat `f64` slices in
 //! and fixed-size arrays out, for the C ABI and the FMU (which know the dimension only from
 //! the configuration). No allocation per step.
 
@@ -8,7 +9,7 @@ use crate::agent::{
 use crate::config::HumanModelKind;
 use crate::config::{Config, SafetyConfig, Strategy};
 use crate::error::{Error, Result};
-use crate::nn::LAST_HIDDEN;
+use crate::nn::{MlpWeights, LAST_HIDDEN};
 use nalgebra::{DMatrix, SMatrix, SVector};
 
 /// Largest state dimension (spatial: 6).
@@ -210,6 +211,13 @@ impl AnyAgent {
             2 => AnyAgent::Planar(Box::new(PlanarAgent::new(config)?)),
             _ => AnyAgent::Spatial(Box::new(SpatialAgent::new(config)?)),
         })
+    }
+
+    /// A network-model agent (`config.model = "mlp"`, planar) with these weights.
+    pub fn with_network(config: Config, weights: &MlpWeights) -> Result<Self> {
+        Ok(AnyAgent::PlanarMlp(Box::new(PlanarMlpAgent::with_network(
+            config, weights,
+        )?)))
     }
 
     /// Position dimension D.

@@ -2,78 +2,15 @@
 //! goal switches when reached; every step is logged for the metrics and figures.
 
 use crate::agent::{Agent, HumanObservation, Observation};
+use crate::config::HumanParams;
 use crate::dynamics::DoubleIntegrator;
 use crate::error::Result;
-use crate::human::PotentialFieldHuman;
-use crate::sim::metrics::HeldOutSet;
+use crate::lab::heldout::HeldOutSet;
+use crate::lab::potential_field::PotentialFieldHuman;
+use crate::lab::scene::{uniform_point, Scene, SceneSettings};
 use nalgebra::SVector;
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use serde::{Deserialize, Serialize};
-
-/// How scenes are drawn.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct SceneSettings {
-    /// Positions and goals are drawn uniformly in [-world, world]^D.
-    pub world: f64,
-    /// A goal within this distance is reached and redrawn.
-    pub goal_radius: f64,
-    /// Robot and human start at least this far apart (inside the safe set).
-    pub min_start_distance: f64,
-    /// Variance of the simulated human's process noise per state entry (W of the truth).
-    pub human_noise_var: f64,
-}
-
-impl Default for SceneSettings {
-    fn default() -> Self {
-        SceneSettings {
-            world: 10.0,
-            goal_radius: 0.5,
-            min_start_distance: 5.0,
-            human_noise_var: 1e-4,
-        }
-    }
-}
-
-/// Initial condition of an episode.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Scene<const D: usize, const N: usize> {
-    /// x_R(0).
-    pub robot: SVector<f64, N>,
-    /// x_H(0).
-    pub human: SVector<f64, N>,
-    /// x_G^R(0).
-    pub robot_goal: SVector<f64, D>,
-    /// x_G(0).
-    pub human_goal: SVector<f64, D>,
-}
-
-fn uniform_point<const D: usize, R: Rng>(rng: &mut R, world: f64) -> SVector<f64, D> {
-    SVector::from_fn(|_, _| rng.random_range(-world..=world))
-}
-
-impl<const D: usize, const N: usize> Scene<D, N> {
-    /// Draws a scene (both agents at rest, far enough apart) from `rng`.
-    pub fn draw<R: Rng>(s: &SceneSettings, rng: &mut R) -> Self {
-        let place =
-            |p: SVector<f64, D>| SVector::<f64, N>::from_fn(|i, _| if i < D { p[i] } else { 0.0 });
-        loop {
-            let robot = place(uniform_point::<D, _>(rng, s.world));
-            let human = place(uniform_point::<D, _>(rng, s.world));
-            let robot_goal = uniform_point(rng, s.world);
-            let human_goal = uniform_point(rng, s.world);
-            if (robot.fixed_rows::<D>(0) - human.fixed_rows::<D>(0)).norm() >= s.min_start_distance
-            {
-                return Scene {
-                    robot,
-                    human,
-                    robot_goal,
-                    human_goal,
-                };
-            }
-        }
-    }
-}
 
 /// Everything an episode produced, per step k = 0..steps.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -106,11 +43,12 @@ fn pos3<const N: usize>(x: &SVector<f64, N>, d: usize) -> [f64; 3] {
     p
 }
 
-/// Runs `steps` steps of `agent` against the potential-field human with its
-/// `config().human` as the truth, from `scene`, with scene randomness (noise, new goals) from
-/// `seed`.
+/// Runs `steps` steps of `agent` against the potential-field person with gains `person` (the
+/// simulator's truth, not the robot's nominal model `config().human`), from `scene`, with
+/// scene randomness (noise, new goals) from `seed`.
 pub fn run_episode<const D: usize, const N: usize, const P: usize>(
     mut agent: Agent<D, N, P>,
+    person: &HumanParams,
     scene: &Scene<D, N>,
     settings: &SceneSettings,
     steps: usize,
@@ -120,7 +58,7 @@ pub fn run_episode<const D: usize, const N: usize, const P: usize>(
     let config = agent.config().clone();
     let robot_model = DoubleIntegrator::<D, N>::new(config.dt);
     let human =
-        PotentialFieldHuman::<D, N>::new(config.human.clone(), config.dt, settings.human_noise_var);
+        PotentialFieldHuman::<D, N>::new(person.clone(), config.dt, settings.human_noise_var);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let (mut x_r, mut x_h) = (scene.robot, scene.human);
     let (mut g_r, mut g_h) = (scene.robot_goal, scene.human_goal);

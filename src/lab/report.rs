@@ -2,8 +2,8 @@
 //! checks) and the SVG figures (Fig. 3 metric grid, Fig. 4 trajectories, Fig. 6 influence).
 
 use crate::config::{Strategy, Uncertainty};
-use crate::sim::experiments::{RunResult, RunSummary, Summary, STRATEGIES, UNCERTAINTIES};
-use crate::sim::svg::{figure, Cell, Heatmap, Panel, Path, PathPanel, Series};
+use crate::lab::experiments::{RunResult, RunSummary, Summary, STRATEGIES, UNCERTAINTIES};
+use crate::lab::svg::{figure, Cell, Heatmap, Panel, Path, PathPanel, Series};
 use std::fmt::Write as _;
 use std::path::{Path as FsPath, PathBuf};
 
@@ -461,9 +461,8 @@ pub fn fig_influence(s: &Summary) -> String {
         .influence
         .iter()
         .map(|m| {
-            let mut c = s.settings.base.clone();
-            c.human.gamma = m.gamma;
-            crate::sim::metrics::influence(&c, [d_min, 0.0])
+            let person = s.settings.person_with(m.gamma);
+            crate::lab::metrics::influence(&person, s.settings.base.dt, [d_min, 0.0])
         })
         .fold(0.0, f64::max);
     for map in &s.influence {

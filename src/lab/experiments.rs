@@ -3,13 +3,15 @@
 //! uncertainty, with the influence map.
 
 use crate::agent::{PlanarAgent, PlanarMlpAgent};
-use crate::config::{Config, HumanModelKind, Strategy, Uncertainty};
+use crate::config::{Config, HumanModelKind, HumanParams, Strategy, Uncertainty};
 use crate::error::{Error, Result};
-use crate::estimate::network::configured_weights;
-use crate::estimate::LinearHumanModel;
+use crate::estimate::HumanModel;
+use crate::files::configured_weights;
+use crate::lab::episode::{run_episode, EpisodeLog};
+use crate::lab::heldout::HeldOutSet;
+use crate::lab::metrics::{influence, mean, per_step, sd};
+use crate::lab::scene::{Scene, SceneSettings};
 use crate::nn::{MlpWeights, LAST_HIDDEN};
-use crate::sim::episode::{run_episode, EpisodeLog, Scene, SceneSettings};
-use crate::sim::metrics::{influence, mean, per_step, sd, HeldOutSet};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -36,6 +38,10 @@ pub struct ExperimentSettings {
     /// Agent configuration the runs start from (uncertainty, strategy, safety, gamma vary);
     /// by default the paper's algorithm (`Config::paper()`).
     pub base: Config,
+    /// The simulated person's gains (gamma is set per run); `None`: the robot's nominal model
+    /// `base.human`, so that the known blocks of theta are exact as in the paper.
+    #[serde(default)]
+    pub person: Option<HumanParams>,
     /// Also run the network human model (paper Section VIII: full uncertainty, every strategy,
     /// safety on and off; weights from `base.network.weights` or the built-in ones).
     pub network: bool,
@@ -63,6 +69,7 @@ impl Default for ExperimentSettings {
             gamma: 30.0,
             influence_gammas: vec![30.0, 70.0],
             base: Config::paper(),
+            person: None,
             network: true,
             threads: default_threads(),
         }
@@ -231,6 +238,18 @@ pub fn run_specs(s: &ExperimentSettings) -> Vec<(RunSpec, &'static str)> {
     specs
 }
 
+impl ExperimentSettings {
+    /// The simulated person with influence `gamma`.
+    pub fn person_with(&self, gamma: f64) -> HumanParams {
+        let mut p = self
+            .person
+            .clone()
+            .unwrap_or_else(|| self.base.human.clone());
+        p.gamma = gamma;
+        p
+    }
+}
+
 fn config_for(s: &ExperimentSettings, spec: &RunSpec) -> Config {
     let mut c = s.base.clone();
     c.dim = 2;
@@ -275,15 +294,20 @@ impl Shared {
             }
             let mut c = s.base.clone();
             c.human.gamma = spec.gamma;
+            let person = s.person_with(spec.gamma);
             let (r, n, seed) = (s.heldout_rollouts, s.heldout_steps, s.seed.wrapping_add(77));
             let set = match (spec.model, &weights) {
                 (HumanModelKind::Mlp, Some(w)) => {
-                    let model = LinearHumanModel::network(w, &c.estimator, &c.network)?;
-                    HeldOut::Network(HeldOutSet::generate(&c, &s.scene, r, n, seed, &model))
+                    let model = HumanModel::network(w, &c.estimator, &c.network)?;
+                    HeldOut::Network(HeldOutSet::generate(
+                        &c, &person, &s.scene, r, n, seed, &model,
+                    ))
                 }
                 _ => {
-                    let model = LinearHumanModel::new(&c.estimator, &c.human, c.dt)?;
-                    HeldOut::Linear(HeldOutSet::generate(&c, &s.scene, r, n, seed, &model))
+                    let model = HumanModel::new(&c.estimator, &c.human, c.dt)?;
+                    HeldOut::Linear(HeldOutSet::generate(
+                        &c, &person, &s.scene, r, n, seed, &model,
+                    ))
                 }
             };
             heldouts.push((spec.model, spec.gamma, set));
@@ -304,6 +328,7 @@ impl Shared {
 /// Runs every episode of one spec. Episode i uses the same scene and noise in every run.
 pub fn run_one(s: &ExperimentSettings, spec: &RunSpec, shared: &Shared) -> Result<RunResult> {
     let mut logs = Vec::with_capacity(s.episodes);
+    let person = s.person_with(spec.gamma);
     for i in 0..s.episodes {
         let mut c = config_for(s, spec);
         c.seed = s.seed.wrapping_mul(1_000_003).wrapping_add(i as u64);
@@ -317,11 +342,27 @@ pub fn run_one(s: &ExperimentSettings, spec: &RunSpec, shared: &Shared) -> Resul
                     .as_ref()
                     .ok_or_else(|| Error::Weights("no weights loaded".into()))?;
                 let agent = PlanarMlpAgent::with_network(c, w)?;
-                run_episode(agent, &scene, &s.scene, s.steps, noise_seed, Some(h))?
+                run_episode(
+                    agent,
+                    &person,
+                    &scene,
+                    &s.scene,
+                    s.steps,
+                    noise_seed,
+                    Some(h),
+                )?
             }
             HeldOut::Linear(h) => {
                 let agent = PlanarAgent::new(c)?;
-                run_episode(agent, &scene, &s.scene, s.steps, noise_seed, Some(h))?
+                run_episode(
+                    agent,
+                    &person,
+                    &scene,
+                    &s.scene,
+                    s.steps,
+                    noise_seed,
+                    Some(h),
+                )?
             }
         };
         logs.push(log);
@@ -381,12 +422,21 @@ pub fn summarize(s: &ExperimentSettings, r: &RunResult, study: &str) -> RunSumma
 }
 
 /// Influence map on a `cells` x `cells` grid over [-extent, extent]^2 around the person.
-pub fn influence_map(base: &Config, gamma: f64, extent: f64, cells: usize) -> InfluenceMap {
-    let mut c = base.clone();
-    c.human.gamma = gamma;
+pub fn influence_map(
+    s: &ExperimentSettings,
+    gamma: f64,
+    extent: f64,
+    cells: usize,
+) -> InfluenceMap {
+    let person = s.person_with(gamma);
+    let dt = s.base.dt;
     let at = |i: usize| -extent + (i as f64 + 0.5) * 2.0 * extent / cells as f64;
     let values = (0..cells)
-        .map(|r| (0..cells).map(|k| influence(&c, [at(k), at(r)])).collect())
+        .map(|r| {
+            (0..cells)
+                .map(|k| influence(&person, dt, [at(k), at(r)]))
+                .collect()
+        })
         .collect();
     InfluenceMap {
         gamma,
@@ -444,7 +494,7 @@ pub fn reproduce(
     let influence = s
         .influence_gammas
         .iter()
-        .map(|&g| influence_map(&s.base, g, 6.0, 41))
+        .map(|&g| influence_map(s, g, 6.0, 41))
         .collect();
     let summary = Summary {
         version: env!("CARGO_PKG_VERSION").into(),

@@ -1,0 +1,157 @@
+//! The layers the folders show, checked on the sources: the core (math and agent) never
+//! reaches the lab, the front ends, files, threads or plotting; and no two modules import each
+//! other, directly or through others.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
+
+const SRC: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/src");
+
+/// The core: the math and the agent over it.
+const CORE: [&str; 12] = [
+    "agent.rs",
+    "any_agent.rs",
+    "config.rs",
+    "dynamics.rs",
+    "error.rs",
+    "estimate",
+    "explore.rs",
+    "gaussian.rs",
+    "human",
+    "nn",
+    "safety",
+    "lib.rs",
+];
+
+/// What core code must not mention (lib.rs declares the other layers, nothing more).
+const FORBIDDEN: [&str; 8] = [
+    "crate::lab",
+    "crate::capi",
+    "crate::files",
+    "std::fs",
+    "std::thread",
+    "std::net",
+    "std::process",
+    "svg",
+];
+
+fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let p = entry.unwrap().path();
+        if p.is_dir() {
+            rust_files(&p, out);
+        } else if p.extension().is_some_and(|e| e == "rs") {
+            out.push(p);
+        }
+    }
+}
+
+/// Code without comments (doc comments may name other layers).
+fn code(path: &Path) -> String {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .map(|l| match l.find("//") {
+            Some(i) => &l[..i],
+            None => l,
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+#[test]
+fn the_core_reaches_no_lab_front_end_file_thread_or_plot() {
+    let mut files = Vec::new();
+    for entry in CORE {
+        let p = Path::new(SRC).join(entry);
+        if p.is_dir() {
+            rust_files(&p, &mut files);
+        } else {
+            files.push(p);
+        }
+    }
+    assert!(files.len() > 20, "{} core files", files.len());
+    let mut bad = Vec::new();
+    for f in &files {
+        let text = code(f);
+        for word in FORBIDDEN {
+            let allowed = f.ends_with("lib.rs") && word != "std::fs" && word != "std::thread";
+            if text.contains(word) && !allowed {
+                bad.push(format!("{} mentions {word}", f.display()));
+            }
+        }
+    }
+    assert!(bad.is_empty(), "{bad:#?}");
+}
+
+/// The module (as a path under src/, without .rs or /mod.rs) that file `f` is.
+fn module_of(f: &Path) -> String {
+    let rel = f.strip_prefix(SRC).unwrap().with_extension("");
+    let s = rel.to_string_lossy().replace('\\', "/");
+    s.strip_suffix("/mod").unwrap_or(&s).to_string()
+}
+
+#[test]
+fn no_two_modules_import_each_other() {
+    let mut files = Vec::new();
+    rust_files(Path::new(SRC), &mut files);
+    let modules: BTreeSet<String> = files.iter().map(|f| module_of(f)).collect();
+    // Edges: `crate::a::b::...` in module m names the longest module a/b that exists.
+    let mut edges: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
+    for f in &files {
+        let m = module_of(f);
+        let text = code(f);
+        for (i, _) in text.match_indices("crate::") {
+            let path: String = text[i + 7..]
+                .chars()
+                .take_while(|c| c.is_alphanumeric() || *c == '_' || *c == ':')
+                .collect();
+            let parts: Vec<&str> = path.split("::").filter(|p| !p.is_empty()).collect();
+            let target = (1..=parts.len())
+                .rev()
+                .map(|n| parts[..n].join("/"))
+                .find(|t| modules.contains(t));
+            if let Some(t) = target {
+                // A module may use its own submodules and its parent's items.
+                if t != m && !t.starts_with(&format!("{m}/")) && !m.starts_with(&format!("{t}/")) {
+                    edges.entry(m.clone()).or_default().insert(t);
+                }
+            }
+        }
+    }
+    assert!(edges.len() > 20, "{} modules with imports", edges.len());
+    // Depth-first search for a cycle.
+    fn visit(
+        m: &str,
+        edges: &BTreeMap<String, BTreeSet<String>>,
+        state: &mut BTreeMap<String, u8>,
+        stack: &mut Vec<String>,
+    ) -> Option<Vec<String>> {
+        match state.get(m) {
+            Some(1) => {
+                let start = stack.iter().position(|s| s == m).unwrap();
+                let mut cycle = stack[start..].to_vec();
+                cycle.push(m.to_string());
+                return Some(cycle);
+            }
+            Some(2) => return None,
+            _ => {}
+        }
+        state.insert(m.to_string(), 1);
+        stack.push(m.to_string());
+        for t in edges.get(m).into_iter().flatten() {
+            if let Some(c) = visit(t, edges, state, stack) {
+                return Some(c);
+            }
+        }
+        stack.pop();
+        state.insert(m.to_string(), 2);
+        None
+    }
+    let mut state = BTreeMap::new();
+    for m in edges.keys() {
+        if let Some(cycle) = visit(m, &edges, &mut state, &mut Vec::new()) {
+            panic!("module cycle: {}", cycle.join(" -> "));
+        }
+    }
+}
