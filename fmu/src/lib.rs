@@ -4,16 +4,25 @@
 //! A sampled controller: `fmi2DoStep(t, h)` reads the inputs (robot, person and goals at t),
 //! runs one agent step and leaves in the outputs the safe control for [t, t+h].
 //!
-//! Layers: [`variables`] (the contract: names, types, start values from `Config::default()`),
-//! [`model_description`] (modelDescription.xml and its GUID), `instance` (state machine and
-//! values), `ffi` (the 34 `fmi2*` entry points, panic boundary). No math here.
+//! Modules, one FMI concern each: [`variables`] and [`parameters`] (the contract: names,
+//! types, bounds, start values from `Config::default()`), [`model_description`]
+//! (modelDescription.xml and its GUID), [`state_machine`] (modes and the allowed-state table),
+//! [`instance`] (an instance and its lifecycle), [`values`] (get/set), [`stepping`]
+//! (fmi2DoStep), [`snapshot`] (FMU states), [`logging`] (the importer's logger), `ffi` (the 34
+//! `fmi2*` entry points and the panic boundary). No math here.
 //! `cargo xtask fmu` builds the cdylib and packs `target/fmu/SafeHri.fmu`.
 
 pub mod ffi;
 pub mod instance;
+pub mod logging;
 pub mod model_description;
+pub mod parameters;
+pub mod snapshot;
+pub mod state_machine;
+pub mod stepping;
 pub mod types;
 mod uri;
+pub mod values;
 pub mod variables;
 
 pub use model_description::{documentation_html, guid, model_description_xml};

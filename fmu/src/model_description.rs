@@ -11,15 +11,7 @@ use std::fmt::Write;
 pub const MODEL_IDENTIFIER: &str = "SafeHri";
 /// The FMU's version (the crate's).
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");
-/// Log categories, in the order of the model description.
-pub const LOG_CATEGORIES: [(&str, &str); 3] = [
-    ("logEvents", "Calls, initialization and steps"),
-    ("logStatusWarning", "Warnings"),
-    (
-        "logStatusError",
-        "Errors: rejected calls and values, each naming the function or variable",
-    ),
-];
+pub use crate::logging::LOG_CATEGORIES;
 /// Default stop time of the DefaultExperiment (s).
 pub const DEFAULT_STOP_TIME: f64 = 20.0;
 

@@ -2,7 +2,7 @@
 //! documentation and the get/set functions all read. Value references are the table positions
 //! (0-based); ModelStructure indices are the positions plus one.
 
-use safehri::config::{Config, Strategy, Uncertainty};
+use crate::parameters::{Param, Params};
 
 /// FMI base type of a variable.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -13,6 +13,17 @@ pub enum Kind {
     Integer,
     /// fmi2Boolean.
     Boolean,
+}
+
+impl Kind {
+    /// The type's name in the model description.
+    pub fn name(self) -> &'static str {
+        match self {
+            Kind::Real => "Real",
+            Kind::Integer => "Integer",
+            Kind::Boolean => "Boolean",
+        }
+    }
 }
 
 /// FMI causality.
@@ -37,41 +48,6 @@ pub enum Variability {
     Discrete,
     /// Real inputs and outputs.
     Continuous,
-}
-
-/// A parameter and the configuration field it maps to.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Param {
-    /// explore.strategy.
-    Strategy,
-    /// estimator.uncertainty.
-    Uncertainty,
-    /// The human model (0 linear; 1 neural network, not available yet).
-    HumanModel,
-    /// seed.
-    Seed,
-    /// safety.enabled.
-    SafetyEnabled,
-    /// dt.
-    Dt,
-    /// safety.d_min.
-    DMin,
-    /// safety.eta.
-    Eta,
-    /// safety.lambda0.
-    Lambda0,
-    /// safety.k_phi.
-    KPhi,
-    /// robot.u_max.
-    UMax,
-    /// robot.k_p.
-    Kp,
-    /// robot.k_v.
-    Kv,
-    /// estimator.forgetting.
-    Forgetting,
-    /// estimator.w_var.
-    WVar,
 }
 
 /// Where a variable's value lives.
@@ -117,6 +93,17 @@ pub enum Value {
     Integer(i32),
     /// fmi2Boolean.
     Boolean(bool),
+}
+
+impl Value {
+    /// The value's type.
+    pub fn kind(self) -> Kind {
+        match self {
+            Value::Real(_) => Kind::Real,
+            Value::Integer(_) => Kind::Integer,
+            Value::Boolean(_) => Kind::Boolean,
+        }
+    }
 }
 
 /// Number of Real inputs.
@@ -286,106 +273,6 @@ pub fn vr_of(name: &str) -> Option<u32> {
         .map(|i| i as u32)
 }
 
-/// Parameter values: the agent's configuration plus the human-model choice.
-#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct Params {
-    /// The configuration the agent is (or will be) built from.
-    pub config: Config,
-    /// 0 linear, 1 neural network.
-    pub human_model: i32,
-}
-
-fn strategy_code(s: Strategy) -> i32 {
-    match s {
-        Strategy::RiskNeutral => 0,
-        Strategy::RiskSeeking => 1,
-        Strategy::RiskAverse => 2,
-        Strategy::External => 3,
-    }
-}
-
-fn uncertainty_code(u: Uncertainty) -> i32 {
-    match u {
-        Uncertainty::Intrinsic => 0,
-        Uncertainty::Interactive => 1,
-        Uncertainty::Full => 2,
-    }
-}
-
-impl Param {
-    /// The current value.
-    pub fn get(self, p: &Params) -> Value {
-        let c = &p.config;
-        match self {
-            Param::Strategy => Value::Integer(strategy_code(c.explore.strategy)),
-            Param::Uncertainty => Value::Integer(uncertainty_code(c.estimator.uncertainty)),
-            Param::HumanModel => Value::Integer(p.human_model),
-            Param::Seed => Value::Integer(i32::try_from(c.seed).unwrap_or(i32::MAX)),
-            Param::SafetyEnabled => Value::Boolean(c.safety.enabled),
-            Param::Dt => Value::Real(c.dt),
-            Param::DMin => Value::Real(c.safety.d_min),
-            Param::Eta => Value::Real(c.safety.eta),
-            Param::Lambda0 => Value::Real(c.safety.lambda0),
-            Param::KPhi => Value::Real(c.safety.k_phi),
-            Param::UMax => Value::Real(c.robot.u_max),
-            Param::Kp => Value::Real(c.robot.k_p),
-            Param::Kv => Value::Real(c.robot.k_v),
-            Param::Forgetting => Value::Real(c.estimator.forgetting),
-            Param::WVar => Value::Real(c.estimator.w_var),
-        }
-    }
-
-    /// Sets the value, checking its range and the whole configuration; on error `p` is
-    /// unchanged and the reason is returned.
-    pub fn set(self, p: &mut Params, v: Value) -> Result<(), String> {
-        let mut next = p.clone();
-        let c = &mut next.config;
-        match (self, v) {
-            (Param::Strategy, Value::Integer(i)) => {
-                c.explore.strategy = match i {
-                    0 => Strategy::RiskNeutral,
-                    1 => Strategy::RiskSeeking,
-                    2 => Strategy::RiskAverse,
-                    3 => Strategy::External,
-                    _ => return Err(format!("must be 0, 1, 2 or 3, got {i}")),
-                }
-            }
-            (Param::Uncertainty, Value::Integer(i)) => {
-                c.estimator.uncertainty = match i {
-                    0 => Uncertainty::Intrinsic,
-                    1 => Uncertainty::Interactive,
-                    2 => Uncertainty::Full,
-                    _ => return Err(format!("must be 0, 1 or 2, got {i}")),
-                }
-            }
-            (Param::HumanModel, Value::Integer(i)) => {
-                if !(0..=1).contains(&i) {
-                    return Err(format!("must be 0 or 1, got {i}"));
-                }
-                next.human_model = i;
-            }
-            (Param::Seed, Value::Integer(i)) => {
-                c.seed = u64::try_from(i).map_err(|_| format!("must be >= 0, got {i}"))?;
-            }
-            (Param::SafetyEnabled, Value::Boolean(b)) => c.safety.enabled = b,
-            (Param::Dt, Value::Real(x)) => c.dt = x,
-            (Param::DMin, Value::Real(x)) => c.safety.d_min = x,
-            (Param::Eta, Value::Real(x)) => c.safety.eta = x,
-            (Param::Lambda0, Value::Real(x)) => c.safety.lambda0 = x,
-            (Param::KPhi, Value::Real(x)) => c.safety.k_phi = x,
-            (Param::UMax, Value::Real(x)) => c.robot.u_max = x,
-            (Param::Kp, Value::Real(x)) => c.robot.k_p = x,
-            (Param::Kv, Value::Real(x)) => c.robot.k_v = x,
-            (Param::Forgetting, Value::Real(x)) => c.estimator.forgetting = x,
-            (Param::WVar, Value::Real(x)) => c.estimator.w_var = x,
-            (_, v) => return Err(format!("wrong type {v:?}")),
-        }
-        next.config.validate().map_err(|e| e.to_string())?;
-        *p = next;
-        Ok(())
-    }
-}
-
 /// The start value of a variable (parameters: `Config::default()`; inputs and outputs: 0).
 pub fn start_value(v: &Var) -> Value {
     match v.slot {
@@ -406,6 +293,7 @@ pub fn zero(kind: Kind) -> Value {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use safehri::config::Config;
 
     #[test]
     fn names_are_unique_and_the_contract_is_complete() {
@@ -453,20 +341,5 @@ mod tests {
             }
         }
         assert_eq!(p, Params::default());
-    }
-
-    #[test]
-    fn bad_parameter_values_are_refused_and_change_nothing() {
-        let mut p = Params::default();
-        assert!(Param::DMin.set(&mut p, Value::Real(-1.0)).is_err());
-        assert!(Param::Dt.set(&mut p, Value::Real(f64::NAN)).is_err());
-        assert!(Param::Forgetting.set(&mut p, Value::Real(1.5)).is_err());
-        assert!(Param::Strategy.set(&mut p, Value::Integer(4)).is_err());
-        assert!(Param::Seed.set(&mut p, Value::Integer(-1)).is_err());
-        assert!(Param::HumanModel.set(&mut p, Value::Integer(2)).is_err());
-        assert!(Param::DMin.set(&mut p, Value::Integer(2)).is_err());
-        assert_eq!(p, Params::default());
-        Param::Strategy.set(&mut p, Value::Integer(3)).unwrap();
-        assert_eq!(p.config.explore.strategy, Strategy::External);
     }
 }

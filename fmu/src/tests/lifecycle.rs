@@ -1,0 +1,113 @@
+//! Instantiation, NULL handling, GUID, resources, the Error state and the ways out of it.
+
+use super::*;
+use crate::ffi::*;
+use crate::state_machine::Mode;
+use crate::types::*;
+use std::ffi::{CStr, CString};
+use std::ptr;
+
+#[test]
+fn version_and_platform() {
+    unsafe {
+        assert_eq!(CStr::from_ptr(fmi2GetVersion()).to_str().unwrap(), "2.0");
+        assert_eq!(
+            CStr::from_ptr(fmi2GetTypesPlatform()).to_str().unwrap(),
+            "default"
+        );
+    }
+}
+
+#[test]
+fn null_logger_and_null_instance_are_tolerated() {
+    let c = instantiate(None);
+    assert!(!c.is_null());
+    unsafe {
+        assert_eq!(fmi2DoStep(c, 0.0, 0.1, 1), FMI2_ERROR);
+        assert_eq!(fmi2Reset(c), FMI2_OK);
+        fmi2FreeInstance(c);
+        fmi2FreeInstance(ptr::null_mut());
+        assert_eq!(fmi2Reset(ptr::null_mut()), FMI2_ERROR);
+        assert_eq!(fmi2DoStep(ptr::null_mut(), 0.0, 0.1, 1), FMI2_ERROR);
+        assert!(fmi2Instantiate(
+            c"x".as_ptr(),
+            FMI2_CO_SIMULATION,
+            c"{}".as_ptr(),
+            ptr::null(),
+            ptr::null(),
+            0,
+            0
+        )
+        .is_null());
+    }
+}
+
+#[test]
+fn wrong_guid_model_exchange_and_null_name_are_refused() {
+    let log = Log::default();
+    let c = instantiate_with(Some(&log), "x", "{00000000-0000-0000-0000-000000000000}", 1);
+    assert!(c.is_null());
+    assert!(
+        log.last_error().contains("GUID mismatch"),
+        "{:?}",
+        log.errors()
+    );
+    let c = instantiate_with(Some(&log), "x", &crate::guid(), FMI2_MODEL_EXCHANGE);
+    assert!(c.is_null());
+    assert!(log.last_error().contains("Co-Simulation"));
+    let cb = callbacks(Some(&log));
+    let guid = CString::new(crate::guid()).unwrap();
+    let c = unsafe { fmi2Instantiate(ptr::null(), 1, guid.as_ptr(), ptr::null(), &cb, 0, 0) };
+    assert!(c.is_null());
+    assert!(log.last_error().contains("instanceName"));
+}
+
+#[test]
+fn resource_uri_is_decoded() {
+    let c = instantiate(None);
+    assert_eq!(
+        inst(c).resources.as_deref(),
+        Some(std::path::Path::new("/tmp/safe hri/resources"))
+    );
+    unsafe { fmi2FreeInstance(c) };
+}
+
+#[test]
+fn after_an_error_only_reset_free_and_set_state_are_accepted() {
+    let log = Log::default();
+    let c = instantiate_with(Some(&log), "e", &crate::guid(), FMI2_CO_SIMULATION);
+    initialize(c);
+    let mut saved: Fmi2FmuState = ptr::null_mut();
+    unsafe {
+        assert_eq!(fmi2GetFMUstate(c, &mut saved), FMI2_OK);
+        // h != dt.
+        assert_eq!(fmi2DoStep(c, 0.0, 0.05, 1), FMI2_ERROR);
+        assert!(log
+            .last_error()
+            .contains("must equal the control period dt"));
+        assert_eq!(inst(c).model.mode, Mode::Error);
+        let (s, _) = get_reals(c, &["u.x"]);
+        assert_eq!(s, FMI2_ERROR);
+        assert_eq!(fmi2DoStep(c, 0.0, 0.1, 1), FMI2_ERROR);
+        assert_eq!(fmi2Terminate(c), FMI2_ERROR);
+        let mut other: Fmi2FmuState = ptr::null_mut();
+        assert_eq!(fmi2GetFMUstate(c, &mut other), FMI2_ERROR);
+        assert!(other.is_null());
+        // SetFMUstate leads out of Error.
+        assert_eq!(fmi2SetFMUstate(c, saved), FMI2_OK);
+        assert_eq!(inst(c).model.mode, Mode::StepComplete);
+        // t must match the FMU's time.
+        assert_eq!(fmi2DoStep(c, 0.5, 0.1, 1), FMI2_ERROR);
+        assert!(log.last_error().contains("does not match the FMU's time"));
+        // Reset too.
+        assert_eq!(fmi2Reset(c), FMI2_OK);
+        assert_eq!(inst(c).model.mode, Mode::Instantiated);
+        assert_eq!(fmi2FreeFMUstate(c, &mut saved), FMI2_OK);
+        assert!(saved.is_null());
+        assert_eq!(fmi2FreeFMUstate(c, &mut saved), FMI2_OK);
+        // CancelStep is never allowed (no asynchronous steps).
+        initialize(c);
+        assert_eq!(fmi2CancelStep(c), FMI2_ERROR);
+        fmi2FreeInstance(c);
+    }
+}

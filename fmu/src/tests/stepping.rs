@@ -1,0 +1,87 @@
+//! Stepping: outputs equal the agent step; instances are independent.
+
+use super::*;
+use crate::ffi::*;
+use crate::types::*;
+use safehri::config::Config;
+use safehri::dynamic::{AnyAgent, FlatInput};
+
+#[test]
+fn outputs_before_the_first_step_are_start_values_and_a_step_equals_the_agent_step() {
+    let c = instantiate(None);
+    assert!(!c.is_null());
+    initialize(c);
+    let (s, before) = get_reals(c, &REAL_OUTPUTS);
+    assert_eq!(s, FMI2_OK);
+    assert!(before.iter().all(|x| *x == 0.0), "{before:?}");
+    let mut agent = AnyAgent::new(Config::default()).unwrap();
+    for k in 0..30 {
+        let out = step(c, k);
+        let x = scene(k);
+        let want = agent
+            .step(&FlatInput {
+                robot: &x[0..4],
+                robot_goal: &x[10..12],
+                humans: &x[4..10],
+                external_reference: None,
+            })
+            .unwrap();
+        assert_eq!(out[0..2], want.u[0..2], "step {k}");
+        assert_eq!(out[2..4], want.reference[0..2]);
+        assert_eq!(out[4], want.phi);
+        assert_eq!(out[5], want.distance);
+        assert_eq!(out[6..10], want.predicted[0..4]);
+        for i in 0..4 {
+            assert_eq!(out[10 + i], want.covariance[i * 4 + i].sqrt());
+        }
+        assert_eq!(get_int(c, "interventions") as u64, want.interventions);
+    }
+    assert!(
+        get_int(c, "interventions") > 0,
+        "the scene makes the monitor act"
+    );
+    let mut t = 0.0;
+    assert_eq!(
+        unsafe { fmi2GetRealStatus(c, FMI2_LAST_SUCCESSFUL_TIME, &mut t) },
+        FMI2_OK
+    );
+    assert!((t - 3.0).abs() < 1e-9);
+    unsafe {
+        assert_eq!(fmi2Terminate(c), FMI2_OK);
+        fmi2FreeInstance(c);
+    }
+}
+
+#[test]
+fn instances_in_threads_are_independent() {
+    let solo = |strategy: i32| {
+        let c = instantiate(None);
+        assert_eq!(set_int(c, "strategy", strategy), FMI2_OK);
+        initialize(c);
+        let out = run_steps(c, 0, 20);
+        unsafe { fmi2FreeInstance(c) };
+        out
+    };
+    let alone = [solo(0), solo(2)];
+    // Interleaved in one thread.
+    let a = instantiate(None);
+    let b = instantiate(None);
+    assert_eq!(set_int(b, "strategy", 2), FMI2_OK);
+    initialize(a);
+    initialize(b);
+    for (k, (want_a, want_b)) in alone[0].iter().zip(&alone[1]).enumerate() {
+        assert_eq!(&step(a, k), want_a);
+        assert_eq!(&step(b, k), want_b);
+    }
+    unsafe {
+        fmi2FreeInstance(a);
+        fmi2FreeInstance(b);
+    }
+    // In parallel threads.
+    let handles: Vec<_> = (0..4)
+        .map(|i| std::thread::spawn(move || solo(if i % 2 == 0 { 0 } else { 2 })))
+        .collect();
+    for (i, h) in handles.into_iter().enumerate() {
+        assert_eq!(h.join().unwrap(), alone[i % 2]);
+    }
+}

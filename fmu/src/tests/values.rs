@@ -1,0 +1,124 @@
+//! Get/set: NaN and range checks, fixed and tunable parameters, the human model.
+
+use super::*;
+use crate::ffi::*;
+use crate::types::*;
+
+#[test]
+fn nan_inputs_and_bad_parameters_are_refused_whole() {
+    let log = Log::default();
+    let c = instantiate_with(Some(&log), "nan", &crate::guid(), FMI2_CO_SIMULATION);
+    initialize(c);
+    step(c, 0);
+    let inputs_before = inst(c).model.inputs;
+    let config_before = inst(c).model.agent.as_ref().unwrap().config().clone();
+    assert_eq!(
+        set_reals(c, &["robot.x", "human.vy"], &[7.0, f64::NAN]),
+        FMI2_ERROR
+    );
+    let msg = log.last_error();
+    assert!(msg.contains("`human.vy`") && msg.contains("NaN"), "{msg}");
+    assert_eq!(inst(c).model.inputs, inputs_before, "nothing half-applied");
+    unsafe { assert_eq!(fmi2Reset(c), FMI2_OK) };
+    initialize(c);
+    assert_eq!(set_reals(c, &["robot_goal.y"], &[2e6]), FMI2_ERROR);
+    assert!(log.last_error().contains("`robot_goal.y` must be within"));
+    unsafe { assert_eq!(fmi2Reset(c), FMI2_OK) };
+    initialize(c);
+    step(c, 0);
+    // A tunable parameter out of range, batched with a valid one.
+    assert_eq!(set_reals(c, &["k_phi", "d_min"], &[4.0, -1.0]), FMI2_ERROR);
+    let msg = log.last_error();
+    assert!(
+        msg.contains("`d_min`") && msg.contains("must be > 0"),
+        "{msg}"
+    );
+    assert_eq!(
+        inst(c).model.agent.as_ref().unwrap().config(),
+        &config_before
+    );
+    assert_eq!(inst(c).model.params.config, config_before);
+    assert_eq!(
+        set_reals(c, &["robot.x"], &[f64::INFINITY]),
+        FMI2_ERROR,
+        "in Error nothing is accepted"
+    );
+    unsafe { fmi2FreeInstance(c) };
+}
+
+#[test]
+fn parameters_fixed_tunable_and_the_neural_network() {
+    let log = Log::default();
+    let c = instantiate_with(Some(&log), "p", &crate::guid(), FMI2_CO_SIMULATION);
+    assert_eq!(
+        get_reals(c, &["dt"]).0,
+        FMI2_ERROR,
+        "no get in Instantiated"
+    );
+    unsafe { fmi2Reset(c) };
+    // The network model adapts its whole last layer: it needs full uncertainty.
+    assert_eq!(set_int(c, "human_model", 1), FMI2_OK);
+    assert_eq!(set_int(c, "uncertainty", 1), FMI2_OK);
+    unsafe {
+        assert_eq!(fmi2EnterInitializationMode(c), FMI2_OK);
+        assert_eq!(fmi2ExitInitializationMode(c), FMI2_ERROR);
+        assert!(
+            log.last_error().contains("uncertainty"),
+            "{}",
+            log.last_error()
+        );
+        assert_eq!(fmi2Reset(c), FMI2_OK);
+    }
+    assert_eq!(set_int(c, "human_model", 1), FMI2_OK);
+    initialize(c);
+    assert!(matches!(
+        inst(c).model.agent.as_ref().unwrap(),
+        safehri::dynamic::AnyAgent::PlanarMlp(_)
+    ));
+    unsafe { assert_eq!(fmi2Reset(c), FMI2_OK) };
+    assert_eq!(set_int(c, "strategy", 3), FMI2_OK);
+    assert_eq!(set_int(c, "seed", 42), FMI2_OK);
+    initialize(c);
+    assert_eq!(get_int(c, "strategy"), 3);
+    assert_eq!(
+        get_int(c, "human_model"),
+        0,
+        "Reset restored the start value"
+    );
+    // Fixed after initialization; tunable ones go to the agent.
+    assert_eq!(set_reals(c, &["dt"], &[0.05]), FMI2_ERROR);
+    assert!(log.last_error().contains("fixed"));
+    unsafe { fmi2Reset(c) };
+    assert_eq!(set_int(c, "strategy", 3), FMI2_OK);
+    initialize(c);
+    assert_eq!(
+        set_reals(c, &["d_min", "u_ref.x", "u_ref.y"], &[1.5, 0.5, -0.25]),
+        FMI2_OK
+    );
+    assert_eq!(
+        inst(c).model.agent.as_ref().unwrap().config().safety.d_min,
+        1.5
+    );
+    let r = vr("safety_enabled");
+    assert_eq!(unsafe { fmi2SetBoolean(c, &r, 1, &0) }, FMI2_OK);
+    assert!(
+        !inst(c)
+            .model
+            .agent
+            .as_ref()
+            .unwrap()
+            .config()
+            .safety
+            .enabled
+    );
+    // External strategy, monitor off: u = u_ref.
+    assert_eq!(set_reals(c, &STATE_INPUTS, &scene(0)), FMI2_OK);
+    unsafe { assert_eq!(fmi2DoStep(c, 0.0, 0.1, 1), FMI2_OK) };
+    assert_eq!(get_reals(c, &["u.x", "u.y"]).1, vec![0.5, -0.25]);
+    // Type mismatch and unknown value references.
+    let bad = 10_000;
+    let mut x = 0.0;
+    assert_eq!(unsafe { fmi2GetReal(c, &bad, 1, &mut x) }, FMI2_ERROR);
+    assert!(log.last_error().contains("unknown value reference"));
+    unsafe { fmi2FreeInstance(c) };
+}

@@ -1,0 +1,123 @@
+//! fmi2Get* and fmi2Set* on an instance: the variable behind a value reference, its current
+//! value, and setting a batch all or nothing (every value is checked on a copy first).
+
+use crate::instance::Instance;
+use crate::logging::number;
+use crate::model_description::value_text;
+use crate::state_machine::Mode;
+use crate::types::Fmi2ValueReference;
+use crate::variables::*;
+use safehri::agent::INPUT_LIMIT;
+
+fn finite(name: &str, v: f64) -> Result<(), String> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(format!(
+            "variable `{name}` must be finite, got {}; nothing was applied",
+            number(v)
+        ))
+    }
+}
+
+impl Instance {
+    fn lookup(&self, vr: Fmi2ValueReference, kind: Kind) -> Result<&'static Var, String> {
+        let v = by_vr(vr).ok_or_else(|| format!("unknown value reference {vr}"))?;
+        if v.kind != kind {
+            return Err(format!(
+                "variable `{}` (vr {vr}) is {}, not {}",
+                v.name,
+                v.kind.name(),
+                kind.name()
+            ));
+        }
+        Ok(v)
+    }
+
+    /// The current value of `vr`, which must be of `kind`.
+    pub fn get(&self, vr: Fmi2ValueReference, kind: Kind) -> Result<Value, String> {
+        let v = self.lookup(vr, kind)?;
+        let m = &self.model;
+        Ok(match v.slot {
+            Slot::Param(p) => p.get(&m.params),
+            Slot::Input(i) => Value::Real(m.inputs[i]),
+            Slot::Output(i) => match kind {
+                Kind::Real => Value::Real(m.outputs[i]),
+                Kind::Boolean => Value::Boolean(m.outputs[i] != 0.0),
+                Kind::Integer => Value::Integer(m.outputs[i] as i32),
+            },
+        })
+    }
+
+    /// Sets every (vr, value) pair or none: all are checked against a copy first.
+    pub fn set(&mut self, pairs: &[(Fmi2ValueReference, Value)]) -> Result<(), String> {
+        let mode = self.model.mode;
+        let mut params = self.model.params.clone();
+        let mut inputs = self.model.inputs;
+        let mut outputs = self.model.outputs;
+        let mut safety_changed = false;
+        for &(vr, value) in pairs {
+            let v = self.lookup(vr, value.kind())?;
+            let before_init = matches!(mode, Mode::Instantiated | Mode::InitializationMode);
+            if let Value::Real(x) = value {
+                finite(v.name, x)?;
+            }
+            match v.slot {
+                Slot::Param(p) => {
+                    if v.variability == Variability::Fixed && !before_init {
+                        return Err(format!(
+                            "parameter `{}` is fixed: set it before fmi2ExitInitializationMode (or after fmi2Reset); nothing was applied",
+                            v.name
+                        ));
+                    }
+                    p.set(&mut params, value).map_err(|reason| {
+                        format!(
+                            "parameter `{}` = {}: {reason}; nothing was applied",
+                            v.name,
+                            value_text(value)
+                        )
+                    })?;
+                    safety_changed = true;
+                }
+                Slot::Input(i) => {
+                    if let Value::Real(x) = value {
+                        if x.abs() > INPUT_LIMIT {
+                            return Err(format!(
+                                "variable `{}` must be within +-{}, got {}; nothing was applied",
+                                v.name,
+                                number(INPUT_LIMIT),
+                                number(x)
+                            ));
+                        }
+                        inputs[i] = x;
+                    }
+                }
+                Slot::Output(i) => {
+                    if !before_init {
+                        return Err(format!(
+                            "output `{}` is computed by fmi2DoStep; it can be set only before initialization ends; nothing was applied",
+                            v.name
+                        ));
+                    }
+                    outputs[i] = match value {
+                        Value::Real(x) => x,
+                        Value::Integer(k) => k as f64,
+                        Value::Boolean(b) => b as u8 as f64,
+                    };
+                }
+            }
+        }
+        if safety_changed {
+            if let Some(agent) = self.model.agent.as_mut() {
+                // Only tunable parameters can differ here (checked above): the safety block.
+                agent
+                    .set_safety(params.config.safety.clone())
+                    .map_err(|e| format!("{e}; nothing was applied"))?;
+            }
+        }
+        self.model.params = params;
+        self.model.inputs = inputs;
+        self.model.outputs = outputs;
+        Ok(())
+    }
+}
