@@ -6,14 +6,20 @@
 
 use crate::logging::{number, Logger};
 use crate::model_description::guid;
-use crate::parameters::{strategy_name, Params};
+use crate::parameters::{human_model_code, strategy_name, Params};
 use crate::state_machine::Mode;
 use crate::types::*;
 use crate::variables::*;
+use safehri::agent::PlanarMlpAgent;
 use safehri::config::HumanModelKind;
 use safehri::dynamic::AnyAgent;
+use safehri::estimate::network::default_weights;
+use safehri::nn::MlpWeights;
 use std::ffi::CString;
 use std::path::PathBuf;
+
+/// The network model's weights file in the FMU's resources/.
+pub const WEIGHTS_FILE: &str = "mlp_weights.json";
 
 /// Tag of a live instance.
 pub const INSTANCE_TAG: u64 = 0x5348_5249_494e_5354;
@@ -104,22 +110,36 @@ impl Instance {
         self.model.mode = Mode::InitializationMode;
     }
 
-    /// fmi2ExitInitializationMode: builds the agent from the parameters.
+    /// The network model's weights: resources/mlp_weights.json when the FMU ships it (so that
+    /// it can be replaced), the same built-in weights otherwise. Read here, not through a
+    /// path in the configuration, so that no absolute path ends up in the agent's state.
+    fn network_weights(&self) -> Result<MlpWeights, String> {
+        let file = self.resources.as_ref().map(|d| d.join(WEIGHTS_FILE));
+        match file.filter(|f| f.is_file()) {
+            Some(f) => std::fs::read_to_string(&f)
+                .map_err(|e| e.to_string())
+                .and_then(|text| MlpWeights::from_json(&text).map_err(|e| e.to_string()))
+                .map_err(|e| format!("resources/{WEIGHTS_FILE}: {e}")),
+            None => default_weights().map_err(|e| e.to_string()),
+        }
+    }
+
+    /// fmi2ExitInitializationMode: builds the agent from exactly the parameters' configuration
+    /// (so that the agent's configuration and the parameters never differ).
     pub fn exit_initialization(&mut self) -> Result<(), String> {
-        let p = &self.model.params;
-        let mut config = p.config.clone();
-        if p.human_model == 1 {
-            // The network model; its weights from resources/ when the FMU ships them (so
-            // that they can be replaced), the same built-in weights otherwise.
-            config.model = HumanModelKind::Mlp;
-            if let Some(file) = self.resources.as_ref().map(|d| d.join("mlp_weights.json")) {
-                if file.is_file() {
-                    config.network.weights = file.to_string_lossy().into_owned();
-                }
+        let config = self.model.params.config.clone();
+        let model = human_model_code(config.model);
+        let agent = match config.model {
+            HumanModelKind::Linear => AnyAgent::new(config).map_err(|e| e.to_string()),
+            HumanModelKind::Mlp => {
+                let weights = self.network_weights()?;
+                PlanarMlpAgent::with_network(config, &weights)
+                    .map(|a| AnyAgent::PlanarMlp(Box::new(a)))
+                    .map_err(|e| e.to_string())
             }
         }
-        let agent =
-            AnyAgent::new(config).map_err(|e| format!("human_model = {}: {e}", p.human_model))?;
+        .map_err(|e| format!("human_model = {model}: {e}"))?;
+        let p = &self.model.params;
         self.model.agent = Some(agent);
         self.model.mode = Mode::StepComplete;
         self.log.event(&format!(

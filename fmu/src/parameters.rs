@@ -1,8 +1,9 @@
 //! The parameters of SafeHri.fmu: which configuration field each one maps to, their codes
 //! (strategy, uncertainty, human model) and their checks, which are `Config::validate()`'s.
+//! The configuration is the one source of truth: the human-model choice is `Config::model`.
 
 use crate::variables::Value;
-use safehri::config::{Config, Strategy, Uncertainty};
+use safehri::config::{Config, HumanModelKind, Strategy, Uncertainty};
 
 /// A parameter and the configuration field it maps to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -11,7 +12,7 @@ pub enum Param {
     Strategy,
     /// estimator.uncertainty.
     Uncertainty,
-    /// The human model (0 linear; 1 neural network, not available yet).
+    /// model (0 linear; 1 neural network).
     HumanModel,
     /// seed.
     Seed,
@@ -39,13 +40,28 @@ pub enum Param {
     WVar,
 }
 
-/// Parameter values: the agent's configuration plus the human-model choice.
+/// Parameter values: exactly the configuration the agent is (or will be) built from.
 #[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Params {
-    /// The configuration the agent is (or will be) built from.
+    /// The configuration.
     pub config: Config,
-    /// 0 linear, 1 neural network.
-    pub human_model: i32,
+}
+
+/// The code of a human model (the `human_model` parameter).
+pub fn human_model_code(m: HumanModelKind) -> i32 {
+    match m {
+        HumanModelKind::Linear => 0,
+        HumanModelKind::Mlp => 1,
+    }
+}
+
+/// `Config::validate()` except for the combination of the human model with the other
+/// settings, which is checked when the agent is built (fmi2ExitInitializationMode), so that
+/// the parameters can be set in any order.
+fn validate_alone(c: &Config) -> Result<(), String> {
+    let mut probe = c.clone();
+    probe.model = HumanModelKind::Linear;
+    probe.validate().map_err(|e| e.to_string())
 }
 
 fn strategy_code(s: Strategy) -> i32 {
@@ -72,7 +88,7 @@ impl Param {
         match self {
             Param::Strategy => Value::Integer(strategy_code(c.explore.strategy)),
             Param::Uncertainty => Value::Integer(uncertainty_code(c.estimator.uncertainty)),
-            Param::HumanModel => Value::Integer(p.human_model),
+            Param::HumanModel => Value::Integer(human_model_code(c.model)),
             Param::Seed => Value::Integer(i32::try_from(c.seed).unwrap_or(i32::MAX)),
             Param::SafetyEnabled => Value::Boolean(c.safety.enabled),
             Param::Dt => Value::Real(c.dt),
@@ -112,10 +128,11 @@ impl Param {
                 }
             }
             (Param::HumanModel, Value::Integer(i)) => {
-                if !(0..=1).contains(&i) {
-                    return Err(format!("must be 0 or 1, got {i}"));
+                c.model = match i {
+                    0 => HumanModelKind::Linear,
+                    1 => HumanModelKind::Mlp,
+                    _ => return Err(format!("must be 0 or 1, got {i}")),
                 }
-                next.human_model = i;
             }
             (Param::Seed, Value::Integer(i)) => {
                 c.seed = u64::try_from(i).map_err(|_| format!("must be >= 0, got {i}"))?;
@@ -131,9 +148,9 @@ impl Param {
             (Param::Kv, Value::Real(x)) => c.robot.k_v = x,
             (Param::Forgetting, Value::Real(x)) => c.estimator.forgetting = x,
             (Param::WVar, Value::Real(x)) => c.estimator.w_var = x,
-            (_, v) => return Err(format!("wrong type {v:?}")),
+            (_, v) => return Err(format!("wrong type {}", v.kind().name())),
         }
-        next.config.validate().map_err(|e| e.to_string())?;
+        validate_alone(&next.config)?;
         *p = next;
         Ok(())
     }

@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 /// Magic bytes of a serialized FMU state.
 pub const STATE_MAGIC: &[u8; 4] = b"SHFM";
 /// Layout version of a serialized FMU state; bumped on any change.
-pub const STATE_VERSION: u16 = 1;
+pub const STATE_VERSION: u16 = 2;
 /// Tag of an in-memory FMU state (detects foreign pointers).
 pub const SAVED_TAG: u64 = 0x5348_5249_5354_4154;
 

@@ -150,6 +150,39 @@ def test_state_get_set_and_serialize_round_trip(unzipdir):
     b.close()
 
 
+def test_network_model_state_round_trips_through_fmpy(unzipdir, tmp_path):
+    # The network human model (weights read from resources/ at initialization): its saved
+    # state restores into the same instance and into a second one, and the continuation is
+    # bit-identical; the state holds no path of the FMU's directory.
+    a = SafeHri(unzipdir=unzipdir, name="nn-a", parameters={"human_model": 1, "strategy": 1})
+    for k in range(5):
+        a.step(scene(k))
+    state = a.fmu.getFMUstate()
+    blob = bytes(a.fmu.serializeFMUstate(state))
+    assert str(unzipdir).encode() not in blob
+    reference = [a.step(scene(k)) for k in range(5, 15)]
+    a.fmu.setFMUstate(state)
+    a.k, a.t = 5, 0.5
+    assert [a.step(scene(k)) for k in range(5, 15)] == reference
+    again = a.fmu.deSerializeFMUstate(blob)
+    a.fmu.setFMUstate(again)
+    a.k, a.t = 5, 0.5
+    assert [a.step(scene(k)) for k in range(5, 15)] == reference
+    # A second instance, from another copy of the FMU.
+    with zipfile.ZipFile(fmu_util.FMU_PATH) as z:
+        z.extractall(tmp_path)
+    b = SafeHri(unzipdir=str(tmp_path), name="nn-b")
+    restored = b.fmu.deSerializeFMUstate(blob)
+    b.fmu.setFMUstate(restored)
+    assert b.get(["human_model", "strategy"]) == {"human_model": 1, "strategy": 1}
+    b.k, b.t = 5, 0.5
+    assert [b.step(scene(k)) for k in range(5, 15)] == reference
+    for fmu, s in ((a, state), (a, again), (b, restored)):
+        fmu.fmu.freeFMUstate(s)
+    a.close()
+    b.close()
+
+
 def test_reset_returns_to_just_instantiated(unzipdir):
     a = SafeHri(unzipdir=unzipdir, name="a", parameters={"strategy": 2, "d_min": 1.5})
     first = [a.step(scene(k)) for k in range(10)]

@@ -90,21 +90,36 @@ pub(super) fn callbacks(log: Option<&Log>) -> Fmi2CallbackFunctions {
     }
 }
 
+/// The resource URI the tests instantiate with (the directory does not exist: built-in
+/// network weights).
+pub(super) const RESOURCES_URI: &str = "file:///tmp/safe%20hri/resources";
+
 pub(super) fn instantiate_with(
     log: Option<&Log>,
     name: &str,
     guid: &str,
     kind: c_int,
 ) -> Fmi2Component {
+    instantiate_at(log, name, guid, kind, Some(RESOURCES_URI))
+}
+
+pub(super) fn instantiate_at(
+    log: Option<&Log>,
+    name: &str,
+    guid: &str,
+    kind: c_int,
+    resources: Option<&str>,
+) -> Fmi2Component {
     let name = CString::new(name).unwrap();
     let guid = CString::new(guid).unwrap();
+    let uri = resources.map(|u| CString::new(u).unwrap());
     let cb = Box::new(callbacks(log));
     let c = unsafe {
         fmi2Instantiate(
             name.as_ptr(),
             kind,
             guid.as_ptr(),
-            c"file:///tmp/safe%20hri/resources".as_ptr(),
+            uri.as_ref().map_or(ptr::null(), |u| u.as_ptr()),
             &*cb,
             0,
             0,
@@ -113,6 +128,7 @@ pub(super) fn instantiate_with(
     // The importer's strings and struct may be temporary: overwrite and free them now.
     drop(name);
     drop(guid);
+    drop(uri);
     drop(cb);
     c
 }
@@ -219,6 +235,37 @@ pub(super) fn step(c: Fmi2Component, k: usize) -> Vec<f64> {
 
 pub(super) fn inst<'a>(c: Fmi2Component) -> &'a Instance {
     unsafe { &*(c as *const Instance) }
+}
+
+/// Gets the instance's FMU state and its serialized bytes.
+pub(super) fn save(c: Fmi2Component) -> (Fmi2FmuState, Vec<u8>) {
+    let mut s: Fmi2FmuState = ptr::null_mut();
+    let mut bytes = Vec::new();
+    unsafe {
+        assert_eq!(fmi2GetFMUstate(c, &mut s), FMI2_OK);
+        let mut size = 0usize;
+        assert_eq!(fmi2SerializedFMUstateSize(c, s, &mut size), FMI2_OK);
+        bytes.resize(size, 0u8);
+        assert_eq!(
+            fmi2SerializeFMUstate(c, s, bytes.as_mut_ptr() as *mut Fmi2Byte, size),
+            FMI2_OK
+        );
+    }
+    (s, bytes)
+}
+
+/// Restores serialized bytes into `c` (deserialize, set, free the state).
+pub(super) fn restore(c: Fmi2Component, bytes: &[u8]) -> Fmi2Status {
+    let mut t: Fmi2FmuState = ptr::null_mut();
+    unsafe {
+        let s = fmi2DeSerializeFMUstate(c, bytes.as_ptr() as *const Fmi2Byte, bytes.len(), &mut t);
+        if s != FMI2_OK {
+            return s;
+        }
+        let s = fmi2SetFMUstate(c, t);
+        assert_eq!(fmi2FreeFMUstate(c, &mut t), FMI2_OK);
+        s
+    }
 }
 
 pub(super) fn run_steps(c: Fmi2Component, from: usize, n: usize) -> Vec<Vec<f64>> {
