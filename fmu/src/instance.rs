@@ -95,10 +95,19 @@ impl Instance {
         }
     }
 
-    /// fmi2SetupExperiment.
-    pub fn setup_experiment(&mut self, start: f64) -> Result<(), String> {
+    /// fmi2SetupExperiment (the stop time, when defined, must not be before the start time).
+    pub fn setup_experiment(&mut self, start: f64, stop: Option<f64>) -> Result<(), String> {
         if !start.is_finite() {
             return Err(format!("startTime must be finite, got {}", number(start)));
+        }
+        if let Some(stop) = stop {
+            if stop.is_nan() || stop < start {
+                return Err(format!(
+                    "stopTime = {} is before startTime = {}",
+                    number(stop),
+                    number(start)
+                ));
+            }
         }
         self.model.start_time = start;
         self.model.time = start;

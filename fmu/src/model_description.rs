@@ -91,9 +91,11 @@ fn variability_name(v: Variability) -> &'static str {
 pub fn initial(v: &Var) -> Option<&'static str> {
     match v.causality {
         Causality::Input => None,
-        // Parameters: their start values. Outputs: defined before the first step (zero
-        // control); fmi2DoStep overwrites them.
-        Causality::Parameter | Causality::Output => Some("exact"),
+        // Parameters: their start values.
+        Causality::Parameter => Some("exact"),
+        // Outputs: computed by the FMU (zero until the first fmi2DoStep), so not settable
+        // and without a start value.
+        Causality::Output => Some("calculated"),
     }
 }
 
@@ -124,7 +126,10 @@ fn scalar_variable(out: &mut String, vr: usize, v: &Var) {
     if let Some(m) = v.max {
         let _ = write!(out, " max=\"{}\"", bound(m));
     }
-    let _ = writeln!(out, " start=\"{}\"/>", value_text(start_value(v)));
+    if initial(v) != Some("calculated") {
+        let _ = write!(out, " start=\"{}\"", value_text(start_value(v)));
+    }
+    out.push_str("/>\n");
     out.push_str("    </ScalarVariable>\n");
 }
 
@@ -188,9 +193,15 @@ canGetAndSetFMUstate=\"true\" canSerializeFMUstate=\"true\" providesDirectionalD
             let _ = writeln!(s, "      <Unknown index=\"{}\" dependencies=\"\"/>", k + 1);
         }
     }
-    // Every output has initial="exact" and there are no calculated parameters or states, so
-    // the standard requires no InitialUnknowns.
-    s.push_str("    </Outputs>\n  </ModelStructure>\n</fmiModelDescription>\n");
+    // Every output has initial="calculated": each is an initial unknown, and depends on
+    // nothing (zero until the first step).
+    s.push_str("    </Outputs>\n    <InitialUnknowns>\n");
+    for (k, v) in VARIABLES.iter().enumerate() {
+        if v.causality == Causality::Output {
+            let _ = writeln!(s, "      <Unknown index=\"{}\" dependencies=\"\"/>", k + 1);
+        }
+    }
+    s.push_str("    </InitialUnknowns>\n  </ModelStructure>\n</fmiModelDescription>\n");
     s
 }
 
@@ -266,7 +277,7 @@ mod tests {
             .iter()
             .filter(|v| v.causality == Causality::Output)
             .count();
-        assert_eq!(xml.matches("<Unknown ").count(), n_out);
+        assert_eq!(xml.matches("<Unknown ").count(), 2 * n_out);
         let first = VARIABLES.iter().position(|v| v.name == "u.x").unwrap();
         assert!(xml.contains(&format!("<Unknown index=\"{}\"", first + 1)));
     }

@@ -54,7 +54,6 @@ impl Instance {
         let mode = self.model.mode;
         let mut params = self.model.params.clone();
         let mut inputs = self.model.inputs;
-        let mut outputs = self.model.outputs;
         let mut safety_changed = false;
         for &(vr, value) in pairs {
             let v = self.lookup(vr, value.kind())?;
@@ -92,18 +91,11 @@ impl Instance {
                         inputs[i] = x;
                     }
                 }
-                Slot::Output(i) => {
-                    if !before_init {
-                        return Err(format!(
-                            "output `{}` is computed by fmi2DoStep; it can be set only before initialization ends; nothing was applied",
-                            v.name
-                        ));
-                    }
-                    outputs[i] = match value {
-                        Value::Real(x) => x,
-                        Value::Integer(k) => k as f64,
-                        Value::Boolean(b) => b as u8 as f64,
-                    };
+                Slot::Output(_) => {
+                    return Err(format!(
+                        "output `{}` is computed by the FMU (zero until the first fmi2DoStep) and cannot be set; nothing was applied",
+                        v.name
+                    ));
                 }
             }
         }
@@ -117,7 +109,6 @@ impl Instance {
         }
         self.model.params = params;
         self.model.inputs = inputs;
-        self.model.outputs = outputs;
         Ok(())
     }
 }

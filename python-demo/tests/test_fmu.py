@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 
 import fmu_util
@@ -252,6 +253,32 @@ def test_neural_network_human_model_runs_from_the_packed_weights(unzipdir, fmu_p
         SafeHri(unzipdir=unzipdir, name="nn2", callbacks=log,
                 parameters={"human_model": 1, "uncertainty": 0})
     assert any("uncertainty" in m for m in log.errors()), log.messages
+
+
+def test_outputs_are_not_settable_stop_time_and_empty_directional_derivatives(unzipdir):
+    md = read_model_description(unzipdir)
+    v = {x.name: x for x in md.modelVariables}
+    assert (v["u.x"].initial, v["u.x"].start) == ("calculated", None)
+    log = CapturingCallbacks()
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier="SafeHri",
+                    instanceName="mismatch")
+    fmu.instantiate(callbacks=log.struct)
+    with pytest.raises(FMICallException):
+        fmu.setReal([v["u.x"].valueReference], [7.0])  # before initialization, too
+    assert any("output `u.x`" in m and "cannot be set" in m for m in log.errors()), log.messages
+    fmu.reset()
+    with pytest.raises(FMICallException):
+        fmu.setupExperiment(startTime=1.0, stopTime=0.5)
+    assert any("stopTime = 0.5 is before startTime = 1" in m for m in log.errors())
+    fmu.reset()
+    fmu.setupExperiment(startTime=0.0, stopTime=1.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    assert fmu.getReal([v["u.x"].valueReference]) == [0.0]
+    assert fmu.getDirectionalDerivative([], [], []) == []
+    with pytest.raises(FMICallException):
+        fmu.getDirectionalDerivative([v["u.x"].valueReference], [v["robot.x"].valueReference], [1.0])
+    fmu.freeInstance()
 
 
 def test_wrong_guid_is_refused(unzipdir):

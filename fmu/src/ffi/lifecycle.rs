@@ -145,18 +145,18 @@ pub unsafe extern "C" fn fmi2FreeInstance(c: Fmi2Component) {
     }));
 }
 
-/// fmi2SetupExperiment.
+/// fmi2SetupExperiment: a defined stopTime before startTime is refused.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetupExperiment(
     c: Fmi2Component,
     _tolerance_defined: Fmi2Boolean,
     _tolerance: Fmi2Real,
     start_time: Fmi2Real,
-    _stop_time_defined: Fmi2Boolean,
-    _stop_time: Fmi2Real,
+    stop_time_defined: Fmi2Boolean,
+    stop_time: Fmi2Real,
 ) -> Fmi2Status {
     run(c, Call::SetupExperiment, |inst| {
-        inst.setup_experiment(start_time)?;
+        inst.setup_experiment(start_time, (stop_time_defined != 0).then_some(stop_time))?;
         Ok(FMI2_OK)
     })
 }

@@ -6,19 +6,24 @@ use crate::state_machine::Call;
 use crate::types::*;
 use std::ffi::c_int;
 
-/// fmi2GetDirectionalDerivative: not provided (providesDirectionalDerivative = false).
+/// fmi2GetDirectionalDerivative: not provided (providesDirectionalDerivative = false); empty
+/// lists are OK (nothing to compute).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
     c: Fmi2Component,
     _v_unknown_ref: *const Fmi2ValueReference,
-    _n_unknown: usize,
+    n_unknown: usize,
     _v_known_ref: *const Fmi2ValueReference,
-    _n_known: usize,
+    n_known: usize,
     _dv_known: *const Fmi2Real,
     _dv_unknown: *mut Fmi2Real,
 ) -> Fmi2Status {
     run(c, Call::GetDirectionalDerivative, |_| {
-        Err("not provided (providesDirectionalDerivative = false)".into())
+        if n_unknown == 0 && n_known == 0 {
+            Ok(FMI2_OK)
+        } else {
+            Err("not provided (providesDirectionalDerivative = false)".into())
+        }
     })
 }
 

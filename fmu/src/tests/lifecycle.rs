@@ -111,3 +111,27 @@ fn after_an_error_only_reset_free_and_set_state_are_accepted() {
         fmi2FreeInstance(c);
     }
 }
+
+#[test]
+fn setup_experiment_refuses_a_stop_time_before_the_start_time() {
+    let log = Log::default();
+    let c = instantiate_with(Some(&log), "stop", &crate::guid(), FMI2_CO_SIMULATION);
+    unsafe {
+        assert_eq!(fmi2SetupExperiment(c, 0, 0.0, 1.0, 1, 0.5), FMI2_ERROR);
+        assert!(
+            log.last_error()
+                .contains("stopTime = 0.5 is before startTime = 1"),
+            "{}",
+            log.last_error()
+        );
+        assert_eq!(fmi2Reset(c), FMI2_OK);
+        assert_eq!(fmi2SetupExperiment(c, 0, 0.0, 1.0, 1, f64::NAN), FMI2_ERROR);
+        assert_eq!(fmi2Reset(c), FMI2_OK);
+        // An undefined stop time is not read; a stop time equal to the start time is fine.
+        assert_eq!(fmi2SetupExperiment(c, 0, 0.0, 1.0, 0, 0.5), FMI2_OK);
+        assert_eq!(fmi2Reset(c), FMI2_OK);
+        assert_eq!(fmi2SetupExperiment(c, 0, 0.0, 1.0, 1, 1.0), FMI2_OK);
+        assert_eq!(inst(c).model.time, 1.0);
+        fmi2FreeInstance(c);
+    }
+}

@@ -5,6 +5,7 @@ use crate::ffi::*;
 use crate::types::*;
 use safehri::config::Config;
 use safehri::dynamic::{AnyAgent, FlatInput};
+use std::ptr;
 
 #[test]
 fn outputs_before_the_first_step_are_start_values_and_a_step_equals_the_agent_step() {
@@ -83,5 +84,65 @@ fn instances_in_threads_are_independent() {
         .collect();
     for (i, h) in handles.into_iter().enumerate() {
         assert_eq!(h.join().unwrap(), alone[i % 2]);
+    }
+}
+
+#[test]
+fn derivative_functions_accept_empty_lists_and_refuse_others() {
+    let c = instantiate(None);
+    initialize(c);
+    step(c, 0);
+    let vrs = [vr("u.x")];
+    let orders = [1];
+    let mut values = [0.0];
+    let known = [vr("robot.x")];
+    let dv = [1.0];
+    unsafe {
+        assert_eq!(
+            fmi2GetDirectionalDerivative(
+                c,
+                ptr::null(),
+                0,
+                ptr::null(),
+                0,
+                ptr::null(),
+                ptr::null_mut()
+            ),
+            FMI2_OK
+        );
+        assert_eq!(
+            fmi2GetRealOutputDerivatives(c, ptr::null(), 0, ptr::null(), ptr::null_mut()),
+            FMI2_OK
+        );
+        assert_eq!(
+            fmi2SetRealInputDerivatives(c, ptr::null(), 0, ptr::null(), ptr::null()),
+            FMI2_OK
+        );
+        assert_eq!(
+            fmi2GetDirectionalDerivative(
+                c,
+                vrs.as_ptr(),
+                1,
+                known.as_ptr(),
+                1,
+                dv.as_ptr(),
+                values.as_mut_ptr()
+            ),
+            FMI2_ERROR
+        );
+        assert_eq!(fmi2Reset(c), FMI2_OK);
+        initialize(c);
+        assert_eq!(
+            fmi2SetRealInputDerivatives(c, known.as_ptr(), 1, orders.as_ptr(), dv.as_ptr()),
+            FMI2_ERROR
+        );
+        assert_eq!(fmi2Reset(c), FMI2_OK);
+        initialize(c);
+        step(c, 0);
+        assert_eq!(
+            fmi2GetRealOutputDerivatives(c, vrs.as_ptr(), 1, orders.as_ptr(), values.as_mut_ptr()),
+            FMI2_ERROR
+        );
+        fmi2FreeInstance(c);
     }
 }

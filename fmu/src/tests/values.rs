@@ -122,3 +122,44 @@ fn parameters_fixed_tunable_and_the_neural_network() {
     assert!(log.last_error().contains("unknown value reference"));
     unsafe { fmi2FreeInstance(c) };
 }
+
+#[test]
+fn outputs_cannot_be_set_and_read_zero_before_the_first_step() {
+    let log = Log::default();
+    let c = instantiate_with(Some(&log), "out", &crate::guid(), FMI2_CO_SIMULATION);
+    // In Instantiated (where parameters and inputs may be set) ...
+    assert_eq!(set_reals(c, &["u.x"], &[7.0]), FMI2_ERROR);
+    let msg = log.last_error();
+    assert!(
+        msg.contains("output `u.x`") && msg.contains("cannot be set"),
+        "{msg}"
+    );
+    unsafe { assert_eq!(fmi2Reset(c), FMI2_OK) };
+    // ... in a batch with an input (nothing applied) ...
+    assert_eq!(set_reals(c, &["robot.x", "phi"], &[1.0, 7.0]), FMI2_ERROR);
+    unsafe { assert_eq!(fmi2Reset(c), FMI2_OK) };
+    assert_eq!(get_reals_after_init(c, &["robot.x"]), vec![0.0]);
+    // ... in initialization mode and after a step; Integer and Boolean outputs too.
+    unsafe { assert_eq!(fmi2Reset(c), FMI2_OK) };
+    unsafe { assert_eq!(fmi2EnterInitializationMode(c), FMI2_OK) };
+    assert_eq!(set_int(c, "interventions", 3), FMI2_ERROR);
+    unsafe { assert_eq!(fmi2Reset(c), FMI2_OK) };
+    initialize(c);
+    let r = vr("safety_active");
+    assert_eq!(unsafe { fmi2SetBoolean(c, &r, 1, &1) }, FMI2_ERROR);
+    unsafe { assert_eq!(fmi2Reset(c), FMI2_OK) };
+    initialize(c);
+    let (s, outputs) = get_reals(c, &REAL_OUTPUTS);
+    assert_eq!(s, FMI2_OK);
+    assert!(outputs.iter().all(|x| *x == 0.0), "{outputs:?}");
+    assert_eq!(get_int(c, "interventions"), 0);
+    unsafe { fmi2FreeInstance(c) };
+}
+
+/// Initializes `c` and reads `names`.
+fn get_reals_after_init(c: Fmi2Component, names: &[&str]) -> Vec<f64> {
+    initialize(c);
+    let (s, v) = get_reals(c, names);
+    assert_eq!(s, FMI2_OK);
+    v
+}
