@@ -33,6 +33,8 @@ pub struct Model {
     pub start_time: f64,
     /// The FMU's time: the next fmi2DoStep must start here.
     pub time: f64,
+    /// Agent steps taken; the next sample instant is start_time + samples dt.
+    pub samples: u64,
     /// Parameter values.
     pub params: Params,
     /// Input values.
@@ -50,11 +52,19 @@ impl Model {
             mode: Mode::Instantiated,
             start_time: 0.0,
             time: 0.0,
+            samples: 0,
             params: Params::default(),
-            inputs: [0.0; N_INPUTS],
+            inputs: input_starts(),
             outputs: [0.0; N_OUTPUTS],
             agent: None,
         }
+    }
+}
+
+impl Model {
+    /// The next sample instant: the time of the next agent step.
+    pub fn next_sample(&self) -> f64 {
+        self.start_time + self.samples as f64 * self.params.config.dt
     }
 }
 

@@ -6,26 +6,28 @@
 //!
 //! Modules, one FMI concern each: [`variables`] and [`parameters`] (the contract: names,
 //! types, bounds, start values from `Config::default()`), [`model_description`]
-//! (modelDescription.xml and its GUID), [`state_machine`] (modes and the allowed-state table),
+//! (modelDescription.xml and its GUID), [`documentation`] (the generated variable tables), [`state_machine`] (modes and the allowed-state table),
 //! [`instance`] (an instance and its lifecycle), [`values`] (get/set), [`stepping`]
 //! (fmi2DoStep), [`snapshot`] (FMU states), [`logging`] (the importer's logger), `ffi` (the 34
 //! `fmi2*` entry points and the panic boundary). No math here.
 //! `cargo xtask fmu` builds the cdylib and packs `target/fmu/SafeHri.fmu`.
 
+pub mod documentation;
 pub mod ffi;
 pub mod instance;
 pub mod logging;
 pub mod model_description;
 pub mod parameters;
+mod resource_uri;
 pub mod snapshot;
 pub mod state_machine;
 pub mod stepping;
 pub mod types;
-mod uri;
 pub mod values;
 pub mod variables;
 
-pub use model_description::{documentation_html, guid, model_description_xml};
+pub use documentation::documentation_html;
+pub use model_description::{guid, model_description_xml};
 
 #[cfg(test)]
 mod tests;

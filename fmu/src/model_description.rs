@@ -1,21 +1,30 @@
 //! modelDescription.xml, generated from the variable table and `Config::default()` (one source
 //! of truth), and its GUID: a 128-bit FNV-1a hash of the description's own text (with the GUID
-//! attribute blank), so any change of a variable, a start value or a capability changes it.
-//! The binary computes the same text and GUID at fmi2Instantiate and refuses any other GUID.
+//! and generationDateAndTime attributes blank), so any change of a variable, a start value, a
+//! bound or a capability changes it, and rebuilding the same model does not. The binary
+//! computes the same GUID at fmi2Instantiate and refuses any other.
 
-use crate::variables::{start_value, Causality, Kind, Value, Var, Variability, VARIABLES};
+use crate::logging::LOG_CATEGORIES;
+use crate::variables::{start_value, Causality, Kind, Value, Var, Variability, UNITS, VARIABLES};
 use safehri::config::Config;
 use std::fmt::Write;
+use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
 /// modelIdentifier: the binary's name and the FMU's.
 pub const MODEL_IDENTIFIER: &str = "SafeHri";
 /// The FMU's version (the crate's).
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");
-pub use crate::logging::LOG_CATEGORIES;
+/// The authors, as in the copyright notice.
+pub const AUTHOR: &str = "The safehri developers";
+/// The copyright attribute.
+pub const COPYRIGHT: &str = "Copyright (c) The safehri developers";
+/// The license attribute (the crate's SPDX expression; LICENSE-MIT and LICENSE-APACHE).
+pub const LICENSE: &str = env!("CARGO_PKG_LICENSE");
 /// Default stop time of the DefaultExperiment (s).
 pub const DEFAULT_STOP_TIME: f64 = 20.0;
 
 const GUID_PLACEHOLDER: &str = "@GUID@";
+const DATE_PLACEHOLDER: &str = "@DATE@";
 
 fn fnv1a_128(bytes: &[u8]) -> u128 {
     const OFFSET: u128 = 0x6c62272e07bb014262b821756295c58d;
@@ -53,24 +62,39 @@ pub fn xml_escape(s: &str) -> String {
     out
 }
 
+/// A Real as the model description (and every message) writes it: the shortest text that
+/// parses back exactly, with a decimal point or an exponent (0.1, 2.0, 1000000000.0, 5e-324).
+pub fn real_text(x: f64) -> String {
+    if !x.is_finite() {
+        crate::logging::number(x)
+    } else if x.fract() == 0.0 && x.abs() < 1e16 {
+        format!("{x:.1}")
+    } else if (1e-4..1e16).contains(&x.abs()) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
 /// A value as the model description writes it (shortest text that parses back exactly).
 pub fn value_text(v: Value) -> String {
     match v {
-        Value::Real(x) => format!("{x:?}"),
+        Value::Real(x) => real_text(x),
         Value::Integer(i) => i.to_string(),
         Value::Boolean(b) => b.to_string(),
     }
 }
 
-fn kind_name(k: Kind) -> &'static str {
-    match k {
-        Kind::Real => "Real",
-        Kind::Integer => "Integer",
-        Kind::Boolean => "Boolean",
+/// A bound of a variable of `kind` as the model description writes it.
+pub fn bound_text(kind: Kind, x: f64) -> String {
+    match kind {
+        Kind::Integer => format!("{}", x as i64),
+        _ => real_text(x),
     }
 }
 
-fn causality_name(c: Causality) -> &'static str {
+/// The causality attribute.
+pub fn causality_name(c: Causality) -> &'static str {
     match c {
         Causality::Parameter => "parameter",
         Causality::Input => "input",
@@ -78,7 +102,8 @@ fn causality_name(c: Causality) -> &'static str {
     }
 }
 
-fn variability_name(v: Variability) -> &'static str {
+/// The variability attribute.
+pub fn variability_name(v: Variability) -> &'static str {
     match v {
         Variability::Fixed => "fixed",
         Variability::Tunable => "tunable",
@@ -112,37 +137,35 @@ fn scalar_variable(out: &mut String, vr: usize, v: &Var) {
         let _ = write!(out, " initial=\"{i}\"");
     }
     out.push_str(">\n");
-    let _ = write!(out, "      <{}", kind_name(v.kind));
-    let bound = |x: f64| match v.kind {
-        Kind::Integer => format!("{}", x as i64),
-        _ => format!("{x:?}"),
-    };
+    let _ = write!(out, "      <{}", v.kind.name());
     if let Some(u) = v.unit {
         let _ = write!(out, " unit=\"{}\"", xml_escape(u));
     }
     if let Some(m) = v.min {
-        let _ = write!(out, " min=\"{}\"", bound(m));
+        let _ = write!(out, " min=\"{}\"", bound_text(v.kind, m));
     }
     if let Some(m) = v.max {
-        let _ = write!(out, " max=\"{}\"", bound(m));
+        let _ = write!(out, " max=\"{}\"", bound_text(v.kind, m));
     }
-    if initial(v) != Some("calculated") {
-        let _ = write!(out, " start=\"{}\"", value_text(start_value(v)));
+    if let Some(s) = start_value(v) {
+        let _ = write!(out, " start=\"{}\"", value_text(s));
     }
-    out.push_str("/>\n");
-    out.push_str("    </ScalarVariable>\n");
+    out.push_str("/>\n    </ScalarVariable>\n");
 }
 
-fn render(guid: &str) -> String {
+fn render(guid: &str, generated: &str) -> String {
     let c = Config::default();
-    let mut s = String::with_capacity(16 * 1024);
+    let mut s = String::with_capacity(24 * 1024);
     s.push_str("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
     let _ = writeln!(
         s,
         "<fmiModelDescription fmiVersion=\"2.0\" modelName=\"{MODEL_IDENTIFIER}\" guid=\"{guid}\" \
-description=\"safehri: safe exploration of human models during human-robot interaction (sampled controller, one step per control period dt)\" \
-author=\"safehri developers\" version=\"{VERSION}\" generationTool=\"safehri-fmu {VERSION}\" \
-variableNamingConvention=\"structured\" numberOfEventIndicators=\"0\">"
+description=\"safehri: safe exploration of human models during human-robot interaction (sampled controller, one agent step per control period dt)\" \
+author=\"{AUTHOR}\" version=\"{VERSION}\" copyright=\"{}\" license=\"{}\" \
+generationTool=\"safehri-fmu {VERSION}\" generationDateAndTime=\"{generated}\" \
+variableNamingConvention=\"structured\" numberOfEventIndicators=\"0\">",
+        xml_escape(COPYRIGHT),
+        xml_escape(LICENSE)
     );
     let _ = writeln!(
         s,
@@ -152,17 +175,14 @@ canRunAsynchronuously=\"false\" canBeInstantiatedOnlyOncePerProcess=\"false\" ca
 canGetAndSetFMUstate=\"true\" canSerializeFMUstate=\"true\" providesDirectionalDerivative=\"false\"/>"
     );
     s.push_str("  <UnitDefinitions>\n");
-    for (name, base) in [
-        ("m", "m=\"1\""),
-        ("m/s", "m=\"1\" s=\"-1\""),
-        ("m/s2", "m=\"1\" s=\"-2\""),
-        ("s", "s=\"1\""),
-        ("1/s", "s=\"-1\""),
-        ("1/s2", "s=\"-2\""),
-    ] {
+    for (name, base) in UNITS {
+        let exponents: String = base
+            .iter()
+            .map(|(unit, e)| format!(" {unit}=\"{e}\""))
+            .collect();
         let _ = writeln!(
             s,
-            "    <Unit name=\"{}\">\n      <BaseUnit {base}/>\n    </Unit>",
+            "    <Unit name=\"{}\">\n      <BaseUnit{exponents}/>\n    </Unit>",
             xml_escape(name)
         );
     }
@@ -177,71 +197,60 @@ canGetAndSetFMUstate=\"true\" canSerializeFMUstate=\"true\" providesDirectionalD
     s.push_str("  </LogCategories>\n");
     let _ = writeln!(
         s,
-        "  <DefaultExperiment startTime=\"0.0\" stopTime=\"{DEFAULT_STOP_TIME:?}\" stepSize=\"{:?}\"/>",
-        c.dt
+        "  <DefaultExperiment startTime=\"0.0\" stopTime=\"{}\" stepSize=\"{}\"/>",
+        real_text(DEFAULT_STOP_TIME),
+        real_text(c.dt)
     );
     s.push_str("  <ModelVariables>\n");
     for (vr, v) in VARIABLES.iter().enumerate() {
         let _ = writeln!(s, "    <!-- index {} -->", vr + 1);
         scalar_variable(&mut s, vr, v);
     }
-    s.push_str("  </ModelVariables>\n  <ModelStructure>\n    <Outputs>\n");
     // Outputs change only in fmi2DoStep: setting an input changes no output at the same
-    // communication point (no direct feedthrough), hence empty dependencies.
-    for (k, v) in VARIABLES.iter().enumerate() {
-        if v.causality == Causality::Output {
-            let _ = writeln!(s, "      <Unknown index=\"{}\" dependencies=\"\"/>", k + 1);
+    // communication point (no direct feedthrough), hence empty dependencies. Every output has
+    // initial="calculated", so each is also an initial unknown, depending on nothing (zero
+    // until the first step).
+    s.push_str("  </ModelVariables>\n  <ModelStructure>\n");
+    for section in ["Outputs", "InitialUnknowns"] {
+        let _ = writeln!(s, "    <{section}>");
+        for (k, v) in VARIABLES.iter().enumerate() {
+            if v.causality == Causality::Output {
+                let _ = writeln!(s, "      <Unknown index=\"{}\" dependencies=\"\"/>", k + 1);
+            }
         }
+        let _ = writeln!(s, "    </{section}>");
     }
-    // Every output has initial="calculated": each is an initial unknown, and depends on
-    // nothing (zero until the first step).
-    s.push_str("    </Outputs>\n    <InitialUnknowns>\n");
-    for (k, v) in VARIABLES.iter().enumerate() {
-        if v.causality == Causality::Output {
-            let _ = writeln!(s, "      <Unknown index=\"{}\" dependencies=\"\"/>", k + 1);
-        }
-    }
-    s.push_str("    </InitialUnknowns>\n  </ModelStructure>\n</fmiModelDescription>\n");
+    s.push_str("  </ModelStructure>\n</fmiModelDescription>\n");
     s
 }
 
 /// The GUID of this build's model description.
 pub fn guid() -> String {
-    format_guid(fnv1a_128(render(GUID_PLACEHOLDER).as_bytes()))
+    format_guid(fnv1a_128(
+        render(GUID_PLACEHOLDER, DATE_PLACEHOLDER).as_bytes(),
+    ))
 }
 
-/// modelDescription.xml of this build.
-pub fn model_description_xml() -> String {
-    render(&guid())
+/// generationDateAndTime: `SOURCE_DATE_EPOCH` (seconds since 1970, for reproducible
+/// archives) when it is set, otherwise now; UTC, to the second.
+pub fn generation_date_and_time() -> String {
+    date_and_time(std::env::var("SOURCE_DATE_EPOCH").ok().as_deref())
 }
 
-/// documentation/index.html: the variable table.
-pub fn documentation_html() -> String {
-    let mut s = String::new();
-    let _ = writeln!(
-        s,
-        "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>SafeHri.fmu</title></head><body>\n\
-<h1>SafeHri.fmu {VERSION}</h1>\n<p>FMI 2.0 Co-Simulation FMU of safehri. A sampled controller: \
-fmi2DoStep(t, h) reads the inputs (the states at t), runs one step of the agent, and the outputs \
-then hold the control to apply over [t, t+h]. h must equal the parameter dt. GUID {}.</p>\n\
-<table border=\"1\"><tr><th>vr</th><th>name</th><th>type</th><th>causality</th><th>variability</th><th>start</th><th>unit</th><th>description</th></tr>",
-        guid()
-    );
-    for (vr, v) in VARIABLES.iter().enumerate() {
-        let _ = writeln!(
-            s,
-            "<tr><td>{vr}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
-            xml_escape(v.name),
-            kind_name(v.kind),
-            causality_name(v.causality),
-            variability_name(v.variability),
-            value_text(start_value(v)),
-            v.unit.map(xml_escape).unwrap_or_default(),
-            xml_escape(v.description)
-        );
-    }
-    s.push_str("</table>\n</body></html>\n");
-    s
+/// The time `epoch` (seconds since 1970, as text) names, or now when it is None or not a
+/// number; UTC, to the second.
+fn date_and_time(epoch: Option<&str>) -> String {
+    let when = epoch
+        .and_then(|s| s.trim().parse::<u64>().ok())
+        .map(|secs| UNIX_EPOCH + Duration::from_secs(secs))
+        .unwrap_or_else(SystemTime::now);
+    humantime::format_rfc3339_seconds(when).to_string()
+}
+
+/// modelDescription.xml of this build, generated at `generated` (xs:dateTime text, as
+/// `generation_date_and_time` gives).
+pub fn model_description_xml(generated: &str) -> String {
+    render(&guid(), &xml_escape(generated))
 }
 
 #[cfg(test)]
@@ -249,30 +258,78 @@ mod tests {
     use super::*;
 
     #[test]
-    fn guid_is_a_stable_hash_of_the_content() {
+    fn guid_is_a_stable_hash_of_the_content_but_not_of_the_date() {
         let a = guid();
         assert_eq!(a, guid());
         assert_eq!(a.len(), 38);
         assert!(a.starts_with('{') && a.ends_with('}'));
-        let xml = model_description_xml();
+        let xml = model_description_xml("2024-01-02T03:04:05Z");
         assert!(xml.contains(&format!("guid=\"{a}\"")));
-        assert!(!xml.contains(GUID_PLACEHOLDER));
-        // A one-byte change of the content changes the hash.
-        let other = format_guid(fnv1a_128(render("@GUID!").as_bytes()));
+        assert!(xml.contains("generationDateAndTime=\"2024-01-02T03:04:05Z\""));
+        assert!(!xml.contains(GUID_PLACEHOLDER) && !xml.contains(DATE_PLACEHOLDER));
+        // Another date, the same GUID; a one-byte change of the content, another hash.
+        assert!(model_description_xml("2030-01-01T00:00:00Z").contains(&a));
+        let other = format_guid(fnv1a_128(render("@GUID!", DATE_PLACEHOLDER).as_bytes()));
         assert_ne!(a, other);
     }
 
     #[test]
+    fn generation_time_is_utc_to_the_second_and_honours_source_date_epoch() {
+        assert_eq!(date_and_time(Some("0")), "1970-01-01T00:00:00Z");
+        assert_eq!(date_and_time(Some("1700000000")), "2023-11-14T22:13:20Z");
+        for now in [date_and_time(None), date_and_time(Some("soon"))] {
+            assert_eq!(now.len(), "2024-01-02T03:04:05Z".len(), "{now}");
+            assert!(now.ends_with('Z') && now.as_bytes()[10] == b'T', "{now}");
+            assert!(now.as_str() > "2024", "{now}");
+        }
+    }
+
+    #[test]
+    fn reals_are_written_exactly_and_readably() {
+        for (x, text) in [
+            (0.1, "0.1"),
+            (2.0, "2.0"),
+            (1e9, "1000000000.0"),
+            (5e-324, "5e-324"),
+            (1e-4, "0.0001"),
+            (0.997, "0.997"),
+            (-1e6, "-1000000.0"),
+            (3e20, "3e20"),
+        ] {
+            assert_eq!(real_text(x), text);
+            assert_eq!(real_text(x).parse::<f64>().unwrap(), x);
+        }
+    }
+
+    #[test]
+    fn license_copyright_and_every_unit_used_is_defined() {
+        let xml = model_description_xml("2024-01-02T03:04:05Z");
+        assert!(xml.contains("license=\"MIT OR Apache-2.0\""));
+        assert!(xml.contains("copyright=\"Copyright (c) The safehri developers\""));
+        for v in VARIABLES {
+            if let Some(u) = v.unit {
+                assert!(UNITS.iter().any(|(n, _)| *n == u), "{}: {u}", v.name);
+            }
+        }
+        for (name, _) in UNITS {
+            assert!(
+                VARIABLES.iter().any(|v| v.unit == Some(name)),
+                "unit {name} is defined but unused"
+            );
+        }
+    }
+
+    #[test]
     fn start_values_in_the_xml_come_from_config_default() {
-        let xml = model_description_xml();
+        let xml = model_description_xml("2024-01-02T03:04:05Z");
         let c = Config::default();
         assert!(
             xml.contains("name=\"dt\" valueReference=\"5\""),
             "dt is vr 5"
         );
-        assert!(xml.contains(&format!("start=\"{:?}\"", c.safety.k_phi)));
-        assert!(xml.contains(&format!("stepSize=\"{:?}\"", c.dt)));
-        // Outputs: one Unknown each, 1-based indices.
+        assert!(xml.contains(&format!("start=\"{}\"", real_text(c.safety.k_phi))));
+        assert!(xml.contains(&format!("stepSize=\"{}\"", real_text(c.dt))));
+        // Outputs: one Unknown each in Outputs and in InitialUnknowns, 1-based indices.
         let n_out = VARIABLES
             .iter()
             .filter(|v| v.causality == Causality::Output)

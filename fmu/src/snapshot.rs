@@ -1,7 +1,7 @@
 //! FMU states: fmi2GetFMUstate / fmi2SetFMUstate keep an in-memory copy of the model;
 //! fmi2SerializeFMUstate writes it as versioned bytes without pointers: `SHFM`, the layout
 //! version (u16, little endian), the GUID, then a postcard payload with the mode, the times,
-//! the parameters, inputs and outputs and the agent's own versioned bytes.
+//! the sample count, the parameters, inputs and outputs and the agent's own versioned bytes.
 
 use crate::instance::{Instance, Model};
 use crate::parameters::Params;
@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 /// Magic bytes of a serialized FMU state.
 pub const STATE_MAGIC: &[u8; 4] = b"SHFM";
 /// Layout version of a serialized FMU state; bumped on any change.
-pub const STATE_VERSION: u16 = 2;
+pub const STATE_VERSION: u16 = 3;
 /// Tag of an in-memory FMU state (detects foreign pointers).
 pub const SAVED_TAG: u64 = 0x5348_5249_5354_4154;
 
@@ -42,6 +42,7 @@ struct SavedModel {
     mode: Mode,
     start_time: f64,
     time: f64,
+    samples: u64,
     params: Params,
     inputs: [f64; N_INPUTS],
     outputs: [f64; N_OUTPUTS],
@@ -56,6 +57,7 @@ impl Instance {
             mode: m.mode,
             start_time: m.start_time,
             time: m.time,
+            samples: m.samples,
             params: m.params.clone(),
             inputs: m.inputs,
             outputs: m.outputs,
@@ -124,17 +126,24 @@ impl Instance {
         if !finite {
             return Err("serialized state holds non-finite values".into());
         }
+        let model = Model {
+            mode: saved.mode,
+            start_time: saved.start_time,
+            time: saved.time,
+            samples: saved.samples,
+            params: saved.params,
+            inputs: saved.inputs,
+            outputs: saved.outputs,
+            agent,
+        };
+        // The time lies in the sample period that ends at the next sample instant.
+        let (next, dt) = (model.next_sample(), model.params.config.dt);
+        if model.time > next + 1e-6 * dt || (model.samples > 0 && model.time < next - dt) {
+            return Err("serialized state is inconsistent (time and samples differ)".into());
+        }
         Ok(SavedState {
             tag: SAVED_TAG,
-            model: Model {
-                mode: saved.mode,
-                start_time: saved.start_time,
-                time: saved.time,
-                params: saved.params,
-                inputs: saved.inputs,
-                outputs: saved.outputs,
-                agent,
-            },
+            model,
         })
     }
 }

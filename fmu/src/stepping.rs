@@ -1,5 +1,8 @@
-//! fmi2DoStep on an instance: one agent step from the inputs at t; the outputs then hold the
-//! control for [t, t+h].
+//! fmi2DoStep on an instance. The FMU is a sampled controller: the agent steps at the sample
+//! instants start_time + k dt, from the inputs at that instant, and its outputs hold until the
+//! next one. A communication step h must divide dt (h = dt / n, within 1e-6 dt), so that every
+//! sample instant is a communication point; between two of them fmi2DoStep only advances the
+//! time.
 
 use crate::instance::Instance;
 use crate::logging::number;
@@ -7,23 +10,29 @@ use crate::variables::*;
 use safehri::config::Strategy;
 use safehri::dynamic::{FlatInput, FlatOutput};
 
+/// Relative tolerance (times dt) on step sizes and communication points.
+pub const TIME_TOLERANCE: f64 = 1e-6;
+
 impl Instance {
-    /// fmi2DoStep(t, h): one agent step from the inputs at t; the outputs then hold the control
-    /// for [t, t+h].
+    /// fmi2DoStep(t, h): at a sample instant one agent step from the inputs at t; in between
+    /// the outputs hold. Refuses steps that do not divide dt, a t other than the FMU's time,
+    /// and a step that would pass a sample instant.
     pub fn do_step(&mut self, t: f64, h: f64) -> Result<(), String> {
         let m = &mut self.model;
         let dt = m.params.config.dt;
-        let tol = 1e-6 * dt;
+        let tol = TIME_TOLERANCE * dt;
         if !(h.is_finite() && h > 0.0) {
             return Err(format!(
                 "communicationStepSize h = {} must be > 0",
                 number(h)
             ));
         }
-        if (h - dt).abs() > tol {
+        let n = (dt / h).round();
+        if n < 1.0 || (n * h - dt).abs() > tol {
             return Err(format!(
-                "communicationStepSize h = {} must equal the control period dt = {} \
-                 (within {}): the FMU is a sampled controller",
+                "communicationStepSize h = {} must divide the control period dt = {} \
+                 (h = dt / n for a whole number n, within {}): the agent steps every dt and \
+                 holds its control in between",
                 number(h),
                 number(dt),
                 number(tol)
@@ -37,30 +46,53 @@ impl Instance {
                 number(tol)
             ));
         }
-        let strategy = m.params.config.explore.strategy;
-        let agent = m
-            .agent
-            .as_mut()
-            .ok_or("no agent: fmi2ExitInitializationMode has not run")?;
-        let input = FlatInput {
-            robot: &m.inputs[IN_ROBOT..IN_ROBOT + 4],
-            robot_goal: &m.inputs[IN_ROBOT_GOAL..IN_ROBOT_GOAL + 2],
-            // human 0: [x, y, vx, vy, goal_x, goal_y] are contiguous inputs.
-            humans: &m.inputs[IN_HUMAN..IN_HUMAN_GOAL + 2],
-            external_reference: (strategy == Strategy::External)
-                .then(|| &m.inputs[IN_U_REF..IN_U_REF + 2]),
-        };
-        let out = agent.step(&input).map_err(|e| e.to_string())?;
-        write_outputs(&mut m.outputs, &out);
-        m.time = t + h;
-        let (time, u) = (m.time, [m.outputs[OUT_U], m.outputs[OUT_U + 1]]);
-        if self.log.flags.events {
-            self.log.event(&format!(
-                "step to t = {}: u = ({}, {})",
-                number(time),
-                number(u[0]),
-                number(u[1])
+        let next = m.next_sample();
+        let sample_now = (t - next).abs() <= tol;
+        let step_end = if sample_now { next + dt } else { next };
+        if t + h > step_end + tol {
+            return Err(format!(
+                "the step from t = {} by h = {} passes the sample instant t = {}: keep h \
+                 constant from the start time",
+                number(t),
+                number(h),
+                number(step_end)
             ));
+        }
+        if sample_now {
+            let strategy = m.params.config.explore.strategy;
+            let agent = m
+                .agent
+                .as_mut()
+                .ok_or("no agent: fmi2ExitInitializationMode has not run")?;
+            let input = FlatInput {
+                robot: &m.inputs[IN_ROBOT..IN_ROBOT + 4],
+                robot_goal: &m.inputs[IN_ROBOT_GOAL..IN_ROBOT_GOAL + 2],
+                // human 0: [x, y, vx, vy, goal_x, goal_y] are contiguous inputs.
+                humans: &m.inputs[IN_HUMAN..IN_HUMAN_GOAL + 2],
+                external_reference: (strategy == Strategy::External)
+                    .then(|| &m.inputs[IN_U_REF..IN_U_REF + 2]),
+            };
+            let out = agent.step(&input).map_err(|e| e.to_string())?;
+            write_outputs(&mut m.outputs, &out);
+            m.samples += 1;
+        }
+        m.time = t + h;
+        if self.log.flags.events {
+            let m = &self.model;
+            let u = format!(
+                "({}, {})",
+                number(m.outputs[OUT_U]),
+                number(m.outputs[OUT_U + 1])
+            );
+            self.log.event(&if sample_now {
+                format!("step to t = {}: u = {u}", number(m.time))
+            } else {
+                format!(
+                    "step to t = {}: holding u = {u} until the sample at t = {}",
+                    number(m.time),
+                    number(m.next_sample())
+                )
+            });
         }
         Ok(())
     }

@@ -3,6 +3,8 @@
 //! (0-based); ModelStructure indices are the positions plus one.
 
 use crate::parameters::{Param, Params};
+use safehri::agent::INPUT_LIMIT;
+use safehri::config::SETTING_LIMIT;
 
 /// FMI base type of a variable.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -80,6 +82,9 @@ pub struct Var {
     pub min: Option<f64>,
     /// Largest allowed value (inclusive).
     pub max: Option<f64>,
+    /// Start value of an input (parameters take theirs from `Config::default()`; outputs
+    /// have none: they are calculated).
+    pub start: Option<f64>,
     /// Storage.
     pub slot: Slot,
 }
@@ -164,11 +169,18 @@ const fn param(
         unit,
         min,
         max,
+        start: None,
         slot: Slot::Param(p),
     }
 }
 
-const fn input(name: &'static str, description: &'static str, unit: &'static str, i: usize) -> Var {
+const fn input(
+    name: &'static str,
+    description: &'static str,
+    unit: &'static str,
+    start: f64,
+    i: usize,
+) -> Var {
     Var {
         name,
         description,
@@ -176,12 +188,15 @@ const fn input(name: &'static str, description: &'static str, unit: &'static str
         causality: Causality::Input,
         variability: Variability::Continuous,
         unit: Some(unit),
-        min: None,
-        max: None,
+        min: Some(-INPUT_LIMIT),
+        max: Some(INPUT_LIMIT),
+        start: Some(start),
         slot: Slot::Input(i),
     }
 }
 
+/// Every output is sampled: it changes only at the sample instants (every dt), so it is
+/// declared discrete whatever its type.
 const fn output(
     name: &'static str,
     description: &'static str,
@@ -194,13 +209,11 @@ const fn output(
         description,
         kind,
         causality: Causality::Output,
-        variability: match kind {
-            Kind::Real => Variability::Continuous,
-            _ => Variability::Discrete,
-        },
+        variability: Variability::Discrete,
         unit,
         min: None,
         max: None,
+        start: None,
         slot: Slot::Output(i),
     }
 }
@@ -208,42 +221,53 @@ const fn output(
 use Kind::{Boolean, Integer, Real};
 use Variability::{Fixed, Tunable};
 
-/// Every variable, in value-reference order.
+/// The smallest value a parameter that must be > 0 accepts (the smallest positive double).
+const POSITIVE: Option<f64> = Some(5e-324);
+/// The smallest value a parameter that must be >= 0 accepts.
+const NON_NEGATIVE: Option<f64> = Some(0.0);
+/// The largest magnitude of any numeric setting (the core's `SETTING_LIMIT`).
+const LIMIT: Option<f64> = Some(SETTING_LIMIT);
+
+/// Every variable, in value-reference order. Bounds are inclusive and exactly what the FMU
+/// accepts (a test probes each one and its neighbouring doubles). The inputs' start values
+/// are a scene: the robot at rest at (-5, 0) heading for (5, 0), the person at rest at (0, 3)
+/// walking to (0, -3).
+#[rustfmt::skip]
 pub const VARIABLES: &[Var] = &[
     param("strategy", "Reference strategy: 0 risk_neutral, 1 risk_seeking, 2 risk_averse, 3 external (use the input u_ref)", Integer, Fixed, None, Some(0.0), Some(3.0), Param::Strategy),
     param("uncertainty", "Estimated blocks of theta: 0 intrinsic, 1 interactive, 2 full", Integer, Fixed, None, Some(0.0), Some(2.0), Param::Uncertainty),
     param("human_model", "Human model: 0 linear (RLS-PA); 1 neural network with last-layer adaptation (needs uncertainty = 2)", Integer, Fixed, None, Some(0.0), Some(1.0), Param::HumanModel),
     param("seed", "Seed of every random draw of the agent", Integer, Fixed, None, Some(0.0), None, Param::Seed),
     param("safety_enabled", "The safety monitor filters the reference (phi is reported either way)", Boolean, Tunable, None, None, None, Param::SafetyEnabled),
-    param("dt", "Control period t_s: every fmi2DoStep must have h = dt", Real, Fixed, Some("s"), Some(0.0), None, Param::Dt),
-    param("d_min", "Minimum distance d_min", Real, Tunable, Some("m"), Some(0.0), None, Param::DMin),
-    param("eta", "Safety margin eta_R", Real, Tunable, None, Some(0.0), None, Param::Eta),
-    param("lambda0", "lambda_0 of lambda_SEA", Real, Tunable, None, Some(0.0), None, Param::Lambda0),
-    param("k_phi", "k_phi of the safety index", Real, Tunable, None, Some(0.0), None, Param::KPhi),
-    param("u_max", "Control bound |u_i| <= u_max", Real, Fixed, Some("m/s2"), Some(0.0), None, Param::UMax),
-    param("k_p", "Risk-neutral position gain (K = [k_p I, k_v I])", Real, Fixed, Some("1/s2"), Some(0.0), None, Param::Kp),
-    param("k_v", "Risk-neutral velocity gain", Real, Fixed, Some("1/s"), Some(0.0), None, Param::Kv),
-    param("forgetting", "RLS-PA forgetting factor lambda in (0, 1]", Real, Fixed, None, Some(0.0), Some(1.0), Param::Forgetting),
-    param("w_var", "Process-noise variance (W = w_var I)", Real, Fixed, None, Some(0.0), None, Param::WVar),
-    input("robot.x", "Robot position x at the step's time t", "m", IN_ROBOT),
-    input("robot.y", "Robot position y", "m", IN_ROBOT + 1),
-    input("robot.vx", "Robot velocity x", "m/s", IN_ROBOT + 2),
-    input("robot.vy", "Robot velocity y", "m/s", IN_ROBOT + 3),
-    input("human.x", "Person position x at the step's time t", "m", IN_HUMAN),
-    input("human.y", "Person position y", "m", IN_HUMAN + 1),
-    input("human.vx", "Person velocity x", "m/s", IN_HUMAN + 2),
-    input("human.vy", "Person velocity y", "m/s", IN_HUMAN + 3),
-    input("human_goal.x", "Person goal x", "m", IN_HUMAN_GOAL),
-    input("human_goal.y", "Person goal y", "m", IN_HUMAN_GOAL + 1),
-    input("robot_goal.x", "Robot goal x", "m", IN_ROBOT_GOAL),
-    input("robot_goal.y", "Robot goal y", "m", IN_ROBOT_GOAL + 1),
-    input("u_ref.x", "External reference acceleration x (used when strategy = 3)", "m/s2", IN_U_REF),
-    input("u_ref.y", "External reference acceleration y (used when strategy = 3)", "m/s2", IN_U_REF + 1),
-    output("u.x", "Safe acceleration x to apply over [t, t+h]", Real, Some("m/s2"), OUT_U),
-    output("u.y", "Safe acceleration y to apply over [t, t+h]", Real, Some("m/s2"), OUT_U + 1),
+    param("dt", "Control period t_s: the agent steps every dt (fmi2DoStep's h must divide dt)", Real, Fixed, Some("s"), POSITIVE, LIMIT, Param::Dt),
+    param("d_min", "Minimum distance d_min", Real, Tunable, Some("m"), POSITIVE, LIMIT, Param::DMin),
+    param("eta", "Safety margin eta_R: where phi >= 0, phi must fall at least this fast", Real, Tunable, Some("m2/s"), NON_NEGATIVE, LIMIT, Param::Eta),
+    param("lambda0", "lambda_0 of lambda_SEA", Real, Tunable, Some("m2/s"), NON_NEGATIVE, LIMIT, Param::Lambda0),
+    param("k_phi", "k_phi of the safety index phi = d_min^2 + rho - d^2 - k_phi d_dot", Real, Tunable, Some("m.s"), POSITIVE, LIMIT, Param::KPhi),
+    param("u_max", "Control bound |u_i| <= u_max", Real, Fixed, Some("m/s2"), POSITIVE, LIMIT, Param::UMax),
+    param("k_p", "Risk-neutral position gain (K = [k_p I, k_v I])", Real, Fixed, Some("1/s2"), NON_NEGATIVE, LIMIT, Param::Kp),
+    param("k_v", "Risk-neutral velocity gain", Real, Fixed, Some("1/s"), NON_NEGATIVE, LIMIT, Param::Kv),
+    param("forgetting", "RLS-PA forgetting factor lambda in (0, 1]", Real, Fixed, None, POSITIVE, Some(1.0), Param::Forgetting),
+    param("w_var", "Process-noise variance, W = w_var I over the person's state [x, y, vx, vy]: one number for the positions (m2) and the velocities (m2/s2), so no single unit", Real, Fixed, None, NON_NEGATIVE, LIMIT, Param::WVar),
+    input("robot.x", "Robot position x at the step's time t", "m", -5.0, IN_ROBOT),
+    input("robot.y", "Robot position y", "m", 0.0, IN_ROBOT + 1),
+    input("robot.vx", "Robot velocity x", "m/s", 0.0, IN_ROBOT + 2),
+    input("robot.vy", "Robot velocity y", "m/s", 0.0, IN_ROBOT + 3),
+    input("human.x", "Person position x at the step's time t", "m", 0.0, IN_HUMAN),
+    input("human.y", "Person position y", "m", 3.0, IN_HUMAN + 1),
+    input("human.vx", "Person velocity x", "m/s", 0.0, IN_HUMAN + 2),
+    input("human.vy", "Person velocity y", "m/s", 0.0, IN_HUMAN + 3),
+    input("human_goal.x", "Person goal x", "m", 0.0, IN_HUMAN_GOAL),
+    input("human_goal.y", "Person goal y", "m", -3.0, IN_HUMAN_GOAL + 1),
+    input("robot_goal.x", "Robot goal x", "m", 5.0, IN_ROBOT_GOAL),
+    input("robot_goal.y", "Robot goal y", "m", 0.0, IN_ROBOT_GOAL + 1),
+    input("u_ref.x", "External reference acceleration x (used when strategy = 3)", "m/s2", 0.0, IN_U_REF),
+    input("u_ref.y", "External reference acceleration y (used when strategy = 3)", "m/s2", 0.0, IN_U_REF + 1),
+    output("u.x", "Safe acceleration x to apply until the next sample instant", Real, Some("m/s2"), OUT_U),
+    output("u.y", "Safe acceleration y to apply until the next sample instant", Real, Some("m/s2"), OUT_U + 1),
     output("reference.x", "Reference acceleration x before the monitor", Real, Some("m/s2"), OUT_REFERENCE),
     output("reference.y", "Reference acceleration y before the monitor", Real, Some("m/s2"), OUT_REFERENCE + 1),
-    output("phi", "Safety index phi (> 0: unsafe side)", Real, None, OUT_PHI),
+    output("phi", "Safety index phi (> 0: unsafe side)", Real, Some("m2"), OUT_PHI),
     output("distance", "Distance robot-person", Real, Some("m"), OUT_DISTANCE),
     output("human_pred.x", "Predicted person position x, x_H(k+1|k)", Real, Some("m"), OUT_PRED),
     output("human_pred.y", "Predicted person position y", Real, Some("m"), OUT_PRED + 1),
@@ -253,11 +277,24 @@ pub const VARIABLES: &[Var] = &[
     output("human_pred_std.y", "Standard deviation of human_pred.y", Real, Some("m"), OUT_PRED_STD + 1),
     output("human_pred_std.vx", "Standard deviation of human_pred.vx", Real, Some("m/s"), OUT_PRED_STD + 2),
     output("human_pred_std.vy", "Standard deviation of human_pred.vy", Real, Some("m/s"), OUT_PRED_STD + 3),
-    output("prediction_error", "|x_H(k) - x_H(k|k-1)|", Real, None, OUT_PREDICTION_ERROR),
-    output("theta_uncertainty", "||Sigma_theta||", Real, None, OUT_THETA_UNCERTAINTY),
-    output("safety_active", "The monitor changed the reference this step", Boolean, None, OUT_SAFETY_ACTIVE),
-    output("infeasible", "No control satisfied every constraint (u violates them least)", Boolean, None, OUT_INFEASIBLE),
+    output("prediction_error", "|x_H(k) - x_H(k|k-1)| over the whole state [x, y, vx, vy] (positions in m and velocities in m/s together, so no single unit)", Real, None, OUT_PREDICTION_ERROR),
+    output("theta_uncertainty", "||Sigma_theta||, the norm of the parameter covariance (theta mixes units)", Real, None, OUT_THETA_UNCERTAINTY),
+    output("safety_active", "The monitor changed the reference at the latest sample", Boolean, None, OUT_SAFETY_ACTIVE),
+    output("infeasible", "No control satisfied every constraint at the latest sample (u violates them least)", Boolean, None, OUT_INFEASIBLE),
     output("interventions", "Safety interventions since initialization (cumulative)", Integer, None, OUT_INTERVENTIONS),
+];
+
+/// The units of the variables and their SI base units, as UnitDefinitions declares them.
+pub const UNITS: &[(&str, &[(&str, i32)])] = &[
+    ("m", &[("m", 1)]),
+    ("m/s", &[("m", 1), ("s", -1)]),
+    ("m/s2", &[("m", 1), ("s", -2)]),
+    ("m2", &[("m", 2)]),
+    ("m2/s", &[("m", 2), ("s", -1)]),
+    ("m.s", &[("m", 1), ("s", 1)]),
+    ("s", &[("s", 1)]),
+    ("1/s", &[("s", -1)]),
+    ("1/s2", &[("s", -2)]),
 ];
 
 /// The variable with value reference `vr`.
@@ -273,21 +310,25 @@ pub fn vr_of(name: &str) -> Option<u32> {
         .map(|i| i as u32)
 }
 
-/// The start value of a variable (parameters: `Config::default()`; inputs and outputs: 0).
-pub fn start_value(v: &Var) -> Value {
+/// The start value of a variable: parameters from `Config::default()`, inputs from the
+/// table; outputs have none (they are zero until the first step).
+pub fn start_value(v: &Var) -> Option<Value> {
     match v.slot {
-        Slot::Param(p) => p.get(&Params::default()),
-        _ => zero(v.kind),
+        Slot::Param(p) => Some(p.get(&Params::default())),
+        Slot::Input(_) => v.start.map(Value::Real),
+        Slot::Output(_) => None,
     }
 }
 
-/// The zero of a kind.
-pub fn zero(kind: Kind) -> Value {
-    match kind {
-        Kind::Real => Value::Real(0.0),
-        Kind::Integer => Value::Integer(0),
-        Kind::Boolean => Value::Boolean(false),
+/// The inputs' start values, in input order.
+pub fn input_starts() -> [f64; N_INPUTS] {
+    let mut out = [0.0; N_INPUTS];
+    for v in VARIABLES {
+        if let (Slot::Input(i), Some(x)) = (v.slot, v.start) {
+            out[i] = x;
+        }
     }
+    out
 }
 
 #[cfg(test)]
@@ -326,7 +367,7 @@ mod tests {
     #[test]
     fn start_values_are_the_config_defaults_and_round_trip() {
         let c = Config::default();
-        let get = |n: &str| start_value(by_vr(vr_of(n).unwrap()).unwrap());
+        let get = |n: &str| start_value(by_vr(vr_of(n).unwrap()).unwrap()).unwrap();
         assert_eq!(get("dt"), Value::Real(c.dt));
         assert_eq!(get("k_phi"), Value::Real(c.safety.k_phi));
         assert_eq!(get("forgetting"), Value::Real(c.estimator.forgetting));

@@ -1,4 +1,4 @@
-"""The fmpy demo, the benchmark script and the fmpy loop of the README's FMU section."""
+"""The fmpy demo, the benchmark script and the fmpy loop of docs/fmu.md."""
 
 import re
 
@@ -37,15 +37,14 @@ def test_bench_reports_the_fmpy_period_and_the_rust_step(fmu_path):
     assert neutral["fmpy_dostep_ns"] < 0.5 * neutral["fmpy_period_ns"]
 
 
-def test_readme_fmpy_loop_runs_as_written(monkeypatch):
-    readme = (fmu_util.ROOT / "README.md").read_text()
-    section = readme.split("## FMU and Python demos", 1)[1].split("\n## ", 1)[0]
-    blocks = re.findall(r"```python\n(.*?)```", section, re.S)
-    assert blocks, "the FMU section has a python block"
+def test_docs_fmpy_loop_runs_as_written(monkeypatch):
+    doc = (fmu_util.ROOT / "docs" / "fmu.md").read_text()
+    blocks = re.findall(r"```python\n(.*?)```", doc, re.S)
+    assert blocks, "docs/fmu.md has a python block"
     code = blocks[0]
     assert code.count("\n") <= 20
     monkeypatch.chdir(fmu_util.ROOT)
     scope = {}
-    exec(compile(code, "README.md", "exec"), scope)
+    exec(compile(code, "docs/fmu.md", "exec"), scope)
     # The loop drove the robot past the person to its goal at x = 6.
     assert abs(scope["x"][0] - 6.0) < 0.5

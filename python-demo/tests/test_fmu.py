@@ -4,6 +4,7 @@ import math
 import os
 import pathlib
 import subprocess
+import sys
 import zipfile
 
 import numpy as np
@@ -63,7 +64,17 @@ def test_variable_contract_and_start_values_from_the_rust_defaults(unzipdir):
     for name in STATE_INPUTS + ["u_ref.x", "u_ref.y"]:
         assert (v[name].causality, v[name].type, v[name].variability) == ("input", "Real", "continuous")
     for name in REAL_OUTPUTS:
-        assert (v[name].causality, v[name].type) == ("output", "Real")
+        # Sampled: an output changes only at the sample instants.
+        assert (v[name].causality, v[name].type, v[name].variability) == ("output", "Real", "discrete")
+    # Units wherever a quantity has one; bounds as the FMU checks them (dt > 0, inputs +-1e6).
+    assert (v["phi"].unit, v["k_phi"].unit, v["eta"].unit, v["dt"].unit) == ("m2", "m.s", "m2/s", "s")
+    assert v["human_pred_std.vx"].unit == "m/s" and v["u.x"].unit == "m/s2"
+    assert 0.0 < float(v["dt"].min) < 1e-300 and float(v["forgetting"].max) == 1.0
+    assert (float(v["robot.x"].min), float(v["robot.x"].max)) == (-1e6, 1e6)
+    # Input start values are a scene: the robot at (-5, 0), the person at (0, 3), 5.8 m apart.
+    assert [float(v[n].start) for n in ("robot.x", "human.y", "robot_goal.x")] == [-5.0, 3.0, 5.0]
+    assert md.license == "MIT OR Apache-2.0" and "safehri developers" in md.copyright
+    assert md.generationDateAndTime.endswith("Z")
     assert (v["safety_active"].type, v["infeasible"].type, v["interventions"].type) == \
         ("Boolean", "Boolean", "Integer")
     ints = ["strategy", "uncertainty", "human_model", "seed"]
@@ -97,12 +108,48 @@ def test_variable_contract_and_start_values_from_the_rust_defaults(unzipdir):
         float(md.defaultExperiment.stepSize) == c["dt"]
 
 
-def test_simulate_fmu_with_a_scripted_person(fmu_path):
+def test_plain_simulate_fmu_prints_and_logs_nothing(fmu_path, capfd, recwarn):
+    result = simulate_fmu(str(fmu_path))
+    captured = capfd.readouterr()
+    assert (captured.out, captured.err) == ("", "")
+    assert len(recwarn) == 0, [str(w.message) for w in recwarn]
+    # The inputs' start values: the robot at rest heading for its goal, the person 5.8 m away.
+    assert len(result) == 201  # DefaultExperiment: 20 s in steps of dt
+    assert result["distance"][-1] == pytest.approx(math.hypot(5.0, 3.0))
+    assert np.all(result["reference.x"][1:] > 0.0)  # risk-neutral: towards the goal
+
+
+def test_fmpy_cli_with_an_output_interval_of_half_dt_holds_the_control(fmu_path, tmp_path):
+    from fmpy.util import read_csv
+    fmpy_cli = pathlib.Path(sys.executable).with_name("fmpy")
+    runs = {}
+    for interval in ("0.05", "0.1"):
+        csv = tmp_path / f"interval-{interval}.csv"
+        r = subprocess.run([str(fmpy_cli), "simulate", str(fmu_path), "--output-interval", interval,
+                            "--stop-time", "3", "--output-variables", "u.x", "interventions",
+                            "--output-file", str(csv)],
+                           capture_output=True, text=True)
+        assert r.returncode == 0, r.stdout + r.stderr
+        assert "warning" not in (r.stdout + r.stderr).lower(), r.stdout + r.stderr
+        runs[interval] = read_csv(str(csv))
+    half, whole = runs["0.05"], runs["0.1"]
+    assert len(half) == 61 and len(whole) == 31
+    # The agent steps at t = 0, 0.1, ...: the sample after doStep(t, 0.05) from a sample instant
+    # and the one after the next (hold) step both show the control of that instant, which is
+    # what the dt run shows after doStep(t, 0.1).
+    assert np.array_equal(half["u.x"][1::2], whole["u.x"][1:])
+    assert np.array_equal(half["u.x"][2::2], whole["u.x"][1:])
+    assert np.array_equal(half["interventions"][2::2], whole["interventions"][1:])
+
+
+def test_simulate_fmu_with_a_scripted_person(fmu_path, capfd):
     t = np.arange(0.0, 6.0 + 1e-9, 0.1)
-    rows = [tuple([ti] + scene(k)) for k, ti in enumerate(t)]
-    signals = np.array(rows, dtype=[("time", np.float64)] + [(n, np.float64) for n in STATE_INPUTS])
+    rows = [tuple([ti] + scene(k) + [0.0, 0.0]) for k, ti in enumerate(t)]
+    names = STATE_INPUTS + ["u_ref.x", "u_ref.y"]  # every input, so that fmpy warns of none
+    signals = np.array(rows, dtype=[("time", np.float64)] + [(n, np.float64) for n in names])
     result = simulate_fmu(str(fmu_path), stop_time=6.0, output_interval=0.1, input=signals,
                           output=["u.x", "u.y", "distance", "phi", "safety_active", "interventions"])
+    assert capfd.readouterr().out == ""
     assert len(result) == len(t)
     assert np.all(np.isfinite(result["u.x"])) and np.all(np.abs(result["u.x"]) <= 10.0 + 1e-9)
     assert result["u.x"][0] == 0.0  # before the first step: zero control (start value)
@@ -218,12 +265,12 @@ def test_nan_input_is_an_error_naming_the_variable(unzipdir):
     a.fmu.freeInstance()
 
 
-def test_step_size_must_equal_dt_and_time_must_match(unzipdir):
+def test_step_size_must_divide_dt_and_time_must_match(unzipdir):
     log = CapturingCallbacks()
     a = SafeHri(unzipdir=unzipdir, name="h", callbacks=log)
     with pytest.raises(FMICallException):
-        a.fmu.doStep(0.0, 0.05)
-    assert any("must equal the control period dt" in m for m in log.errors())
+        a.fmu.doStep(0.0, 0.03)
+    assert any("must divide the control period dt = 0.1" in m for m in log.errors())
     a.fmu.reset()
     a.initialize({})
     with pytest.raises(FMICallException):

@@ -87,7 +87,7 @@ unsafe fn instantiate(
     let mut warning = None;
     let resources = match opt_str(resource_location) {
         None => None,
-        Some(uri) => match crate::uri::resource_path(&uri.to_string_lossy()) {
+        Some(uri) => match crate::resource_uri::resource_path(&uri.to_string_lossy()) {
             Ok(p) => Some(p),
             Err(e) => {
                 warning = Some(format!("fmi2Instantiate: fmuResourceLocation ignored: {e}"));

@@ -80,11 +80,11 @@ fn after_an_error_only_reset_free_and_set_state_are_accepted() {
     let mut saved: Fmi2FmuState = ptr::null_mut();
     unsafe {
         assert_eq!(fmi2GetFMUstate(c, &mut saved), FMI2_OK);
-        // h != dt.
-        assert_eq!(fmi2DoStep(c, 0.0, 0.05, 1), FMI2_ERROR);
+        // h does not divide dt.
+        assert_eq!(fmi2DoStep(c, 0.0, 0.03, 1), FMI2_ERROR);
         assert!(log
             .last_error()
-            .contains("must equal the control period dt"));
+            .contains("must divide the control period dt"));
         assert_eq!(inst(c).model.mode, Mode::Error);
         let (s, _) = get_reals(c, &["u.x"]);
         assert_eq!(s, FMI2_ERROR);

@@ -146,3 +146,72 @@ fn derivative_functions_accept_empty_lists_and_refuse_others() {
         fmi2FreeInstance(c);
     }
 }
+
+/// Runs `periods` control periods with `n` communication steps each (h = dt / n), setting the
+/// scene's inputs at every communication point; returns the outputs after every step.
+fn run_substeps(n: usize, periods: usize) -> Vec<Vec<f64>> {
+    let c = instantiate(None);
+    initialize(c);
+    let h = 0.1 / n as f64;
+    let mut out = Vec::new();
+    for k in 0..periods {
+        for j in 0..n {
+            let t = k as f64 * 0.1 + j as f64 * h;
+            // Between sample instants the inputs move on: they must not be read.
+            let mut x = scene(k);
+            x[0] += j as f64;
+            assert_eq!(set_reals(c, &STATE_INPUTS, &x), FMI2_OK);
+            assert_eq!(unsafe { fmi2DoStep(c, t, h, 1) }, FMI2_OK, "t = {t}");
+            out.push(get_reals(c, &REAL_OUTPUTS).1);
+        }
+    }
+    unsafe { fmi2FreeInstance(c) };
+    out
+}
+
+#[test]
+fn steps_that_divide_dt_sample_at_dt_and_hold_in_between() {
+    let whole = run_substeps(1, 20);
+    for n in [2, 3, 10] {
+        let parts = run_substeps(n, 20);
+        for (k, want) in whole.iter().enumerate() {
+            for j in 0..n {
+                assert_eq!(&parts[k * n + j], want, "h = dt/{n}, period {k}, part {j}");
+            }
+        }
+    }
+    assert_ne!(whole[0], whole[19], "the control changes between samples");
+}
+
+#[test]
+fn steps_that_do_not_divide_dt_or_pass_a_sample_are_refused() {
+    let log = Log::default();
+    let c = instantiate_with(Some(&log), "h", &crate::guid(), FMI2_CO_SIMULATION);
+    for (t0, h1, h2, why) in [
+        (0.0, 0.03, 0.0, "must divide the control period dt = 0.1"),
+        (0.0, 0.2, 0.0, "must divide the control period dt = 0.1"),
+        (0.0, -0.1, 0.0, "must be > 0"),
+        (0.0, 0.05, 0.1, "passes the sample instant t = 0.1"),
+        (0.1, 0.1, 0.0, "does not match the FMU's time 0"),
+    ] {
+        initialize(c);
+        unsafe {
+            let first = fmi2DoStep(c, t0, h1, 1);
+            if h2 > 0.0 {
+                assert_eq!(first, FMI2_OK);
+                assert_eq!(fmi2DoStep(c, h1, h2, 1), FMI2_ERROR);
+            } else {
+                assert_eq!(first, FMI2_ERROR);
+            }
+            assert!(log.last_error().contains(why), "{}", log.last_error());
+            assert_eq!(fmi2Reset(c), FMI2_OK);
+        }
+    }
+    // Within the tolerance: h = dt / 2 written with rounding error.
+    initialize(c);
+    unsafe {
+        assert_eq!(fmi2DoStep(c, 0.0, 0.05 + 1e-12, 1), FMI2_OK);
+        assert_eq!(fmi2DoStep(c, 0.05 + 1e-12, 0.05 - 1e-12, 1), FMI2_OK);
+        fmi2FreeInstance(c);
+    }
+}

@@ -138,7 +138,11 @@ fn outputs_cannot_be_set_and_read_zero_before_the_first_step() {
     // ... in a batch with an input (nothing applied) ...
     assert_eq!(set_reals(c, &["robot.x", "phi"], &[1.0, 7.0]), FMI2_ERROR);
     unsafe { assert_eq!(fmi2Reset(c), FMI2_OK) };
-    assert_eq!(get_reals_after_init(c, &["robot.x"]), vec![0.0]);
+    assert_eq!(
+        get_reals_after_init(c, &["robot.x"]),
+        vec![-5.0],
+        "the input kept its start value"
+    );
     // ... in initialization mode and after a step; Integer and Boolean outputs too.
     unsafe { assert_eq!(fmi2Reset(c), FMI2_OK) };
     unsafe { assert_eq!(fmi2EnterInitializationMode(c), FMI2_OK) };
@@ -162,4 +166,75 @@ fn get_reals_after_init(c: Fmi2Component, names: &[&str]) -> Vec<f64> {
     let (s, v) = get_reals(c, names);
     assert_eq!(s, FMI2_OK);
     v
+}
+
+/// The double next to `x` towards +inf (`up`) or -inf.
+fn next_double(x: f64, up: bool) -> f64 {
+    if x == 0.0 {
+        return if up { 5e-324 } else { -5e-324 };
+    }
+    let bits = x.to_bits();
+    let away_from_zero = up == (x > 0.0);
+    f64::from_bits(if away_from_zero { bits + 1 } else { bits - 1 })
+}
+
+#[test]
+fn declared_bounds_are_exactly_what_the_fmu_accepts() {
+    use crate::variables::{Causality, Kind, Slot, VARIABLES};
+    let mut probed = 0;
+    for (k, v) in VARIABLES.iter().enumerate() {
+        let r = k as Fmi2ValueReference;
+        let try_set = |x: f64| -> Fmi2Status {
+            let c = instantiate(None);
+            let s = unsafe {
+                match v.kind {
+                    Kind::Real => fmi2SetReal(c, &r, 1, &x),
+                    Kind::Integer => fmi2SetInteger(c, &r, 1, &(x as i32)),
+                    Kind::Boolean => unreachable!(),
+                }
+            };
+            unsafe { fmi2FreeInstance(c) };
+            s
+        };
+        if v.causality == Causality::Output || v.kind == Kind::Boolean {
+            continue;
+        }
+        if v.kind == Kind::Real {
+            assert!(
+                v.min.is_some() && v.max.is_some(),
+                "`{}`: every Real parameter and input declares both bounds",
+                v.name
+            );
+        }
+        let step = |x: f64, up: bool| match v.kind {
+            Kind::Integer => x + if up { 1.0 } else { -1.0 },
+            _ => next_double(x, up),
+        };
+        if let Some(min) = v.min {
+            assert_eq!(try_set(min), FMI2_OK, "`{}` = min {min:e}", v.name);
+            assert_eq!(
+                try_set(step(min, false)),
+                FMI2_ERROR,
+                "`{}` below min",
+                v.name
+            );
+            probed += 1;
+        }
+        if let Some(max) = v.max {
+            assert_eq!(try_set(max), FMI2_OK, "`{}` = max {max:e}", v.name);
+            assert_eq!(
+                try_set(step(max, true)),
+                FMI2_ERROR,
+                "`{}` above max",
+                v.name
+            );
+            probed += 1;
+        }
+        if let Slot::Param(_) = v.slot {
+            if v.kind == Kind::Integer && v.max.is_none() {
+                assert_eq!(try_set(i32::MAX as f64), FMI2_OK, "`{}`", v.name);
+            }
+        }
+    }
+    assert!(probed > 40, "{probed} bounds probed");
 }
