@@ -3,6 +3,7 @@
 import math
 import os
 import pathlib
+import re
 import subprocess
 import sys
 import zipfile
@@ -52,6 +53,20 @@ def test_binary_exports_exactly_the_34_fmi2_functions(unzipdir):
                          capture_output=True, text=True).stdout
     symbols = {line.split()[-1] for line in out.splitlines() if line.strip()}
     assert symbols == set(FMI2_CS_FUNCTIONS)
+
+
+def test_linux64_binary_needs_glibc_2_17_at_most(unzipdir, fmu_path):
+    # Built by cargo-zigbuild for x86_64-unknown-linux-gnu.2.17 (cargo xtask fmu --portable):
+    # no symbol version above GLIBC_2.17, so it loads on glibc 2.17 and newer.
+    so = pathlib.Path(unzipdir, "binaries", "linux64", "SafeHri.so")
+    out = subprocess.run(["objdump", "-T", str(so)], check=True, capture_output=True,
+                         text=True).stdout
+    versions = {tuple(int(p) for p in v.split(".")) for v in re.findall(r"GLIBC_([0-9.]+)", out)}
+    assert versions, "the binary links glibc"
+    assert max(versions) <= (2, 17), sorted(versions)
+    with zipfile.ZipFile(fmu_path) as z:
+        names = z.namelist()
+    assert {"documentation/licenses/LICENSE-MIT", "documentation/licenses/LICENSE-APACHE"} <= set(names)
 
 
 def test_variable_contract_and_start_values_from_the_rust_defaults(unzipdir):

@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # FMU part: everything set up here on a fresh machine: a Python venv (.venv) with
-# python-demo/requirements.txt, the FMU built and packed by `cargo xtask fmu`, then pytest on
-# the packed FMU and the demos (exit code 5, "no tests collected", is a failure).
+# python-demo/requirements.txt and the FMU's build tools (fmu/requirements-build.txt:
+# cargo-zigbuild and ziglang), the FMU built for glibc 2.17 and packed by
+# `cargo xtask fmu --portable`, `fmpy validate`, then pytest on the packed FMU and the demos
+# (exit code 5, "no tests collected", is a failure).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 py="${PYTHON:-python3.11}"
@@ -11,13 +13,17 @@ if [ ! -x .venv/bin/python ]; then
   "$py" -m venv .venv
 fi
 stamp=.venv/.safehri-requirements
-if ! cmp -s python-demo/requirements.txt "$stamp"; then
-  echo "== pip install -r python-demo/requirements.txt"
-  .venv/bin/python -m pip install --quiet --disable-pip-version-check -r python-demo/requirements.txt
-  cp python-demo/requirements.txt "$stamp"
+wanted=$(cat python-demo/requirements.txt fmu/requirements-build.txt)
+if [ "$wanted" != "$(cat "$stamp" 2>/dev/null)" ]; then
+  echo "== pip install -r python-demo/requirements.txt -r fmu/requirements-build.txt"
+  .venv/bin/python -m pip install --quiet --disable-pip-version-check \
+    -r python-demo/requirements.txt -r fmu/requirements-build.txt
+  printf '%s' "$wanted" > "$stamp"
 fi
-echo "== cargo xtask fmu"
-cargo xtask fmu
+# cargo-zigbuild and zig (from the ziglang wheel) are found on PATH.
+export PATH="$PWD/.venv/bin:$PATH"
+echo "== cargo xtask fmu --portable"
+cargo xtask fmu --portable
 export SAFEHRI_FMU="$PWD/target/fmu/SafeHri.fmu"
 echo "== fmpy validate"
 .venv/bin/fmpy validate "$SAFEHRI_FMU"
