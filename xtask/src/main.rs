@@ -5,13 +5,15 @@
 //!   CMake files under DIR (module `install`).
 
 mod fmu;
+mod install;
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
 
 const USAGE: &str = "usage:
-  cargo xtask fmu [--portable | --native]    build and pack target/fmu/SafeHri.fmu";
+  cargo xtask fmu [--portable | --native]    build and pack target/fmu/SafeHri.fmu
+  cargo xtask install --prefix DIR           install the C library, headers, pkg-config and CMake files";
 
 /// Runs `cmd`; its stdout, or an error naming the program (its stderr is passed on).
 pub(crate) fn run(cmd: &mut Command) -> Result<Vec<u8>, String> {
@@ -43,6 +45,7 @@ fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let result = match args.first().map(String::as_str) {
         Some("fmu") => fmu::fmu(&args[1..]).map(|p| p.display().to_string()),
+        Some("install") => install::install(&args[1..]).map(|p| p.display().to_string()),
         _ => {
             eprintln!("{USAGE}");
             return ExitCode::from(2);
