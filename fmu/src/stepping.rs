@@ -31,19 +31,18 @@ impl Instance {
         if n < 1.0 || (n * h - dt).abs() > tol {
             return Err(format!(
                 "communicationStepSize h = {} must divide the control period dt = {} \
-                 (h = dt / n for a whole number n, within {}): the agent steps every dt and \
-                 holds its control in between",
+                 (h = dt / n for a whole number n, within {TIME_TOLERANCE:e} dt): the agent \
+                 steps every dt and holds its control in between",
                 number(h),
                 number(dt),
-                number(tol)
             ));
         }
         if !t.is_finite() || (t - m.time).abs() > tol {
             return Err(format!(
-                "currentCommunicationPoint t = {} does not match the FMU's time {} (within {})",
+                "currentCommunicationPoint t = {} does not match the FMU's time {} (within \
+                 {TIME_TOLERANCE:e} dt)",
                 number(t),
                 number(m.time),
-                number(tol)
             ));
         }
         let next = m.next_sample();
