@@ -51,8 +51,8 @@ GUID {}.</p>\n\
             causality_name(v.causality),
             variability_name(v.variability),
             v.unit.map(xml_escape).unwrap_or_default(),
-            xml_escape(&bound(v, v.min)),
-            xml_escape(&bound(v, v.max)),
+            xml_escape(&bound(v, v.bounds().0)),
+            xml_escape(&bound(v, v.bounds().1)),
             xml_escape(&start(v)),
             xml_escape(v.description)
         );
@@ -82,8 +82,8 @@ pub fn variables_markdown() -> String {
             causality_name(v.causality),
             variability_name(v.variability),
             v.unit.unwrap_or(""),
-            bound(v, v.min),
-            bound(v, v.max),
+            bound(v, v.bounds().0),
+            bound(v, v.bounds().1),
             start(v),
             cell(v.description)
         );

@@ -141,10 +141,11 @@ fn scalar_variable(out: &mut String, vr: usize, v: &Var) {
     if let Some(u) = v.unit {
         let _ = write!(out, " unit=\"{}\"", xml_escape(u));
     }
-    if let Some(m) = v.min {
+    let (min, max) = v.bounds();
+    if let Some(m) = min {
         let _ = write!(out, " min=\"{}\"", bound_text(v.kind, m));
     }
-    if let Some(m) = v.max {
+    if let Some(m) = max {
         let _ = write!(out, " max=\"{}\"", bound_text(v.kind, m));
     }
     if let Some(s) = start_value(v) {

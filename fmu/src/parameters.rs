@@ -156,6 +156,57 @@ impl Param {
     }
 }
 
+/// A double's position in the total order of the finite doubles (-0.0 just below 0.0).
+fn order_key(x: f64) -> u64 {
+    let bits = x.to_bits();
+    if bits >> 63 == 1 {
+        !bits
+    } else {
+        bits | 1 << 63
+    }
+}
+
+fn from_order_key(k: u64) -> f64 {
+    f64::from_bits(if k >> 63 == 1 { k & !(1 << 63) } else { !k })
+}
+
+/// The end, towards `limit`, of the run of values starting at `start` that `accepts` takes
+/// (bisection over the doubles between them; `accepts(start)` holds).
+fn accepted_end(start: f64, limit: f64, accepts: impl Fn(f64) -> bool) -> Option<f64> {
+    if accepts(limit) {
+        return None;
+    }
+    let (mut inside, mut outside) = (order_key(start), order_key(limit));
+    while inside.abs_diff(outside) > 1 {
+        let mid = inside / 2 + outside / 2 + (inside % 2 + outside % 2) / 2;
+        if accepts(from_order_key(mid)) {
+            inside = mid;
+        } else {
+            outside = mid;
+        }
+    }
+    // -0.0 and 0.0 are the same bound.
+    Some(from_order_key(inside) + 0.0)
+}
+
+impl Param {
+    /// The inclusive range of Real values this parameter accepts, with every other parameter
+    /// at its start value: exactly the checks of `set` (that is, `Config::validate()`), found
+    /// by bisection over the doubles, so that the declared bounds can never differ from the
+    /// checks. None for an end without a bound, and for non-Real parameters.
+    pub fn accepted_range(self) -> Option<(Option<f64>, Option<f64>)> {
+        let defaults = Params::default();
+        let Value::Real(start) = self.get(&defaults) else {
+            return None;
+        };
+        let accepts = |x: f64| self.set(&mut defaults.clone(), Value::Real(x)).is_ok();
+        Some((
+            accepted_end(start, f64::MIN, accepts),
+            accepted_end(start, f64::MAX, accepts),
+        ))
+    }
+}
+
 /// The strategy's name as in the configuration text.
 pub fn strategy_name(s: Strategy) -> &'static str {
     match s {
@@ -169,6 +220,24 @@ pub fn strategy_name(s: Strategy) -> &'static str {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn accepted_ranges_are_the_validators() {
+        let range = |p: Param| p.accepted_range().unwrap();
+        // > 0: the smallest positive double; >= 0: zero (not -0.0); the settings' limit.
+        let limit = safehri::config::SETTING_LIMIT;
+        assert_eq!(range(Param::DMin), (Some(5e-324), Some(limit)));
+        assert_eq!(range(Param::Eta), (Some(0.0), Some(limit)));
+        assert!(range(Param::Eta).0.unwrap().is_sign_positive());
+        assert_eq!(range(Param::Forgetting), (Some(5e-324), Some(1.0)));
+        assert_eq!(Param::Strategy.accepted_range(), None);
+        // The search itself, on a range with both ends inside the doubles.
+        let inside = |x: f64| (-0.25..=0.75).contains(&x);
+        assert_eq!(accepted_end(0.5, f64::MIN, inside), Some(-0.25));
+        assert_eq!(accepted_end(-0.1, f64::MAX, inside), Some(0.75));
+        assert_eq!(accepted_end(0.5, f64::MAX, |x| x <= 0.75), Some(0.75));
+        assert_eq!(accepted_end(0.5, f64::MAX, |x| x > 0.0), None);
+    }
 
     #[test]
     fn bad_parameter_values_are_refused_and_change_nothing() {

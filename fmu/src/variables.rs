@@ -4,7 +4,6 @@
 
 use crate::parameters::{Param, Params};
 use safehri::agent::INPUT_LIMIT;
-use safehri::config::SETTING_LIMIT;
 
 /// FMI base type of a variable.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -78,9 +77,9 @@ pub struct Var {
     pub variability: Variability,
     /// Unit (declared in UnitDefinitions).
     pub unit: Option<&'static str>,
-    /// Smallest allowed value (inclusive).
+    /// Smallest allowed value (inclusive; for Real parameters see `Var::bounds`).
     pub min: Option<f64>,
-    /// Largest allowed value (inclusive).
+    /// Largest allowed value (inclusive; for Real parameters see `Var::bounds`).
     pub max: Option<f64>,
     /// Start value of an input (parameters take theirs from `Config::default()`; outputs
     /// have none: they are calculated).
@@ -221,15 +220,13 @@ const fn output(
 use Kind::{Boolean, Integer, Real};
 use Variability::{Fixed, Tunable};
 
-/// The smallest value a parameter that must be > 0 accepts (the smallest positive double).
-const POSITIVE: Option<f64> = Some(5e-324);
-/// The smallest value a parameter that must be >= 0 accepts.
-const NON_NEGATIVE: Option<f64> = Some(0.0);
-/// The largest magnitude of any numeric setting (the core's `SETTING_LIMIT`).
-const LIMIT: Option<f64> = Some(SETTING_LIMIT);
+/// The bounds of a Real parameter: those of `Config::validate()` (`Param::accepted_range`).
+const VALIDATED: Option<f64> = None;
 
-/// Every variable, in value-reference order. Bounds are inclusive and exactly what the FMU
-/// accepts (a test probes each one and its neighbouring doubles). The inputs' start values
+/// Every variable, in value-reference order. Bounds (`Var::bounds`) are inclusive and exactly
+/// what the FMU accepts (a test probes each one and its neighbouring doubles): the codes of
+/// the Integer parameters, the core's validation for the Real parameters, +-INPUT_LIMIT for
+/// the inputs. The inputs' start values
 /// are a scene: the robot at rest at (-5, 0) heading for (5, 0), the person at rest at (0, 3)
 /// walking to (0, -3).
 #[rustfmt::skip]
@@ -239,16 +236,16 @@ pub const VARIABLES: &[Var] = &[
     param("human_model", "Human model: 0 linear (RLS-PA); 1 neural network with last-layer adaptation (needs uncertainty = 2)", Integer, Fixed, None, Some(0.0), Some(1.0), Param::HumanModel),
     param("seed", "Seed of every random draw of the agent", Integer, Fixed, None, Some(0.0), None, Param::Seed),
     param("safety_enabled", "The safety monitor filters the reference (phi is reported either way)", Boolean, Tunable, None, None, None, Param::SafetyEnabled),
-    param("dt", "Control period t_s: the agent steps every dt (fmi2DoStep's h must divide dt)", Real, Fixed, Some("s"), POSITIVE, LIMIT, Param::Dt),
-    param("d_min", "Minimum distance d_min", Real, Tunable, Some("m"), POSITIVE, LIMIT, Param::DMin),
-    param("eta", "Safety margin eta_R: where phi >= 0, phi must fall at least this fast", Real, Tunable, Some("m2/s"), NON_NEGATIVE, LIMIT, Param::Eta),
-    param("lambda0", "lambda_0 of lambda_SEA", Real, Tunable, Some("m2/s"), NON_NEGATIVE, LIMIT, Param::Lambda0),
-    param("k_phi", "k_phi of the safety index phi = d_min^2 + rho - d^2 - k_phi d_dot", Real, Tunable, Some("m.s"), POSITIVE, LIMIT, Param::KPhi),
-    param("u_max", "Control bound |u_i| <= u_max", Real, Fixed, Some("m/s2"), POSITIVE, LIMIT, Param::UMax),
-    param("k_p", "Risk-neutral position gain (K = [k_p I, k_v I])", Real, Fixed, Some("1/s2"), NON_NEGATIVE, LIMIT, Param::Kp),
-    param("k_v", "Risk-neutral velocity gain", Real, Fixed, Some("1/s"), NON_NEGATIVE, LIMIT, Param::Kv),
-    param("forgetting", "RLS-PA forgetting factor lambda in (0, 1]", Real, Fixed, None, POSITIVE, Some(1.0), Param::Forgetting),
-    param("w_var", "Process-noise variance, W = w_var I over the person's state [x, y, vx, vy]: one number for the positions (m2) and the velocities (m2/s2), so no single unit", Real, Fixed, None, NON_NEGATIVE, LIMIT, Param::WVar),
+    param("dt", "Control period t_s: the agent steps every dt (fmi2DoStep's h must divide dt)", Real, Fixed, Some("s"), VALIDATED, VALIDATED, Param::Dt),
+    param("d_min", "Minimum distance d_min", Real, Tunable, Some("m"), VALIDATED, VALIDATED, Param::DMin),
+    param("eta", "Safety margin eta_R: where phi >= 0, phi must fall at least this fast", Real, Tunable, Some("m2/s"), VALIDATED, VALIDATED, Param::Eta),
+    param("lambda0", "lambda_0 of lambda_SEA", Real, Tunable, Some("m2/s"), VALIDATED, VALIDATED, Param::Lambda0),
+    param("k_phi", "k_phi of the safety index phi = d_min^2 + rho - d^2 - k_phi d_dot", Real, Tunable, Some("m.s"), VALIDATED, VALIDATED, Param::KPhi),
+    param("u_max", "Control bound |u_i| <= u_max", Real, Fixed, Some("m/s2"), VALIDATED, VALIDATED, Param::UMax),
+    param("k_p", "Risk-neutral position gain (K = [k_p I, k_v I])", Real, Fixed, Some("1/s2"), VALIDATED, VALIDATED, Param::Kp),
+    param("k_v", "Risk-neutral velocity gain", Real, Fixed, Some("1/s"), VALIDATED, VALIDATED, Param::Kv),
+    param("forgetting", "RLS-PA forgetting factor lambda in (0, 1]", Real, Fixed, None, VALIDATED, VALIDATED, Param::Forgetting),
+    param("w_var", "Process-noise variance, W = w_var I over the person's state [x, y, vx, vy]: one number for the positions (m2) and the velocities (m2/s2), so no single unit", Real, Fixed, None, VALIDATED, VALIDATED, Param::WVar),
     input("robot.x", "Robot position x at the step's time t", "m", -5.0, IN_ROBOT),
     input("robot.y", "Robot position y", "m", 0.0, IN_ROBOT + 1),
     input("robot.vx", "Robot velocity x", "m/s", 0.0, IN_ROBOT + 2),
@@ -296,6 +293,16 @@ pub const UNITS: &[(&str, &[(&str, i32)])] = &[
     ("1/s", &[("s", -1)]),
     ("1/s2", &[("s", -2)]),
 ];
+
+impl Var {
+    /// (min, max), inclusive; None where there is no bound.
+    pub fn bounds(&self) -> (Option<f64>, Option<f64>) {
+        match (self.slot, self.kind) {
+            (Slot::Param(p), Kind::Real) => p.accepted_range().unwrap_or((None, None)),
+            _ => (self.min, self.max),
+        }
+    }
+}
 
 /// The variable with value reference `vr`.
 pub fn by_vr(vr: u32) -> Option<&'static Var> {

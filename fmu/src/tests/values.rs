@@ -201,7 +201,7 @@ fn declared_bounds_are_exactly_what_the_fmu_accepts() {
         }
         if v.kind == Kind::Real {
             assert!(
-                v.min.is_some() && v.max.is_some(),
+                v.bounds().0.is_some() && v.bounds().1.is_some(),
                 "`{}`: every Real parameter and input declares both bounds",
                 v.name
             );
@@ -210,7 +210,8 @@ fn declared_bounds_are_exactly_what_the_fmu_accepts() {
             Kind::Integer => x + if up { 1.0 } else { -1.0 },
             _ => next_double(x, up),
         };
-        if let Some(min) = v.min {
+        let (min, max) = v.bounds();
+        if let Some(min) = min {
             assert_eq!(try_set(min), FMI2_OK, "`{}` = min {min:e}", v.name);
             assert_eq!(
                 try_set(step(min, false)),
@@ -220,7 +221,7 @@ fn declared_bounds_are_exactly_what_the_fmu_accepts() {
             );
             probed += 1;
         }
-        if let Some(max) = v.max {
+        if let Some(max) = max {
             assert_eq!(try_set(max), FMI2_OK, "`{}` = max {max:e}", v.name);
             assert_eq!(
                 try_set(step(max, true)),
@@ -231,7 +232,7 @@ fn declared_bounds_are_exactly_what_the_fmu_accepts() {
             probed += 1;
         }
         if let Slot::Param(_) = v.slot {
-            if v.kind == Kind::Integer && v.max.is_none() {
+            if v.kind == Kind::Integer && max.is_none() {
                 assert_eq!(try_set(i32::MAX as f64), FMI2_OK, "`{}`", v.name);
             }
         }
