@@ -33,12 +33,22 @@ BOOLEAN_OUTPUTS = ["safety_active", "infeasible"]
 STRATEGIES = {0: "risk_neutral", 1: "risk_seeking", 2: "risk_averse", 3: "external"}
 
 
+# fmpy's native logger proxy (addLoggerProxy) keeps the Python logger it forwards to in one
+# process-wide variable: the latest one registered serves every FMU instance, fmpy's default
+# callbacks included. A logger that was garbage-collected would then be called through a
+# dangling pointer (a segmentation fault), so every CapturingCallbacks lives until the end.
+_REGISTERED = []
+
+
 class CapturingCallbacks:
     """fmi2CallbackFunctions whose logger appends (status, category, message) to `messages`;
-    fmpy's native proxy formats the printf-style message (the FMU passes "%s")."""
+    fmpy's native proxy formats the printf-style message (the FMU passes "%s"). While it is
+    the latest one created, it also receives the messages of instances with fmpy's default
+    callbacks (see _REGISTERED)."""
 
     def __init__(self):
         self.messages = []
+        _REGISTERED.append(self)
 
         def logger(env, name, status, category, message):
             self.messages.append((status, category.decode(), message.decode()))

@@ -84,7 +84,7 @@ def test_variable_contract_and_start_values_from_the_rust_defaults(unzipdir):
     # Units wherever a quantity has one; bounds as the FMU checks them (dt > 0, inputs +-1e6).
     assert (v["phi"].unit, v["k_phi"].unit, v["eta"].unit, v["dt"].unit) == ("m2", "m.s", "m2/s", "s")
     assert v["human_pred_std.vx"].unit == "m/s" and v["u.x"].unit == "m/s2"
-    assert 0.0 < float(v["dt"].min) < 1e-300 and float(v["forgetting"].max) == 1.0
+    assert float(v["dt"].min) > 0.0 and float(v["forgetting"].max) == 1.0
     assert (float(v["robot.x"].min), float(v["robot.x"].max)) == (-1e6, 1e6)
     # Input start values are a scene: the robot at (-5, 0), the person at (0, 3), 5.8 m apart.
     assert [float(v[n].start) for n in ("robot.x", "human.y", "robot_goal.x")] == [-5.0, 3.0, 5.0]
@@ -278,6 +278,28 @@ def test_nan_input_is_an_error_naming_the_variable(unzipdir):
         a.set({"d_min": -1.0})
     assert any("`d_min`" in m for m in log.errors())
     a.fmu.freeInstance()
+
+
+def test_declared_parameter_bounds_are_what_the_fmu_accepts(unzipdir):
+    # Each Real parameter at its declared min and max is accepted; the next double outside is not.
+    md = read_model_description(unzipdir)
+    log = CapturingCallbacks()
+    for v in md.modelVariables:
+        if v.causality != "parameter" or v.type != "Real":
+            continue
+        for bound, outward in ((v.min, -math.inf), (v.max, math.inf)):
+            assert bound is not None, v.name
+            a = SafeHri(unzipdir=unzipdir, name="b", callbacks=log,
+                        parameters={v.name: float(bound)})
+            a.close()
+            beyond = math.nextafter(float(bound), outward)
+            b = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier="SafeHri",
+                          instanceName="b")
+            b.instantiate(callbacks=log.struct)
+            with pytest.raises(FMICallException):
+                b.setReal([v.valueReference], [beyond])
+            assert f"parameter `{v.name}`" in log.errors()[-1], log.errors()[-1]
+            b.freeInstance()
 
 
 def test_step_size_must_divide_dt_and_time_must_match(unzipdir):
