@@ -126,9 +126,13 @@ mod tests {
     fn the_table_has_a_row_per_variable_and_escapes_pipes() {
         let md = variables_markdown();
         assert_eq!(md.lines().count(), VARIABLES.len() + 4);
+        // Rows that do not depend on the core's validation (the Real parameters' bounds do).
+        assert!(md.contains("| 0 | `strategy` | Integer | parameter | fixed |  | 0 | 3 | 0 |"));
         assert!(md.contains(
-            "| 5 | `dt` | Real | parameter | fixed | s | 5e-324 (> 0) | 1000000000.0 | 0.1 |"
+            "| `robot.x` | Real | input | continuous | m | -1000000.0 | 1000000.0 | -5.0 |"
         ));
+        let d_min = VARIABLES.iter().find(|v| v.name == "d_min").unwrap();
+        assert_eq!(bound(d_min, Some(5e-324)), "5e-324 (> 0)");
         assert!(md.contains("\\|x_H(k) - x_H(k\\|k-1)\\|"));
         assert!(md.contains("| `u.x` | Real | output | discrete | m/s2 |  |  | calculated |"));
     }
