@@ -2,7 +2,8 @@
 //! documentation and the get/set functions all read. Value references are the table positions
 //! (0-based); ModelStructure indices are the positions plus one.
 
-use safehri::config::{Config, Strategy, Uncertainty};
+use crate::parameters::{Param, Params};
+use safehri::agent::INPUT_LIMIT;
 
 /// FMI base type of a variable.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -13,6 +14,17 @@ pub enum Kind {
     Integer,
     /// fmi2Boolean.
     Boolean,
+}
+
+impl Kind {
+    /// The type's name in the model description.
+    pub fn name(self) -> &'static str {
+        match self {
+            Kind::Real => "Real",
+            Kind::Integer => "Integer",
+            Kind::Boolean => "Boolean",
+        }
+    }
 }
 
 /// FMI causality.
@@ -37,41 +49,6 @@ pub enum Variability {
     Discrete,
     /// Real inputs and outputs.
     Continuous,
-}
-
-/// A parameter and the configuration field it maps to.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Param {
-    /// explore.strategy.
-    Strategy,
-    /// estimator.uncertainty.
-    Uncertainty,
-    /// The human model (0 linear; 1 neural network, not available yet).
-    HumanModel,
-    /// seed.
-    Seed,
-    /// safety.enabled.
-    SafetyEnabled,
-    /// dt.
-    Dt,
-    /// safety.d_min.
-    DMin,
-    /// safety.eta.
-    Eta,
-    /// safety.lambda0.
-    Lambda0,
-    /// safety.k_phi.
-    KPhi,
-    /// robot.u_max.
-    UMax,
-    /// robot.k_p.
-    Kp,
-    /// robot.k_v.
-    Kv,
-    /// estimator.forgetting.
-    Forgetting,
-    /// estimator.w_var.
-    WVar,
 }
 
 /// Where a variable's value lives.
@@ -100,10 +77,13 @@ pub struct Var {
     pub variability: Variability,
     /// Unit (declared in UnitDefinitions).
     pub unit: Option<&'static str>,
-    /// Smallest allowed value (inclusive).
+    /// Smallest allowed value (inclusive; for Real parameters see `Var::bounds`).
     pub min: Option<f64>,
-    /// Largest allowed value (inclusive).
+    /// Largest allowed value (inclusive; for Real parameters see `Var::bounds`).
     pub max: Option<f64>,
+    /// Start value of an input (parameters take theirs from `Config::default()`; outputs
+    /// have none: they are calculated).
+    pub start: Option<f64>,
     /// Storage.
     pub slot: Slot,
 }
@@ -117,6 +97,17 @@ pub enum Value {
     Integer(i32),
     /// fmi2Boolean.
     Boolean(bool),
+}
+
+impl Value {
+    /// The value's type.
+    pub fn kind(self) -> Kind {
+        match self {
+            Value::Real(_) => Kind::Real,
+            Value::Integer(_) => Kind::Integer,
+            Value::Boolean(_) => Kind::Boolean,
+        }
+    }
 }
 
 /// Number of Real inputs.
@@ -177,11 +168,18 @@ const fn param(
         unit,
         min,
         max,
+        start: None,
         slot: Slot::Param(p),
     }
 }
 
-const fn input(name: &'static str, description: &'static str, unit: &'static str, i: usize) -> Var {
+const fn input(
+    name: &'static str,
+    description: &'static str,
+    unit: &'static str,
+    start: f64,
+    i: usize,
+) -> Var {
     Var {
         name,
         description,
@@ -189,12 +187,15 @@ const fn input(name: &'static str, description: &'static str, unit: &'static str
         causality: Causality::Input,
         variability: Variability::Continuous,
         unit: Some(unit),
-        min: None,
-        max: None,
+        min: Some(-INPUT_LIMIT),
+        max: Some(INPUT_LIMIT),
+        start: Some(start),
         slot: Slot::Input(i),
     }
 }
 
+/// Every output is sampled: it changes only at the sample instants (every dt), so it is
+/// declared discrete whatever its type.
 const fn output(
     name: &'static str,
     description: &'static str,
@@ -207,13 +208,11 @@ const fn output(
         description,
         kind,
         causality: Causality::Output,
-        variability: match kind {
-            Kind::Real => Variability::Continuous,
-            _ => Variability::Discrete,
-        },
+        variability: Variability::Discrete,
         unit,
         min: None,
         max: None,
+        start: None,
         slot: Slot::Output(i),
     }
 }
@@ -221,42 +220,51 @@ const fn output(
 use Kind::{Boolean, Integer, Real};
 use Variability::{Fixed, Tunable};
 
-/// Every variable, in value-reference order.
+/// The bounds of a Real parameter: those of `Config::validate()` (`Param::accepted_range`).
+const VALIDATED: Option<f64> = None;
+
+/// Every variable, in value-reference order. Bounds (`Var::bounds`) are inclusive and exactly
+/// what the FMU accepts (a test probes each one and its neighbouring doubles): the codes of
+/// the Integer parameters, the core's validation for the Real parameters, +-INPUT_LIMIT for
+/// the inputs. The inputs' start values
+/// are a scene: the robot at rest at (-5, 0) heading for (5, 0), the person at rest at (0, 3)
+/// walking to (0, -3).
+#[rustfmt::skip]
 pub const VARIABLES: &[Var] = &[
     param("strategy", "Reference strategy: 0 risk_neutral, 1 risk_seeking, 2 risk_averse, 3 external (use the input u_ref)", Integer, Fixed, None, Some(0.0), Some(3.0), Param::Strategy),
     param("uncertainty", "Estimated blocks of theta: 0 intrinsic, 1 interactive, 2 full", Integer, Fixed, None, Some(0.0), Some(2.0), Param::Uncertainty),
     param("human_model", "Human model: 0 linear (RLS-PA); 1 neural network with last-layer adaptation (needs uncertainty = 2)", Integer, Fixed, None, Some(0.0), Some(1.0), Param::HumanModel),
     param("seed", "Seed of every random draw of the agent", Integer, Fixed, None, Some(0.0), None, Param::Seed),
     param("safety_enabled", "The safety monitor filters the reference (phi is reported either way)", Boolean, Tunable, None, None, None, Param::SafetyEnabled),
-    param("dt", "Control period t_s: every fmi2DoStep must have h = dt", Real, Fixed, Some("s"), Some(0.0), None, Param::Dt),
-    param("d_min", "Minimum distance d_min", Real, Tunable, Some("m"), Some(0.0), None, Param::DMin),
-    param("eta", "Safety margin eta_R", Real, Tunable, None, Some(0.0), None, Param::Eta),
-    param("lambda0", "lambda_0 of lambda_SEA", Real, Tunable, None, Some(0.0), None, Param::Lambda0),
-    param("k_phi", "k_phi of the safety index", Real, Tunable, None, Some(0.0), None, Param::KPhi),
-    param("u_max", "Control bound |u_i| <= u_max", Real, Fixed, Some("m/s2"), Some(0.0), None, Param::UMax),
-    param("k_p", "Risk-neutral position gain (K = [k_p I, k_v I])", Real, Fixed, Some("1/s2"), Some(0.0), None, Param::Kp),
-    param("k_v", "Risk-neutral velocity gain", Real, Fixed, Some("1/s"), Some(0.0), None, Param::Kv),
-    param("forgetting", "RLS-PA forgetting factor lambda in (0, 1]", Real, Fixed, None, Some(0.0), Some(1.0), Param::Forgetting),
-    param("w_var", "Process-noise variance (W = w_var I)", Real, Fixed, None, Some(0.0), None, Param::WVar),
-    input("robot.x", "Robot position x at the step's time t", "m", IN_ROBOT),
-    input("robot.y", "Robot position y", "m", IN_ROBOT + 1),
-    input("robot.vx", "Robot velocity x", "m/s", IN_ROBOT + 2),
-    input("robot.vy", "Robot velocity y", "m/s", IN_ROBOT + 3),
-    input("human.x", "Person position x at the step's time t", "m", IN_HUMAN),
-    input("human.y", "Person position y", "m", IN_HUMAN + 1),
-    input("human.vx", "Person velocity x", "m/s", IN_HUMAN + 2),
-    input("human.vy", "Person velocity y", "m/s", IN_HUMAN + 3),
-    input("human_goal.x", "Person goal x", "m", IN_HUMAN_GOAL),
-    input("human_goal.y", "Person goal y", "m", IN_HUMAN_GOAL + 1),
-    input("robot_goal.x", "Robot goal x", "m", IN_ROBOT_GOAL),
-    input("robot_goal.y", "Robot goal y", "m", IN_ROBOT_GOAL + 1),
-    input("u_ref.x", "External reference acceleration x (used when strategy = 3)", "m/s2", IN_U_REF),
-    input("u_ref.y", "External reference acceleration y (used when strategy = 3)", "m/s2", IN_U_REF + 1),
-    output("u.x", "Safe acceleration x to apply over [t, t+h]", Real, Some("m/s2"), OUT_U),
-    output("u.y", "Safe acceleration y to apply over [t, t+h]", Real, Some("m/s2"), OUT_U + 1),
+    param("dt", "Control period t_s: the agent steps every dt (fmi2DoStep's h must divide dt)", Real, Fixed, Some("s"), VALIDATED, VALIDATED, Param::Dt),
+    param("d_min", "Minimum distance d_min", Real, Tunable, Some("m"), VALIDATED, VALIDATED, Param::DMin),
+    param("eta", "Safety margin eta_R: where phi >= 0, phi must fall at least this fast", Real, Tunable, Some("m2/s"), VALIDATED, VALIDATED, Param::Eta),
+    param("lambda0", "lambda_0 of lambda_SEA", Real, Tunable, Some("m2/s"), VALIDATED, VALIDATED, Param::Lambda0),
+    param("k_phi", "k_phi of the safety index phi = d_min^2 + rho - d^2 - k_phi d_dot", Real, Tunable, Some("m.s"), VALIDATED, VALIDATED, Param::KPhi),
+    param("u_max", "Control bound |u_i| <= u_max", Real, Fixed, Some("m/s2"), VALIDATED, VALIDATED, Param::UMax),
+    param("k_p", "Risk-neutral position gain (K = [k_p I, k_v I])", Real, Fixed, Some("1/s2"), VALIDATED, VALIDATED, Param::Kp),
+    param("k_v", "Risk-neutral velocity gain", Real, Fixed, Some("1/s"), VALIDATED, VALIDATED, Param::Kv),
+    param("forgetting", "RLS-PA forgetting factor lambda in (0, 1]", Real, Fixed, None, VALIDATED, VALIDATED, Param::Forgetting),
+    param("w_var", "Process-noise variance, W = w_var I over the person's state [x, y, vx, vy]: one number for the positions (m2) and the velocities (m2/s2), so no single unit", Real, Fixed, None, VALIDATED, VALIDATED, Param::WVar),
+    input("robot.x", "Robot position x at the step's time t", "m", -5.0, IN_ROBOT),
+    input("robot.y", "Robot position y", "m", 0.0, IN_ROBOT + 1),
+    input("robot.vx", "Robot velocity x", "m/s", 0.0, IN_ROBOT + 2),
+    input("robot.vy", "Robot velocity y", "m/s", 0.0, IN_ROBOT + 3),
+    input("human.x", "Person position x at the step's time t", "m", 0.0, IN_HUMAN),
+    input("human.y", "Person position y", "m", 3.0, IN_HUMAN + 1),
+    input("human.vx", "Person velocity x", "m/s", 0.0, IN_HUMAN + 2),
+    input("human.vy", "Person velocity y", "m/s", 0.0, IN_HUMAN + 3),
+    input("human_goal.x", "Person goal x", "m", 0.0, IN_HUMAN_GOAL),
+    input("human_goal.y", "Person goal y", "m", -3.0, IN_HUMAN_GOAL + 1),
+    input("robot_goal.x", "Robot goal x", "m", 5.0, IN_ROBOT_GOAL),
+    input("robot_goal.y", "Robot goal y", "m", 0.0, IN_ROBOT_GOAL + 1),
+    input("u_ref.x", "External reference acceleration x (used when strategy = 3)", "m/s2", 0.0, IN_U_REF),
+    input("u_ref.y", "External reference acceleration y (used when strategy = 3)", "m/s2", 0.0, IN_U_REF + 1),
+    output("u.x", "Safe acceleration x to apply until the next sample instant", Real, Some("m/s2"), OUT_U),
+    output("u.y", "Safe acceleration y to apply until the next sample instant", Real, Some("m/s2"), OUT_U + 1),
     output("reference.x", "Reference acceleration x before the monitor", Real, Some("m/s2"), OUT_REFERENCE),
     output("reference.y", "Reference acceleration y before the monitor", Real, Some("m/s2"), OUT_REFERENCE + 1),
-    output("phi", "Safety index phi (> 0: unsafe side)", Real, None, OUT_PHI),
+    output("phi", "Safety index phi (> 0: unsafe side)", Real, Some("m2"), OUT_PHI),
     output("distance", "Distance robot-person", Real, Some("m"), OUT_DISTANCE),
     output("human_pred.x", "Predicted person position x, x_H(k+1|k)", Real, Some("m"), OUT_PRED),
     output("human_pred.y", "Predicted person position y", Real, Some("m"), OUT_PRED + 1),
@@ -266,12 +274,35 @@ pub const VARIABLES: &[Var] = &[
     output("human_pred_std.y", "Standard deviation of human_pred.y", Real, Some("m"), OUT_PRED_STD + 1),
     output("human_pred_std.vx", "Standard deviation of human_pred.vx", Real, Some("m/s"), OUT_PRED_STD + 2),
     output("human_pred_std.vy", "Standard deviation of human_pred.vy", Real, Some("m/s"), OUT_PRED_STD + 3),
-    output("prediction_error", "|x_H(k) - x_H(k|k-1)|", Real, None, OUT_PREDICTION_ERROR),
-    output("theta_uncertainty", "||Sigma_theta||", Real, None, OUT_THETA_UNCERTAINTY),
-    output("safety_active", "The monitor changed the reference this step", Boolean, None, OUT_SAFETY_ACTIVE),
-    output("infeasible", "No control satisfied every constraint (u violates them least)", Boolean, None, OUT_INFEASIBLE),
+    output("prediction_error", "|x_H(k) - x_H(k|k-1)| over the whole state [x, y, vx, vy] (positions in m and velocities in m/s together, so no single unit)", Real, None, OUT_PREDICTION_ERROR),
+    output("theta_uncertainty", "||Sigma_theta||, the norm of the parameter covariance (theta mixes units)", Real, None, OUT_THETA_UNCERTAINTY),
+    output("safety_active", "The monitor changed the reference at the latest sample", Boolean, None, OUT_SAFETY_ACTIVE),
+    output("infeasible", "No control satisfied every constraint at the latest sample (u violates them least)", Boolean, None, OUT_INFEASIBLE),
     output("interventions", "Safety interventions since initialization (cumulative)", Integer, None, OUT_INTERVENTIONS),
 ];
+
+/// The units of the variables and their SI base units, as UnitDefinitions declares them.
+pub const UNITS: &[(&str, &[(&str, i32)])] = &[
+    ("m", &[("m", 1)]),
+    ("m/s", &[("m", 1), ("s", -1)]),
+    ("m/s2", &[("m", 1), ("s", -2)]),
+    ("m2", &[("m", 2)]),
+    ("m2/s", &[("m", 2), ("s", -1)]),
+    ("m.s", &[("m", 1), ("s", 1)]),
+    ("s", &[("s", 1)]),
+    ("1/s", &[("s", -1)]),
+    ("1/s2", &[("s", -2)]),
+];
+
+impl Var {
+    /// (min, max), inclusive; None where there is no bound.
+    pub fn bounds(&self) -> (Option<f64>, Option<f64>) {
+        match (self.slot, self.kind) {
+            (Slot::Param(p), Kind::Real) => p.accepted_range().unwrap_or((None, None)),
+            _ => (self.min, self.max),
+        }
+    }
+}
 
 /// The variable with value reference `vr`.
 pub fn by_vr(vr: u32) -> Option<&'static Var> {
@@ -286,126 +317,31 @@ pub fn vr_of(name: &str) -> Option<u32> {
         .map(|i| i as u32)
 }
 
-/// Parameter values: the agent's configuration plus the human-model choice.
-#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct Params {
-    /// The configuration the agent is (or will be) built from.
-    pub config: Config,
-    /// 0 linear, 1 neural network.
-    pub human_model: i32,
-}
-
-fn strategy_code(s: Strategy) -> i32 {
-    match s {
-        Strategy::RiskNeutral => 0,
-        Strategy::RiskSeeking => 1,
-        Strategy::RiskAverse => 2,
-        Strategy::External => 3,
-    }
-}
-
-fn uncertainty_code(u: Uncertainty) -> i32 {
-    match u {
-        Uncertainty::Intrinsic => 0,
-        Uncertainty::Interactive => 1,
-        Uncertainty::Full => 2,
-    }
-}
-
-impl Param {
-    /// The current value.
-    pub fn get(self, p: &Params) -> Value {
-        let c = &p.config;
-        match self {
-            Param::Strategy => Value::Integer(strategy_code(c.explore.strategy)),
-            Param::Uncertainty => Value::Integer(uncertainty_code(c.estimator.uncertainty)),
-            Param::HumanModel => Value::Integer(p.human_model),
-            Param::Seed => Value::Integer(i32::try_from(c.seed).unwrap_or(i32::MAX)),
-            Param::SafetyEnabled => Value::Boolean(c.safety.enabled),
-            Param::Dt => Value::Real(c.dt),
-            Param::DMin => Value::Real(c.safety.d_min),
-            Param::Eta => Value::Real(c.safety.eta),
-            Param::Lambda0 => Value::Real(c.safety.lambda0),
-            Param::KPhi => Value::Real(c.safety.k_phi),
-            Param::UMax => Value::Real(c.robot.u_max),
-            Param::Kp => Value::Real(c.robot.k_p),
-            Param::Kv => Value::Real(c.robot.k_v),
-            Param::Forgetting => Value::Real(c.estimator.forgetting),
-            Param::WVar => Value::Real(c.estimator.w_var),
-        }
-    }
-
-    /// Sets the value, checking its range and the whole configuration; on error `p` is
-    /// unchanged and the reason is returned.
-    pub fn set(self, p: &mut Params, v: Value) -> Result<(), String> {
-        let mut next = p.clone();
-        let c = &mut next.config;
-        match (self, v) {
-            (Param::Strategy, Value::Integer(i)) => {
-                c.explore.strategy = match i {
-                    0 => Strategy::RiskNeutral,
-                    1 => Strategy::RiskSeeking,
-                    2 => Strategy::RiskAverse,
-                    3 => Strategy::External,
-                    _ => return Err(format!("must be 0, 1, 2 or 3, got {i}")),
-                }
-            }
-            (Param::Uncertainty, Value::Integer(i)) => {
-                c.estimator.uncertainty = match i {
-                    0 => Uncertainty::Intrinsic,
-                    1 => Uncertainty::Interactive,
-                    2 => Uncertainty::Full,
-                    _ => return Err(format!("must be 0, 1 or 2, got {i}")),
-                }
-            }
-            (Param::HumanModel, Value::Integer(i)) => {
-                if !(0..=1).contains(&i) {
-                    return Err(format!("must be 0 or 1, got {i}"));
-                }
-                next.human_model = i;
-            }
-            (Param::Seed, Value::Integer(i)) => {
-                c.seed = u64::try_from(i).map_err(|_| format!("must be >= 0, got {i}"))?;
-            }
-            (Param::SafetyEnabled, Value::Boolean(b)) => c.safety.enabled = b,
-            (Param::Dt, Value::Real(x)) => c.dt = x,
-            (Param::DMin, Value::Real(x)) => c.safety.d_min = x,
-            (Param::Eta, Value::Real(x)) => c.safety.eta = x,
-            (Param::Lambda0, Value::Real(x)) => c.safety.lambda0 = x,
-            (Param::KPhi, Value::Real(x)) => c.safety.k_phi = x,
-            (Param::UMax, Value::Real(x)) => c.robot.u_max = x,
-            (Param::Kp, Value::Real(x)) => c.robot.k_p = x,
-            (Param::Kv, Value::Real(x)) => c.robot.k_v = x,
-            (Param::Forgetting, Value::Real(x)) => c.estimator.forgetting = x,
-            (Param::WVar, Value::Real(x)) => c.estimator.w_var = x,
-            (_, v) => return Err(format!("wrong type {v:?}")),
-        }
-        next.config.validate().map_err(|e| e.to_string())?;
-        *p = next;
-        Ok(())
-    }
-}
-
-/// The start value of a variable (parameters: `Config::default()`; inputs and outputs: 0).
-pub fn start_value(v: &Var) -> Value {
+/// The start value of a variable: parameters from `Config::default()`, inputs from the
+/// table; outputs have none (they are zero until the first step).
+pub fn start_value(v: &Var) -> Option<Value> {
     match v.slot {
-        Slot::Param(p) => p.get(&Params::default()),
-        _ => zero(v.kind),
+        Slot::Param(p) => Some(p.get(&Params::default())),
+        Slot::Input(_) => v.start.map(Value::Real),
+        Slot::Output(_) => None,
     }
 }
 
-/// The zero of a kind.
-pub fn zero(kind: Kind) -> Value {
-    match kind {
-        Kind::Real => Value::Real(0.0),
-        Kind::Integer => Value::Integer(0),
-        Kind::Boolean => Value::Boolean(false),
+/// The inputs' start values, in input order.
+pub fn input_starts() -> [f64; N_INPUTS] {
+    let mut out = [0.0; N_INPUTS];
+    for v in VARIABLES {
+        if let (Slot::Input(i), Some(x)) = (v.slot, v.start) {
+            out[i] = x;
+        }
     }
+    out
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use safehri::config::Config;
 
     #[test]
     fn names_are_unique_and_the_contract_is_complete() {
@@ -438,7 +374,7 @@ mod tests {
     #[test]
     fn start_values_are_the_config_defaults_and_round_trip() {
         let c = Config::default();
-        let get = |n: &str| start_value(by_vr(vr_of(n).unwrap()).unwrap());
+        let get = |n: &str| start_value(by_vr(vr_of(n).unwrap()).unwrap()).unwrap();
         assert_eq!(get("dt"), Value::Real(c.dt));
         assert_eq!(get("k_phi"), Value::Real(c.safety.k_phi));
         assert_eq!(get("forgetting"), Value::Real(c.estimator.forgetting));
@@ -453,20 +389,5 @@ mod tests {
             }
         }
         assert_eq!(p, Params::default());
-    }
-
-    #[test]
-    fn bad_parameter_values_are_refused_and_change_nothing() {
-        let mut p = Params::default();
-        assert!(Param::DMin.set(&mut p, Value::Real(-1.0)).is_err());
-        assert!(Param::Dt.set(&mut p, Value::Real(f64::NAN)).is_err());
-        assert!(Param::Forgetting.set(&mut p, Value::Real(1.5)).is_err());
-        assert!(Param::Strategy.set(&mut p, Value::Integer(4)).is_err());
-        assert!(Param::Seed.set(&mut p, Value::Integer(-1)).is_err());
-        assert!(Param::HumanModel.set(&mut p, Value::Integer(2)).is_err());
-        assert!(Param::DMin.set(&mut p, Value::Integer(2)).is_err());
-        assert_eq!(p, Params::default());
-        Param::Strategy.set(&mut p, Value::Integer(3)).unwrap();
-        assert_eq!(p.config.explore.strategy, Strategy::External);
     }
 }

@@ -3,13 +3,16 @@
 import math
 import os
 import pathlib
+import re
 import subprocess
+import sys
 import zipfile
 
 import numpy as np
 import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 
 import fmu_util
@@ -52,6 +55,20 @@ def test_binary_exports_exactly_the_34_fmi2_functions(unzipdir):
     assert symbols == set(FMI2_CS_FUNCTIONS)
 
 
+def test_linux64_binary_needs_glibc_2_17_at_most(unzipdir, fmu_path):
+    # Built by cargo-zigbuild for x86_64-unknown-linux-gnu.2.17 (cargo xtask fmu --portable):
+    # no symbol version above GLIBC_2.17, so it loads on glibc 2.17 and newer.
+    so = pathlib.Path(unzipdir, "binaries", "linux64", "SafeHri.so")
+    out = subprocess.run(["objdump", "-T", str(so)], check=True, capture_output=True,
+                         text=True).stdout
+    versions = {tuple(int(p) for p in v.split(".")) for v in re.findall(r"GLIBC_([0-9.]+)", out)}
+    assert versions, "the binary links glibc"
+    assert max(versions) <= (2, 17), sorted(versions)
+    with zipfile.ZipFile(fmu_path) as z:
+        names = z.namelist()
+    assert {"documentation/licenses/LICENSE-MIT", "documentation/licenses/LICENSE-APACHE"} <= set(names)
+
+
 def test_variable_contract_and_start_values_from_the_rust_defaults(unzipdir):
     md = read_model_description(unzipdir)
     v = {x.name: x for x in md.modelVariables}
@@ -62,7 +79,17 @@ def test_variable_contract_and_start_values_from_the_rust_defaults(unzipdir):
     for name in STATE_INPUTS + ["u_ref.x", "u_ref.y"]:
         assert (v[name].causality, v[name].type, v[name].variability) == ("input", "Real", "continuous")
     for name in REAL_OUTPUTS:
-        assert (v[name].causality, v[name].type) == ("output", "Real")
+        # Sampled: an output changes only at the sample instants.
+        assert (v[name].causality, v[name].type, v[name].variability) == ("output", "Real", "discrete")
+    # Units wherever a quantity has one; bounds as the FMU checks them (dt > 0, inputs +-1e6).
+    assert (v["phi"].unit, v["k_phi"].unit, v["eta"].unit, v["dt"].unit) == ("m2", "m.s", "m2/s", "s")
+    assert v["human_pred_std.vx"].unit == "m/s" and v["u.x"].unit == "m/s2"
+    assert float(v["dt"].min) > 0.0 and float(v["forgetting"].max) == 1.0
+    assert (float(v["robot.x"].min), float(v["robot.x"].max)) == (-1e6, 1e6)
+    # Input start values are a scene: the robot at (-5, 0), the person at (0, 3), 5.8 m apart.
+    assert [float(v[n].start) for n in ("robot.x", "human.y", "robot_goal.x")] == [-5.0, 3.0, 5.0]
+    assert md.license == "MIT OR Apache-2.0" and "safehri developers" in md.copyright
+    assert md.generationDateAndTime.endswith("Z")
     assert (v["safety_active"].type, v["infeasible"].type, v["interventions"].type) == \
         ("Boolean", "Boolean", "Integer")
     ints = ["strategy", "uncertainty", "human_model", "seed"]
@@ -96,12 +123,48 @@ def test_variable_contract_and_start_values_from_the_rust_defaults(unzipdir):
         float(md.defaultExperiment.stepSize) == c["dt"]
 
 
-def test_simulate_fmu_with_a_scripted_person(fmu_path):
+def test_plain_simulate_fmu_prints_and_logs_nothing(fmu_path, capfd, recwarn):
+    result = simulate_fmu(str(fmu_path))
+    captured = capfd.readouterr()
+    assert (captured.out, captured.err) == ("", "")
+    assert len(recwarn) == 0, [str(w.message) for w in recwarn]
+    # The inputs' start values: the robot at rest heading for its goal, the person 5.8 m away.
+    assert len(result) == 201  # DefaultExperiment: 20 s in steps of dt
+    assert result["distance"][-1] == pytest.approx(math.hypot(5.0, 3.0))
+    assert np.all(result["reference.x"][1:] > 0.0)  # risk-neutral: towards the goal
+
+
+def test_fmpy_cli_with_an_output_interval_of_half_dt_holds_the_control(fmu_path, tmp_path):
+    from fmpy.util import read_csv
+    fmpy_cli = pathlib.Path(sys.executable).with_name("fmpy")
+    runs = {}
+    for interval in ("0.05", "0.1"):
+        csv = tmp_path / f"interval-{interval}.csv"
+        r = subprocess.run([str(fmpy_cli), "simulate", str(fmu_path), "--output-interval", interval,
+                            "--stop-time", "3", "--output-variables", "u.x", "interventions",
+                            "--output-file", str(csv)],
+                           capture_output=True, text=True)
+        assert r.returncode == 0, r.stdout + r.stderr
+        assert "warning" not in (r.stdout + r.stderr).lower(), r.stdout + r.stderr
+        runs[interval] = read_csv(str(csv))
+    half, whole = runs["0.05"], runs["0.1"]
+    assert len(half) == 61 and len(whole) == 31
+    # The agent steps at t = 0, 0.1, ...: the sample after doStep(t, 0.05) from a sample instant
+    # and the one after the next (hold) step both show the control of that instant, which is
+    # what the dt run shows after doStep(t, 0.1).
+    assert np.array_equal(half["u.x"][1::2], whole["u.x"][1:])
+    assert np.array_equal(half["u.x"][2::2], whole["u.x"][1:])
+    assert np.array_equal(half["interventions"][2::2], whole["interventions"][1:])
+
+
+def test_simulate_fmu_with_a_scripted_person(fmu_path, capfd):
     t = np.arange(0.0, 6.0 + 1e-9, 0.1)
-    rows = [tuple([ti] + scene(k)) for k, ti in enumerate(t)]
-    signals = np.array(rows, dtype=[("time", np.float64)] + [(n, np.float64) for n in STATE_INPUTS])
+    rows = [tuple([ti] + scene(k) + [0.0, 0.0]) for k, ti in enumerate(t)]
+    names = STATE_INPUTS + ["u_ref.x", "u_ref.y"]  # every input, so that fmpy warns of none
+    signals = np.array(rows, dtype=[("time", np.float64)] + [(n, np.float64) for n in names])
     result = simulate_fmu(str(fmu_path), stop_time=6.0, output_interval=0.1, input=signals,
                           output=["u.x", "u.y", "distance", "phi", "safety_active", "interventions"])
+    assert capfd.readouterr().out == ""
     assert len(result) == len(t)
     assert np.all(np.isfinite(result["u.x"])) and np.all(np.abs(result["u.x"]) <= 10.0 + 1e-9)
     assert result["u.x"][0] == 0.0  # before the first step: zero control (start value)
@@ -150,6 +213,39 @@ def test_state_get_set_and_serialize_round_trip(unzipdir):
     b.close()
 
 
+def test_network_model_state_round_trips_through_fmpy(unzipdir, tmp_path):
+    # The network human model (weights read from resources/ at initialization): its saved
+    # state restores into the same instance and into a second one, and the continuation is
+    # bit-identical; the state holds no path of the FMU's directory.
+    a = SafeHri(unzipdir=unzipdir, name="nn-a", parameters={"human_model": 1, "strategy": 1})
+    for k in range(5):
+        a.step(scene(k))
+    state = a.fmu.getFMUstate()
+    blob = bytes(a.fmu.serializeFMUstate(state))
+    assert str(unzipdir).encode() not in blob
+    reference = [a.step(scene(k)) for k in range(5, 15)]
+    a.fmu.setFMUstate(state)
+    a.k, a.t = 5, 0.5
+    assert [a.step(scene(k)) for k in range(5, 15)] == reference
+    again = a.fmu.deSerializeFMUstate(blob)
+    a.fmu.setFMUstate(again)
+    a.k, a.t = 5, 0.5
+    assert [a.step(scene(k)) for k in range(5, 15)] == reference
+    # A second instance, from another copy of the FMU.
+    with zipfile.ZipFile(fmu_util.FMU_PATH) as z:
+        z.extractall(tmp_path)
+    b = SafeHri(unzipdir=str(tmp_path), name="nn-b")
+    restored = b.fmu.deSerializeFMUstate(blob)
+    b.fmu.setFMUstate(restored)
+    assert b.get(["human_model", "strategy"]) == {"human_model": 1, "strategy": 1}
+    b.k, b.t = 5, 0.5
+    assert [b.step(scene(k)) for k in range(5, 15)] == reference
+    for fmu, s in ((a, state), (a, again), (b, restored)):
+        fmu.fmu.freeFMUstate(s)
+    a.close()
+    b.close()
+
+
 def test_reset_returns_to_just_instantiated(unzipdir):
     a = SafeHri(unzipdir=unzipdir, name="a", parameters={"strategy": 2, "d_min": 1.5})
     first = [a.step(scene(k)) for k in range(10)]
@@ -184,12 +280,34 @@ def test_nan_input_is_an_error_naming_the_variable(unzipdir):
     a.fmu.freeInstance()
 
 
-def test_step_size_must_equal_dt_and_time_must_match(unzipdir):
+def test_declared_parameter_bounds_are_what_the_fmu_accepts(unzipdir):
+    # Each Real parameter at its declared min and max is accepted; the next double outside is not.
+    md = read_model_description(unzipdir)
+    log = CapturingCallbacks()
+    for v in md.modelVariables:
+        if v.causality != "parameter" or v.type != "Real":
+            continue
+        for bound, outward in ((v.min, -math.inf), (v.max, math.inf)):
+            assert bound is not None, v.name
+            a = SafeHri(unzipdir=unzipdir, name="b", callbacks=log,
+                        parameters={v.name: float(bound)})
+            a.close()
+            beyond = math.nextafter(float(bound), outward)
+            b = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier="SafeHri",
+                          instanceName="b")
+            b.instantiate(callbacks=log.struct)
+            with pytest.raises(FMICallException):
+                b.setReal([v.valueReference], [beyond])
+            assert f"parameter `{v.name}`" in log.errors()[-1], log.errors()[-1]
+            b.freeInstance()
+
+
+def test_step_size_must_divide_dt_and_time_must_match(unzipdir):
     log = CapturingCallbacks()
     a = SafeHri(unzipdir=unzipdir, name="h", callbacks=log)
     with pytest.raises(FMICallException):
-        a.fmu.doStep(0.0, 0.05)
-    assert any("must equal the control period dt" in m for m in log.errors())
+        a.fmu.doStep(0.0, 0.03)
+    assert any("must divide the control period dt = 0.1" in m for m in log.errors())
     a.fmu.reset()
     a.initialize({})
     with pytest.raises(FMICallException):
@@ -219,6 +337,32 @@ def test_neural_network_human_model_runs_from_the_packed_weights(unzipdir, fmu_p
         SafeHri(unzipdir=unzipdir, name="nn2", callbacks=log,
                 parameters={"human_model": 1, "uncertainty": 0})
     assert any("uncertainty" in m for m in log.errors()), log.messages
+
+
+def test_outputs_are_not_settable_stop_time_and_empty_directional_derivatives(unzipdir):
+    md = read_model_description(unzipdir)
+    v = {x.name: x for x in md.modelVariables}
+    assert (v["u.x"].initial, v["u.x"].start) == ("calculated", None)
+    log = CapturingCallbacks()
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier="SafeHri",
+                    instanceName="mismatch")
+    fmu.instantiate(callbacks=log.struct)
+    with pytest.raises(FMICallException):
+        fmu.setReal([v["u.x"].valueReference], [7.0])  # before initialization, too
+    assert any("output `u.x`" in m and "cannot be set" in m for m in log.errors()), log.messages
+    fmu.reset()
+    with pytest.raises(FMICallException):
+        fmu.setupExperiment(startTime=1.0, stopTime=0.5)
+    assert any("stopTime = 0.5 is before startTime = 1" in m for m in log.errors())
+    fmu.reset()
+    fmu.setupExperiment(startTime=0.0, stopTime=1.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    assert fmu.getReal([v["u.x"].valueReference]) == [0.0]
+    assert fmu.getDirectionalDerivative([], [], []) == []
+    with pytest.raises(FMICallException):
+        fmu.getDirectionalDerivative([v["u.x"].valueReference], [v["robot.x"].valueReference], [1.0])
+    fmu.freeInstance()
 
 
 def test_wrong_guid_is_refused(unzipdir):

@@ -1,0 +1,256 @@
+//! The parameters of SafeHri.fmu: which configuration field each one maps to, their codes
+//! (strategy, uncertainty, human model) and their checks, which are `Config::validate()`'s.
+//! The configuration is the one source of truth: the human-model choice is `Config::model`.
+
+use crate::variables::Value;
+use safehri::config::{Config, HumanModelKind, Strategy, Uncertainty};
+
+/// A parameter and the configuration field it maps to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Param {
+    /// explore.strategy.
+    Strategy,
+    /// estimator.uncertainty.
+    Uncertainty,
+    /// model (0 linear; 1 neural network).
+    HumanModel,
+    /// seed.
+    Seed,
+    /// safety.enabled.
+    SafetyEnabled,
+    /// dt.
+    Dt,
+    /// safety.d_min.
+    DMin,
+    /// safety.eta.
+    Eta,
+    /// safety.lambda0.
+    Lambda0,
+    /// safety.k_phi.
+    KPhi,
+    /// robot.u_max.
+    UMax,
+    /// robot.k_p.
+    Kp,
+    /// robot.k_v.
+    Kv,
+    /// estimator.forgetting.
+    Forgetting,
+    /// estimator.w_var.
+    WVar,
+}
+
+/// Parameter values: exactly the configuration the agent is (or will be) built from.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Params {
+    /// The configuration.
+    pub config: Config,
+}
+
+/// The code of a human model (the `human_model` parameter).
+pub fn human_model_code(m: HumanModelKind) -> i32 {
+    match m {
+        HumanModelKind::Linear => 0,
+        HumanModelKind::Mlp => 1,
+    }
+}
+
+/// `Config::validate()` except for the combination of the human model with the other
+/// settings, which is checked when the agent is built (fmi2ExitInitializationMode), so that
+/// the parameters can be set in any order.
+fn validate_alone(c: &Config) -> Result<(), String> {
+    let mut probe = c.clone();
+    probe.model = HumanModelKind::Linear;
+    probe.validate().map_err(|e| e.to_string())
+}
+
+fn strategy_code(s: Strategy) -> i32 {
+    match s {
+        Strategy::RiskNeutral => 0,
+        Strategy::RiskSeeking => 1,
+        Strategy::RiskAverse => 2,
+        Strategy::External => 3,
+    }
+}
+
+fn uncertainty_code(u: Uncertainty) -> i32 {
+    match u {
+        Uncertainty::Intrinsic => 0,
+        Uncertainty::Interactive => 1,
+        Uncertainty::Full => 2,
+    }
+}
+
+impl Param {
+    /// The current value.
+    pub fn get(self, p: &Params) -> Value {
+        let c = &p.config;
+        match self {
+            Param::Strategy => Value::Integer(strategy_code(c.explore.strategy)),
+            Param::Uncertainty => Value::Integer(uncertainty_code(c.estimator.uncertainty)),
+            Param::HumanModel => Value::Integer(human_model_code(c.model)),
+            Param::Seed => Value::Integer(i32::try_from(c.seed).unwrap_or(i32::MAX)),
+            Param::SafetyEnabled => Value::Boolean(c.safety.enabled),
+            Param::Dt => Value::Real(c.dt),
+            Param::DMin => Value::Real(c.safety.d_min),
+            Param::Eta => Value::Real(c.safety.eta),
+            Param::Lambda0 => Value::Real(c.safety.lambda0),
+            Param::KPhi => Value::Real(c.safety.k_phi),
+            Param::UMax => Value::Real(c.robot.u_max),
+            Param::Kp => Value::Real(c.robot.k_p),
+            Param::Kv => Value::Real(c.robot.k_v),
+            Param::Forgetting => Value::Real(c.estimator.forgetting),
+            Param::WVar => Value::Real(c.estimator.w_var),
+        }
+    }
+
+    /// Sets the value, checking its range and the whole configuration; on error `p` is
+    /// unchanged and the reason is returned.
+    pub fn set(self, p: &mut Params, v: Value) -> Result<(), String> {
+        let mut next = p.clone();
+        let c = &mut next.config;
+        match (self, v) {
+            (Param::Strategy, Value::Integer(i)) => {
+                c.explore.strategy = match i {
+                    0 => Strategy::RiskNeutral,
+                    1 => Strategy::RiskSeeking,
+                    2 => Strategy::RiskAverse,
+                    3 => Strategy::External,
+                    _ => return Err(format!("must be 0, 1, 2 or 3, got {i}")),
+                }
+            }
+            (Param::Uncertainty, Value::Integer(i)) => {
+                c.estimator.uncertainty = match i {
+                    0 => Uncertainty::Intrinsic,
+                    1 => Uncertainty::Interactive,
+                    2 => Uncertainty::Full,
+                    _ => return Err(format!("must be 0, 1 or 2, got {i}")),
+                }
+            }
+            (Param::HumanModel, Value::Integer(i)) => {
+                c.model = match i {
+                    0 => HumanModelKind::Linear,
+                    1 => HumanModelKind::Mlp,
+                    _ => return Err(format!("must be 0 or 1, got {i}")),
+                }
+            }
+            (Param::Seed, Value::Integer(i)) => {
+                c.seed = u64::try_from(i).map_err(|_| format!("must be >= 0, got {i}"))?;
+            }
+            (Param::SafetyEnabled, Value::Boolean(b)) => c.safety.enabled = b,
+            (Param::Dt, Value::Real(x)) => c.dt = x,
+            (Param::DMin, Value::Real(x)) => c.safety.d_min = x,
+            (Param::Eta, Value::Real(x)) => c.safety.eta = x,
+            (Param::Lambda0, Value::Real(x)) => c.safety.lambda0 = x,
+            (Param::KPhi, Value::Real(x)) => c.safety.k_phi = x,
+            (Param::UMax, Value::Real(x)) => c.robot.u_max = x,
+            (Param::Kp, Value::Real(x)) => c.robot.k_p = x,
+            (Param::Kv, Value::Real(x)) => c.robot.k_v = x,
+            (Param::Forgetting, Value::Real(x)) => c.estimator.forgetting = x,
+            (Param::WVar, Value::Real(x)) => c.estimator.w_var = x,
+            (_, v) => return Err(format!("wrong type {}", v.kind().name())),
+        }
+        validate_alone(&next.config)?;
+        *p = next;
+        Ok(())
+    }
+}
+
+/// A double's position in the total order of the finite doubles (-0.0 just below 0.0).
+fn order_key(x: f64) -> u64 {
+    let bits = x.to_bits();
+    if bits >> 63 == 1 {
+        !bits
+    } else {
+        bits | 1 << 63
+    }
+}
+
+fn from_order_key(k: u64) -> f64 {
+    f64::from_bits(if k >> 63 == 1 { k & !(1 << 63) } else { !k })
+}
+
+/// The end, towards `limit`, of the run of values starting at `start` that `accepts` takes
+/// (bisection over the doubles between them; `accepts(start)` holds).
+fn accepted_end(start: f64, limit: f64, accepts: impl Fn(f64) -> bool) -> Option<f64> {
+    if accepts(limit) {
+        return None;
+    }
+    let (mut inside, mut outside) = (order_key(start), order_key(limit));
+    while inside.abs_diff(outside) > 1 {
+        let mid = inside / 2 + outside / 2 + (inside % 2 + outside % 2) / 2;
+        if accepts(from_order_key(mid)) {
+            inside = mid;
+        } else {
+            outside = mid;
+        }
+    }
+    // -0.0 and 0.0 are the same bound.
+    Some(from_order_key(inside) + 0.0)
+}
+
+impl Param {
+    /// The inclusive range of Real values this parameter accepts, with every other parameter
+    /// at its start value: exactly the checks of `set` (that is, `Config::validate()`), found
+    /// by bisection over the doubles, so that the declared bounds can never differ from the
+    /// checks. None for an end without a bound, and for non-Real parameters.
+    pub fn accepted_range(self) -> Option<(Option<f64>, Option<f64>)> {
+        let defaults = Params::default();
+        let Value::Real(start) = self.get(&defaults) else {
+            return None;
+        };
+        let accepts = |x: f64| self.set(&mut defaults.clone(), Value::Real(x)).is_ok();
+        Some((
+            accepted_end(start, f64::MIN, accepts),
+            accepted_end(start, f64::MAX, accepts),
+        ))
+    }
+}
+
+/// The strategy's name as in the configuration text.
+pub fn strategy_name(s: Strategy) -> &'static str {
+    match s {
+        Strategy::RiskNeutral => "risk_neutral",
+        Strategy::RiskSeeking => "risk_seeking",
+        Strategy::RiskAverse => "risk_averse",
+        Strategy::External => "external",
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn accepted_ranges_are_the_validators() {
+        let range = |p: Param| p.accepted_range().unwrap();
+        // > 0: the smallest positive double; >= 0: zero (not -0.0); the settings' limit.
+        let limit = safehri::config::SETTING_LIMIT;
+        assert_eq!(range(Param::DMin), (Some(5e-324), Some(limit)));
+        assert_eq!(range(Param::Eta), (Some(0.0), Some(limit)));
+        assert!(range(Param::Eta).0.unwrap().is_sign_positive());
+        assert_eq!(range(Param::Forgetting), (Some(5e-324), Some(1.0)));
+        assert_eq!(Param::Strategy.accepted_range(), None);
+        // The search itself, on a range with both ends inside the doubles.
+        let inside = |x: f64| (-0.25..=0.75).contains(&x);
+        assert_eq!(accepted_end(0.5, f64::MIN, inside), Some(-0.25));
+        assert_eq!(accepted_end(-0.1, f64::MAX, inside), Some(0.75));
+        assert_eq!(accepted_end(0.5, f64::MAX, |x| x <= 0.75), Some(0.75));
+        assert_eq!(accepted_end(0.5, f64::MAX, |x| x > 0.0), None);
+    }
+
+    #[test]
+    fn bad_parameter_values_are_refused_and_change_nothing() {
+        let mut p = Params::default();
+        assert!(Param::DMin.set(&mut p, Value::Real(-1.0)).is_err());
+        assert!(Param::Dt.set(&mut p, Value::Real(f64::NAN)).is_err());
+        assert!(Param::Forgetting.set(&mut p, Value::Real(1.5)).is_err());
+        assert!(Param::Strategy.set(&mut p, Value::Integer(4)).is_err());
+        assert!(Param::Seed.set(&mut p, Value::Integer(-1)).is_err());
+        assert!(Param::HumanModel.set(&mut p, Value::Integer(2)).is_err());
+        assert!(Param::DMin.set(&mut p, Value::Integer(2)).is_err());
+        assert_eq!(p, Params::default());
+        Param::Strategy.set(&mut p, Value::Integer(3)).unwrap();
+        assert_eq!(p.config.explore.strategy, Strategy::External);
+    }
+}

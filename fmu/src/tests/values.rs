@@ -1,0 +1,241 @@
+//! Get/set: NaN and range checks, fixed and tunable parameters, the human model.
+
+use super::*;
+use crate::ffi::*;
+use crate::types::*;
+
+#[test]
+fn nan_inputs_and_bad_parameters_are_refused_whole() {
+    let log = Log::default();
+    let c = instantiate_with(Some(&log), "nan", &crate::guid(), FMI2_CO_SIMULATION);
+    initialize(c);
+    step(c, 0);
+    let inputs_before = inst(c).model.inputs;
+    let config_before = inst(c).model.agent.as_ref().unwrap().config().clone();
+    assert_eq!(
+        set_reals(c, &["robot.x", "human.vy"], &[7.0, f64::NAN]),
+        FMI2_ERROR
+    );
+    let msg = log.last_error();
+    assert!(msg.contains("`human.vy`") && msg.contains("NaN"), "{msg}");
+    assert_eq!(inst(c).model.inputs, inputs_before, "nothing half-applied");
+    unsafe { assert_eq!(fmi2Reset(c), FMI2_OK) };
+    initialize(c);
+    assert_eq!(set_reals(c, &["robot_goal.y"], &[2e6]), FMI2_ERROR);
+    assert!(log.last_error().contains("`robot_goal.y` must be within"));
+    unsafe { assert_eq!(fmi2Reset(c), FMI2_OK) };
+    initialize(c);
+    step(c, 0);
+    // A tunable parameter out of range, batched with a valid one.
+    assert_eq!(set_reals(c, &["k_phi", "d_min"], &[4.0, -1.0]), FMI2_ERROR);
+    let msg = log.last_error();
+    assert!(
+        msg.contains("`d_min`") && msg.contains("must be > 0"),
+        "{msg}"
+    );
+    assert_eq!(
+        inst(c).model.agent.as_ref().unwrap().config(),
+        &config_before
+    );
+    assert_eq!(inst(c).model.params.config, config_before);
+    assert_eq!(
+        set_reals(c, &["robot.x"], &[f64::INFINITY]),
+        FMI2_ERROR,
+        "in Error nothing is accepted"
+    );
+    unsafe { fmi2FreeInstance(c) };
+}
+
+#[test]
+fn parameters_fixed_tunable_and_the_neural_network() {
+    let log = Log::default();
+    let c = instantiate_with(Some(&log), "p", &crate::guid(), FMI2_CO_SIMULATION);
+    assert_eq!(
+        get_reals(c, &["dt"]).0,
+        FMI2_ERROR,
+        "no get in Instantiated"
+    );
+    unsafe { fmi2Reset(c) };
+    // The network model adapts its whole last layer: it needs full uncertainty.
+    assert_eq!(set_int(c, "human_model", 1), FMI2_OK);
+    assert_eq!(set_int(c, "uncertainty", 1), FMI2_OK);
+    unsafe {
+        assert_eq!(fmi2EnterInitializationMode(c), FMI2_OK);
+        assert_eq!(fmi2ExitInitializationMode(c), FMI2_ERROR);
+        assert!(
+            log.last_error().contains("uncertainty"),
+            "{}",
+            log.last_error()
+        );
+        assert_eq!(fmi2Reset(c), FMI2_OK);
+    }
+    assert_eq!(set_int(c, "human_model", 1), FMI2_OK);
+    initialize(c);
+    assert!(matches!(
+        inst(c).model.agent.as_ref().unwrap(),
+        safehri::any_agent::AnyAgent::PlanarMlp(_)
+    ));
+    unsafe { assert_eq!(fmi2Reset(c), FMI2_OK) };
+    assert_eq!(set_int(c, "strategy", 3), FMI2_OK);
+    assert_eq!(set_int(c, "seed", 42), FMI2_OK);
+    initialize(c);
+    assert_eq!(get_int(c, "strategy"), 3);
+    assert_eq!(
+        get_int(c, "human_model"),
+        0,
+        "Reset restored the start value"
+    );
+    // Fixed after initialization; tunable ones go to the agent.
+    assert_eq!(set_reals(c, &["dt"], &[0.05]), FMI2_ERROR);
+    assert!(log.last_error().contains("fixed"));
+    unsafe { fmi2Reset(c) };
+    assert_eq!(set_int(c, "strategy", 3), FMI2_OK);
+    initialize(c);
+    assert_eq!(
+        set_reals(c, &["d_min", "u_ref.x", "u_ref.y"], &[1.5, 0.5, -0.25]),
+        FMI2_OK
+    );
+    assert_eq!(
+        inst(c).model.agent.as_ref().unwrap().config().safety.d_min,
+        1.5
+    );
+    let r = vr("safety_enabled");
+    assert_eq!(unsafe { fmi2SetBoolean(c, &r, 1, &0) }, FMI2_OK);
+    assert!(
+        !inst(c)
+            .model
+            .agent
+            .as_ref()
+            .unwrap()
+            .config()
+            .safety
+            .enabled
+    );
+    // External strategy, monitor off: u = u_ref.
+    assert_eq!(set_reals(c, &STATE_INPUTS, &scene(0)), FMI2_OK);
+    unsafe { assert_eq!(fmi2DoStep(c, 0.0, 0.1, 1), FMI2_OK) };
+    assert_eq!(get_reals(c, &["u.x", "u.y"]).1, vec![0.5, -0.25]);
+    // Type mismatch and unknown value references.
+    let bad = 10_000;
+    let mut x = 0.0;
+    assert_eq!(unsafe { fmi2GetReal(c, &bad, 1, &mut x) }, FMI2_ERROR);
+    assert!(log.last_error().contains("unknown value reference"));
+    unsafe { fmi2FreeInstance(c) };
+}
+
+#[test]
+fn outputs_cannot_be_set_and_read_zero_before_the_first_step() {
+    let log = Log::default();
+    let c = instantiate_with(Some(&log), "out", &crate::guid(), FMI2_CO_SIMULATION);
+    // In Instantiated (where parameters and inputs may be set) ...
+    assert_eq!(set_reals(c, &["u.x"], &[7.0]), FMI2_ERROR);
+    let msg = log.last_error();
+    assert!(
+        msg.contains("output `u.x`") && msg.contains("cannot be set"),
+        "{msg}"
+    );
+    unsafe { assert_eq!(fmi2Reset(c), FMI2_OK) };
+    // ... in a batch with an input (nothing applied) ...
+    assert_eq!(set_reals(c, &["robot.x", "phi"], &[1.0, 7.0]), FMI2_ERROR);
+    unsafe { assert_eq!(fmi2Reset(c), FMI2_OK) };
+    assert_eq!(
+        get_reals_after_init(c, &["robot.x"]),
+        vec![-5.0],
+        "the input kept its start value"
+    );
+    // ... in initialization mode and after a step; Integer and Boolean outputs too.
+    unsafe { assert_eq!(fmi2Reset(c), FMI2_OK) };
+    unsafe { assert_eq!(fmi2EnterInitializationMode(c), FMI2_OK) };
+    assert_eq!(set_int(c, "interventions", 3), FMI2_ERROR);
+    unsafe { assert_eq!(fmi2Reset(c), FMI2_OK) };
+    initialize(c);
+    let r = vr("safety_active");
+    assert_eq!(unsafe { fmi2SetBoolean(c, &r, 1, &1) }, FMI2_ERROR);
+    unsafe { assert_eq!(fmi2Reset(c), FMI2_OK) };
+    initialize(c);
+    let (s, outputs) = get_reals(c, &REAL_OUTPUTS);
+    assert_eq!(s, FMI2_OK);
+    assert!(outputs.iter().all(|x| *x == 0.0), "{outputs:?}");
+    assert_eq!(get_int(c, "interventions"), 0);
+    unsafe { fmi2FreeInstance(c) };
+}
+
+/// Initializes `c` and reads `names`.
+fn get_reals_after_init(c: Fmi2Component, names: &[&str]) -> Vec<f64> {
+    initialize(c);
+    let (s, v) = get_reals(c, names);
+    assert_eq!(s, FMI2_OK);
+    v
+}
+
+/// The double next to `x` towards +inf (`up`) or -inf.
+fn next_double(x: f64, up: bool) -> f64 {
+    if x == 0.0 {
+        return if up { 5e-324 } else { -5e-324 };
+    }
+    let bits = x.to_bits();
+    let away_from_zero = up == (x > 0.0);
+    f64::from_bits(if away_from_zero { bits + 1 } else { bits - 1 })
+}
+
+#[test]
+fn declared_bounds_are_exactly_what_the_fmu_accepts() {
+    use crate::variables::{Causality, Kind, Slot, VARIABLES};
+    let mut probed = 0;
+    for (k, v) in VARIABLES.iter().enumerate() {
+        let r = k as Fmi2ValueReference;
+        let try_set = |x: f64| -> Fmi2Status {
+            let c = instantiate(None);
+            let s = unsafe {
+                match v.kind {
+                    Kind::Real => fmi2SetReal(c, &r, 1, &x),
+                    Kind::Integer => fmi2SetInteger(c, &r, 1, &(x as i32)),
+                    Kind::Boolean => unreachable!(),
+                }
+            };
+            unsafe { fmi2FreeInstance(c) };
+            s
+        };
+        if v.causality == Causality::Output || v.kind == Kind::Boolean {
+            continue;
+        }
+        if v.kind == Kind::Real {
+            assert!(
+                v.bounds().0.is_some() && v.bounds().1.is_some(),
+                "`{}`: every Real parameter and input declares both bounds",
+                v.name
+            );
+        }
+        let step = |x: f64, up: bool| match v.kind {
+            Kind::Integer => x + if up { 1.0 } else { -1.0 },
+            _ => next_double(x, up),
+        };
+        let (min, max) = v.bounds();
+        if let Some(min) = min {
+            assert_eq!(try_set(min), FMI2_OK, "`{}` = min {min:e}", v.name);
+            assert_eq!(
+                try_set(step(min, false)),
+                FMI2_ERROR,
+                "`{}` below min",
+                v.name
+            );
+            probed += 1;
+        }
+        if let Some(max) = max {
+            assert_eq!(try_set(max), FMI2_OK, "`{}` = max {max:e}", v.name);
+            assert_eq!(
+                try_set(step(max, true)),
+                FMI2_ERROR,
+                "`{}` above max",
+                v.name
+            );
+            probed += 1;
+        }
+        if let Slot::Param(_) = v.slot {
+            if v.kind == Kind::Integer && max.is_none() {
+                assert_eq!(try_set(i32::MAX as f64), FMI2_OK, "`{}`", v.name);
+            }
+        }
+    }
+    assert!(probed > 40, "{probed} bounds probed");
+}
