@@ -23,9 +23,16 @@
 
 /**
  * Version of the C ABI: 1 for the first release, incremented when functions, types or status
- * values are added (nothing is ever removed or changed).
+ * values are added (nothing is ever removed or changed). 2: per-person outputs
+ * (`SafeHriHumanOutput`, `safehri_agent_human_output`) and `safehri_output_value`.
  */
-#define SAFEHRI_ABI_VERSION 1
+#define SAFEHRI_ABI_VERSION 2
+
+/**
+ * `human` argument of `safehri_output_value` for the step-level value of a channel name that
+ * is also per-person (for example "distance", the smallest).
+ */
+#define SAFEHRI_ALL_HUMANS UINT32_MAX
 
 /**
  * Largest position dimension D (spatial agents): the length of the position-sized arrays of
@@ -295,6 +302,45 @@ typedef struct SafeHriOutput {
     double objective;
 } SafeHriOutput;
 
+/**
+ * What the latest step produced for one person (see `safehri_agent_human_output`). Arrays
+ * hold 2D (state-sized) values; entries past them are 0.
+ */
+typedef struct SafeHriHumanOutput {
+    /**
+     * Predicted state x_H(k+1|k).
+     */
+    double predicted[SAFEHRI_MAX_STATE];
+    /**
+     * Standard deviations of the prediction (sqrt of the diagonal of Sigma_H(k+1)).
+     */
+    double predicted_std[SAFEHRI_MAX_STATE];
+    /**
+     * Sigma_H(k+1), row-major 2D x 2D in the first (2D)^2 entries.
+     */
+    double covariance[SAFEHRI_COVARIANCE_LEN];
+    /**
+     * |x_H(k) - x_H(k|k-1)| (0 at the first step).
+     */
+    double prediction_error;
+    /**
+     * ||Sigma_theta|| (parameter uncertainty).
+     */
+    double theta_uncertainty;
+    /**
+     * Safety index phi with respect to this person.
+     */
+    double phi;
+    /**
+     * Robot-person distance.
+     */
+    double distance;
+    /**
+     * lambda_SEA with respect to this person.
+     */
+    double lambda_sea;
+} SafeHriHumanOutput;
+
 #ifdef __cplusplus
 extern "C" {
 #endif // __cplusplus
@@ -364,6 +410,46 @@ enum SafeHriStatus safehri_agent_dims(const struct SafeHriAgent *agent, struct S
 enum SafeHriStatus safehri_agent_step(struct SafeHriAgent *agent,
                                       const struct SafeHriObservation *obs,
                                       struct SafeHriOutput *out);
+
+/**
+ * Restarts person `index`'s model from the prior (as at creation), for example when another
+ * person takes that slot; the other people and the counters keep their state.
+ * `SAFEHRI_STATUS_INVALID_INPUT` for an index out of range.
+ *
+ * # Safety
+ * `agent` is NULL or a live agent not used by another thread.
+ */
+enum SafeHriStatus safehri_agent_reset_human(struct SafeHriAgent *agent, uint32_t index);
+
+/**
+ * Writes the latest step's outputs for person `index` (0-based, below `SafeHriDims.humans`)
+ * to `*out`. Before the first step the values are the initial ones (zero prediction, infinite
+ * distance). `SAFEHRI_STATUS_INVALID_ARGUMENT` for an index out of range.
+ *
+ * # Safety
+ * `agent` is NULL or a live agent; `out` is NULL or valid for writes.
+ */
+enum SafeHriStatus safehri_agent_human_output(const struct SafeHriAgent *agent,
+                                              uint32_t index,
+                                              struct SafeHriHumanOutput *out);
+
+/**
+ * Reads value `index` of the output channel called `channel` (the names of
+ * docs/outputs.md: step-level channels such as "u", "backstop_phi", "objective_neutral", and
+ * per-person channels such as "human_pred", "distance", for person `human`) of the latest
+ * step into `*out`. A name that is both (for example "distance": the smallest, or person
+ * `human`'s) reads the per-person value when `human` is not `SAFEHRI_ALL_HUMANS`.
+ * `SAFEHRI_STATUS_INVALID_ARGUMENT` for an unknown channel or an index out of range.
+ *
+ * # Safety
+ * `agent` is NULL or a live agent; `channel` is NULL or a NUL-terminated string; `out` is
+ * NULL or valid for writes.
+ */
+enum SafeHriStatus safehri_output_value(const struct SafeHriAgent *agent,
+                                        const char *channel,
+                                        uint32_t human,
+                                        uint32_t index,
+                                        double *out);
 
 /**
  * Returns the agent to the state right after its creation, with the configuration in force

@@ -108,6 +108,8 @@ pub struct HumanReport<const N: usize> {
     pub phi: f64,
     /// Distance to this human.
     pub distance: f64,
+    /// lambda_SEA with respect to this human.
+    pub lambda_sea: f64,
     /// ||Sigma_theta||.
     pub theta_uncertainty: f64,
 }
@@ -275,6 +277,7 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
             residual_covariance: SMatrix::zeros(),
             phi: f64::NEG_INFINITY,
             distance: f64::INFINITY,
+            lambda_sea: 0.0,
             theta_uncertainty: model.theta_uncertainty(config.explore.norm),
         };
         let template = HumanTrack {
@@ -347,6 +350,19 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
         self.build_scratch();
     }
 
+    /// Restarts person `i`'s model from the prior (as right after `new`), for example when
+    /// another person takes that slot in a crowd; the other people and the counters keep
+    /// their state.
+    pub fn reset_human(&mut self, i: usize) -> Result<()> {
+        let n = self.tracks.len();
+        let track = self
+            .tracks
+            .get_mut(i)
+            .ok_or_else(|| Error::input("human", format!("index {i} out of range (0..{n})")))?;
+        track.clone_from(&self.template);
+        Ok(())
+    }
+
     /// Switches the reference strategy from the next step on.
     pub fn set_strategy(&mut self, s: Strategy) {
         self.config.explore.strategy = s;
@@ -398,6 +414,11 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
             .ok_or_else(|| Error::input("human", format!("index {i} out of range (0..{n})")))?;
         let mask = track.model.mask;
         track.model.cov.set_sigma_theta_full(full, N, &mask)
+    }
+
+    /// Number of humans guarded.
+    pub fn humans(&self) -> usize {
+        self.tracks.len()
     }
 
     /// The latest report for human `i`.
@@ -575,6 +596,7 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
         for (track, e) in self.tracks.iter_mut().zip(&self.scratch.evals) {
             track.report.phi = e.phi;
             track.report.distance = e.d;
+            track.report.lambda_sea = e.lambda_sea;
         }
         let reachable = reachable_set_size(
             self.volume_factor,

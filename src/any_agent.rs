@@ -10,12 +10,8 @@ use crate::config::HumanModelKind;
 use crate::config::{Config, SafetyConfig, Strategy};
 use crate::error::{Error, Result};
 use crate::nn::{MlpWeights, LAST_HIDDEN};
+pub use crate::output::{FlatHuman, FlatOutput, MAX_POS, MAX_STATE};
 use nalgebra::{DMatrix, SMatrix, SVector};
-
-/// Largest state dimension (spatial: 6).
-pub const MAX_STATE: usize = 6;
-/// Largest position dimension (spatial: 3).
-pub const MAX_POS: usize = 3;
 
 /// Flat inputs of one step; lengths are checked against the dimension D of the agent.
 #[derive(Clone, Copy, Debug)]
@@ -28,66 +24,6 @@ pub struct FlatInput<'a> {
     pub humans: &'a [f64],
     /// u_ref: D values, for the external strategy.
     pub external_reference: Option<&'a [f64]>,
-}
-
-/// Flat outputs of one step; entries past the agent's dimension are zero.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct FlatOutput {
-    /// Position dimension D of the agent.
-    pub dim: usize,
-    /// u*.
-    pub u: [f64; MAX_POS],
-    /// u_ref.
-    pub reference: [f64; MAX_POS],
-    /// Largest phi.
-    pub phi: f64,
-    /// Smallest distance.
-    pub distance: f64,
-    /// lambda_SEA of the critical human.
-    pub lambda_sea: f64,
-    /// The monitor changed the reference.
-    pub intervention: bool,
-    /// No control satisfied every constraint.
-    pub infeasible: bool,
-    /// Interventions since reset.
-    pub interventions: u64,
-    /// Steps since reset.
-    pub steps: u64,
-    /// x_H(k+1|k) of human 0 (2D values).
-    pub predicted: [f64; MAX_STATE],
-    /// Sigma_H(k+1) of human 0, row-major 2D x 2D.
-    pub covariance: [f64; MAX_STATE * MAX_STATE],
-    /// |x_H(k) - x_H(k|k-1)| of human 0.
-    pub prediction_error: f64,
-    /// ||Sigma_theta|| of human 0.
-    pub theta_uncertainty: f64,
-    /// Safe reachable-set size.
-    pub reachable_set: f64,
-    /// J(u_ref) when exploring, NaN otherwise.
-    pub objective: f64,
-}
-
-impl Default for FlatOutput {
-    fn default() -> Self {
-        FlatOutput {
-            dim: 0,
-            u: [0.0; MAX_POS],
-            reference: [0.0; MAX_POS],
-            phi: 0.0,
-            distance: 0.0,
-            lambda_sea: 0.0,
-            intervention: false,
-            infeasible: false,
-            interventions: 0,
-            steps: 0,
-            predicted: [0.0; MAX_STATE],
-            covariance: [0.0; MAX_STATE * MAX_STATE],
-            prediction_error: 0.0,
-            theta_uncertainty: 0.0,
-            reachable_set: 0.0,
-            objective: f64::NAN,
-        }
-    }
 }
 
 /// A planar or spatial agent, chosen by `config.dim`.
@@ -170,34 +106,8 @@ fn step_generic<const D: usize, const N: usize, const P: usize>(
     agent: &mut crate::agent::Agent<D, N, P>,
     input: &FlatInput<'_>,
 ) -> Result<FlatOutput> {
-    Ok(flatten(&step_flat(agent, input)?))
-}
-
-fn flatten<const D: usize, const N: usize>(o: &StepOutput<D, N>) -> FlatOutput {
-    let mut f = FlatOutput {
-        dim: D,
-        phi: o.phi,
-        distance: o.distance,
-        lambda_sea: o.lambda_sea,
-        intervention: o.intervention,
-        infeasible: o.infeasible,
-        interventions: o.interventions,
-        steps: o.steps,
-        prediction_error: o.prediction_error,
-        theta_uncertainty: o.theta_uncertainty,
-        reachable_set: o.reachable_set,
-        objective: o.objective,
-        ..FlatOutput::default()
-    };
-    f.u[..D].copy_from_slice(o.u.as_slice());
-    f.reference[..D].copy_from_slice(o.reference.as_slice());
-    f.predicted[..N].copy_from_slice(o.predicted.as_slice());
-    for r in 0..N {
-        for c in 0..N {
-            f.covariance[r * N + c] = o.covariance[(r, c)];
-        }
-    }
-    f
+    let o = step_flat(agent, input)?;
+    Ok(FlatOutput::from_step(&o, agent.humans()))
 }
 
 impl AnyAgent {
@@ -239,9 +149,24 @@ impl AnyAgent {
         }
     }
 
+    /// The latest report of person `i` (after a step), flat.
+    pub fn human(&self, i: usize) -> Option<FlatHuman> {
+        with_agent!(self, a => a.human(i).map(FlatHuman::from_report))
+    }
+
+    /// Number of people guarded.
+    pub fn humans(&self) -> usize {
+        self.config().humans
+    }
+
     /// Back to the state right after construction.
     pub fn reset(&mut self) {
         with_agent!(self, a => a.reset())
+    }
+
+    /// Restarts person `i`'s model from the prior (`Agent::reset_human`).
+    pub fn reset_human(&mut self, i: usize) -> Result<()> {
+        with_agent!(self, a => a.reset_human(i))
     }
 
     /// Switches the strategy from the next step on.
@@ -370,7 +295,14 @@ mod tests {
             .unwrap();
         assert_eq!(out.u[..2], *t.u.as_slice());
         assert_eq!(out.u[2], 0.0);
-        assert_eq!(out.covariance[5], t.covariance[(1, 1)]);
+        // (NaN objectives: compare the printed forms.)
+        assert_eq!(
+            format!("{out:?}"),
+            format!("{:?}", FlatOutput::from_step(&t, 1))
+        );
+        let h = any.human(0).unwrap();
+        assert_eq!(h.covariance[5], t.covariance[(1, 1)]);
+        assert_eq!(h.predicted[..4], *t.predicted.as_slice());
         assert_eq!(out.dim, 2);
     }
 

@@ -32,6 +32,7 @@ pub mod human;
 #[cfg(feature = "lab")]
 pub mod lab;
 pub mod nn;
+pub mod output;
 pub mod safety;
 
 pub use agent::{

@@ -46,7 +46,7 @@ GUID {}.</p>\n\
         let _ = writeln!(
             s,
             "<tr><td>{vr}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
-            xml_escape(v.name),
+            xml_escape(&v.name),
             v.kind.name(),
             causality_name(v.causality),
             variability_name(v.variability),
@@ -54,7 +54,7 @@ GUID {}.</p>\n\
             xml_escape(&bound(v, v.bounds().0)),
             xml_escape(&bound(v, v.bounds().1)),
             xml_escape(&start(v)),
-            xml_escape(v.description)
+            xml_escape(&v.description)
         );
     }
     s.push_str("</table>\n</body></html>\n");
@@ -85,7 +85,7 @@ pub fn variables_markdown() -> String {
             bound(v, v.bounds().0),
             bound(v, v.bounds().1),
             start(v),
-            cell(v.description)
+            cell(&v.description)
         );
     }
     let _ = writeln!(s, "{TABLE_END}");

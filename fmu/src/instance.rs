@@ -37,10 +37,14 @@ pub struct Model {
     pub samples: u64,
     /// Parameter values.
     pub params: Params,
-    /// Input values.
-    pub inputs: [f64; N_INPUTS],
-    /// Output values (Booleans 0/1).
-    pub outputs: [f64; N_OUTPUTS],
+    /// Input values (`N_INPUTS`, allocated once).
+    pub inputs: Vec<f64>,
+    /// Output values (Booleans 0/1; `n_outputs()`, allocated once).
+    pub outputs: Vec<f64>,
+    /// Person ids as set (`human_id[i]`).
+    pub ids: Vec<i32>,
+    /// Person ids at the last sample: a slot whose id changed restarts its model.
+    pub last_ids: Vec<i32>,
     /// The agent, from fmi2ExitInitializationMode on.
     pub agent: Option<AnyAgent>,
 }
@@ -55,7 +59,9 @@ impl Model {
             samples: 0,
             params: Params::default(),
             inputs: input_starts(),
-            outputs: [0.0; N_OUTPUTS],
+            outputs: vec![0.0; n_outputs()],
+            ids: id_starts(),
+            last_ids: id_starts(),
             agent: None,
         }
     }
@@ -86,6 +92,8 @@ pub struct Instance {
     pub resources: Option<PathBuf>,
     /// The model (what FMU states save).
     pub model: Model,
+    /// The strings fmi2GetString returned last (valid until the next call).
+    pub strings: Vec<CString>,
 }
 
 impl Instance {
@@ -102,6 +110,7 @@ impl Instance {
             guid: guid(),
             resources,
             model: Model::new(),
+            strings: Vec::new(),
         }
     }
 

@@ -5,7 +5,9 @@
 //! computes the same GUID at fmi2Instantiate and refuses any other.
 
 use crate::logging::LOG_CATEGORIES;
-use crate::variables::{start_value, Causality, Kind, Value, Var, Variability, UNITS, VARIABLES};
+use crate::variables::{
+    start_value, Causality, Kind, Slot, Value, Var, Variability, UNITS, VARIABLES,
+};
 use safehri::config::Config;
 use std::fmt::Write;
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
@@ -128,8 +130,8 @@ fn scalar_variable(out: &mut String, vr: usize, v: &Var) {
     let _ = write!(
         out,
         "    <ScalarVariable name=\"{}\" valueReference=\"{vr}\" description=\"{}\" causality=\"{}\" variability=\"{}\"",
-        xml_escape(v.name),
-        xml_escape(v.description),
+        xml_escape(&v.name),
+        xml_escape(&v.description),
         causality_name(v.causality),
         variability_name(v.variability),
     );
@@ -150,6 +152,10 @@ fn scalar_variable(out: &mut String, vr: usize, v: &Var) {
     }
     if let Some(s) = start_value(v) {
         let _ = write!(out, " start=\"{}\"", value_text(s));
+    }
+    if v.slot == Slot::ConfigText {
+        // The `config` text starts empty: the defaults.
+        out.push_str(" start=\"\"");
     }
     out.push_str("/>\n    </ScalarVariable>\n");
 }
@@ -307,7 +313,7 @@ mod tests {
         let xml = model_description_xml("2024-01-02T03:04:05Z");
         assert!(xml.contains("license=\"MIT OR Apache-2.0\""));
         assert!(xml.contains("copyright=\"Copyright (c) The safehri developers\""));
-        for v in VARIABLES {
+        for v in VARIABLES.iter() {
             if let Some(u) = v.unit {
                 assert!(UNITS.iter().any(|(n, _)| *n == u), "{}: {u}", v.name);
             }

@@ -1,8 +1,10 @@
 //! The parameters of SafeHri.fmu: which configuration field each one maps to, their codes
-//! (strategy, uncertainty, human model) and their checks, which are `Config::validate()`'s.
-//! The configuration is the one source of truth: the human-model choice is `Config::model`.
+//! (the core's code tables: `Strategy::code`, ...) and their checks, which are
+//! `Config::validate()`'s. The configuration is the one source of truth: the human-model
+//! choice is `Config::model`. The `config` String parameter is a TOML text applied first;
+//! every parameter set explicitly (before or after it) wins over the text.
 
-use crate::variables::Value;
+use crate::variables::{Value, FMU_MAX_HUMANS};
 use safehri::config::{Config, HumanModelKind, Strategy, Uncertainty};
 
 /// A parameter and the configuration field it maps to.
@@ -38,21 +40,96 @@ pub enum Param {
     Forgetting,
     /// estimator.w_var.
     WVar,
+    /// humans (1 to 8 in the FMU).
+    Humans,
+    /// explore.goal_aware.
+    GoalAware,
+    /// explore.trust.
+    Trust,
+    /// safety.backstop.
+    Backstop,
+    /// human.v_max.
+    HumanVMax,
 }
 
-/// Parameter values: exactly the configuration the agent is (or will be) built from.
+/// Every parameter (bit i of `Params::explicit` is `ALL[i]`).
+pub const ALL: [Param; 20] = [
+    Param::Strategy,
+    Param::Uncertainty,
+    Param::HumanModel,
+    Param::Seed,
+    Param::SafetyEnabled,
+    Param::Dt,
+    Param::DMin,
+    Param::Eta,
+    Param::Lambda0,
+    Param::KPhi,
+    Param::UMax,
+    Param::Kp,
+    Param::Kv,
+    Param::Forgetting,
+    Param::WVar,
+    Param::Humans,
+    Param::GoalAware,
+    Param::Trust,
+    Param::Backstop,
+    Param::HumanVMax,
+];
+
+/// Parameter values: exactly the configuration the agent is (or will be) built from, the
+/// `config` text it started from and which parameters were set explicitly.
 #[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Params {
     /// The configuration.
     pub config: Config,
+    /// The `config` parameter's TOML text ("" for the defaults).
+    pub text: String,
+    /// Bit i: `ALL[i]` was set explicitly (it wins over the text).
+    pub explicit: u32,
+}
+
+impl Params {
+    /// Sets the `config` text: its configuration, with every explicitly set parameter applied
+    /// on top. On error (a TOML error names the line and key, a bad value its field) nothing
+    /// changes.
+    pub fn set_text(&mut self, text: &str) -> Result<(), String> {
+        let base = if text.trim().is_empty() {
+            Config::default()
+        } else {
+            Config::from_toml(text).map_err(|e| format!("config text: {e}"))?
+        };
+        if base.dim != 2 {
+            return Err(format!(
+                "config text: dim = {}: the FMU is planar (dim = 2)",
+                base.dim
+            ));
+        }
+        if base.humans > FMU_MAX_HUMANS {
+            return Err(format!(
+                "config text: humans = {}: the FMU has {FMU_MAX_HUMANS} person slots",
+                base.humans
+            ));
+        }
+        let mut next = Params {
+            config: base,
+            text: text.to_string(),
+            explicit: 0,
+        };
+        for (i, p) in ALL.iter().enumerate() {
+            if self.explicit & (1 << i) != 0 {
+                p.set(&mut next, p.get(self))
+                    .map_err(|e| format!("config text with the parameters set explicitly: {e}"))?;
+            }
+        }
+        validate_alone(&next.config)?;
+        *self = next;
+        Ok(())
+    }
 }
 
 /// The code of a human model (the `human_model` parameter).
 pub fn human_model_code(m: HumanModelKind) -> i32 {
-    match m {
-        HumanModelKind::Linear => 0,
-        HumanModelKind::Mlp => 1,
-    }
+    m.code()
 }
 
 /// `Config::validate()` except for the combination of the human model with the other
@@ -64,31 +141,14 @@ fn validate_alone(c: &Config) -> Result<(), String> {
     probe.validate().map_err(|e| e.to_string())
 }
 
-fn strategy_code(s: Strategy) -> i32 {
-    match s {
-        Strategy::RiskNeutral => 0,
-        Strategy::RiskSeeking => 1,
-        Strategy::RiskAverse => 2,
-        Strategy::External => 3,
-    }
-}
-
-fn uncertainty_code(u: Uncertainty) -> i32 {
-    match u {
-        Uncertainty::Intrinsic => 0,
-        Uncertainty::Interactive => 1,
-        Uncertainty::Full => 2,
-    }
-}
-
 impl Param {
     /// The current value.
     pub fn get(self, p: &Params) -> Value {
         let c = &p.config;
         match self {
-            Param::Strategy => Value::Integer(strategy_code(c.explore.strategy)),
-            Param::Uncertainty => Value::Integer(uncertainty_code(c.estimator.uncertainty)),
-            Param::HumanModel => Value::Integer(human_model_code(c.model)),
+            Param::Strategy => Value::Integer(c.explore.strategy.code()),
+            Param::Uncertainty => Value::Integer(c.estimator.uncertainty.code()),
+            Param::HumanModel => Value::Integer(c.model.code()),
             Param::Seed => Value::Integer(i32::try_from(c.seed).unwrap_or(i32::MAX)),
             Param::SafetyEnabled => Value::Boolean(c.safety.enabled),
             Param::Dt => Value::Real(c.dt),
@@ -101,6 +161,11 @@ impl Param {
             Param::Kv => Value::Real(c.robot.k_v),
             Param::Forgetting => Value::Real(c.estimator.forgetting),
             Param::WVar => Value::Real(c.estimator.w_var),
+            Param::Humans => Value::Integer(c.humans as i32),
+            Param::GoalAware => Value::Boolean(c.explore.goal_aware),
+            Param::Trust => Value::Real(c.explore.trust),
+            Param::Backstop => Value::Boolean(c.safety.backstop),
+            Param::HumanVMax => Value::Real(c.human.v_max),
         }
     }
 
@@ -111,28 +176,15 @@ impl Param {
         let c = &mut next.config;
         match (self, v) {
             (Param::Strategy, Value::Integer(i)) => {
-                c.explore.strategy = match i {
-                    0 => Strategy::RiskNeutral,
-                    1 => Strategy::RiskSeeking,
-                    2 => Strategy::RiskAverse,
-                    3 => Strategy::External,
-                    _ => return Err(format!("must be 0, 1, 2 or 3, got {i}")),
-                }
+                c.explore.strategy =
+                    Strategy::from_code(i).ok_or(format!("must be 0, 1, 2 or 3, got {i}"))?
             }
             (Param::Uncertainty, Value::Integer(i)) => {
-                c.estimator.uncertainty = match i {
-                    0 => Uncertainty::Intrinsic,
-                    1 => Uncertainty::Interactive,
-                    2 => Uncertainty::Full,
-                    _ => return Err(format!("must be 0, 1 or 2, got {i}")),
-                }
+                c.estimator.uncertainty =
+                    Uncertainty::from_code(i).ok_or(format!("must be 0, 1 or 2, got {i}"))?
             }
             (Param::HumanModel, Value::Integer(i)) => {
-                c.model = match i {
-                    0 => HumanModelKind::Linear,
-                    1 => HumanModelKind::Mlp,
-                    _ => return Err(format!("must be 0 or 1, got {i}")),
-                }
+                c.model = HumanModelKind::from_code(i).ok_or(format!("must be 0 or 1, got {i}"))?
             }
             (Param::Seed, Value::Integer(i)) => {
                 c.seed = u64::try_from(i).map_err(|_| format!("must be >= 0, got {i}"))?;
@@ -148,9 +200,24 @@ impl Param {
             (Param::Kv, Value::Real(x)) => c.robot.k_v = x,
             (Param::Forgetting, Value::Real(x)) => c.estimator.forgetting = x,
             (Param::WVar, Value::Real(x)) => c.estimator.w_var = x,
+            (Param::Humans, Value::Integer(i)) => {
+                if !(1..=FMU_MAX_HUMANS as i32).contains(&i) {
+                    return Err(format!("must be 1 to {FMU_MAX_HUMANS}, got {i}"));
+                }
+                c.humans = i as usize;
+            }
+            (Param::GoalAware, Value::Boolean(b)) => c.explore.goal_aware = b,
+            (Param::Trust, Value::Real(x)) => c.explore.trust = x,
+            (Param::Backstop, Value::Boolean(b)) => c.safety.backstop = b,
+            (Param::HumanVMax, Value::Real(x)) => c.human.v_max = x,
             (_, v) => return Err(format!("wrong type {}", v.kind().name())),
         }
         validate_alone(&next.config)?;
+        let bit = ALL
+            .iter()
+            .position(|q| *q == self)
+            .expect("every parameter is in ALL");
+        next.explicit |= 1 << bit;
         *p = next;
         Ok(())
     }
@@ -209,12 +276,7 @@ impl Param {
 
 /// The strategy's name as in the configuration text.
 pub fn strategy_name(s: Strategy) -> &'static str {
-    match s {
-        Strategy::RiskNeutral => "risk_neutral",
-        Strategy::RiskSeeking => "risk_seeking",
-        Strategy::RiskAverse => "risk_averse",
-        Strategy::External => "external",
-    }
+    s.name()
 }
 
 #[cfg(test)]
@@ -252,5 +314,44 @@ mod tests {
         assert_eq!(p, Params::default());
         Param::Strategy.set(&mut p, Value::Integer(3)).unwrap();
         assert_eq!(p.config.explore.strategy, Strategy::External);
+        assert!(Param::Humans.set(&mut p, Value::Integer(9)).is_err());
+        assert!(Param::Humans.set(&mut p, Value::Integer(0)).is_err());
+    }
+
+    /// The config text sets anything; parameters set explicitly win, in either order.
+    #[test]
+    fn the_config_text_applies_and_explicit_parameters_win() {
+        let mut p = Params::default();
+        Param::DMin.set(&mut p, Value::Real(2.5)).unwrap();
+        p.set_text("humans = 3\n[safety]\nd_min = 4.0\neta = 0.5\n[explore]\ntrust = 0.2\n")
+            .unwrap();
+        assert_eq!(p.config.humans, 3);
+        assert_eq!(p.config.safety.eta, 0.5);
+        assert_eq!(p.config.explore.trust, 0.2);
+        assert_eq!(
+            p.config.safety.d_min, 2.5,
+            "the parameter set before the text wins"
+        );
+        Param::Trust.set(&mut p, Value::Real(0.7)).unwrap();
+        assert_eq!(
+            p.config.explore.trust, 0.7,
+            "the parameter set after the text wins"
+        );
+        // Errors name the field and change nothing.
+        let before = p.clone();
+        let e = p.set_text("[safety]\nd_min = -1.0\n").unwrap_err();
+        assert!(e.contains("safety.d_min"), "{e}");
+        let e = p.set_text("[safety]\nbogus = 1\n").unwrap_err();
+        assert!(e.contains("bogus"), "{e}");
+        assert!(p
+            .set_text("humans = 12")
+            .unwrap_err()
+            .contains("8 person slots"));
+        assert!(p.set_text("dim = 3").unwrap_err().contains("planar"));
+        assert_eq!(p, before);
+        // An empty text is the defaults (with the explicit parameters).
+        p.set_text("").unwrap();
+        assert_eq!(p.config.humans, 1);
+        assert_eq!(p.config.safety.d_min, 2.5);
     }
 }

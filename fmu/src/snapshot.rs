@@ -6,14 +6,14 @@
 use crate::instance::{Instance, Model};
 use crate::parameters::Params;
 use crate::state_machine::Mode;
-use crate::variables::{N_INPUTS, N_OUTPUTS};
+use crate::variables::{n_outputs, FMU_MAX_HUMANS, N_INPUTS};
 use safehri::any_agent::AnyAgent;
 use serde::{Deserialize, Serialize};
 
 /// Magic bytes of a serialized FMU state.
 pub const STATE_MAGIC: &[u8; 4] = b"SHFM";
 /// Layout version of a serialized FMU state; bumped on any change.
-pub const STATE_VERSION: u16 = 3;
+pub const STATE_VERSION: u16 = 4;
 /// Tag of an in-memory FMU state (detects foreign pointers).
 pub const SAVED_TAG: u64 = 0x5348_5249_5354_4154;
 
@@ -44,8 +44,10 @@ struct SavedModel {
     time: f64,
     samples: u64,
     params: Params,
-    inputs: [f64; N_INPUTS],
-    outputs: [f64; N_OUTPUTS],
+    inputs: Vec<f64>,
+    outputs: Vec<f64>,
+    ids: Vec<i32>,
+    last_ids: Vec<i32>,
     agent: Option<Vec<u8>>,
 }
 
@@ -59,8 +61,10 @@ impl Instance {
             time: m.time,
             samples: m.samples,
             params: m.params.clone(),
-            inputs: m.inputs,
-            outputs: m.outputs,
+            inputs: m.inputs.clone(),
+            outputs: m.outputs.clone(),
+            ids: m.ids.clone(),
+            last_ids: m.last_ids.clone(),
             agent: m.agent.as_ref().map(|a| a.to_bytes()),
         };
         let mut out = Vec::with_capacity(8 * 1024);
@@ -116,11 +120,20 @@ impl Instance {
             .config
             .validate()
             .map_err(|e| format!("serialized state: {e}"))?;
-        let finite = saved
-            .inputs
-            .iter()
-            .chain(&saved.outputs)
-            .all(|x| x.is_finite())
+        if saved.inputs.len() != N_INPUTS
+            || saved.outputs.len() != n_outputs()
+            || saved.ids.len() != FMU_MAX_HUMANS
+            || saved.last_ids.len() != FMU_MAX_HUMANS
+        {
+            return Err(format!(
+                "serialized state has {} inputs and {} outputs, this FMU {N_INPUTS} and {}",
+                saved.inputs.len(),
+                saved.outputs.len(),
+                n_outputs()
+            ));
+        }
+        // Outputs may be NaN or infinite where the contract says so (objective, backstop_phi).
+        let finite = saved.inputs.iter().all(|x| x.is_finite())
             && saved.time.is_finite()
             && saved.start_time.is_finite();
         if !finite {
@@ -134,6 +147,8 @@ impl Instance {
             params: saved.params,
             inputs: saved.inputs,
             outputs: saved.outputs,
+            ids: saved.ids,
+            last_ids: saved.last_ids,
             agent,
         };
         // The time lies in the sample period that ends at the next sample instant.

@@ -7,8 +7,9 @@
 use crate::instance::Instance;
 use crate::logging::number;
 use crate::variables::*;
-use safehri::any_agent::{FlatInput, FlatOutput};
+use safehri::any_agent::{AnyAgent, FlatInput, FlatOutput};
 use safehri::config::Strategy;
+use safehri::output::{HUMAN_CHANNELS, STEP_CHANNELS};
 
 /// Relative tolerance (times dt) on step sizes and communication points.
 pub const TIME_TOLERANCE: f64 = 1e-6;
@@ -63,16 +64,25 @@ impl Instance {
                 .agent
                 .as_mut()
                 .ok_or("no agent: fmi2ExitInitializationMode has not run")?;
+            let humans = agent.humans();
+            // A slot whose person id changed holds another person: its model restarts.
+            for i in 0..humans {
+                if m.ids[i] != m.last_ids[i] {
+                    agent.reset_human(i).map_err(|e| e.to_string())?;
+                    m.last_ids[i] = m.ids[i];
+                }
+            }
             let input = FlatInput {
                 robot: &m.inputs[IN_ROBOT..IN_ROBOT + 4],
                 robot_goal: &m.inputs[IN_ROBOT_GOAL..IN_ROBOT_GOAL + 2],
-                // human 0: [x, y, vx, vy, goal_x, goal_y] are contiguous inputs.
-                humans: &m.inputs[IN_HUMAN..IN_HUMAN_GOAL + 2],
+                // Person slots are [x, y, vx, vy, goal x, goal y], one after the other: the
+                // first `humans` of them are the agent's flat input.
+                humans: &m.inputs[IN_HUMANS..IN_HUMANS + HUMAN_INPUTS * humans],
                 external_reference: (strategy == Strategy::External)
                     .then(|| &m.inputs[IN_U_REF..IN_U_REF + 2]),
             };
             let out = agent.step(&input).map_err(|e| e.to_string())?;
-            write_outputs(&mut m.outputs, &out);
+            write_outputs(&mut m.outputs, &out, agent);
             m.samples += 1;
         }
         m.time = t + h;
@@ -80,8 +90,8 @@ impl Instance {
             let m = &self.model;
             let u = format!(
                 "({}, {})",
-                number(m.outputs[OUT_U]),
-                number(m.outputs[OUT_U + 1])
+                number(m.outputs[LAYOUT.step_at("u", 0)]),
+                number(m.outputs[LAYOUT.step_at("u", 1)])
             );
             self.log.event(&if sample_now {
                 format!("step to t = {}: u = {u}", number(m.time))
@@ -97,21 +107,26 @@ impl Instance {
     }
 }
 
-fn write_outputs(o: &mut [f64; N_OUTPUTS], f: &FlatOutput) {
-    o[OUT_U] = f.u[0];
-    o[OUT_U + 1] = f.u[1];
-    o[OUT_REFERENCE] = f.reference[0];
-    o[OUT_REFERENCE + 1] = f.reference[1];
-    o[OUT_PHI] = f.phi;
-    o[OUT_DISTANCE] = f.distance;
-    let n = 2 * f.dim;
-    for k in 0..4 {
-        o[OUT_PRED + k] = f.predicted[k];
-        o[OUT_PRED_STD + k] = f.covariance[k * n + k].max(0.0).sqrt();
+/// Every channel of the output contract into the output array (`LAYOUT`); the slots of people
+/// beyond `humans` stay 0.
+fn write_outputs(o: &mut [f64], f: &FlatOutput, agent: &AnyAgent) {
+    let layout = &*LAYOUT;
+    for (c, at) in STEP_CHANNELS.iter().zip(&layout.step) {
+        if let Some(at) = at {
+            for k in 0..c.shape.len(DIM) {
+                o[at + k] = (c.read)(f, k);
+            }
+        }
     }
-    o[OUT_PREDICTION_ERROR] = f.prediction_error;
-    o[OUT_THETA_UNCERTAINTY] = f.theta_uncertainty;
-    o[OUT_SAFETY_ACTIVE] = f.intervention as u8 as f64;
-    o[OUT_INFEASIBLE] = f.infeasible as u8 as f64;
-    o[OUT_INTERVENTIONS] = f.interventions.min(i32::MAX as u64) as f64;
+    for p in 0..agent.humans() {
+        let Some(h) = agent.human(p) else { continue };
+        let block = layout.humans_start + p * layout.per_human;
+        for (c, at) in HUMAN_CHANNELS.iter().zip(&layout.human) {
+            if let Some(at) = at {
+                for k in 0..c.shape.len(DIM) {
+                    o[block + at + k] = (c.read)(&h, k);
+                }
+            }
+        }
+    }
 }

@@ -21,6 +21,35 @@ fn finite(name: &str, v: f64) -> Result<(), String> {
 }
 
 impl Instance {
+    /// The `config` text (fmi2GetString on the String parameter).
+    pub fn get_text(&self, vr: Fmi2ValueReference) -> Result<&str, String> {
+        self.lookup(vr, Kind::String)?;
+        Ok(&self.model.params.text)
+    }
+
+    /// Sets the `config` text (fmi2SetString): before fmi2ExitInitializationMode only; on
+    /// error nothing changes.
+    pub fn set_texts(&mut self, pairs: &[(Fmi2ValueReference, String)]) -> Result<(), String> {
+        let mut params = self.model.params.clone();
+        for (vr, text) in pairs {
+            let v = self.lookup(*vr, Kind::String)?;
+            if !matches!(
+                self.model.mode,
+                Mode::Instantiated | Mode::InitializationMode
+            ) {
+                return Err(format!(
+                    "parameter `{}` is fixed: set it before fmi2ExitInitializationMode (or after fmi2Reset); nothing was applied",
+                    v.name
+                ));
+            }
+            params
+                .set_text(text)
+                .map_err(|e| format!("parameter `{}`: {e}; nothing was applied", v.name))?;
+        }
+        self.model.params = params;
+        Ok(())
+    }
+
     fn lookup(&self, vr: Fmi2ValueReference, kind: Kind) -> Result<&'static Var, String> {
         let v = by_vr(vr).ok_or_else(|| format!("unknown value reference {vr}"))?;
         if v.kind != kind {
@@ -42,10 +71,13 @@ impl Instance {
             Slot::Param(p) => p.get(&m.params),
             Slot::Input(i) => Value::Real(m.inputs[i]),
             Slot::Output(i) => match kind {
-                Kind::Real => Value::Real(m.outputs[i]),
                 Kind::Boolean => Value::Boolean(m.outputs[i] != 0.0),
-                Kind::Integer => Value::Integer(m.outputs[i] as i32),
+                // Counts saturate at the largest fmi2Integer.
+                Kind::Integer => Value::Integer(m.outputs[i].min(i32::MAX as f64) as i32),
+                _ => Value::Real(m.outputs[i]),
             },
+            Slot::PersonId(i) => Value::Integer(m.ids[i]),
+            Slot::ConfigText => return Err(format!("variable `{}` is a String", v.name)),
         })
     }
 
@@ -53,13 +85,14 @@ impl Instance {
     pub fn set(&mut self, pairs: &[(Fmi2ValueReference, Value)]) -> Result<(), String> {
         let mode = self.model.mode;
         let mut params = self.model.params.clone();
-        let mut inputs = self.model.inputs;
+        let mut inputs = self.model.inputs.clone();
+        let mut ids = self.model.ids.clone();
         let mut safety_changed = false;
         for &(vr, value) in pairs {
             let v = self.lookup(vr, value.kind())?;
             let before_init = matches!(mode, Mode::Instantiated | Mode::InitializationMode);
             if let Value::Real(x) = value {
-                finite(v.name, x)?;
+                finite(&v.name, x)?;
             }
             match v.slot {
                 Slot::Param(p) => {
@@ -91,6 +124,17 @@ impl Instance {
                         inputs[i] = x;
                     }
                 }
+                Slot::ConfigText => {
+                    return Err(format!(
+                        "variable `{}` is a String: use fmi2SetString",
+                        v.name
+                    ));
+                }
+                Slot::PersonId(i) => {
+                    if let Value::Integer(id) = value {
+                        ids[i] = id;
+                    }
+                }
                 Slot::Output(_) => {
                     return Err(format!(
                         "output `{}` is computed by the FMU (zero until the first fmi2DoStep) and cannot be set; nothing was applied",
@@ -109,6 +153,7 @@ impl Instance {
         }
         self.model.params = params;
         self.model.inputs = inputs;
+        self.model.ids = ids;
         Ok(())
     }
 }

@@ -1,9 +1,22 @@
-//! The variable contract of SafeHri.fmu (issue 5): one table that the model description, the
+//! The variable contract of SafeHri.fmu: one table that the model description, the
 //! documentation and the get/set functions all read. Value references are the table positions
 //! (0-based); ModelStructure indices are the positions plus one.
+//!
+//! The outputs are the core's output contract (`safehri::output`): every step-level channel
+//! under its name (`u.x`, `lambda_sea`, ...) and every per-person channel with the person's
+//! number (`human_pred[2].vx`, `distance[3]`, ...), matrix channels left out (`human_pred_std`
+//! carries the diagonal). The variables of the first release keep their names and value
+//! references: `human.*`, `human_goal.*`, `human_pred.*`, `human_pred_std.*`,
+//! `prediction_error` and `theta_uncertainty` are person 1's, `safety_active` is
+//! `intervention`. Inputs of person slots beyond `humans` are ignored and their outputs are 0.
 
 use crate::parameters::{Param, Params};
 use safehri::agent::INPUT_LIMIT;
+use safehri::output::{self, Shape, Unit, HUMAN_CHANNELS, STEP_CHANNELS};
+use std::sync::LazyLock;
+
+/// Person slots of the FMU (the `humans` parameter is 1 to this).
+pub const FMU_MAX_HUMANS: usize = 8;
 
 /// FMI base type of a variable.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -14,6 +27,8 @@ pub enum Kind {
     Integer,
     /// fmi2Boolean.
     Boolean,
+    /// fmi2String.
+    String,
 }
 
 impl Kind {
@@ -23,6 +38,15 @@ impl Kind {
             Kind::Real => "Real",
             Kind::Integer => "Integer",
             Kind::Boolean => "Boolean",
+            Kind::String => "String",
+        }
+    }
+
+    fn of(k: output::Kind) -> Kind {
+        match k {
+            output::Kind::Real => Kind::Real,
+            output::Kind::Integer => Kind::Integer,
+            output::Kind::Boolean => Kind::Boolean,
         }
     }
 }
@@ -56,19 +80,23 @@ pub enum Variability {
 pub enum Slot {
     /// A parameter.
     Param(Param),
+    /// The `config` String parameter (TOML text).
+    ConfigText,
     /// Index into the input array.
     Input(usize),
     /// Index into the output array.
     Output(usize),
+    /// Person slot i's id input (`human_id[i+1]`).
+    PersonId(usize),
 }
 
 /// One scalar variable.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 pub struct Var {
-    /// Structured name, exactly as in the issue's contract.
-    pub name: &'static str,
+    /// Structured name.
+    pub name: String,
     /// One-line description.
-    pub description: &'static str,
+    pub description: String,
     /// Base type.
     pub kind: Kind,
     /// Causality.
@@ -110,76 +138,115 @@ impl Value {
     }
 }
 
-/// Number of Real inputs.
-pub const N_INPUTS: usize = 14;
 /// Inputs robot.x, robot.y, robot.vx, robot.vy.
 pub const IN_ROBOT: usize = 0;
-/// Inputs human.x, human.y, human.vx, human.vy.
-pub const IN_HUMAN: usize = 4;
-/// Inputs human_goal.x, human_goal.y.
-pub const IN_HUMAN_GOAL: usize = 8;
 /// Inputs robot_goal.x, robot_goal.y.
-pub const IN_ROBOT_GOAL: usize = 10;
+pub const IN_ROBOT_GOAL: usize = 4;
 /// Inputs u_ref.x, u_ref.y.
-pub const IN_U_REF: usize = 12;
+pub const IN_U_REF: usize = 6;
+/// Person i (0-based) occupies [x, y, vx, vy, goal x, goal y] from IN_HUMANS + 6 i: the
+/// layout of the agent's flat input, so that the first `humans` people are one slice.
+pub const IN_HUMANS: usize = 8;
+/// Values per person slot.
+pub const HUMAN_INPUTS: usize = 6;
+/// Number of Real inputs.
+pub const N_INPUTS: usize = IN_HUMANS + HUMAN_INPUTS * FMU_MAX_HUMANS;
 
-/// Number of outputs (all stored as f64: Booleans as 0/1, the Integer exactly).
-pub const N_OUTPUTS: usize = 19;
-/// Outputs u.x, u.y.
-pub const OUT_U: usize = 0;
-/// Outputs reference.x, reference.y.
-pub const OUT_REFERENCE: usize = 2;
-/// Output phi.
-pub const OUT_PHI: usize = 4;
-/// Output distance.
-pub const OUT_DISTANCE: usize = 5;
-/// Outputs human_pred.x, .y, .vx, .vy.
-pub const OUT_PRED: usize = 6;
-/// Outputs human_pred_std.x, .y, .vx, .vy.
-pub const OUT_PRED_STD: usize = 10;
-/// Output prediction_error.
-pub const OUT_PREDICTION_ERROR: usize = 14;
-/// Output theta_uncertainty.
-pub const OUT_THETA_UNCERTAINTY: usize = 15;
-/// Output safety_active.
-pub const OUT_SAFETY_ACTIVE: usize = 16;
-/// Output infeasible.
-pub const OUT_INFEASIBLE: usize = 17;
-/// Output interventions.
-pub const OUT_INTERVENTIONS: usize = 18;
+/// The planar agent's dimension: the FMU's inputs are x, y.
+pub const DIM: usize = 2;
 
-#[allow(clippy::too_many_arguments)]
-const fn param(
-    name: &'static str,
-    description: &'static str,
+/// Where each output channel's values are stored.
+pub struct OutputLayout {
+    /// Offset of each step-level channel (None for channels the FMU leaves out).
+    pub step: Vec<Option<usize>>,
+    /// Offset of each per-person channel for person 0 (None: left out).
+    pub human: Vec<Option<usize>>,
+    /// Values per person.
+    pub per_human: usize,
+    /// Offset of person 0's block.
+    pub humans_start: usize,
+    /// Total number of outputs.
+    pub len: usize,
+}
+
+impl OutputLayout {
+    fn new() -> Self {
+        // Consecutive offsets for the channels' values; matrices are left out.
+        fn place(at: &mut usize, shape: Shape) -> Option<usize> {
+            if shape == Shape::Matrix {
+                return None;
+            }
+            let here = *at;
+            *at += shape.len(DIM);
+            Some(here)
+        }
+        let mut at = 0;
+        let step: Vec<Option<usize>> = STEP_CHANNELS
+            .iter()
+            .map(|c| place(&mut at, c.shape))
+            .collect();
+        let humans_start = at;
+        let mut rel = 0;
+        let human: Vec<Option<usize>> = HUMAN_CHANNELS
+            .iter()
+            .map(|c| place(&mut rel, c.shape))
+            .collect();
+        let per_human = rel;
+        OutputLayout {
+            step,
+            human,
+            per_human,
+            humans_start,
+            len: humans_start + per_human * FMU_MAX_HUMANS,
+        }
+    }
+
+    /// Offset of value `k` of step channel `name`.
+    pub fn step_at(&self, name: &str, k: usize) -> usize {
+        let i = STEP_CHANNELS
+            .iter()
+            .position(|c| c.name == name)
+            .expect("a channel");
+        self.step[i].expect("an FMU channel") + k
+    }
+
+    /// Offset of value `k` of person `p`'s (0-based) channel `name`.
+    pub fn human_at(&self, name: &str, p: usize, k: usize) -> usize {
+        let i = HUMAN_CHANNELS
+            .iter()
+            .position(|c| c.name == name)
+            .expect("a channel");
+        self.humans_start + p * self.per_human + self.human[i].expect("an FMU channel") + k
+    }
+}
+
+/// The output layout.
+pub static LAYOUT: LazyLock<OutputLayout> = LazyLock::new(OutputLayout::new);
+
+fn param(
+    name: &str,
+    description: &str,
     kind: Kind,
     variability: Variability,
     unit: Option<&'static str>,
-    min: Option<f64>,
-    max: Option<f64>,
+    bounds: (Option<f64>, Option<f64>),
     p: Param,
 ) -> Var {
     Var {
-        name,
-        description,
+        name: name.into(),
+        description: description.into(),
         kind,
         causality: Causality::Parameter,
         variability,
         unit,
-        min,
-        max,
+        min: bounds.0,
+        max: bounds.1,
         start: None,
         slot: Slot::Param(p),
     }
 }
 
-const fn input(
-    name: &'static str,
-    description: &'static str,
-    unit: &'static str,
-    start: f64,
-    i: usize,
-) -> Var {
+fn input(name: String, description: String, unit: &'static str, start: f64, i: usize) -> Var {
     Var {
         name,
         description,
@@ -196,9 +263,9 @@ const fn input(
 
 /// Every output is sampled: it changes only at the sample instants (every dt), so it is
 /// declared discrete whatever its type.
-const fn output(
-    name: &'static str,
-    description: &'static str,
+fn output(
+    name: String,
+    description: String,
     kind: Kind,
     unit: Option<&'static str>,
     i: usize,
@@ -221,65 +288,237 @@ use Kind::{Boolean, Integer, Real};
 use Variability::{Fixed, Tunable};
 
 /// The bounds of a Real parameter: those of `Config::validate()` (`Param::accepted_range`).
-const VALIDATED: Option<f64> = None;
+const VALIDATED: (Option<f64>, Option<f64>) = (None, None);
 
-/// Every variable, in value-reference order. Bounds (`Var::bounds`) are inclusive and exactly
-/// what the FMU accepts (a test probes each one and its neighbouring doubles): the codes of
-/// the Integer parameters, the core's validation for the Real parameters, +-INPUT_LIMIT for
-/// the inputs. The inputs' start values
-/// are a scene: the robot at rest at (-5, 0) heading for (5, 0), the person at rest at (0, 3)
-/// walking to (0, -3).
-#[rustfmt::skip]
-pub const VARIABLES: &[Var] = &[
-    param("strategy", "Reference strategy: 0 risk_neutral, 1 risk_seeking, 2 risk_averse, 3 external (use the input u_ref)", Integer, Fixed, None, Some(0.0), Some(3.0), Param::Strategy),
-    param("uncertainty", "Estimated blocks of theta: 0 intrinsic, 1 interactive, 2 full", Integer, Fixed, None, Some(0.0), Some(2.0), Param::Uncertainty),
-    param("human_model", "Human model: 0 linear (RLS-PA); 1 neural network with last-layer adaptation (needs uncertainty = 2)", Integer, Fixed, None, Some(0.0), Some(1.0), Param::HumanModel),
-    param("seed", "Seed of every random draw of the agent", Integer, Fixed, None, Some(0.0), None, Param::Seed),
-    param("safety_enabled", "The safety monitor filters the reference (phi is reported either way)", Boolean, Tunable, None, None, None, Param::SafetyEnabled),
-    param("dt", "Control period t_s: the agent steps every dt (fmi2DoStep's h must divide dt)", Real, Fixed, Some("s"), VALIDATED, VALIDATED, Param::Dt),
-    param("d_min", "Minimum distance d_min", Real, Tunable, Some("m"), VALIDATED, VALIDATED, Param::DMin),
-    param("eta", "Safety margin eta_R: where phi >= 0, phi must fall at least this fast", Real, Tunable, Some("m2/s"), VALIDATED, VALIDATED, Param::Eta),
-    param("lambda0", "lambda_0 of lambda_SEA", Real, Tunable, Some("m2/s"), VALIDATED, VALIDATED, Param::Lambda0),
-    param("k_phi", "k_phi of the safety index phi = d_min^2 + rho - d^2 - k_phi d_dot", Real, Tunable, Some("m.s"), VALIDATED, VALIDATED, Param::KPhi),
-    param("u_max", "Control bound |u_i| <= u_max", Real, Fixed, Some("m/s2"), VALIDATED, VALIDATED, Param::UMax),
-    param("k_p", "Risk-neutral position gain (K = [k_p I, k_v I])", Real, Fixed, Some("1/s2"), VALIDATED, VALIDATED, Param::Kp),
-    param("k_v", "Risk-neutral velocity gain", Real, Fixed, Some("1/s"), VALIDATED, VALIDATED, Param::Kv),
-    param("forgetting", "RLS-PA forgetting factor lambda in (0, 1]", Real, Fixed, None, VALIDATED, VALIDATED, Param::Forgetting),
-    param("w_var", "Process-noise variance, W = w_var I over the person's state [x, y, vx, vy]: one number for the positions (m2) and the velocities (m2/s2), so no single unit", Real, Fixed, None, VALIDATED, VALIDATED, Param::WVar),
-    input("robot.x", "Robot position x at the step's time t", "m", -5.0, IN_ROBOT),
-    input("robot.y", "Robot position y", "m", 0.0, IN_ROBOT + 1),
-    input("robot.vx", "Robot velocity x", "m/s", 0.0, IN_ROBOT + 2),
-    input("robot.vy", "Robot velocity y", "m/s", 0.0, IN_ROBOT + 3),
-    input("human.x", "Person position x at the step's time t", "m", 0.0, IN_HUMAN),
-    input("human.y", "Person position y", "m", 3.0, IN_HUMAN + 1),
-    input("human.vx", "Person velocity x", "m/s", 0.0, IN_HUMAN + 2),
-    input("human.vy", "Person velocity y", "m/s", 0.0, IN_HUMAN + 3),
-    input("human_goal.x", "Person goal x", "m", 0.0, IN_HUMAN_GOAL),
-    input("human_goal.y", "Person goal y", "m", -3.0, IN_HUMAN_GOAL + 1),
-    input("robot_goal.x", "Robot goal x", "m", 5.0, IN_ROBOT_GOAL),
-    input("robot_goal.y", "Robot goal y", "m", 0.0, IN_ROBOT_GOAL + 1),
-    input("u_ref.x", "External reference acceleration x (used when strategy = 3)", "m/s2", 0.0, IN_U_REF),
-    input("u_ref.y", "External reference acceleration y (used when strategy = 3)", "m/s2", 0.0, IN_U_REF + 1),
-    output("u.x", "Safe acceleration x to apply until the next sample instant", Real, Some("m/s2"), OUT_U),
-    output("u.y", "Safe acceleration y to apply until the next sample instant", Real, Some("m/s2"), OUT_U + 1),
-    output("reference.x", "Reference acceleration x before the monitor", Real, Some("m/s2"), OUT_REFERENCE),
-    output("reference.y", "Reference acceleration y before the monitor", Real, Some("m/s2"), OUT_REFERENCE + 1),
-    output("phi", "Safety index phi (> 0: unsafe side)", Real, Some("m2"), OUT_PHI),
-    output("distance", "Distance robot-person", Real, Some("m"), OUT_DISTANCE),
-    output("human_pred.x", "Predicted person position x, x_H(k+1|k)", Real, Some("m"), OUT_PRED),
-    output("human_pred.y", "Predicted person position y", Real, Some("m"), OUT_PRED + 1),
-    output("human_pred.vx", "Predicted person velocity x", Real, Some("m/s"), OUT_PRED + 2),
-    output("human_pred.vy", "Predicted person velocity y", Real, Some("m/s"), OUT_PRED + 3),
-    output("human_pred_std.x", "Standard deviation of human_pred.x (sqrt of Sigma_H(k+1) diagonal)", Real, Some("m"), OUT_PRED_STD),
-    output("human_pred_std.y", "Standard deviation of human_pred.y", Real, Some("m"), OUT_PRED_STD + 1),
-    output("human_pred_std.vx", "Standard deviation of human_pred.vx", Real, Some("m/s"), OUT_PRED_STD + 2),
-    output("human_pred_std.vy", "Standard deviation of human_pred.vy", Real, Some("m/s"), OUT_PRED_STD + 3),
-    output("prediction_error", "|x_H(k) - x_H(k|k-1)| over the whole state [x, y, vx, vy] (positions in m and velocities in m/s together, so no single unit)", Real, None, OUT_PREDICTION_ERROR),
-    output("theta_uncertainty", "||Sigma_theta||, the norm of the parameter covariance (theta mixes units)", Real, None, OUT_THETA_UNCERTAINTY),
-    output("safety_active", "The monitor changed the reference at the latest sample", Boolean, None, OUT_SAFETY_ACTIVE),
-    output("infeasible", "No control satisfied every constraint at the latest sample (u violates them least)", Boolean, None, OUT_INFEASIBLE),
-    output("interventions", "Safety interventions since initialization (cumulative)", Integer, None, OUT_INTERVENTIONS),
+/// The inputs' start values make a scene: the robot at rest at (-5, 0) heading for (5, 0),
+/// person 1 at rest at (0, 3) walking to (0, -3); the other slots (used when `humans` > 1)
+/// stand at (3 i, 6) and walk to (3 i, -6).
+fn person_start(p: usize, k: usize) -> f64 {
+    match (p, k) {
+        (0, 1) => 3.0,
+        (0, 5) => -3.0,
+        (_, 0) | (_, 4) => 3.0 * p as f64,
+        (_, 1) => 6.0,
+        (_, 5) => -6.0,
+        _ => 0.0,
+    }
+}
+
+const PERSON_INPUTS: [(&str, &str, &str); HUMAN_INPUTS] = [
+    ("human", ".x", "position x"),
+    ("human", ".y", "position y"),
+    ("human", ".vx", "velocity x"),
+    ("human", ".vy", "velocity y"),
+    ("human_goal", ".x", "goal x"),
+    ("human_goal", ".y", "goal y"),
 ];
+
+fn build() -> Vec<Var> {
+    let layout = &*LAYOUT;
+    #[rustfmt::skip]
+    let mut v = vec![
+        param("strategy", "Reference strategy: 0 risk_neutral, 1 risk_seeking, 2 risk_averse, 3 external (use the input u_ref)", Integer, Fixed, None, (Some(0.0), Some(3.0)), Param::Strategy),
+        param("uncertainty", "Estimated blocks of theta: 0 intrinsic, 1 interactive, 2 full", Integer, Fixed, None, (Some(0.0), Some(2.0)), Param::Uncertainty),
+        param("human_model", "Human model: 0 linear (RLS-PA); 1 neural network with last-layer adaptation (needs uncertainty = 2)", Integer, Fixed, None, (Some(0.0), Some(1.0)), Param::HumanModel),
+        param("seed", "Seed of every random draw of the agent", Integer, Fixed, None, (Some(0.0), None), Param::Seed),
+        param("safety_enabled", "The safety monitor filters the reference (phi is reported either way)", Boolean, Tunable, None, (None, None), Param::SafetyEnabled),
+        param("dt", "Control period t_s: the agent steps every dt (fmi2DoStep's h must divide dt)", Real, Fixed, Some("s"), VALIDATED, Param::Dt),
+        param("d_min", "Minimum distance d_min", Real, Tunable, Some("m"), VALIDATED, Param::DMin),
+        param("eta", "Safety margin eta_R: where phi >= 0, phi must fall at least this fast", Real, Tunable, Some("m2/s"), VALIDATED, Param::Eta),
+        param("lambda0", "lambda_0 of lambda_SEA", Real, Tunable, Some("m2/s"), VALIDATED, Param::Lambda0),
+        param("k_phi", "k_phi of the safety index phi = d_min^2 + rho - d^2 - k_phi d_dot", Real, Tunable, Some("m.s"), VALIDATED, Param::KPhi),
+        param("u_max", "Control bound |u_i| <= u_max", Real, Fixed, Some("m/s2"), VALIDATED, Param::UMax),
+        param("k_p", "Risk-neutral position gain (K = [k_p I, k_v I])", Real, Fixed, Some("1/s2"), VALIDATED, Param::Kp),
+        param("k_v", "Risk-neutral velocity gain", Real, Fixed, Some("1/s"), VALIDATED, Param::Kv),
+        param("forgetting", "RLS-PA forgetting factor lambda in (0, 1]", Real, Fixed, None, VALIDATED, Param::Forgetting),
+        param("w_var", "Process-noise variance, W = w_var I over the person's state [x, y, vx, vy]: one number for the positions (m2) and the velocities (m2/s2), so no single unit", Real, Fixed, None, VALIDATED, Param::WVar),
+    ];
+    // The first release's inputs, person 1 under its old names.
+    let axes = ["x", "y", "vx", "vy"];
+    for (k, a) in axes.iter().enumerate() {
+        let what = if k < 2 { "position" } else { "velocity" };
+        let unit = if k < 2 { "m" } else { "m/s" };
+        let start = [-5.0, 0.0, 0.0, 0.0][k];
+        v.push(input(
+            format!("robot.{a}"),
+            format!("Robot {what} {} at the step's time t", &a[a.len() - 1..]),
+            unit,
+            start,
+            IN_ROBOT + k,
+        ));
+    }
+    for (k, (prefix, suffix, what)) in PERSON_INPUTS.iter().enumerate() {
+        let unit = if k == 2 || k == 3 { "m/s" } else { "m" };
+        v.push(input(
+            format!("{prefix}{suffix}"),
+            format!("Person 1 {what} (the same input as {prefix}[1]{suffix})"),
+            unit,
+            person_start(0, k),
+            IN_HUMANS + k,
+        ));
+    }
+    v.push(input(
+        "robot_goal.x".into(),
+        "Robot goal x".into(),
+        "m",
+        5.0,
+        IN_ROBOT_GOAL,
+    ));
+    v.push(input(
+        "robot_goal.y".into(),
+        "Robot goal y".into(),
+        "m",
+        0.0,
+        IN_ROBOT_GOAL + 1,
+    ));
+    v.push(input(
+        "u_ref.x".into(),
+        "External reference acceleration x (used when strategy = 3)".into(),
+        "m/s2",
+        0.0,
+        IN_U_REF,
+    ));
+    v.push(input(
+        "u_ref.y".into(),
+        "External reference acceleration y (used when strategy = 3)".into(),
+        "m/s2",
+        0.0,
+        IN_U_REF + 1,
+    ));
+    // The first release's outputs.
+    let step = |name: &str, k: usize| layout.step_at(name, k);
+    let first = |name: &str, k: usize| layout.human_at(name, 0, k);
+    #[rustfmt::skip]
+    let legacy: [(&str, &str, Kind, Option<&'static str>, usize); 19] = [
+        ("u.x", "Safe acceleration x to apply until the next sample instant", Real, Some("m/s2"), step("u", 0)),
+        ("u.y", "Safe acceleration y to apply until the next sample instant", Real, Some("m/s2"), step("u", 1)),
+        ("reference.x", "Reference acceleration x before the monitor", Real, Some("m/s2"), step("reference", 0)),
+        ("reference.y", "Reference acceleration y before the monitor", Real, Some("m/s2"), step("reference", 1)),
+        ("phi", "Largest safety index phi over the people (> 0: unsafe side)", Real, Some("m2"), step("phi", 0)),
+        ("distance", "Smallest robot-person distance", Real, Some("m"), step("distance", 0)),
+        ("human_pred.x", "Predicted position x of person 1, x_H(k+1|k) (as human_pred[1].x)", Real, Some("m"), first("human_pred", 0)),
+        ("human_pred.y", "Predicted position y of person 1", Real, Some("m"), first("human_pred", 1)),
+        ("human_pred.vx", "Predicted velocity x of person 1", Real, Some("m/s"), first("human_pred", 2)),
+        ("human_pred.vy", "Predicted velocity y of person 1", Real, Some("m/s"), first("human_pred", 3)),
+        ("human_pred_std.x", "Standard deviation of human_pred.x (sqrt of Sigma_H(k+1) diagonal)", Real, Some("m"), first("human_pred_std", 0)),
+        ("human_pred_std.y", "Standard deviation of human_pred.y", Real, Some("m"), first("human_pred_std", 1)),
+        ("human_pred_std.vx", "Standard deviation of human_pred.vx", Real, Some("m/s"), first("human_pred_std", 2)),
+        ("human_pred_std.vy", "Standard deviation of human_pred.vy", Real, Some("m/s"), first("human_pred_std", 3)),
+        ("prediction_error", "|x_H(k) - x_H(k|k-1)| of person 1 over the whole state [x, y, vx, vy] (positions in m and velocities in m/s together, so no single unit)", Real, None, first("prediction_error", 0)),
+        ("theta_uncertainty", "||Sigma_theta|| of person 1, the norm of the parameter covariance (theta mixes units)", Real, None, first("theta_uncertainty", 0)),
+        ("safety_active", "The monitor changed the reference at the latest sample (as intervention)", Boolean, None, step("intervention", 0)),
+        ("infeasible", "No control satisfied every constraint at the latest sample (u violates them least)", Boolean, None, step("infeasible", 0)),
+        ("interventions", "Safety interventions since initialization (cumulative)", Integer, None, step("interventions", 0)),
+    ];
+    for (name, description, kind, unit, at) in legacy.iter() {
+        v.push(output(
+            name.to_string(),
+            description.to_string(),
+            *kind,
+            *unit,
+            *at,
+        ));
+    }
+    // Parameters added later.
+    #[rustfmt::skip]
+    v.extend([
+        param("humans", "Number of people the agent guards: person slots 1 to humans are read (1 to 8)", Integer, Fixed, None, (Some(1.0), Some(FMU_MAX_HUMANS as f64)), Param::Humans),
+        param("goal_aware", "Goal-aware exploration: the exploring reference stays within trust |u_neutral| of the risk-neutral one (false: the paper's pure argmax / argmin)", Boolean, Fixed, None, (None, None), Param::GoalAware),
+        param("trust", "Trust-region radius of goal-aware exploration, relative to |u_neutral|", Real, Fixed, None, VALIDATED, Param::Trust),
+        param("backstop", "Model-free backstop: keep a separation defendable against anyone slower than human_v_max", Boolean, Tunable, None, (None, None), Param::Backstop),
+        param("human_v_max", "Largest speed of any person (the backstop's assumption; below the robot's speed limit)", Real, Fixed, Some("m/s"), VALIDATED, Param::HumanVMax),
+    ]);
+    v.push(Var {
+        name: "config".into(),
+        description: "Configuration text (TOML, the keys of `safehri config`) applied before the other parameters: the parameters set explicitly win over it; dim must be 2 and humans at most 8".into(),
+        kind: Kind::String,
+        causality: Causality::Parameter,
+        variability: Fixed,
+        unit: None,
+        min: None,
+        max: None,
+        start: None,
+        slot: Slot::ConfigText,
+    });
+    // Person slots.
+    for p in 0..FMU_MAX_HUMANS {
+        for (k, (prefix, suffix, what)) in PERSON_INPUTS.iter().enumerate() {
+            let unit = if k == 2 || k == 3 { "m/s" } else { "m" };
+            v.push(input(
+                format!("{prefix}[{}]{suffix}", p + 1),
+                format!("Person {} {what}", p + 1),
+                unit,
+                person_start(p, k),
+                IN_HUMANS + HUMAN_INPUTS * p + k,
+            ));
+        }
+    }
+    // Person ids: a new id in a slot restarts that slot's model (another person stands there).
+    for p in 0..FMU_MAX_HUMANS {
+        v.push(Var {
+            name: format!("human_id[{}]", p + 1),
+            description: format!(
+                "Id of the person in slot {}: when it changes, the slot's model restarts from its prior (another person took the slot)",
+                p + 1
+            ),
+            kind: Kind::Integer,
+            causality: Causality::Input,
+            variability: Variability::Discrete,
+            unit: None,
+            min: None,
+            max: None,
+            start: Some(p as f64 + 1.0),
+            slot: Slot::PersonId(p),
+        });
+    }
+    // Every channel of the output contract not named above.
+    for (c, at) in STEP_CHANNELS.iter().zip(&layout.step) {
+        let Some(at) = at else { continue };
+        for k in 0..c.shape.len(DIM) {
+            let name = format!("{}{}", c.name, c.shape.suffix(k, DIM));
+            if !v.iter().any(|x| x.name == name) {
+                v.push(output(
+                    name,
+                    c.description.into(),
+                    Kind::of(c.kind),
+                    unit_of(c.unit, c.shape, k),
+                    at + k,
+                ));
+            }
+        }
+    }
+    for p in 0..FMU_MAX_HUMANS {
+        for c in HUMAN_CHANNELS {
+            if c.shape == Shape::Matrix {
+                continue;
+            }
+            for k in 0..c.shape.len(DIM) {
+                v.push(output(
+                    format!("{}[{}]{}", c.name, p + 1, c.shape.suffix(k, DIM)),
+                    format!("{} (person {})", c.description, p + 1),
+                    Kind::of(c.kind),
+                    unit_of(c.unit, c.shape, k),
+                    layout.human_at(c.name, p, k),
+                ));
+            }
+        }
+    }
+    v
+}
+
+fn unit_of(u: Unit, shape: Shape, k: usize) -> Option<&'static str> {
+    u.of(shape, k, DIM)
+}
+
+/// Every variable, in value-reference order (the first release's 48 first, at their old
+/// value references). Bounds (`Var::bounds`) are inclusive and exactly what the FMU accepts
+/// (a test probes each one and its neighbouring doubles).
+pub static VARIABLES: LazyLock<Vec<Var>> = LazyLock::new(build);
+
+/// Number of outputs (all stored as f64: Booleans as 0/1, Integers exactly).
+pub fn n_outputs() -> usize {
+    LAYOUT.len
+}
 
 /// The units of the variables and their SI base units, as UnitDefinitions declares them.
 pub const UNITS: &[(&str, &[(&str, i32)])] = &[
@@ -318,19 +557,25 @@ pub fn vr_of(name: &str) -> Option<u32> {
 }
 
 /// The start value of a variable: parameters from `Config::default()`, inputs from the
-/// table; outputs have none (they are zero until the first step).
+/// table; outputs and the String parameter have none here (`config` starts empty).
 pub fn start_value(v: &Var) -> Option<Value> {
     match v.slot {
         Slot::Param(p) => Some(p.get(&Params::default())),
         Slot::Input(_) => v.start.map(Value::Real),
-        Slot::Output(_) => None,
+        Slot::PersonId(_) => v.start.map(|x| Value::Integer(x as i32)),
+        Slot::Output(_) | Slot::ConfigText => None,
     }
 }
 
+/// The person ids' start values (slot i: i + 1).
+pub fn id_starts() -> Vec<i32> {
+    (1..=FMU_MAX_HUMANS as i32).collect()
+}
+
 /// The inputs' start values, in input order.
-pub fn input_starts() -> [f64; N_INPUTS] {
-    let mut out = [0.0; N_INPUTS];
-    for v in VARIABLES {
+pub fn input_starts() -> Vec<f64> {
+    let mut out = vec![0.0; N_INPUTS];
+    for v in VARIABLES.iter() {
         if let (Slot::Input(i), Some(x)) = (v.slot, v.start) {
             out[i] = x;
         }
@@ -345,18 +590,18 @@ mod tests {
 
     #[test]
     fn names_are_unique_and_the_contract_is_complete() {
-        let mut names: Vec<_> = VARIABLES.iter().map(|v| v.name).collect();
+        let mut names: Vec<&str> = VARIABLES.iter().map(|v| v.name.as_str()).collect();
         names.sort_unstable();
         names.dedup();
         assert_eq!(names.len(), VARIABLES.len());
-        assert_eq!(VARIABLES.len(), 15 + N_INPUTS + N_OUTPUTS);
         let mut inputs = [false; N_INPUTS];
-        let mut outputs = [false; N_OUTPUTS];
-        for v in VARIABLES {
+        let mut outputs = vec![false; n_outputs()];
+        for v in VARIABLES.iter() {
             match v.slot {
                 Slot::Input(i) => inputs[i] = true,
                 Slot::Output(i) => outputs[i] = true,
-                Slot::Param(_) => assert_eq!(v.causality, Causality::Parameter),
+                Slot::Param(_) | Slot::ConfigText => assert_eq!(v.causality, Causality::Parameter),
+                Slot::PersonId(_) => assert_eq!(v.causality, Causality::Input),
             }
         }
         assert!(inputs.iter().all(|x| *x) && outputs.iter().all(|x| *x));
@@ -366,9 +611,83 @@ mod tests {
             "interventions",
             "k_phi",
             "u_ref.y",
+            "human[8].vy",
+            "human_goal[3].x",
+            "human_pred[8].vx",
+            "distance[5]",
+            "backstop_phi",
+            "objective_neutral",
+            "config",
+            "humans",
         ] {
             assert!(vr_of(name).is_some(), "{name}");
         }
+    }
+
+    /// The first release's variables keep their value references and storage.
+    #[test]
+    fn the_first_release_keeps_its_value_references() {
+        let old = [
+            "strategy",
+            "uncertainty",
+            "human_model",
+            "seed",
+            "safety_enabled",
+            "dt",
+            "d_min",
+            "eta",
+            "lambda0",
+            "k_phi",
+            "u_max",
+            "k_p",
+            "k_v",
+            "forgetting",
+            "w_var",
+            "robot.x",
+            "robot.y",
+            "robot.vx",
+            "robot.vy",
+            "human.x",
+            "human.y",
+            "human.vx",
+            "human.vy",
+            "human_goal.x",
+            "human_goal.y",
+            "robot_goal.x",
+            "robot_goal.y",
+            "u_ref.x",
+            "u_ref.y",
+            "u.x",
+            "u.y",
+            "reference.x",
+            "reference.y",
+            "phi",
+            "distance",
+            "human_pred.x",
+            "human_pred.y",
+            "human_pred.vx",
+            "human_pred.vy",
+            "human_pred_std.x",
+            "human_pred_std.y",
+            "human_pred_std.vx",
+            "human_pred_std.vy",
+            "prediction_error",
+            "theta_uncertainty",
+            "safety_active",
+            "infeasible",
+            "interventions",
+        ];
+        for (vr, name) in old.iter().enumerate() {
+            assert_eq!(vr_of(name), Some(vr as u32), "{name}");
+        }
+        // Aliases share storage with the indexed names.
+        let slot = |n: &str| by_vr(vr_of(n).unwrap()).unwrap().slot;
+        assert_eq!(slot("human.vx"), slot("human[1].vx"));
+        assert_eq!(slot("human_goal.y"), slot("human_goal[1].y"));
+        assert_eq!(slot("human_pred.y"), slot("human_pred[1].y"));
+        assert_eq!(slot("prediction_error"), slot("prediction_error[1]"));
+        assert_eq!(slot("safety_active"), slot("intervention"));
+        assert_ne!(slot("distance"), slot("distance[1]"));
     }
 
     #[test]
@@ -380,14 +699,16 @@ mod tests {
         assert_eq!(get("forgetting"), Value::Real(c.estimator.forgetting));
         assert_eq!(get("uncertainty"), Value::Integer(2));
         assert_eq!(get("safety_enabled"), Value::Boolean(true));
+        assert_eq!(get("humans"), Value::Integer(1));
+        assert_eq!(get("trust"), Value::Real(c.explore.trust));
         let mut p = Params::default();
-        for v in VARIABLES {
+        for v in VARIABLES.iter() {
             if let Slot::Param(param) = v.slot {
                 let before = param.get(&p);
                 param.set(&mut p, before).unwrap();
                 assert_eq!(param.get(&p), before, "{}", v.name);
             }
         }
-        assert_eq!(p, Params::default());
+        assert_eq!(p.config, Params::default().config);
     }
 }

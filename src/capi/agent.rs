@@ -1,20 +1,24 @@
 //! `SafeHriAgent`: create, free, step, reset, strategy and safety switches, sizes.
 
 use super::boundary::{
-    check_ptr, get_mut, get_ref, get_slice, guard, guard_void, guard_with, put, CResult, Failure,
+    check_ptr, get_mut, get_ref, get_slice, get_str, guard, guard_void, guard_with, put, CResult,
+    Failure,
 };
 use super::config::SafeHriConfig;
 use super::SafeHriStatus::{self, *};
-use super::{SAFEHRI_COVARIANCE_LEN, SAFEHRI_MAX_POS, SAFEHRI_MAX_STATE};
+use super::{SAFEHRI_ALL_HUMANS, SAFEHRI_COVARIANCE_LEN, SAFEHRI_MAX_POS, SAFEHRI_MAX_STATE};
 use crate::agent::Agent;
-use crate::any_agent::{step_flat, AnyAgent, FlatInput, FlatOutput};
+use crate::any_agent::{step_flat, AnyAgent, FlatHuman, FlatInput, FlatOutput};
 use crate::config::Strategy;
+use std::ffi::c_char;
 
 /// A safehri agent (opaque): the human-model estimator, the exploration strategy and the
 /// safety monitor of one robot, planar or spatial as its configuration says. Create it with
 /// `safehri_agent_new` or `safehri_agent_new_from_state`, release it with `safehri_agent_free`.
 pub struct SafeHriAgent {
     pub(crate) agent: AnyAgent,
+    /// Step-level outputs of the latest step (for `safehri_output_value`).
+    pub(crate) last: FlatOutput,
     /// Set when a panic was caught inside a call on this agent.
     pub(crate) poisoned: bool,
     /// Test hook: the next step panics inside the boundary (see `debug_arm_panic`).
@@ -25,6 +29,7 @@ impl SafeHriAgent {
     pub(crate) fn new(agent: AnyAgent) -> Self {
         SafeHriAgent {
             agent,
+            last: FlatOutput::default(),
             poisoned: false,
             panic_armed: false,
         }
@@ -182,27 +187,89 @@ pub struct SafeHriOutput {
     pub objective: f64,
 }
 
-impl From<&FlatOutput> for SafeHriOutput {
+impl SafeHriOutput {
+    /// The frozen C layout of the contract's step-level outputs and person 0's (src/output.rs):
+    /// the one translation, checked channel by channel by a test.
     #[inline]
-    fn from(f: &FlatOutput) -> Self {
+    pub(crate) fn fill(&mut self, f: &FlatOutput, h: &FlatHuman) {
+        self.dim = f.dim as u32;
+        self.intervention = f.intervention;
+        self.infeasible = f.infeasible;
+        self.reserved = [0; 2];
+        self.u = f.u;
+        self.reference = f.reference;
+        self.phi = f.phi;
+        self.distance = f.distance;
+        self.lambda_sea = f.lambda_sea;
+        self.interventions = f.interventions;
+        self.steps = f.steps;
+        self.predicted = h.predicted;
+        self.covariance = h.covariance;
+        self.prediction_error = h.prediction_error;
+        self.theta_uncertainty = h.theta_uncertainty;
+        self.reachable_set = f.reachable_set;
+        self.objective = f.objective;
+    }
+
+    /// All zeros (what a caller's fresh struct holds).
+    #[cfg(test)]
+    pub(crate) fn zeroed() -> Self {
         SafeHriOutput {
-            dim: f.dim as u32,
-            intervention: f.intervention,
-            infeasible: f.infeasible,
+            dim: 0,
+            intervention: false,
+            infeasible: false,
             reserved: [0; 2],
-            u: f.u,
-            reference: f.reference,
-            phi: f.phi,
-            distance: f.distance,
-            lambda_sea: f.lambda_sea,
-            interventions: f.interventions,
-            steps: f.steps,
-            predicted: f.predicted,
-            covariance: f.covariance,
-            prediction_error: f.prediction_error,
-            theta_uncertainty: f.theta_uncertainty,
-            reachable_set: f.reachable_set,
-            objective: f.objective,
+            u: [0.0; SAFEHRI_MAX_POS],
+            reference: [0.0; SAFEHRI_MAX_POS],
+            phi: 0.0,
+            distance: 0.0,
+            lambda_sea: 0.0,
+            interventions: 0,
+            steps: 0,
+            predicted: [0.0; SAFEHRI_MAX_STATE],
+            covariance: [0.0; SAFEHRI_COVARIANCE_LEN],
+            prediction_error: 0.0,
+            theta_uncertainty: 0.0,
+            reachable_set: 0.0,
+            objective: 0.0,
+        }
+    }
+}
+
+/// What the latest step produced for one person (see `safehri_agent_human_output`). Arrays
+/// hold 2D (state-sized) values; entries past them are 0.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SafeHriHumanOutput {
+    /// Predicted state x_H(k+1|k).
+    pub predicted: [f64; SAFEHRI_MAX_STATE],
+    /// Standard deviations of the prediction (sqrt of the diagonal of Sigma_H(k+1)).
+    pub predicted_std: [f64; SAFEHRI_MAX_STATE],
+    /// Sigma_H(k+1), row-major 2D x 2D in the first (2D)^2 entries.
+    pub covariance: [f64; SAFEHRI_COVARIANCE_LEN],
+    /// |x_H(k) - x_H(k|k-1)| (0 at the first step).
+    pub prediction_error: f64,
+    /// ||Sigma_theta|| (parameter uncertainty).
+    pub theta_uncertainty: f64,
+    /// Safety index phi with respect to this person.
+    pub phi: f64,
+    /// Robot-person distance.
+    pub distance: f64,
+    /// lambda_SEA with respect to this person.
+    pub lambda_sea: f64,
+}
+
+impl From<&FlatHuman> for SafeHriHumanOutput {
+    fn from(h: &FlatHuman) -> Self {
+        SafeHriHumanOutput {
+            predicted: h.predicted,
+            predicted_std: h.predicted_std,
+            covariance: h.covariance,
+            prediction_error: h.prediction_error,
+            theta_uncertainty: h.theta_uncertainty,
+            phi: h.phi,
+            distance: h.distance,
+            lambda_sea: h.lambda_sea,
         }
     }
 }
@@ -312,53 +379,130 @@ pub unsafe extern "C" fn safehri_agent_step(
             a.panic_armed = false;
             panic!("test hook: forced panic inside safehri_agent_step");
         }
-        // Straight to the typed agent, writing the output in place: the same translation as
-        // `AnyAgent::step` without its intermediate `FlatOutput` (about 5% of a step).
         let out = &mut *out;
-        match &mut a.agent {
+        let last = match &mut a.agent {
             AnyAgent::Planar(p) => step_into(p.as_mut(), &input, out),
             AnyAgent::PlanarMlp(p) => step_into(p.as_mut(), &input, out),
             AnyAgent::Spatial(p) => step_into(p.as_mut(), &input, out),
-        }
+        }?;
+        a.last = last;
+        Ok(())
     })
 }
 
-/// One step of a typed agent from flat inputs (`dynamic::step_flat`, as `AnyAgent::step`), its
-/// output written into `out` (entries past the dimension zeroed). On error `out` is untouched.
+/// One step of a typed agent from flat inputs (`any_agent::step_flat`, as `AnyAgent::step`),
+/// its output written into `out` through the contract's flat form. On error `out` is untouched.
 #[inline(always)]
 fn step_into<const D: usize, const N: usize, const P: usize>(
     agent: &mut Agent<D, N, P>,
     input: &FlatInput<'_>,
     out: &mut SafeHriOutput,
-) -> CResult {
+) -> Result<FlatOutput, Failure> {
     let o = step_flat(agent, input)?;
-    let pad = |src: &[f64], dst: &mut [f64]| {
-        dst[..src.len()].copy_from_slice(src);
-        dst[src.len()..].fill(0.0);
-    };
-    out.dim = D as u32;
-    out.intervention = o.intervention;
-    out.infeasible = o.infeasible;
-    out.reserved = [0; 2];
-    pad(o.u.as_slice(), &mut out.u);
-    pad(o.reference.as_slice(), &mut out.reference);
-    out.phi = o.phi;
-    out.distance = o.distance;
-    out.lambda_sea = o.lambda_sea;
-    out.interventions = o.interventions;
-    out.steps = o.steps;
-    pad(o.predicted.as_slice(), &mut out.predicted);
-    out.covariance.fill(0.0);
-    for r in 0..N {
-        for c in 0..N {
-            out.covariance[r * N + c] = o.covariance[(r, c)];
-        }
-    }
-    out.prediction_error = o.prediction_error;
-    out.theta_uncertainty = o.theta_uncertainty;
-    out.reachable_set = o.reachable_set;
-    out.objective = o.objective;
-    Ok(())
+    let flat = FlatOutput::from_step(&o, agent.humans());
+    let first = agent
+        .human(0)
+        .map(FlatHuman::from_report)
+        .unwrap_or_default();
+    out.fill(&flat, &first);
+    Ok(flat)
+}
+
+/// Restarts person `index`'s model from the prior (as at creation), for example when another
+/// person takes that slot; the other people and the counters keep their state.
+/// `SAFEHRI_STATUS_INVALID_INPUT` for an index out of range.
+///
+/// # Safety
+/// `agent` is NULL or a live agent not used by another thread.
+#[no_mangle]
+pub unsafe extern "C" fn safehri_agent_reset_human(
+    agent: *mut SafeHriAgent,
+    index: u32,
+) -> SafeHriStatus {
+    with_agent("safehri_agent_reset_human", agent, false, |a| {
+        a.agent.reset_human(index as usize)?;
+        Ok(())
+    })
+}
+
+/// Writes the latest step's outputs for person `index` (0-based, below `SafeHriDims.humans`)
+/// to `*out`. Before the first step the values are the initial ones (zero prediction, infinite
+/// distance). `SAFEHRI_STATUS_INVALID_ARGUMENT` for an index out of range.
+///
+/// # Safety
+/// `agent` is NULL or a live agent; `out` is NULL or valid for writes.
+#[no_mangle]
+pub unsafe extern "C" fn safehri_agent_human_output(
+    agent: *const SafeHriAgent,
+    index: u32,
+    out: *mut SafeHriHumanOutput,
+) -> SafeHriStatus {
+    with_agent_ref("safehri_agent_human_output", agent, |a| unsafe {
+        check_ptr(out, "out")?;
+        let h = a.agent.human(index as usize).ok_or_else(|| {
+            Failure::new(
+                SAFEHRI_STATUS_INVALID_ARGUMENT,
+                format!(
+                    "person {index} out of range (the agent guards {})",
+                    a.agent.humans()
+                ),
+            )
+        })?;
+        *out = SafeHriHumanOutput::from(&h);
+        Ok(())
+    })
+}
+
+/// Reads value `index` of the output channel called `channel` (the names of
+/// docs/outputs.md: step-level channels such as "u", "backstop_phi", "objective_neutral", and
+/// per-person channels such as "human_pred", "distance", for person `human`) of the latest
+/// step into `*out`. A name that is both (for example "distance": the smallest, or person
+/// `human`'s) reads the per-person value when `human` is not `SAFEHRI_ALL_HUMANS`.
+/// `SAFEHRI_STATUS_INVALID_ARGUMENT` for an unknown channel or an index out of range.
+///
+/// # Safety
+/// `agent` is NULL or a live agent; `channel` is NULL or a NUL-terminated string; `out` is
+/// NULL or valid for writes.
+#[no_mangle]
+pub unsafe extern "C" fn safehri_output_value(
+    agent: *const SafeHriAgent,
+    channel: *const c_char,
+    human: u32,
+    index: u32,
+    out: *mut f64,
+) -> SafeHriStatus {
+    with_agent_ref("safehri_output_value", agent, |a| unsafe {
+        let name = get_str(channel, "channel")?;
+        check_ptr(out, "out")?;
+        let dim = a.agent.dim();
+        let bad = |what: String| Failure::new(SAFEHRI_STATUS_INVALID_ARGUMENT, what);
+        let per_human = crate::output::human_channel(name).filter(|_| human != SAFEHRI_ALL_HUMANS);
+        let value = if let Some(c) = per_human {
+            let h = a.agent.human(human as usize).ok_or_else(|| {
+                bad(format!(
+                    "person {human} out of range (the agent guards {})",
+                    a.agent.humans()
+                ))
+            })?;
+            let len = c.shape.len(dim);
+            if index as usize >= len {
+                return Err(bad(format!("`{name}` has {len} values, index {index}")));
+            }
+            (c.read)(&h, index as usize)
+        } else if let Some(c) = crate::output::step_channel(name) {
+            let len = c.shape.len(dim);
+            if index as usize >= len {
+                return Err(bad(format!("`{name}` has {len} values, index {index}")));
+            }
+            (c.read)(&a.last, index as usize)
+        } else {
+            return Err(bad(format!(
+                "no output channel `{name}` (see docs/outputs.md)"
+            )));
+        };
+        *out = value;
+        Ok(())
+    })
 }
 
 /// Returns the agent to the state right after its creation, with the configuration in force
@@ -462,6 +606,76 @@ mod tests {
         .to_vec()
     }
 
+    /// The frozen C structs hold exactly the contract's channels (src/output.rs): every C field
+    /// against the channel of the same meaning, value by value, after real steps.
+    #[test]
+    fn the_c_structs_are_the_output_contract() {
+        use crate::output::{human_channel, step_channel};
+        let mut c = crate::Config {
+            humans: 2,
+            ..crate::Config::default()
+        };
+        c.explore.strategy = Strategy::RiskSeeking;
+        let mut any = AnyAgent::new(c).unwrap();
+        let people = [
+            1.0, 0.5, -0.3, 0.2, -6.0, 1.0, 6.0, -2.0, 0.0, 0.4, 6.0, 5.0,
+        ];
+        let mut robot = [-3.0, 0.0, 1.0, 0.0];
+        for _ in 0..5 {
+            let flat = any
+                .step(&FlatInput {
+                    robot: &robot,
+                    robot_goal: &[8.0, 1.0],
+                    humans: &people,
+                    external_reference: None,
+                })
+                .unwrap();
+            robot[0] += 0.1;
+            let h0 = any.human(0).unwrap();
+            let mut o = SafeHriOutput::zeroed();
+            o.fill(&flat, &h0);
+            let step = |name: &str, k: usize| (step_channel(name).unwrap().read)(&flat, k);
+            let human =
+                |name: &str, h: &FlatHuman, k: usize| (human_channel(name).unwrap().read)(h, k);
+            assert_eq!(o.dim, 2);
+            for k in 0..2 {
+                assert_eq!(o.u[k], step("u", k));
+                assert_eq!(o.reference[k], step("reference", k));
+            }
+            assert_eq!(o.phi, step("phi", 0));
+            assert_eq!(o.distance, step("distance", 0));
+            assert_eq!(o.lambda_sea, step("lambda_sea", 0));
+            assert_eq!(o.intervention as u8 as f64, step("intervention", 0));
+            assert_eq!(o.infeasible as u8 as f64, step("infeasible", 0));
+            assert_eq!(o.interventions as f64, step("interventions", 0));
+            assert_eq!(o.steps as f64, step("steps", 0));
+            assert_eq!(o.reachable_set, step("reachable_set", 0));
+            assert_eq!(o.objective.to_bits(), step("objective", 0).to_bits());
+            for k in 0..4 {
+                assert_eq!(o.predicted[k], human("human_pred", &h0, k));
+            }
+            for k in 0..16 {
+                assert_eq!(o.covariance[k], human("human_cov", &h0, k));
+            }
+            assert_eq!(o.prediction_error, human("prediction_error", &h0, 0));
+            assert_eq!(o.theta_uncertainty, human("theta_uncertainty", &h0, 0));
+            // The per-person struct, for person 1.
+            let h1 = any.human(1).unwrap();
+            let p = SafeHriHumanOutput::from(&h1);
+            for k in 0..4 {
+                assert_eq!(p.predicted[k], human("human_pred", &h1, k));
+                assert_eq!(p.predicted_std[k], human("human_pred_std", &h1, k));
+            }
+            assert_eq!(p.covariance[5], human("human_cov", &h1, 5));
+            assert_eq!(p.phi, human("phi", &h1, 0));
+            assert_eq!(p.distance, human("distance", &h1, 0));
+            assert_eq!(p.lambda_sea, human("lambda_sea", &h1, 0));
+            assert_eq!(p.prediction_error, human("prediction_error", &h1, 0));
+            assert_eq!(p.theta_uncertainty, human("theta_uncertainty", &h1, 0));
+            assert!(flat.distance <= p.distance && flat.distance <= h0.distance);
+        }
+    }
+
     /// `step_into` is `AnyAgent::step` without the intermediate: same outputs, same errors.
     #[test]
     fn step_into_matches_any_agent_step() {
@@ -500,8 +714,10 @@ mod tests {
                     humans: &people,
                     external_reference: (strategy == Strategy::External).then_some(&reference[..]),
                 };
-                let want = SafeHriOutput::from(&any.step(&input).unwrap());
-                let mut got = SafeHriOutput::from(&FlatOutput::default());
+                let flat = any.step(&input).unwrap();
+                let mut want = SafeHriOutput::zeroed();
+                want.fill(&flat, &any.human(0).unwrap());
+                let mut got = SafeHriOutput::zeroed();
                 match &mut ours {
                     AnyAgent::Planar(p) => step_into(p.as_mut(), &input, &mut got),
                     AnyAgent::PlanarMlp(p) => step_into(p.as_mut(), &input, &mut got),
@@ -527,7 +743,7 @@ mod tests {
                 external_reference: None,
             };
             let want = Failure::from(any.step(&short).unwrap_err()).message;
-            let mut got = SafeHriOutput::from(&FlatOutput::default());
+            let mut got = SafeHriOutput::zeroed();
             let err = match &mut ours {
                 AnyAgent::Planar(p) => step_into(p.as_mut(), &short, &mut got),
                 AnyAgent::PlanarMlp(p) => step_into(p.as_mut(), &short, &mut got),

@@ -29,8 +29,13 @@ use boundary::guard_void;
 use std::ffi::c_char;
 
 /// Version of the C ABI: 1 for the first release, incremented when functions, types or status
-/// values are added (nothing is ever removed or changed).
-pub const SAFEHRI_ABI_VERSION: u32 = 1;
+/// values are added (nothing is ever removed or changed). 2: per-person outputs
+/// (`SafeHriHumanOutput`, `safehri_agent_human_output`) and `safehri_output_value`.
+pub const SAFEHRI_ABI_VERSION: u32 = 2;
+
+/// `human` argument of `safehri_output_value` for the step-level value of a channel name that
+/// is also per-person (for example "distance", the smallest).
+pub const SAFEHRI_ALL_HUMANS: u32 = u32::MAX;
 
 /// Largest position dimension D (spatial agents): the length of the position-sized arrays of
 /// `SafeHriOutput`.

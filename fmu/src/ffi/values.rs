@@ -104,7 +104,8 @@ pub unsafe extern "C" fn fmi2GetBoolean(
     )
 }
 
-/// fmi2GetString: this FMU has no String variables, so any value reference is refused.
+/// fmi2GetString: the `config` text. The returned pointers stay valid until the next call
+/// on this instance.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetString(
     c: Fmi2Component,
@@ -112,15 +113,22 @@ pub unsafe extern "C" fn fmi2GetString(
     nvr: usize,
     value: *mut Fmi2String,
 ) -> Fmi2Status {
-    run(c, Call::GetString, |_| {
+    run(c, Call::GetString, |inst| {
         let vrs = slice(vr, nvr, "vr")?;
-        let _ = slice_mut(value, nvr, "value")?;
-        match vrs.first() {
-            None => Ok(FMI2_OK),
-            Some(r) => Err(format!(
-                "value reference {r}: this FMU has no String variables"
-            )),
+        let out = slice_mut(value, nvr, "value")?;
+        let mut texts = Vec::with_capacity(vrs.len());
+        for r in vrs {
+            let t = inst.get_text(*r)?;
+            texts.push(
+                std::ffi::CString::new(t)
+                    .map_err(|_| "the config text holds a NUL byte".to_string())?,
+            );
         }
+        inst.strings = texts;
+        for (o, t) in out.iter_mut().zip(&inst.strings) {
+            *o = t.as_ptr();
+        }
+        Ok(FMI2_OK)
     })
 }
 
@@ -159,7 +167,7 @@ pub unsafe extern "C" fn fmi2SetBoolean(
     })
 }
 
-/// fmi2SetString: this FMU has no String variables.
+/// fmi2SetString: the `config` text (UTF-8 TOML), all values or none.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetString(
     c: Fmi2Component,
@@ -167,14 +175,20 @@ pub unsafe extern "C" fn fmi2SetString(
     nvr: usize,
     value: *const Fmi2String,
 ) -> Fmi2Status {
-    run(c, Call::SetString, |_| {
+    run(c, Call::SetString, |inst| {
         let vrs = slice(vr, nvr, "vr")?;
-        let _ = slice(value, nvr, "value")?;
-        match vrs.first() {
-            None => Ok(FMI2_OK),
-            Some(r) => Err(format!(
-                "value reference {r}: this FMU has no String variables"
-            )),
+        let vals = slice(value, nvr, "value")?;
+        let mut pairs = Vec::with_capacity(vrs.len());
+        for (r, p) in vrs.iter().zip(vals) {
+            if p.is_null() {
+                return Err(format!("value reference {r}: the string is NULL"));
+            }
+            let text = std::ffi::CStr::from_ptr(*p)
+                .to_str()
+                .map_err(|_| format!("value reference {r}: the string is not UTF-8"))?;
+            pairs.push((*r, text.to_string()));
         }
+        inst.set_texts(&pairs)?;
+        Ok(FMI2_OK)
     })
 }

@@ -2,6 +2,7 @@
 //! python-demo/ load the packed FMU with fmpy): the harness here (a recording logger, the
 //! scripted scene, get/set helpers), the tests by FMI concern in the submodules.
 
+mod crowds;
 mod lifecycle;
 mod logging;
 mod states;

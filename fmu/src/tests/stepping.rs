@@ -31,9 +31,10 @@ fn outputs_before_the_first_step_are_start_values_and_a_step_equals_the_agent_st
         assert_eq!(out[2..4], want.reference[0..2]);
         assert_eq!(out[4], want.phi);
         assert_eq!(out[5], want.distance);
-        assert_eq!(out[6..10], want.predicted[0..4]);
+        let person = agent.human(0).unwrap();
+        assert_eq!(out[6..10], person.predicted[0..4]);
         for i in 0..4 {
-            assert_eq!(out[10 + i], want.covariance[i * 4 + i].sqrt());
+            assert_eq!(out[10 + i], person.covariance[i * 4 + i].sqrt());
         }
         assert_eq!(get_int(c, "interventions") as u64, want.interventions);
     }

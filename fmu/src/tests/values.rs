@@ -10,7 +10,7 @@ fn nan_inputs_and_bad_parameters_are_refused_whole() {
     let c = instantiate_with(Some(&log), "nan", &crate::guid(), FMI2_CO_SIMULATION);
     initialize(c);
     step(c, 0);
-    let inputs_before = inst(c).model.inputs;
+    let inputs_before = inst(c).model.inputs.clone();
     let config_before = inst(c).model.agent.as_ref().unwrap().config().clone();
     assert_eq!(
         set_reals(c, &["robot.x", "human.vy"], &[7.0, f64::NAN]),
@@ -190,13 +190,13 @@ fn declared_bounds_are_exactly_what_the_fmu_accepts() {
                 match v.kind {
                     Kind::Real => fmi2SetReal(c, &r, 1, &x),
                     Kind::Integer => fmi2SetInteger(c, &r, 1, &(x as i32)),
-                    Kind::Boolean => unreachable!(),
+                    Kind::Boolean | Kind::String => unreachable!(),
                 }
             };
             unsafe { fmi2FreeInstance(c) };
             s
         };
-        if v.causality == Causality::Output || v.kind == Kind::Boolean {
+        if v.causality == Causality::Output || matches!(v.kind, Kind::Boolean | Kind::String) {
             continue;
         }
         if v.kind == Kind::Real {
