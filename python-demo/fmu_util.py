@@ -86,6 +86,7 @@ class SafeHri:
     def initialize(self, parameters):
         self.fmu.setupExperiment(startTime=0.0)
         self.set(parameters)
+        self.humans = int(parameters.get("humans", 1))
         self.fmu.enterInitializationMode()
         self.fmu.exitInitializationMode()
         self.dt = self.get(["dt"])["dt"]
@@ -94,6 +95,12 @@ class SafeHri:
         self._out = [self.vr[n] for n in REAL_OUTPUTS]
         self._bool = [self.vr[n] for n in BOOLEAN_OUTPUTS]
         self._int = [self.vr["interventions"]]
+        self._robot = [self.vr[n] for n in ("robot.x", "robot.y", "robot.vx", "robot.vy",
+                                            "robot_goal.x", "robot_goal.y")]
+        self._people = [self.vr[f"{name}[{i + 1}].{a}"] for i in range(self.humans)
+                        for name, a in [("human", "x"), ("human", "y"), ("human", "vx"),
+                                        ("human", "vy"), ("human_goal", "x"), ("human_goal", "y")]]
+        self._per_person = [[self.vr[f"distance[{i + 1}]"]] for i in range(self.humans)]
         self.k = 0
 
     def set(self, values):
@@ -103,6 +110,8 @@ class SafeHri:
                 self.fmu.setReal([self.vr[name]], [float(value)])
             elif kind == "Integer":
                 self.fmu.setInteger([self.vr[name]], [int(value)])
+            elif kind == "String":
+                self.fmu.setString([self.vr[name]], [str(value)])
             else:
                 self.fmu.setBoolean([self.vr[name]], [bool(value)])
 
@@ -126,6 +135,20 @@ class SafeHri:
         out = dict(zip(REAL_OUTPUTS, self.fmu.getReal(self._out)))
         out.update(zip(BOOLEAN_OUTPUTS, self.fmu.getBoolean(self._bool)))
         out["interventions"] = self.fmu.getInteger(self._int)[0]
+        return out
+
+    def step_people(self, robot, robot_goal, people):
+        """robot: (x, y, vx, vy); people: per person slot (x, y, vx, vy, goal x, goal y) for
+        the `humans` slots; returns the step outputs plus `distances` (one per person)."""
+        self.fmu.setReal(self._robot, list(robot) + list(robot_goal))
+        self.fmu.setReal(self._people, [float(v) for p in people for v in p])
+        self.fmu.doStep(currentCommunicationPoint=self.t, communicationStepSize=self.dt)
+        self.k += 1
+        self.t = self.k * self.dt
+        out = dict(zip(REAL_OUTPUTS, self.fmu.getReal(self._out)))
+        out.update(zip(BOOLEAN_OUTPUTS, self.fmu.getBoolean(self._bool)))
+        out["interventions"] = self.fmu.getInteger(self._int)[0]
+        out["distances"] = [self.fmu.getReal(v)[0] for v in self._per_person]
         return out
 
     def close(self):

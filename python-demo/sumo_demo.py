@@ -6,9 +6,11 @@ python-demo/sumo/ (a 40 m x 12 m street whose single lane is shared by pedestria
 robot's vehicle class). SUMO's striping pedestrian model moves six pedestrians along its south
 side; the robot, a SUMO vehicle moved by this script with moveToXY (keepRoute=2: it may leave
 the lane), crosses them to a door south of the street, integrated as a double integrator from
-the FMU's safe acceleration. SUMO's step length is the FMU's `dt`. Each pedestrian has its own
-FMU instance (each learns one person); each step the instance of the nearest pedestrian drives
-the robot.
+the FMU's safe acceleration. SUMO's step length is the FMU's `dt`. One FMU instance guards the
+robot against every pedestrian of the scene at once (`humans` = the number of pedestrians in
+the route file): each pedestrian gets a person slot when SUMO inserts it (a new `human_id` in
+that slot restarts its model), slots not yet taken are parked far away, and a pedestrian that
+has arrived stands where it arrived.
 
 Every strategy runs with the safety monitor on and off; the script prints a table, saves a PNG
 of the trajectories and, with --json, prints a JSON summary as its last line.
@@ -113,21 +115,17 @@ def build_network(netconvert, home, workdir):
 
 
 class FmuAgent:
-    """One FMU2Slave instance: set the inputs, doStep, read the outputs."""
+    """One FMU2Slave instance guarding the robot against `humans` person slots: set the
+    inputs, doStep, read the outputs."""
 
-    INPUTS = [
-        "robot.x", "robot.y", "robot.vx", "robot.vy",
-        "human.x", "human.y", "human.vx", "human.vy",
-        "human_goal.x", "human_goal.y", "robot_goal.x", "robot_goal.y",
-        "u_ref.x", "u_ref.y",
-    ]
-    OUTPUTS = ["u.x", "u.y", "phi"]
+    OUTPUTS = ["u.x", "u.y", "phi", "distance"]
 
-    def __init__(self, md, unzipdir, strategy, safety, instance_name, params=None):
+    def __init__(self, md, unzipdir, strategy, safety, instance_name, humans, params=None):
         from fmpy.fmi2 import FMU2Slave
 
         self.vr = {v.name: v.valueReference for v in md.modelVariables}
         types = {v.name: v.type for v in md.modelVariables}
+        self.humans = humans
         self.fmu = FMU2Slave(
             guid=md.guid,
             unzipDirectory=unzipdir,
@@ -136,6 +134,7 @@ class FmuAgent:
         )
         self.fmu.instantiate()
         self.fmu.setInteger([self.vr["strategy"]], [STRATEGIES.index(strategy)])
+        self.fmu.setInteger([self.vr["humans"]], [humans])
         self.fmu.setBoolean([self.vr["safety_enabled"]], [bool(safety)])
         for name, value in (params or {}).items():
             if types[name] == "Real":
@@ -147,23 +146,41 @@ class FmuAgent:
         self.fmu.setupExperiment(startTime=0.0)
         self.fmu.enterInitializationMode()
         self.fmu.exitInitializationMode()
-        self.in_vrs = [self.vr[n] for n in self.INPUTS]
+        robot = ["robot.x", "robot.y", "robot.vx", "robot.vy", "robot_goal.x", "robot_goal.y"]
+        slots = [
+            f"{name}[{i + 1}].{a}"
+            for i in range(humans)
+            for name, a in [("human", "x"), ("human", "y"), ("human", "vx"), ("human", "vy"),
+                            ("human_goal", "x"), ("human_goal", "y")]
+        ]
+        self.in_vrs = [self.vr[n] for n in robot + slots]
+        self.id_vrs = [self.vr[f"human_id[{i + 1}]"] for i in range(humans)]
         self.out_vrs = [self.vr[n] for n in self.OUTPUTS]
         self.b_vrs = [self.vr["safety_active"], self.vr["infeasible"]]
         self.n = 0
 
-    def step(self, dt, values):
-        """One control period from this instance's time n * dt: (u.x, u.y, safety_active, infeasible, phi)."""
-        self.fmu.setReal(self.in_vrs, values)
+    def step(self, dt, robot, people, ids):
+        """One control period from this instance's time n * dt. `people`: per slot
+        (x, y, vx, vy, goal x, goal y); `ids`: per slot the id of the person in it.
+        Returns (u.x, u.y, safety_active, infeasible, phi, distance)."""
+        self.fmu.setInteger(self.id_vrs, list(ids))
+        self.fmu.setReal(self.in_vrs, list(robot) + [v for p in people for v in p])
         self.fmu.doStep(currentCommunicationPoint=self.n * dt, communicationStepSize=dt)
         self.n += 1
-        ux, uy, phi = self.fmu.getReal(self.out_vrs)
+        ux, uy, phi, distance = self.fmu.getReal(self.out_vrs)
         active, infeasible = self.fmu.getBoolean(self.b_vrs)
-        return ux, uy, active, infeasible, phi
+        return ux, uy, active, infeasible, phi, distance
 
     def close(self):
         self.fmu.terminate()
         self.fmu.freeInstance()
+
+
+def pedestrians_in_scene():
+    """The number of pedestrians of the route file (the FMU's person slots)."""
+    import xml.etree.ElementTree as ET
+
+    return len(ET.parse(SCENE / "street.rou.xml").getroot().findall("person"))
 
 
 def start_value(md, name):
@@ -214,11 +231,17 @@ def pedestrian_states(traci):
     return states
 
 
-def run_episode(traci, net, md, unzipdir, dt, strategy, safety, max_steps, seed, params=None, guard="nearest"):
-    """One run. Each pedestrian gets its own FMU instance from the step SUMO inserts it (so each
-    instance learns one person); the robot applies the acceleration of the instance that guards
-    the nearest pedestrian (guard="nearest") or the one whose safety index phi is largest
-    (guard="phi"). Returns the run's metrics and trajectories."""
+def parked(slot):
+    """Where a person slot that no pedestrian has taken yet stands: far away, at rest."""
+    x, y = 1000.0 + 10.0 * slot, 1000.0
+    return (x, y, 0.0, 0.0, x, y)
+
+
+def run_episode(traci, net, md, unzipdir, dt, strategy, safety, max_steps, seed, params=None):
+    """One run: one FMU instance guards the robot against every pedestrian. Each pedestrian
+    takes a free person slot when SUMO inserts it (a new id in the slot restarts that slot's
+    model); a pedestrian that has arrived stands where it arrived. Returns the run's metrics
+    and trajectories."""
     args = [
         "sumo", "-n", str(net), "-r", str(SCENE / "street.rou.xml"),
         "--step-length", repr(dt), "--seed", str(seed),
@@ -226,8 +249,9 @@ def run_episode(traci, net, md, unzipdir, dt, strategy, safety, max_steps, seed,
         "--collision.action", "none",
         "--no-step-log", "true", "--no-warnings", "true",
     ]
+    humans = pedestrians_in_scene()
     traci.start(args)
-    agents = {}  # pedestrian id -> FmuAgent
+    agent = FmuAgent(md, unzipdir, strategy, safety, f"sumo-{strategy}-{int(safety)}", humans, params)
     try:
         traci.vehicle.add("robot", "robot_route", typeID="robot", depart="now", departPos="8.3")
         px, py = ROBOT_START
@@ -240,7 +264,9 @@ def run_episode(traci, net, md, unzipdir, dt, strategy, safety, max_steps, seed,
         place_robot()
         traci.simulationStep()  # inserts the robot and the pedestrians that depart at 0
 
-        last = None  # (id, state, goal) of the last guarded pedestrian
+        slot_of = {}  # pedestrian id -> person slot
+        slots = [parked(i) for i in range(humans)]
+        ids = [0] * humans  # 0: parked
         robot_path = [(px, py)]
         peds = {}
         min_distance = math.inf
@@ -250,34 +276,27 @@ def run_episode(traci, net, md, unzipdir, dt, strategy, safety, max_steps, seed,
         reached_step = None
         for k in range(max_steps):
             states = pedestrian_states(traci)
-            for pid, s in states.items():
-                peds.setdefault(pid, []).append(s[:2])
-            for d in [d for d in agents if d not in states and (last is None or d != last[0])]:
-                agents.pop(d).close()  # that pedestrian has arrived
-
-            if states:
-                dist = {p: math.hypot(s[0] - px, s[1] - py) for p, s in states.items()}
-                nearest = min(dist, key=dist.get)
-                if dist[nearest] < min_distance:
-                    min_distance, min_at = dist[nearest], ((px, py), states[nearest][:2])
-                inputs = {p: (s, pedestrian_goal(traci, p, s[:2])) for p, s in states.items()}
-                last = (nearest, *inputs[nearest])
-            else:
-                # Everyone has arrived: the last guarded pedestrian stands where it arrived.
-                pid, (hx, hy, _, _), _ = last
-                nearest, inputs = pid, {pid: ((hx, hy, 0.0, 0.0), (hx, hy))}
+            for pid, st in states.items():
+                peds.setdefault(pid, []).append(st[:2])
+                if pid not in slot_of:
+                    slot_of[pid] = len(slot_of)
+                    ids[slot_of[pid]] = len(slot_of)  # a new id: the slot's model restarts
+                slots[slot_of[pid]] = (*st, *pedestrian_goal(traci, pid, st[:2]))
+            for pid, slot in slot_of.items():
+                if pid not in states:  # arrived: stands where it arrived
+                    x, y = slots[slot][:2]
+                    slots[slot] = (x, y, 0.0, 0.0, x, y)
+            for pid, slot in slot_of.items():
+                x, y = slots[slot][:2]
+                d = math.hypot(x - px, y - py)
+                if d < min_distance:
+                    min_distance, min_at = d, ((px, py), (x, y))
 
             if math.hypot(ROBOT_GOAL[0] - px, ROBOT_GOAL[1] - py) < GOAL_TOLERANCE:
                 reached_step = k
                 break
 
-            outs = {}
-            for pid, (human, goal) in inputs.items():
-                if pid not in agents:
-                    agents[pid] = FmuAgent(md, unzipdir, strategy, safety, f"sumo-{strategy}-{int(safety)}-{pid}", params)
-                outs[pid] = agents[pid].step(dt, [px, py, vx, vy, *human, *goal, *ROBOT_GOAL, 0.0, 0.0])
-            guarded = nearest if guard == "nearest" else max(outs, key=lambda p: outs[p][4])
-            ux, uy, active, infeasible, _phi = outs[guarded]
+            ux, uy, active, infeasible, _phi, _d = agent.step(dt, [px, py, vx, vy, *ROBOT_GOAL], slots, ids)
             interventions += int(active)
             infeasible_steps += int(infeasible)
             # Double integrator over [t, t + dt] with the FMU's acceleration.
@@ -290,8 +309,7 @@ def run_episode(traci, net, md, unzipdir, dt, strategy, safety, max_steps, seed,
             robot_path.append((px, py))
         steps = reached_step if reached_step is not None else max_steps
     finally:
-        for agent in agents.values():
-            agent.close()
+        agent.close()
         traci.close()
     return {
         "strategy": strategy,
@@ -302,6 +320,7 @@ def run_episode(traci, net, md, unzipdir, dt, strategy, safety, max_steps, seed,
         "reached_goal": reached_step is not None,
         "time_to_goal": round(reached_step * dt, 3) if reached_step is not None else None,
         "infeasible_steps": infeasible_steps,
+        "pedestrians": len(slot_of),
     }, {"robot": robot_path, "peds": peds, "min_at": min_at}
 
 
@@ -377,10 +396,6 @@ def main(argv=None):
     p.add_argument("--plot", default=str(DEFAULT_PLOT), help="PNG of the trajectories (default: %(default)s)")
     p.add_argument("--no-plot", action="store_true", help="do not save the PNG")
     p.add_argument("--seed", type=int, default=0, help="SUMO's random seed (default: %(default)s)")
-    p.add_argument(
-        "--guard", choices=["nearest", "phi"], default="nearest",
-        help="whose FMU instance drives the robot: the nearest pedestrian's, or the one with the largest phi",
-    )
     a = p.parse_args(argv)
 
     try:
@@ -399,16 +414,17 @@ def main(argv=None):
         runs, trajectories = [], []
         for safety in safeties:
             for strategy in STRATEGIES:
-                run, traj = run_episode(
-                    traci, net, md, unzipdir, dt, strategy, safety, a.steps, a.seed, guard=a.guard
-                )
+                run, traj = run_episode(traci, net, md, unzipdir, dt, strategy, safety, a.steps, a.seed)
                 runs.append(run)
                 trajectories.append(traj)
         print_table(d_min, runs, dt)
         if not a.no_plot:
             print(f"trajectories: {plot(a.plot, d_min, runs, trajectories)}")
         if a.json:
-            print(json.dumps({"d_min": d_min, "dt": dt, "runs": runs}))
+            print(json.dumps({
+                "d_min": d_min, "dt": dt, "fmu_instances": 1,
+                "pedestrians": max(r["pedestrians"] for r in runs), "runs": runs,
+            }))
     except DemoError as e:
         print(f"sumo_demo: error: {e}", file=sys.stderr)
         return 2

@@ -11,7 +11,7 @@ use crate::dynamics::DoubleIntegrator;
 use crate::error::{Error, Result};
 use crate::estimate::network::default_weights;
 use crate::estimate::plausible::bound_prediction_covariance;
-use crate::estimate::{Covariance, HumanModel, ResidualCovariance};
+use crate::estimate::{HumanModel, NextStep, ResidualCovariance};
 use crate::explore::{optimize, risk_neutral};
 use crate::nn::MlpWeights;
 use crate::safety::backstop::BackstopParams;
@@ -130,7 +130,7 @@ struct Scratch<const D: usize, const N: usize, const P: usize> {
     beliefs: Vec<HumanBelief<N>>,
     evals: Vec<SafetyEval<N>>,
     halfspaces: Vec<Halfspace<D>>,
-    next_cov: Vec<Covariance<P>>,
+    next_cov: Vec<NextStep<P>>,
     features: Vec<SVector<f64, P>>,
 }
 
@@ -331,7 +331,11 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
                 };
                 rows
             ],
-            next_cov: self.tracks.iter().map(|t| t.model.cov.clone()).collect(),
+            next_cov: self
+                .tracks
+                .iter()
+                .map(|t| NextStep::new(t.model.cov.clone()))
+                .collect(),
             features: vec![SVector::zeros(); n],
         };
     }
@@ -548,7 +552,7 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
                 // varphi(k+1) at the predicted human state and the robot state u(k) leads to.
                 for (k, track) in self.tracks.iter().enumerate() {
                     self.scratch.next_cov[k] =
-                        track.model.covariance_after(&self.scratch.features[k]);
+                        NextStep::new(track.model.covariance_after(&self.scratch.features[k]));
                 }
                 let tracks = &mut self.tracks;
                 let scratch = &self.scratch;

@@ -428,8 +428,11 @@ codes!(Strategy {
     External = 3, "external";
 });
 
-/// Largest number of humans one agent takes.
-pub const MAX_HUMANS: usize = 16;
+/// Largest number of humans one agent takes (two monitor rows each: within
+/// `safety::active_set::MAX_ROWS`).
+pub const MAX_HUMANS: usize = 32;
+
+const _: () = assert!(2 * MAX_HUMANS <= crate::safety::active_set::MAX_ROWS);
 
 /// Accepted control periods (s): a subnormal or tiny period would make every rate infinite.
 pub const DT_RANGE: (f64, f64) = (1e-4, 60.0);

@@ -1,9 +1,13 @@
-//! The README's defaults block is exactly what `safehri config` prints (one source of truth).
+//! The defaults block of docs/configuration.md is exactly what `safehri config` prints (one
+//! source of truth).
 
 #[test]
 fn readme_config_block_matches_the_defaults() {
-    let readme =
-        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap();
+    let readme = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/docs/configuration.md"
+    ))
+    .unwrap();
     let start = readme
         .find("<!-- config:begin -->\n```toml\n")
         .expect("config block start")
@@ -15,6 +19,6 @@ fn readme_config_block_matches_the_defaults() {
     assert_eq!(
         &readme[start..end],
         safehri::Config::default().to_toml(),
-        "README defaults are stale: paste `safehri config`"
+        "docs/configuration.md defaults are stale: paste `safehri config`"
     );
 }

@@ -159,9 +159,19 @@ def test_fmpy_cli_with_an_output_interval_of_half_dt_holds_the_control(fmu_path,
 
 def test_simulate_fmu_with_a_scripted_person(fmu_path, capfd):
     t = np.arange(0.0, 6.0 + 1e-9, 0.1)
-    rows = [tuple([ti] + scene(k) + [0.0, 0.0]) for k, ti in enumerate(t)]
-    names = STATE_INPUTS + ["u_ref.x", "u_ref.y"]  # every input, so that fmpy warns of none
-    signals = np.array(rows, dtype=[("time", np.float64)] + [(n, np.float64) for n in names])
+    # Every input, so that fmpy warns of none: the scene on the first release's names and on
+    # person 1's slot names (two names of the same inputs: an input file sets both alike),
+    # the other slots and the person ids at their start values.
+    md = read_model_description(str(fmu_path))
+    slot1 = [n.replace("human.", "human[1].").replace("human_goal.", "human_goal[1].")
+             for n in STATE_INPUTS[4:10]]
+    others = [v for v in md.modelVariables
+              if v.causality == "input" and v.name not in STATE_INPUTS + slot1]
+    names = STATE_INPUTS + slot1 + [v.name for v in others]
+    starts = [float(v.start) for v in others]
+    rows = [tuple([ti] + scene(k) + scene(k)[4:10] + starts) for k, ti in enumerate(t)]
+    types = {v.name: (np.int32 if v.type == "Integer" else np.float64) for v in md.modelVariables}
+    signals = np.array(rows, dtype=[("time", np.float64)] + [(n, types[n]) for n in names])
     result = simulate_fmu(str(fmu_path), stop_time=6.0, output_interval=0.1, input=signals,
                           output=["u.x", "u.y", "distance", "phi", "safety_active", "interventions"])
     assert capfd.readouterr().out == ""

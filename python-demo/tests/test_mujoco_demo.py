@@ -37,8 +37,28 @@ def test_the_scene_is_dangerous_without_the_monitor(runs):
 
 def test_mujoco_really_moves_the_bodies(runs):
     res = runs[(0, True)]
+    assert res["people"] == 3 and res["person"].shape[1:] == (3, 2)
     assert np.ptp(res["robot"][:, 0]) > 5.0  # the robot travels toward its goals
-    assert np.ptp(res["person"][:, 1]) > 5.0  # the person crosses the robot's lane
+    for i in range(3):
+        assert np.ptp(res["person"][:, i, 1]) > 5.0  # every person crosses the robot's lane
+
+
+def test_one_instance_guards_every_person_of_the_scene(runs):
+    # The distance kept is to the nearest of the three people at every physics step, and the
+    # monitor acts for people other than the first: with only person 1 guarded the scene is
+    # not safe (the twin below).
+    on = runs[(0, True)]
+    assert on["min_distance"] > on["d_min"]
+
+
+def test_guarding_only_the_first_person_is_not_enough(fmu_path, unzipdir):
+    import mujoco_demo as demo
+
+    # The same scene, the FMU told about person 1 only (humans = 1 through the first slot):
+    # the other two come closer than d_min.
+    res = demo.run(0, True, steps=300, seed=1, fmu_path=fmu_path, unzipdir=unzipdir, people=3,
+                   guarded=1)
+    assert res["min_distance"] < res["d_min"], res["min_distance"]
 
 
 def test_main_prints_the_table_and_saves_the_plot(tmp_path, fmu_path, capsys):

@@ -40,6 +40,14 @@ def test_safety_on_keeps_every_distance_above_d_min(demo_runs):
         assert run["min_distance"] > d_min, (strategy, run)
 
 
+def test_one_fmu_instance_guards_every_pedestrian(demo_runs):
+    summary, _, _ = demo_runs
+    assert summary["fmu_instances"] == 1
+    assert summary["pedestrians"] >= 5
+    # Every guarded run saw at least five pedestrians at once or in turn in the same instance.
+    assert all(r["pedestrians"] >= 5 for r in summary["runs"] if r["safety"])
+
+
 def test_every_strategy_with_safety_on_reaches_its_goal(demo_runs):
     # Goal-aware exploration: the exploring robots cross the street too.
     summary, _, _ = demo_runs

@@ -346,11 +346,30 @@ fn run_bench(a: BenchArgs) -> Result<(), String> {
         println!("step {name:<13} median {ns:>10.0} ns  ({n} steps, network model)");
         mlp_parts.push(format!("\"{name}\": {}", ns.round() as u64));
     }
+    // Crowds: one agent guarding 1, 4, 16 people (risk-neutral), and 16 exploring.
+    let mut crowd_parts = Vec::new();
+    for n in [1usize, 4, 16] {
+        let steps = (a.steps / 4).max(200);
+        let ns = safehri::lab::bench::step_ns_humans(n, Strategy::RiskNeutral, steps);
+        println!(
+            "step {:<13} median {ns:>10.0} ns  ({steps} steps, risk_neutral)",
+            format!("{n} people")
+        );
+        crowd_parts.push(format!("\"{n}\": {}", ns.round() as u64));
+    }
+    let steps = (a.steps / 20).max(100);
+    let seeking16 = safehri::lab::bench::step_ns_humans(16, Strategy::RiskSeeking, steps);
+    println!(
+        "step {:<13} median {seeking16:>10.0} ns  ({steps} steps, risk_seeking)",
+        "16 people"
+    );
     if a.json {
         println!(
-            "{{\"step_ns\": {{{}}}{capi}, \"step_ns_mlp\": {{{}}}}}",
+            "{{\"step_ns\": {{{}}}{capi}, \"step_ns_mlp\": {{{}}}, \"step_ns_humans\": {{{}}}, \"step_ns_humans_seeking_16\": {}}}",
             parts.join(", "),
-            mlp_parts.join(", ")
+            mlp_parts.join(", "),
+            crowd_parts.join(", "),
+            seeking16.round() as u64
         );
     }
     Ok(())

@@ -9,4 +9,4 @@ pub mod rls;
 
 pub use model::HumanModel;
 pub use residual::ResidualCovariance;
-pub use rls::{Covariance, RlsParams};
+pub use rls::{Covariance, NextStep, RlsParams};

@@ -19,6 +19,10 @@
 //! g = f(k+1) varphi = f varphi / (lambda + varphi^T f varphi); Sigma_H = a I + b 1 1^T with
 //! a = varphi^T A varphi + w, b = varphi^T B varphi.
 
+// Matrix products take the matrix by reference: by value a fixed-size P x P matrix is copied
+// first (26 kB for the network model's P = 33, measured as 45% of an exploring step).
+#![allow(clippy::op_ref)]
+
 use crate::config::{CovNorm, Drift};
 use nalgebra::{SMatrix, SVector};
 use serde::{Deserialize, Serialize};
@@ -75,25 +79,25 @@ fn gain<const P: usize>(
     (g, fphi, s, lambda)
 }
 
-/// Symmetric rank-two update m - u g^T - g u^T + c g g^T (+ extra(i, j)), written as the
-/// upper triangle mirrored so the result is exactly symmetric.
+/// Symmetric rank-two update m <- post(m - u g^T - g u^T + c g g^T + extra(i, j)) in place:
+/// each upper-triangle entry is read once and written to both triangles, so the result is
+/// exactly symmetric (and no matrix is copied: this is the estimator's inner loop).
 #[inline]
-fn joseph_update<const P: usize>(
-    m: &SMatrix<f64, P, P>,
+fn joseph_in_place<const P: usize>(
+    m: &mut SMatrix<f64, P, P>,
     u: &SVector<f64, P>,
     g: &SVector<f64, P>,
     c: f64,
     extra: impl Fn(usize, usize) -> f64,
-) -> SMatrix<f64, P, P> {
-    let mut out = SMatrix::<f64, P, P>::zeros();
+    post: impl Fn(f64) -> f64,
+) {
     for j in 0..P {
         for i in 0..=j {
-            let v = m[(i, j)] - u[i] * g[j] - g[i] * u[j] + c * g[i] * g[j] + extra(i, j);
-            out[(i, j)] = v;
-            out[(j, i)] = v;
+            let v = post(m[(i, j)] - u[i] * g[j] - g[i] * u[j] + c * g[i] * g[j] + extra(i, j));
+            m[(i, j)] = v;
+            m[(j, i)] = v;
         }
     }
-    out
 }
 
 impl<const P: usize> Covariance<P> {
@@ -110,7 +114,7 @@ impl<const P: usize> Covariance<P> {
 
     /// Sigma_H(k+1) = Phi Sigma_theta Phi^T + W = a I + b 1 1^T; returns (a, b).
     pub fn output_covariance(&self, phi: &SVector<f64, P>, w: f64) -> (f64, f64) {
-        (phi.dot(&(self.a * phi)) + w, phi.dot(&(self.b * phi)))
+        (phi.dot(&(&self.a * phi)) + w, phi.dot(&(&self.b * phi)))
     }
 
     /// One step of eqs. learning_gain, E[theta_tilde] and msee_theta with regressor varphi
@@ -121,65 +125,77 @@ impl<const P: usize> Covariance<P> {
         phi: &SVector<f64, P>,
         params: &RlsParams<P>,
     ) -> (Self, SVector<f64, P>) {
+        let mut next = self.clone();
+        let g = next.propagate_in_place(phi, params);
+        (next, g)
+    }
+
+    /// `propagate`, updating these statistics in place; returns g.
+    pub fn propagate_in_place(
+        &mut self,
+        phi: &SVector<f64, P>,
+        params: &RlsParams<P>,
+    ) -> SVector<f64, P> {
         let (g, fphi, s, lambda) = gain(&self.f, phi, params);
-        let f = joseph_update(
-            &self.f,
-            &SVector::zeros(),
+        let zero = SVector::zeros();
+        joseph_in_place(
+            &mut self.f,
+            &zero,
             &fphi,
             -1.0 / (lambda + s),
             |_, _| 0.0,
-        ) / lambda;
-        let ua = self.a * phi;
-        let ub = self.b * phi;
+            |v| v / lambda,
+        );
+        let ua = &self.a * phi;
+        let ub = &self.b * phi;
         let (sa, sb) = (phi.dot(&ua) + params.w, phi.dot(&ub));
         let d = &params.d_theta;
+        let keep = |v: f64| v;
         match params.drift {
             Drift::Paper => {
                 // E[theta_tilde(k+1)] = (I - F(k+1) Phi^T Phi) E[theta_tilde(k)] + d_theta.
                 let e = self.e - g * phi.dot(&self.e) + d;
-                let a = joseph_update(&self.a, &ua, &g, sa, |_, _| 0.0);
-                let b = joseph_update(&self.b, &ub, &g, sb, |i, j| {
-                    e[i] * d[j] + d[i] * e[j] - d[i] * d[j]
-                });
-                (Covariance { f, a, b, e }, g)
+                joseph_in_place(&mut self.a, &ua, &g, sa, |_, _| 0.0, keep);
+                joseph_in_place(
+                    &mut self.b,
+                    &ub,
+                    &g,
+                    sb,
+                    |i, j| e[i] * d[j] + d[i] * e[j] - d[i] * d[j],
+                    keep,
+                );
+                self.e = e;
             }
             Drift::Bounded => {
                 // Zero-mean drift: no bias term, q = d_theta^2 on the diagonal (each block).
-                let e = self.e - g * phi.dot(&self.e);
-                let mut a =
-                    joseph_update(
-                        &self.a,
-                        &ua,
-                        &g,
-                        sa,
-                        |i, j| {
-                            if i == j {
-                                d[i] * d[i]
-                            } else {
-                                0.0
-                            }
-                        },
-                    );
-                let mut b = joseph_update(&self.b, &ub, &g, sb, |_, _| 0.0);
-                let scale = cap_scale(&a, &b, &params.cap);
-                for j in 0..P {
-                    for i in 0..P {
-                        let k = scale[i] * scale[j];
-                        a[(i, j)] *= k;
-                        b[(i, j)] *= k;
+                self.e -= g * phi.dot(&self.e);
+                let q = |i: usize, j: usize| if i == j { d[i] * d[i] } else { 0.0 };
+                joseph_in_place(&mut self.a, &ua, &g, sa, q, keep);
+                joseph_in_place(&mut self.b, &ub, &g, sb, |_, _| 0.0, keep);
+                let scale = cap_scale(&self.a, &self.b, &params.cap);
+                // Only the parameters above their cap are scaled (their rows and columns).
+                for i in (0..P).filter(|&i| scale[i] < 1.0) {
+                    for j in 0..P {
+                        let k = if j == i { scale[i] } else { 1.0 };
+                        self.a[(i, j)] *= scale[i] * k;
+                        self.b[(i, j)] *= scale[i] * k;
+                        if j != i {
+                            self.a[(j, i)] *= scale[i];
+                            self.b[(j, i)] *= scale[i];
+                        }
                     }
                 }
-                (Covariance { f, a, b, e }, g)
             }
         }
+        g
     }
 
     /// ||Sigma_theta|| after one more step with regressor varphi, without building it: the
     /// exploration objective J(u) = ||Sigma_theta(k+2)|| (eqs. risk_seeking, risk_averse).
     pub fn norm_after(&self, phi: &SVector<f64, P>, params: &RlsParams<P>, norm: CovNorm) -> f64 {
         let (g, _, _, _) = gain(&self.f, phi, params);
-        let ua = self.a * phi;
-        let ub = self.b * phi;
+        let ua = &self.a * phi;
+        let ub = &self.b * phi;
         let (sa, sb) = (phi.dot(&ua) + params.w, phi.dot(&ub));
         let d = &params.d_theta;
         let n = params.rows as f64;
@@ -380,6 +396,92 @@ fn cap_scale<const P: usize>(
     SVector::from_fn(|i, _| cap_factor(a[(i, i)] + b[(i, i)], cap[i]))
 }
 
+/// The exploration objective's view of Sigma_theta(k+1): the statistics and, for the bounded
+/// drift's Frobenius norm, the sums that do not depend on the candidate, so that each candidate
+/// costs five P x P products instead of the entry-by-entry update.
+///
+/// With M = A + B, v = (A + B) varphi, s = varphi^T (A + B) varphi + w and Q = diag(q), the
+/// updated X = A' + B' = M - v g^T - g v^T + s g g^T + Q has
+///   ||X||^2 = ||M||^2 - 4 g^T M v + 2 s g^T M g + 2 |v|^2 |g|^2 + 2 (v.g)^2
+///             - 4 s (v.g) |g|^2 + s^2 |g|^4 + 2 sum_i q_i X0_ii + sum_i q_i^2
+/// (X0 = X - Q), and B' likewise without Q; the cap's scaling only changes the rows and
+/// columns of the capped parameters, whose entries are then corrected one by one.
+#[derive(Clone, Debug)]
+pub struct NextStep<const P: usize> {
+    /// Sigma_theta(k+1) statistics.
+    pub cov: Covariance<P>,
+    m: SMatrix<f64, P, P>,
+    m2: f64,
+    b2: f64,
+}
+
+impl<const P: usize> NextStep<P> {
+    /// The view of `cov`.
+    pub fn new(cov: Covariance<P>) -> Self {
+        let m = cov.a + cov.b;
+        let (m2, b2) = (m.norm_squared(), cov.b.norm_squared());
+        NextStep { cov, m, m2, b2 }
+    }
+
+    /// J = ||Sigma_theta(k+2)|| for the regressor varphi(k+1) (as `Covariance::norm_after`).
+    pub fn norm_after(&self, phi: &SVector<f64, P>, params: &RlsParams<P>, norm: CovNorm) -> f64 {
+        if params.drift != Drift::Bounded || norm != CovNorm::Frobenius {
+            return self.cov.norm_after(phi, params, norm);
+        }
+        let c = &self.cov;
+        let (g, _, _, _) = gain(&c.f, phi, params);
+        let ub = &c.b * phi;
+        let v = &self.m * phi;
+        let sb = phi.dot(&ub);
+        let s = phi.dot(&v) + params.w;
+        let q = params.d_theta.component_mul(&params.d_theta);
+        let (mg, bg) = (&self.m * g, &c.b * g);
+        let (gg, vg, ubg) = (g.norm_squared(), v.dot(&g), ub.dot(&g));
+        // X0 = M - v g^T - g v^T + s g g^T; B' = B - ub g^T - g ub^T + sb g g^T.
+        let rank_two = |y2: f64, yg: f64, gyu: f64, u: &SVector<f64, P>, ug: f64, s: f64| {
+            y2 - 4.0 * gyu + 2.0 * s * yg + 2.0 * u.norm_squared() * gg + 2.0 * ug * ug
+                - 4.0 * s * ug * gg
+                + s * s * gg * gg
+        };
+        let x0_2 = rank_two(self.m2, g.dot(&mg), mg.dot(&v), &v, vg, s);
+        let b_2 = rank_two(self.b2, g.dot(&bg), bg.dot(&ub), &ub, ubg, sb);
+        let x0_diag = |i: usize| self.m[(i, i)] - 2.0 * v[i] * g[i] + s * g[i] * g[i];
+        let mut x2 = x0_2;
+        for i in 0..P {
+            x2 += 2.0 * q[i] * x0_diag(i) + q[i] * q[i];
+        }
+        // The cap: S = diag(s_i) from the diagonal of X, correcting only the capped rows. Each
+        // costs about 20 P: past 0.4 P capped rows the entrywise sum is cheaper (both exact).
+        let scale = SVector::<f64, P>::from_fn(|i, _| cap_factor(x0_diag(i) + q[i], params.cap[i]));
+        if 5 * scale.iter().filter(|s| **s < 1.0).count() > 2 * P {
+            return c.norm_after(phi, params, norm);
+        }
+        let (mut dx, mut db) = (0.0, 0.0);
+        let s2 = scale.component_mul(&scale);
+        for i in (0..P).filter(|&i| scale[i] < 1.0) {
+            // Row i of X and of B' as vectors, and the weight of each entry's correction:
+            // off the diagonal (i, j) and (j, i) both (2), a pair of capped rows once.
+            let x_row = self.m.row(i).transpose() - g * v[i] - v * g[i] + g * (s * g[i]);
+            let b_row = c.b.row(i).transpose() - g * ub[i] - ub * g[i] + g * (sb * g[i]);
+            let weight = SVector::<f64, P>::from_fn(|j, _| {
+                if j == i {
+                    s2[i] * s2[i] - 1.0
+                } else if scale[j] < 1.0 && j < i {
+                    0.0
+                } else {
+                    2.0 * (s2[i] * s2[j] - 1.0)
+                }
+            });
+            let mut x_row = x_row;
+            x_row[i] += q[i];
+            dx += weight.dot(&x_row.component_mul(&x_row));
+            db += weight.dot(&b_row.component_mul(&b_row));
+        }
+        let n = params.rows as f64;
+        (n * (x2 + dx) + (n * n - n) * (b_2 + db)).max(0.0).sqrt()
+    }
+}
+
 /// Applies the theta update C <- C + x_tilde g^T (row i of C is theta block i); returns x_tilde.
 pub fn update_theta<const N: usize, const P: usize>(
     theta: &mut SMatrix<f64, N, P>,
@@ -387,7 +489,7 @@ pub fn update_theta<const N: usize, const P: usize>(
     target: &SVector<f64, N>,
     g: &SVector<f64, P>,
 ) -> SVector<f64, N> {
-    let err = target - *theta * phi;
+    let err = target - &*theta * phi;
     *theta += err * g.transpose();
     err
 }
@@ -639,5 +741,36 @@ mod tests {
                 cov = cov.propagate(&phi, &prm).0;
             }
         }
+    }
+
+    /// The precomputed objective is the same J as the entry-by-entry one (bounded drift,
+    /// Frobenius), the cap active on some parameters and not others.
+    #[test]
+    fn the_objective_with_precomputed_sums_is_the_entrywise_one() {
+        const P: usize = 5;
+        let mut seed = 21u64;
+        let prm = bounded::<P>(0.05, 0.02, 4);
+        let mut cov = Covariance::<P>::initial(&SVector::from_element(1.0), 1.0, 0.02);
+        let mut capped = 0;
+        for step in 0..80 {
+            let mut phi = SVector::<f64, P>::from_fn(|_, _| lcg(&mut seed) * 2.0);
+            if step % 2 == 0 {
+                phi[4] = 0.0;
+                phi[1] *= 0.01;
+            }
+            let next = NextStep::new(cov.clone());
+            for _ in 0..5 {
+                let cand = SVector::<f64, P>::from_fn(|_, _| lcg(&mut seed) * 3.0);
+                let want = cov.norm_after(&cand, &prm, CovNorm::Frobenius);
+                let got = next.norm_after(&cand, &prm, CovNorm::Frobenius);
+                assert!((got - want).abs() <= 1e-10 * want, "{got} vs {want}");
+                let (after, _) = cov.propagate(&cand, &prm);
+                if (0..P).any(|i| (after.a[(i, i)] + after.b[(i, i)] - prm.cap[i]).abs() < 1e-15) {
+                    capped += 1;
+                }
+            }
+            cov = cov.propagate(&phi, &prm).0;
+        }
+        assert!(capped > 20, "the cap was active in {capped} candidates");
     }
 }

@@ -173,3 +173,75 @@ pub fn step_ns_capi(steps: usize) -> f64 {
     }
     median(&mut times)
 }
+
+/// Median nanoseconds of one step of a planar agent guarding `humans` people who walk across
+/// the robot's path (the people of the suite's `erratic` kind, placed around the robot so
+/// that several are near it at once), with `strategy`, safety on.
+pub fn step_ns_humans(humans: usize, strategy: Strategy, steps: usize) -> f64 {
+    use crate::lab::people::{Person, PersonKind};
+    let mut config = Config {
+        humans,
+        ..Config::default()
+    };
+    config.explore.strategy = strategy;
+    let dt = config.dt;
+    let robot = DoubleIntegrator::<2, 4>::new(dt);
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let mut times = Vec::with_capacity(steps);
+    let episode = 200;
+    let mut agent = Agent::<2, 4, 8>::new(config.clone()).expect("bench configs are valid");
+    let mut people: Vec<Person<2, 4>> = Vec::new();
+    let mut states = Vec::new();
+    let mut goals = Vec::new();
+    let mut x_r = nalgebra::Vector4::zeros();
+    let robot_goal = nalgebra::Vector2::new(8.0, 0.0);
+    let mut obs = vec![
+        HumanObservation {
+            state: nalgebra::Vector4::zeros(),
+            goal: nalgebra::Vector2::zeros(),
+        };
+        humans
+    ];
+    for k in 0..steps {
+        if k % episode == 0 {
+            agent = Agent::<2, 4, 8>::new(config.clone()).expect("bench configs are valid");
+            x_r = nalgebra::Vector4::new(-8.0, 0.0, 0.0, 0.0);
+            people = (0..humans)
+                .map(|_| Person::new(PersonKind::Erratic, &config.human, dt))
+                .collect();
+            // On a ring of radius 6 around the robot's path, walking across it.
+            states = (0..humans)
+                .map(|i| {
+                    let a = std::f64::consts::TAU * i as f64 / humans as f64;
+                    nalgebra::Vector4::new(6.0 * a.cos(), 6.0 * a.sin(), 0.0, 0.0)
+                })
+                .collect();
+            goals = states
+                .iter()
+                .map(|s| nalgebra::Vector2::new(-s[0], -s[1]))
+                .collect();
+        }
+        for i in 0..humans {
+            obs[i] = HumanObservation {
+                state: states[i],
+                goal: goals[i],
+            };
+        }
+        let o = Observation {
+            robot: x_r,
+            robot_goal,
+            humans: &obs,
+            external_reference: None,
+        };
+        let t = Instant::now();
+        let out = agent
+            .step(std::hint::black_box(&o))
+            .expect("valid observation");
+        times.push(t.elapsed().as_nanos() as f64);
+        for i in 0..humans {
+            states[i] = people[i].step(&states[i], &x_r, &goals[i], &mut rng).1;
+        }
+        x_r = robot.step(&x_r, &out.u);
+    }
+    median(&mut times)
+}

@@ -6,38 +6,50 @@
 use crate::safety::index::Halfspace;
 use nalgebra::{SMatrix, SVector};
 
-/// Area of the box [lo, hi] (2D) cut by the halfspaces, by Sutherland-Hodgman clipping.
-fn polygon_area(lo: [f64; 2], hi: [f64; 2], cuts: &[([f64; 2], f64)]) -> f64 {
-    let mut poly = vec![
+/// Most cuts `polygon_area` takes (each adds at most one vertex to the convex polygon).
+const MAX_CUTS: usize = 64;
+
+/// Area of the box [lo, hi] (2D) cut by the halfspaces a.u <= b, by Sutherland-Hodgman
+/// clipping in two stack buffers (no allocation); cuts past `MAX_CUTS` are ignored.
+fn polygon_area(lo: [f64; 2], hi: [f64; 2], cuts: impl Iterator<Item = ([f64; 2], f64)>) -> f64 {
+    const CAP: usize = 4 + MAX_CUTS;
+    let mut a_buf = [[0.0; 2]; CAP];
+    let mut b_buf = [[0.0; 2]; CAP];
+    a_buf[..4].copy_from_slice(&[
         [lo[0], lo[1]],
         [hi[0], lo[1]],
         [hi[0], hi[1]],
         [lo[0], hi[1]],
-    ];
-    for (a, b) in cuts {
-        let mut out = Vec::with_capacity(poly.len() + 1);
+    ]);
+    let (mut poly, mut next) = (&mut a_buf, &mut b_buf);
+    let mut len = 4;
+    for (a, b) in cuts.take(MAX_CUTS) {
         let val = |p: &[f64; 2]| a[0] * p[0] + a[1] * p[1] - b;
-        for i in 0..poly.len() {
+        let mut out = 0;
+        for i in 0..len {
             let p = poly[i];
-            let q = poly[(i + 1) % poly.len()];
+            let q = poly[(i + 1) % len];
             let (vp, vq) = (val(&p), val(&q));
-            if vp <= 0.0 {
-                out.push(p);
+            if vp <= 0.0 && out < CAP {
+                next[out] = p;
+                out += 1;
             }
-            if (vp <= 0.0) != (vq <= 0.0) {
+            if (vp <= 0.0) != (vq <= 0.0) && out < CAP {
                 let t = vp / (vp - vq);
-                out.push([p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])]);
+                next[out] = [p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])];
+                out += 1;
             }
         }
-        poly = out;
-        if poly.is_empty() {
+        std::mem::swap(&mut poly, &mut next);
+        len = out;
+        if len == 0 {
             return 0.0;
         }
     }
     let mut s = 0.0;
-    for i in 0..poly.len() {
+    for i in 0..len {
         let p = poly[i];
-        let q = poly[(i + 1) % poly.len()];
+        let q = poly[(i + 1) % len];
         s += p[0] * q[1] - q[0] * p[1];
     }
     0.5 * s.abs()
@@ -120,10 +132,11 @@ pub fn safe_control_volume<const D: usize>(u_max: f64, constraints: &[Halfspace<
             let c = finite.next().expect("one finite constraint");
             box_halfspace_volume(&lo, &hi, &c.l, c.s)
         }
-        (2, _) => {
-            let cuts: Vec<([f64; 2], f64)> = finite.map(|c| ([c.l[0], c.l[1]], c.s)).collect();
-            polygon_area([-u_max, -u_max], [u_max, u_max], &cuts)
-        }
+        (2, _) => polygon_area(
+            [-u_max, -u_max],
+            [u_max, u_max],
+            finite.map(|c| ([c.l[0], c.l[1]], c.s)),
+        ),
         _ => {
             let n = 48usize;
             let cell = 2.0 * u_max / n as f64;
