@@ -43,3 +43,8 @@ pub use error::{Error, Result};
 /// The nalgebra the API's vectors and matrices come from (use this one: another version's
 /// types do not mix).
 pub use nalgebra;
+
+/// The README's Rust code, compiled and run as a doctest (so that it keeps building).
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;
