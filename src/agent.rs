@@ -6,7 +6,7 @@
 //!
 //! No I/O and, with one human, no allocation per step; the whole state saves to bytes.
 
-use crate::config::{Config, HumanModelKind, Strategy};
+use crate::config::{Config, HumanModelKind, Objective, Strategy};
 use crate::dynamics::DoubleIntegrator;
 use crate::error::{Error, Result};
 use crate::estimate::network::default_weights;
@@ -556,6 +556,7 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
                 }
                 let tracks = &mut self.tracks;
                 let scratch = &self.scratch;
+                let objective_kind = cfg.explore.objective;
                 let objective = |u: &SVector<f64, D>| {
                     let x_r_next = robot.step(&obs.robot, u);
                     let mut j = 0.0;
@@ -564,7 +565,14 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
                         let phi = track
                             .model
                             .candidate_regressor(predicted, &x_r_next, &h.goal);
-                        j += scratch.next_cov[k].norm_after(&phi, &track.model.params, norm);
+                        j += match objective_kind {
+                            Objective::SigmaNorm => {
+                                scratch.next_cov[k].norm_after(&phi, &track.model.params, norm)
+                            }
+                            Objective::InformationGain => {
+                                scratch.next_cov[k].information_after(&phi, &track.model.params)
+                            }
+                        };
                     }
                     j
                 };

@@ -120,6 +120,18 @@ pub enum Drift {
     Paper,
 }
 
+/// What the exploring strategies maximize (risk-seeking) or minimize (risk-averse).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Objective {
+    /// The paper's J(u) = ||Sigma_theta(k+2)|| (eqs. risk_seeking, risk_averse). Whether more
+    /// excitation raises or lowers it depends on W, F(0) and Sigma_theta(0) (docs/reproduce.md).
+    SigmaNorm,
+    /// The expected information gain of the next observation about theta,
+    /// log det(I + Phi(k+1) Sigma_theta(k+1) Phi(k+1)^T W^-1): it always grows with excitation.
+    InformationGain,
+}
+
 /// Initial guess of the estimated blocks of theta (the known blocks take the nominal model).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -233,7 +245,9 @@ pub struct HumanParams {
 pub struct ExploreConfig {
     /// Reference strategy.
     pub strategy: Strategy,
-    /// Norm in J(u).
+    /// What the exploring strategies optimize.
+    pub objective: Objective,
+    /// Norm in J(u) (for `objective = "sigma_norm"`).
     pub norm: CovNorm,
     /// Grid points per control axis (>= 2) of the coarse search.
     pub grid: usize,
@@ -366,6 +380,7 @@ impl Default for ExploreConfig {
     fn default() -> Self {
         ExploreConfig {
             strategy: Strategy::RiskNeutral,
+            objective: Objective::SigmaNorm,
             norm: CovNorm::Frobenius,
             grid: 5,
             samples: 8,
@@ -419,6 +434,11 @@ codes!(Uncertainty {
     Intrinsic = 0, "intrinsic";
     Interactive = 1, "interactive";
     Full = 2, "full";
+});
+
+codes!(Objective {
+    SigmaNorm = 0, "sigma_norm";
+    InformationGain = 1, "information_gain";
 });
 
 codes!(Strategy {
@@ -607,6 +627,12 @@ impl Config {
             ));
         }
         non_negative("explore.trust", x.trust)?;
+        if x.objective == Objective::InformationGain && !(e.w_var > 0.0) {
+            return Err(Error::config(
+                "explore.objective",
+                "the information gain needs a process noise: estimator.w_var > 0",
+            ));
+        }
         if x.refine > 16 {
             return Err(Error::config(
                 "explore.refine",

@@ -268,7 +268,7 @@ pub static STEP_CHANNELS: &[Channel<FlatOutput>] = &[
     Channel { name: "interventions", description: "Safety interventions since the start or the last reset", kind: Kind::Integer, unit: Unit::None, shape: Shape::Scalar, read: |o, _| o.interventions as f64 },
     Channel { name: "steps", description: "Steps since the start or the last reset, this one included", kind: Kind::Integer, unit: Unit::None, shape: Shape::Scalar, read: |o, _| o.steps as f64 },
     Channel { name: "reachable_set", description: "Size of the safe one-step reachable set (paper Section IX-B; units of position^D)", kind: Kind::Real, unit: Unit::None, shape: Shape::Scalar, read: |o, _| o.reachable_set },
-    Channel { name: "objective", description: "Exploration objective J(u_ref) = ||Sigma_theta(k+2)|| (NaN unless exploring; theta mixes units)", kind: Kind::Real, unit: Unit::None, shape: Shape::Scalar, read: |o, _| o.objective },
+    Channel { name: "objective", description: "Exploration objective at u_ref: ||Sigma_theta(k+2)|| or the information gain (explore.objective; NaN unless exploring)", kind: Kind::Real, unit: Unit::None, shape: Shape::Scalar, read: |o, _| o.objective },
     Channel { name: "objective_neutral", description: "J at the risk-neutral reference (NaN unless exploring): the gain of exploring is objective - objective_neutral", kind: Kind::Real, unit: Unit::None, shape: Shape::Scalar, read: |o, _| o.objective_neutral },
     Channel { name: "backstop_phi", description: "Largest backstop index over the people (> 0: inside the protective separation; -inf without the backstop)", kind: Kind::Real, unit: Unit::Same("m"), shape: Shape::Scalar, read: |o, _| o.backstop_phi },
 ];

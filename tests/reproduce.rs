@@ -1,5 +1,7 @@
-//! `reproduce` is deterministic (same seed, same bytes, whatever the thread count) and its
-//! summary.json carries the documented field names.
+//! `reproduce` is deterministic (same seed, same bytes, whatever the thread count), its
+//! comparisons are paired (every strategy of a regime on the same episodes, whose seeds do not
+//! overlap between master seeds), and its summary.json carries the documented fields: regimes,
+//! episode seeds, runs with their regime, and claims whose verdicts follow their intervals.
 
 use safehri::lab::experiments::{reproduce, ExperimentSettings};
 use safehri::lab::report::write_all;
@@ -41,14 +43,58 @@ fn same_seed_same_bytes_and_documented_fields() {
     assert!(a[0].1 != c[0].1, "another seed must give another summary");
 
     let summary: serde_json::Value = serde_json::from_slice(&a[0].1).unwrap();
-    let runs = summary["runs"].as_array().unwrap();
-    assert_eq!(
-        runs.len(),
-        18 + 6 + 6,
-        "grid (3 x 3 x 2), the gamma = 70 influence runs, the network runs"
+    let regimes: Vec<&str> = summary["regimes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(regimes, ["default", "noise_dominated", "paper"]);
+    for r in summary["regimes"].as_array().unwrap() {
+        let j = r["j_regime"].as_str().unwrap();
+        assert!(
+            j == "excitation_lowers_j" || j == "excitation_raises_j",
+            "{j}"
+        );
+    }
+
+    // Episode seeds: one per episode, distinct, and disjoint from the next master seed's.
+    let seeds = |v: &serde_json::Value| -> Vec<u64> {
+        v["episode_seeds"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_u64().unwrap())
+            .collect()
+    };
+    let other: serde_json::Value = serde_json::from_slice(&c[0].1).unwrap();
+    let (sa, sc) = (seeds(&summary), seeds(&other));
+    assert_eq!(sa.len(), 2);
+    assert!(sa[0] != sa[1]);
+    assert!(
+        sa.iter().all(|x| !sc.contains(x)),
+        "seeds 3 and 4 share an episode"
     );
-    assert_eq!(runs.iter().filter(|r| r["model"] == "mlp").count(), 6);
+
+    let runs = summary["runs"].as_array().unwrap();
+    // Per regime: uncertainty (3) x (neutral + seeking and averse per objective (2)) x safety,
+    // the gamma = 70 influence runs (3 x 2), the network runs (3 x 2) except in `paper`,
+    // whose t_s differs from the network's training.
+    let per_regime = 3 * 5 * 2 + 6;
+    assert_eq!(runs.len(), 3 * per_regime + 2 * 6);
+    for name in &regimes {
+        let n = runs.iter().filter(|r| r["regime"] == *name).count();
+        let expected = if *name == "paper" {
+            per_regime
+        } else {
+            per_regime + 6
+        };
+        assert_eq!(n, expected, "runs of {name}");
+    }
+    assert_eq!(runs.iter().filter(|r| r["model"] == "mlp").count(), 12);
     for key in [
+        "regime",
+        "objective",
         "model",
         "uncertainty",
         "strategy",
@@ -63,14 +109,107 @@ fn same_seed_same_bytes_and_documented_fields() {
         "reachable_set",
         "min_distance",
         "collision_steps",
+        "episode_final_heldout_error",
+        "episode_interventions",
+        "episode_min_distance",
     ] {
         assert!(runs.iter().all(|r| r.get(key).is_some()), "missing {key}");
     }
     assert!(runs.iter().any(|r| r["strategy"] == "risk_seeking"
         && r["uncertainty"] == "interactive"
+        && r["objective"] == "information_gain"
         && r["safety"] == true));
     assert_eq!(runs[0]["model"], "linear");
     assert_eq!(runs[0]["runtime_error"].as_array().unwrap().len(), 25);
+
+    // Paired: without safety and under intrinsic uncertainty every strategy keeps the
+    // reference, so on the same episodes the runs agree episode by episode.
+    let intrinsic_off: Vec<_> = runs
+        .iter()
+        .filter(|r| {
+            r["regime"] == "default"
+                && r["uncertainty"] == "intrinsic"
+                && r["safety"] == false
+                && r["gamma"] == 30.0
+        })
+        .collect();
+    assert_eq!(intrinsic_off.len(), 5);
+    for r in &intrinsic_off {
+        assert_eq!(
+            r["episode_final_heldout_error"],
+            intrinsic_off[0]["episode_final_heldout_error"]
+        );
+    }
+
+    // One claim by hand: H1, default regime, interactive uncertainty, safety on, the paper's
+    // objective, is the mean of seeking minus neutral final held-out error per episode.
+    let run_of = |strategy: &str, objective: &str| {
+        runs.iter()
+            .find(|r| {
+                r["regime"] == "default"
+                    && r["model"] == "linear"
+                    && r["uncertainty"] == "interactive"
+                    && r["strategy"] == strategy
+                    && r["objective"] == objective
+                    && r["safety"] == true
+                    && r["gamma"] == 30.0
+            })
+            .unwrap()["episode_final_heldout_error"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect::<Vec<_>>()
+    };
+    let (seeking, neutral) = (
+        run_of("risk_seeking", "sigma_norm"),
+        run_of("risk_neutral", "sigma_norm"),
+    );
+    let by_hand = (seeking[0] - neutral[0] + seeking[1] - neutral[1]) / 2.0;
+    let h1 = summary["claims"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| {
+            c["id"] == "H1"
+                && c["regime"] == "default"
+                && c["uncertainty"] == "interactive"
+                && c["safety"] == "on"
+                && c["objective"] == "sigma_norm"
+        })
+        .unwrap();
+    assert!((h1["mean_diff"].as_f64().unwrap() - by_hand).abs() <= 1e-15 + 1e-12 * by_hand.abs());
+
+    // Claims: the documented fields, every id, and verdicts that follow the interval.
+    let claims = summary["claims"].as_array().unwrap();
+    for id in ["H1", "H2", "H3", "table1_order", "nn_order", "influence"] {
+        assert!(claims.iter().any(|c| c["id"] == id), "no claim {id}");
+    }
+    for c in claims {
+        for key in [
+            "regime",
+            "uncertainty",
+            "safety",
+            "compared",
+            "n",
+            "mean_diff",
+            "ci95",
+            "p_value",
+            "verdict",
+        ] {
+            assert!(c.get(key).is_some(), "claim without {key}: {c}");
+        }
+        let lo = c["ci95"][0].as_f64().unwrap_or(f64::NEG_INFINITY);
+        let hi = c["ci95"][1].as_f64().unwrap_or(f64::INFINITY);
+        let excludes_zero = lo > 0.0 || hi < 0.0;
+        let verdict = c["verdict"].as_str().unwrap();
+        assert_eq!(
+            verdict != "inconclusive",
+            excludes_zero,
+            "verdict {verdict} with interval [{lo}, {hi}]"
+        );
+        assert_eq!(c["n"], 2);
+    }
     let table = String::from_utf8(a[1].1.clone()).unwrap();
     assert!(table.contains("| interactive uncertainty |"));
     assert!(table.contains("| neural network dynamics |"));

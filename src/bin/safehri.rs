@@ -4,7 +4,7 @@
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use safehri::config::{Strategy, Uncertainty};
-use safehri::lab::experiments::{reproduce, ExperimentSettings};
+use safehri::lab::experiments::{reproduce, ExperimentSettings, Regime};
 use safehri::lab::long_run::{aggregate, run_episodes, RunSettings};
 use safehri::lab::people::PersonKind;
 use safehri::lab::report;
@@ -42,13 +42,14 @@ struct ReproduceArgs {
     /// Master seed.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Episodes per run.
-    #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u64).range(1..))]
+    /// Episodes per run (every strategy of a cell runs on the same episodes: paired).
+    #[arg(long, default_value_t = 100, value_parser = clap::value_parser!(u64).range(1..))]
     episodes: u64,
     /// Steps per episode.
     #[arg(long, default_value_t = 100, value_parser = clap::value_parser!(u64).range(1..))]
     steps: u64,
-    /// Base configuration (TOML, or JSON when the name ends in .json); default: the paper's.
+    /// Base configuration (TOML, or JSON when the name ends in .json): one regime named after
+    /// the file, in place of the three built-in regimes (default, noise_dominated, paper).
     #[arg(long)]
     config: Option<PathBuf>,
     /// No progress output.
@@ -175,31 +176,43 @@ fn run_reproduce(a: ReproduceArgs) -> Result<(), String> {
     };
     if let Some(path) = &a.config {
         let c = read_config(path)?;
+        let reference = Config::paper();
         let varied = [
             ("dim", c.dim != 2),
             ("humans", c.humans != 1),
-            ("model", c.model != s.base.model),
+            ("model", c.model != reference.model),
             (
                 "explore.strategy",
-                c.explore.strategy != s.base.explore.strategy,
+                c.explore.strategy != reference.explore.strategy,
+            ),
+            (
+                "explore.objective",
+                c.explore.objective != reference.explore.objective,
             ),
             (
                 "estimator.uncertainty",
-                c.estimator.uncertainty != s.base.estimator.uncertainty,
+                c.estimator.uncertainty != reference.estimator.uncertainty,
             ),
-            ("safety.enabled", c.safety.enabled != s.base.safety.enabled),
-            ("human.gamma", c.human.gamma != s.base.human.gamma),
+            (
+                "safety.enabled",
+                c.safety.enabled != reference.safety.enabled,
+            ),
+            ("human.gamma", c.human.gamma != reference.human.gamma),
         ];
         for (field, differs) in varied {
             if differs {
                 eprintln!(
                     "warning: {}: reproduce ignores `{field}` (its grid sets it: planar, one \
-                     person, every model, strategy, uncertainty, safety and gamma)",
+                     person, every model, strategy, objective, uncertainty, safety and gamma)",
                     path.display()
                 );
             }
         }
-        s.base = c;
+        let name = path
+            .file_stem()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "config".into());
+        s.regimes = vec![Regime { name, base: c }];
     }
     let start = std::time::Instant::now();
     let bar = progress_bar(0, a.quiet, "runs");

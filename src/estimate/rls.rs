@@ -256,6 +256,18 @@ impl<const P: usize> Covariance<P> {
         }
     }
 
+    /// The expected information gain about theta of the observation with regressor varphi,
+    /// log det(I + Phi Sigma_theta Phi^T / w) with Phi Sigma_theta Phi^T = a I + b 1 1^T
+    /// (a = varphi^T A varphi, b = varphi^T B varphi), whose eigenvalues are a (N - 1 times)
+    /// and a + N b: (N - 1) ln(1 + a / w) + ln(1 + (a + N b) / w).
+    pub fn information_after(&self, phi: &SVector<f64, P>, params: &RlsParams<P>) -> f64 {
+        let n = params.rows as f64;
+        let a = phi.dot(&(&self.a * phi)).max(0.0);
+        let b = phi.dot(&(&self.b * phi));
+        let w = params.w;
+        (n - 1.0) * (a / w).ln_1p() + ((a + n * b).max(0.0) / w).ln_1p()
+    }
+
     /// ||Sigma_theta|| of the current statistics.
     pub fn norm(&self, rows: usize, norm: CovNorm) -> f64 {
         let n = rows as f64;
@@ -421,6 +433,12 @@ impl<const P: usize> NextStep<P> {
         let m = cov.a + cov.b;
         let (m2, b2) = (m.norm_squared(), cov.b.norm_squared());
         NextStep { cov, m, m2, b2 }
+    }
+
+    /// The expected information gain of the observation with regressor varphi(k+1)
+    /// (`Covariance::information_after`).
+    pub fn information_after(&self, phi: &SVector<f64, P>, params: &RlsParams<P>) -> f64 {
+        self.cov.information_after(phi, params)
     }
 
     /// J = ||Sigma_theta(k+2)|| for the regressor varphi(k+1) (as `Covariance::norm_after`).
@@ -772,5 +790,31 @@ mod tests {
             cov = cov.propagate(&phi, &prm).0;
         }
         assert!(capped > 20, "the cap was active in {capped} candidates");
+    }
+
+    /// The information gain by its definition: log det of the full N x N matrix, and it
+    /// grows with the excitation along an uncertain direction.
+    #[test]
+    fn information_gain_is_the_log_det_and_grows_with_excitation() {
+        const P: usize = 3;
+        let mut prm = params::<P>(0.97, 0.0, 3);
+        prm.w = 0.02;
+        let mut cov = Covariance::<P>::initial(&SVector::from_element(1.0), 1.0, 0.05);
+        cov.b = SMatrix::<f64, P, P>::from_element(0.01) + SMatrix::identity() * 0.01;
+        let phi = SVector::<f64, P>::new(0.4, -1.2, 0.7);
+        let full = cov.sigma_theta_full(3);
+        let mut big_phi = nalgebra::DMatrix::<f64>::zeros(3, 3 * P);
+        for r in 0..3 {
+            for j in 0..P {
+                big_phi[(r, r * P + j)] = phi[j];
+            }
+        }
+        let m = nalgebra::DMatrix::<f64>::identity(3, 3)
+            + &big_phi * &full * big_phi.transpose() / prm.w;
+        let want = m.determinant().ln();
+        let got = cov.information_after(&phi, &prm);
+        assert!((got - want).abs() < 1e-12 * want.abs(), "{got} vs {want}");
+        assert!(cov.information_after(&(phi * 2.0), &prm) > got);
+        assert_eq!(cov.information_after(&SVector::zeros(), &prm), 0.0);
     }
 }

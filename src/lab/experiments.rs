@@ -1,9 +1,15 @@
 //! The paper's experiment grid (Section VII): uncertainty x strategy x safety over seeded
 //! episodes, and the influence study (Section IX): gamma in {30, 70} under interactive
-//! uncertainty, with the influence map.
+//! uncertainty, with the influence map; in three regimes of constants (`Regime`), with the
+//! exploring strategies under both objectives (the paper's J and the information gain), and
+//! the paper's claims checked with paired comparisons (`claims`).
+//!
+//! Episode i draws its scene, the person's noise and the agent's seed from
+//! `episode_seed(seed, i)` (a hash of the pair: no two seeds share a scene), and every run of a
+//! regime uses the same episodes, so any two runs compare pair by pair.
 
 use crate::agent::{PlanarAgent, PlanarMlpAgent};
-use crate::config::{Config, HumanModelKind, HumanParams, Strategy, Uncertainty};
+use crate::config::{Config, HumanModelKind, HumanParams, Objective, Strategy, Uncertainty};
 use crate::error::{Error, Result};
 use crate::estimate::HumanModel;
 use crate::files::configured_weights;
@@ -12,7 +18,7 @@ use crate::lab::heldout::HeldOutSet;
 use crate::lab::metrics::{influence, mean, per_step, sd};
 use crate::lab::scene::{Scene, SceneSettings};
 use crate::nn::{MlpWeights, LAST_HIDDEN};
-use rand::SeedableRng;
+use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
@@ -35,13 +41,15 @@ pub struct ExperimentSettings {
     pub gamma: f64,
     /// gamma values of the influence study.
     pub influence_gammas: Vec<f64>,
-    /// Agent configuration the runs start from (uncertainty, strategy, safety, gamma vary);
-    /// by default the paper's algorithm (`Config::paper()`).
-    pub base: Config,
+    /// The regimes of constants, each a base configuration of the paper's algorithm
+    /// (uncertainty, strategy, objective, safety, gamma vary per run).
+    pub regimes: Vec<Regime>,
     /// The simulated person's gains (gamma is set per run); `None`: the robot's nominal model
-    /// `base.human`, so that the known blocks of theta are exact as in the paper.
+    /// (each regime's `base.human`), so that the known blocks of theta are exact as in the paper.
     #[serde(default)]
     pub person: Option<HumanParams>,
+    /// Objectives of the exploring strategies: the paper's `sigma_norm` first.
+    pub objectives: Vec<Objective>,
     /// Also run the network human model (paper Section VIII: full uncertainty, every strategy,
     /// safety on and off; weights from `base.network.weights` or the built-in ones).
     pub network: bool,
@@ -57,28 +65,108 @@ fn default_threads() -> usize {
         .min(8)
 }
 
+/// A set of constants the experiments run under, named, with its base configuration.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Regime {
+    /// Name (`default`, `noise_dominated`, `paper`, or the configuration file's).
+    pub name: String,
+    /// The paper's algorithm with these constants.
+    pub base: Config,
+}
+
+impl Regime {
+    /// Our calibrated constants: W = 1e-4 I matches the simulated person's noise.
+    pub fn default_regime() -> Regime {
+        Regime {
+            name: "default".into(),
+            base: Config::paper(),
+        }
+    }
+
+    /// The robot assumes much more noise than the person has (W = 0.05 I, as
+    /// configs/noise_dominated.toml): more excitation raises J.
+    pub fn noise_dominated() -> Regime {
+        let mut base = Config::paper();
+        base.estimator.w_var = 0.05;
+        Regime {
+            name: "noise_dominated".into(),
+            base,
+        }
+    }
+
+    /// As close to the paper and its precursor code as the model allows: t_s = 0.05,
+    /// k_phi = 2, K = [1.5, 1.7], forgetting 0.997, F(0) = I, Sigma_theta(0) = 0.01 I,
+    /// d_theta = 1e-3, no speed limit and no discrete guard (the paper's rule); the person
+    /// keeps our walking gains (the precursor's ran at up to 7 m/s).
+    pub fn paper() -> Regime {
+        let mut base = Config::paper();
+        base.dt = 0.05;
+        base.safety.k_phi = 2.0;
+        base.safety.discrete_guard = false;
+        base.robot.k_p = 1.5;
+        base.robot.k_v = 1.7;
+        base.robot.v_max = 1e3;
+        base.estimator.forgetting = 0.997;
+        base.estimator.f0 = 1.0;
+        base.estimator.sigma0 = 0.01;
+        base.estimator.d_theta = 1e-3;
+        Regime {
+            name: "paper".into(),
+            base,
+        }
+    }
+
+    /// Which way more excitation moves the paper's J at the start, for one feature direction:
+    /// dSigma'/dx has the sign of F W - 2 lambda Sigma_theta (docs/reproduce.md).
+    pub fn j_regime(&self) -> &'static str {
+        let e = &self.base.estimator;
+        if e.f0 * e.w_var < 2.0 * e.forgetting * e.sigma0 {
+            "excitation_lowers_j"
+        } else {
+            "excitation_raises_j"
+        }
+    }
+}
+
 impl Default for ExperimentSettings {
     fn default() -> Self {
         ExperimentSettings {
             seed: 1,
-            episodes: 10,
+            episodes: 100,
             steps: 100,
             scene: SceneSettings::default(),
             heldout_rollouts: 5,
             heldout_steps: 100,
             gamma: 30.0,
             influence_gammas: vec![30.0, 70.0],
-            base: Config::paper(),
+            regimes: vec![
+                Regime::default_regime(),
+                Regime::noise_dominated(),
+                Regime::paper(),
+            ],
             person: None,
+            objectives: vec![Objective::SigmaNorm, Objective::InformationGain],
             network: true,
             threads: default_threads(),
         }
     }
 }
 
+/// The seed of episode `episode` of a reproduction seeded `seed`: a hash of the pair
+/// (ChaCha8 keyed with both, as `long_run::episode_rng`), so that the episodes of two seeds
+/// share no scene.
+pub fn episode_seed(seed: u64, episode: usize) -> u64 {
+    use rand::Rng;
+    crate::lab::long_run::episode_rng(seed, episode as u64).random()
+}
+
 /// One run of the grid.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RunSpec {
+    /// Index of the regime in `ExperimentSettings::regimes`.
+    pub regime: usize,
+    /// The exploring strategies' objective (`sigma_norm` for the others).
+    pub objective: Objective,
     /// The robot's model of the person.
     pub model: HumanModelKind,
     /// Which blocks are estimated.
@@ -94,6 +182,10 @@ pub struct RunSpec {
 /// Aggregates of one run over its episodes (names fixed: other tools read them).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RunSummary {
+    /// The regime's name.
+    pub regime: String,
+    /// The exploring strategies' objective.
+    pub objective: Objective,
     /// "linear".
     pub model: String,
     /// Uncertainty type.
@@ -136,17 +228,41 @@ pub struct RunSummary {
     pub final_heldout_error: f64,
     /// Runtime error averaged over the last 10 steps.
     pub final_runtime_error: f64,
+    /// Per episode (in episode order, the same scenes in every run of the regime): the
+    /// held-out error averaged over the last 10 steps.
+    pub episode_final_heldout_error: Vec<f64>,
+    /// Per episode: the interventions.
+    pub episode_interventions: Vec<u64>,
+    /// Per episode: the smallest distance.
+    pub episode_min_distance: Vec<f64>,
 }
 
 /// One influence map: how far the person moves at the next step for each robot position.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct InfluenceMap {
+    /// The regime's name.
+    pub regime: String,
     /// gamma.
     pub gamma: f64,
     /// Half-width of the square around the person (m).
     pub extent: f64,
     /// values[row][col], row 0 at y = -extent.
     pub values: Vec<Vec<f64>>,
+}
+
+/// A regime as summary.json describes it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RegimeSummary {
+    /// Name.
+    pub name: String,
+    /// Which way more excitation moves the paper's J at the start (`Regime::j_regime`).
+    pub j_regime: String,
+    /// F(0) W, against
+    pub f0_w: f64,
+    /// 2 lambda Sigma_theta(0).
+    pub two_lambda_sigma0: f64,
+    /// Whether the network model ran (it was trained at t_s = 0.1 s).
+    pub network: bool,
 }
 
 /// The whole reproduction.
@@ -156,10 +272,16 @@ pub struct Summary {
     pub version: String,
     /// Settings used.
     pub settings: ExperimentSettings,
+    /// The regimes, in the order of `settings.regimes`.
+    pub regimes: Vec<RegimeSummary>,
+    /// The seed of each episode (`episode_seed(settings.seed, i)`).
+    pub episode_seeds: Vec<u64>,
     /// Every run.
     pub runs: Vec<RunSummary>,
-    /// Influence maps, one per gamma.
+    /// Influence maps, one per regime and gamma.
     pub influence: Vec<InfluenceMap>,
+    /// The paper's claims, checked (`claims::check`).
+    pub claims: Vec<crate::lab::claims::Claim>,
 }
 
 /// A run with its raw episode logs (for figures).
@@ -184,54 +306,77 @@ pub const UNCERTAINTIES: [Uncertainty; 3] = [
     Uncertainty::Full,
 ];
 
-/// The runs of the grid followed by the extra gamma values of the influence study.
+/// Whether the network model runs in `regime` (it was trained at t_s = 0.1 s).
+fn network_runs(s: &ExperimentSettings, regime: &Regime) -> bool {
+    s.network && (regime.base.dt - 0.1).abs() < 1e-12
+}
+
+/// Per regime: the runs of the grid (the exploring strategies once per objective), then the
+/// extra gamma values of the influence study, then the network model.
 pub fn run_specs(s: &ExperimentSettings) -> Vec<(RunSpec, &'static str)> {
     let mut specs = Vec::new();
-    for &uncertainty in &UNCERTAINTIES {
-        for &strategy in &STRATEGIES {
-            for safety in [true, false] {
-                specs.push((
-                    RunSpec {
-                        model: HumanModelKind::Linear,
-                        uncertainty,
-                        strategy,
-                        safety,
-                        gamma: s.gamma,
-                    },
-                    "grid",
-                ));
+    let objectives = |st: Strategy| -> Vec<Objective> {
+        match st {
+            Strategy::RiskSeeking | Strategy::RiskAverse => s.objectives.clone(),
+            _ => vec![Objective::SigmaNorm],
+        }
+    };
+    for (regime, r) in s.regimes.iter().enumerate() {
+        let mut push = |spec: RunSpec, study: &'static str| specs.push((spec, study));
+        for &uncertainty in &UNCERTAINTIES {
+            for &strategy in &STRATEGIES {
+                for objective in objectives(strategy) {
+                    for safety in [true, false] {
+                        push(
+                            RunSpec {
+                                regime,
+                                objective,
+                                model: HumanModelKind::Linear,
+                                uncertainty,
+                                strategy,
+                                safety,
+                                gamma: s.gamma,
+                            },
+                            "grid",
+                        );
+                    }
+                }
             }
         }
-    }
-    for &gamma in s.influence_gammas.iter().filter(|g| **g != s.gamma) {
-        for &strategy in &STRATEGIES {
-            for safety in [true, false] {
-                specs.push((
-                    RunSpec {
-                        model: HumanModelKind::Linear,
-                        uncertainty: Uncertainty::Interactive,
-                        strategy,
-                        safety,
-                        gamma,
-                    },
-                    "influence",
-                ));
+        for &gamma in s.influence_gammas.iter().filter(|g| **g != s.gamma) {
+            for &strategy in &STRATEGIES {
+                for safety in [true, false] {
+                    push(
+                        RunSpec {
+                            regime,
+                            objective: Objective::SigmaNorm,
+                            model: HumanModelKind::Linear,
+                            uncertainty: Uncertainty::Interactive,
+                            strategy,
+                            safety,
+                            gamma,
+                        },
+                        "influence",
+                    );
+                }
             }
         }
-    }
-    if s.network {
-        for &strategy in &STRATEGIES {
-            for safety in [true, false] {
-                specs.push((
-                    RunSpec {
-                        model: HumanModelKind::Mlp,
-                        uncertainty: Uncertainty::Full,
-                        strategy,
-                        safety,
-                        gamma: s.gamma,
-                    },
-                    "network",
-                ));
+        if network_runs(s, r) {
+            for &strategy in &STRATEGIES {
+                for safety in [true, false] {
+                    push(
+                        RunSpec {
+                            regime,
+                            objective: Objective::SigmaNorm,
+                            model: HumanModelKind::Mlp,
+                            uncertainty: Uncertainty::Full,
+                            strategy,
+                            safety,
+                            gamma: s.gamma,
+                        },
+                        "network",
+                    );
+                }
             }
         }
     }
@@ -239,19 +384,28 @@ pub fn run_specs(s: &ExperimentSettings) -> Vec<(RunSpec, &'static str)> {
 }
 
 impl ExperimentSettings {
-    /// The simulated person with influence `gamma`.
-    pub fn person_with(&self, gamma: f64) -> HumanParams {
+    /// The simulated person of regime `regime` with influence `gamma`.
+    pub fn person_with(&self, regime: usize, gamma: f64) -> HumanParams {
         let mut p = self
             .person
             .clone()
-            .unwrap_or_else(|| self.base.human.clone());
+            .unwrap_or_else(|| self.regimes[regime].base.human.clone());
         p.gamma = gamma;
         p
+    }
+
+    /// The regime called `name`.
+    pub fn regime(&self, name: &str) -> Option<(usize, &Regime)> {
+        self.regimes
+            .iter()
+            .enumerate()
+            .find(|(_, r)| r.name == name)
     }
 }
 
 fn config_for(s: &ExperimentSettings, spec: &RunSpec) -> Config {
-    let mut c = s.base.clone();
+    let mut c = s.regimes[spec.regime].base.clone();
+    c.explore.objective = spec.objective;
     c.dim = 2;
     c.humans = 1;
     c.estimator.uncertainty = spec.uncertainty;
@@ -272,29 +426,32 @@ pub enum HeldOut {
 
 /// Everything the runs share: held-out sets per (model, gamma) and the network's weights.
 pub struct Shared {
-    heldouts: Vec<(HumanModelKind, f64, HeldOut)>,
+    heldouts: Vec<((usize, HumanModelKind, u64), HeldOut)>,
     weights: Option<MlpWeights>,
 }
 
+/// The held-out set of a run: per regime, model and gamma.
+fn heldout_key(spec: &RunSpec) -> (usize, HumanModelKind, u64) {
+    (spec.regime, spec.model, spec.gamma.to_bits())
+}
+
 impl Shared {
-    /// Held-out sets for every (model, gamma) of `specs`, and the weights if a run needs them.
+    /// Held-out sets for every (regime, model, gamma) of `specs`, and the weights if a run
+    /// needs them.
     pub fn new(s: &ExperimentSettings, specs: &[(RunSpec, &str)]) -> Result<Self> {
-        let weights = if specs.iter().any(|(sp, _)| sp.model == HumanModelKind::Mlp) {
-            Some(configured_weights(&s.base)?)
-        } else {
-            None
+        let weights = match specs.iter().find(|(sp, _)| sp.model == HumanModelKind::Mlp) {
+            Some((sp, _)) => Some(configured_weights(&s.regimes[sp.regime].base)?),
+            None => None,
         };
-        let mut heldouts: Vec<(HumanModelKind, f64, HeldOut)> = Vec::new();
+        let mut heldouts: Vec<((usize, HumanModelKind, u64), HeldOut)> = Vec::new();
         for (spec, _) in specs {
-            if heldouts
-                .iter()
-                .any(|(m, g, _)| *m == spec.model && *g == spec.gamma)
-            {
+            let key = heldout_key(spec);
+            if heldouts.iter().any(|(k, _)| *k == key) {
                 continue;
             }
-            let mut c = s.base.clone();
+            let mut c = s.regimes[spec.regime].base.clone();
             c.human.gamma = spec.gamma;
-            let person = s.person_with(spec.gamma);
+            let person = s.person_with(spec.regime, spec.gamma);
             let (r, n, seed) = (s.heldout_rollouts, s.heldout_steps, s.seed.wrapping_add(77));
             let set = match (spec.model, &weights) {
                 (HumanModelKind::Mlp, Some(w)) => {
@@ -310,31 +467,33 @@ impl Shared {
                     ))
                 }
             };
-            heldouts.push((spec.model, spec.gamma, set));
+            heldouts.push((key, set));
         }
         Ok(Shared { heldouts, weights })
     }
 
     fn heldout(&self, spec: &RunSpec) -> &HeldOut {
+        let key = heldout_key(spec);
         &self
             .heldouts
             .iter()
-            .find(|(m, g, _)| *m == spec.model && *g == spec.gamma)
-            .expect("a held-out set per (model, gamma) of the specs")
-            .2
+            .find(|(k, _)| *k == key)
+            .expect("a held-out set per (regime, model, gamma) of the specs")
+            .1
     }
 }
 
 /// Runs every episode of one spec. Episode i uses the same scene and noise in every run.
 pub fn run_one(s: &ExperimentSettings, spec: &RunSpec, shared: &Shared) -> Result<RunResult> {
     let mut logs = Vec::with_capacity(s.episodes);
-    let person = s.person_with(spec.gamma);
+    let person = s.person_with(spec.regime, spec.gamma);
     for i in 0..s.episodes {
+        // Everything of episode i from its own seed: the same scene in every run.
+        let mut rng = ChaCha8Rng::seed_from_u64(episode_seed(s.seed, i));
         let mut c = config_for(s, spec);
-        c.seed = s.seed.wrapping_mul(1_000_003).wrapping_add(i as u64);
-        let mut scene_rng = ChaCha8Rng::seed_from_u64(s.seed.wrapping_add(1000 + i as u64));
-        let scene = Scene::<2, 4>::draw(&s.scene, &mut scene_rng);
-        let noise_seed = s.seed.wrapping_add(2000 + i as u64);
+        c.seed = rng.random();
+        let noise_seed: u64 = rng.random();
+        let scene = Scene::<2, 4>::draw(&s.scene, &mut rng);
         let log = match shared.heldout(spec) {
             HeldOut::Network(h) => {
                 let w = shared
@@ -388,12 +547,26 @@ pub fn summarize(s: &ExperimentSettings, r: &RunResult, study: &str) -> RunSumma
         .iter()
         .map(|l| l.interventions.last().copied().unwrap_or(0) as f64)
         .collect();
-    let d_min = s.base.safety.d_min;
+    let d_min = s.regimes[r.spec.regime].base.safety.d_min;
     let all_d: Vec<f64> = logs
         .iter()
         .flat_map(|l| l.distance.iter().copied())
         .collect();
     RunSummary {
+        regime: s.regimes[r.spec.regime].name.clone(),
+        objective: r.spec.objective,
+        episode_final_heldout_error: logs
+            .iter()
+            .map(|l| tail_mean(&l.heldout_error, 10))
+            .collect(),
+        episode_interventions: logs
+            .iter()
+            .map(|l| l.interventions.last().copied().unwrap_or(0))
+            .collect(),
+        episode_min_distance: logs
+            .iter()
+            .map(|l| l.distance.iter().copied().fold(f64::INFINITY, f64::min))
+            .collect(),
         model: match r.spec.model {
             HumanModelKind::Linear => "linear".into(),
             HumanModelKind::Mlp => "mlp".into(),
@@ -424,12 +597,13 @@ pub fn summarize(s: &ExperimentSettings, r: &RunResult, study: &str) -> RunSumma
 /// Influence map on a `cells` x `cells` grid over [-extent, extent]^2 around the person.
 pub fn influence_map(
     s: &ExperimentSettings,
+    regime: usize,
     gamma: f64,
     extent: f64,
     cells: usize,
 ) -> InfluenceMap {
-    let person = s.person_with(gamma);
-    let dt = s.base.dt;
+    let person = s.person_with(regime, gamma);
+    let dt = s.regimes[regime].base.dt;
     let at = |i: usize| -extent + (i as f64 + 0.5) * 2.0 * extent / cells as f64;
     let values = (0..cells)
         .map(|r| {
@@ -439,6 +613,7 @@ pub fn influence_map(
         })
         .collect();
     InfluenceMap {
+        regime: s.regimes[regime].name.clone(),
         gamma,
         extent,
         values,
@@ -450,7 +625,11 @@ pub fn reproduce(
     s: &ExperimentSettings,
     progress: &(dyn Fn(usize, usize, &str) + Sync),
 ) -> Result<(Summary, Vec<RunResult>)> {
-    s.base.validate()?;
+    for r in &s.regimes {
+        r.base
+            .validate()
+            .map_err(|e| Error::config(&format!("regime {}", r.name), e.to_string()))?;
+    }
     let specs = run_specs(s);
     let shared = Shared::new(s, &specs)?;
     let total = specs.len();
@@ -470,10 +649,15 @@ pub fn reproduce(
                 *slots[i].lock().expect("no poisoned slot") = Some(r);
                 let n = done.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1;
                 let label = format!(
-                    "{} {} {} safety={} gamma={}",
+                    "{} {} {} {}{} safety={} gamma={}",
+                    s.regimes[spec.regime].name,
                     spec.model.name(),
                     spec.uncertainty.name(),
                     spec.strategy.name(),
+                    match (spec.strategy, spec.objective) {
+                        (Strategy::RiskSeeking | Strategy::RiskAverse, o) => format!(" ({o})"),
+                        _ => String::new(),
+                    },
                     if spec.safety { "on" } else { "off" },
                     spec.gamma
                 );
@@ -491,16 +675,33 @@ pub fn reproduce(
         runs.push(summarize(s, &r, study));
         results.push(r);
     }
-    let influence = s
-        .influence_gammas
-        .iter()
-        .map(|&g| influence_map(s, g, 6.0, 41))
+    let influence = (0..s.regimes.len())
+        .flat_map(|r| {
+            s.influence_gammas
+                .iter()
+                .map(move |&g| influence_map(s, r, g, 6.0, 41))
+        })
         .collect();
-    let summary = Summary {
+    let regimes = s
+        .regimes
+        .iter()
+        .map(|r| RegimeSummary {
+            name: r.name.clone(),
+            j_regime: r.j_regime().into(),
+            f0_w: r.base.estimator.f0 * r.base.estimator.w_var,
+            two_lambda_sigma0: 2.0 * r.base.estimator.forgetting * r.base.estimator.sigma0,
+            network: network_runs(s, r),
+        })
+        .collect();
+    let mut summary = Summary {
         version: env!("CARGO_PKG_VERSION").into(),
         settings: s.clone(),
+        regimes,
+        episode_seeds: (0..s.episodes).map(|i| episode_seed(s.seed, i)).collect(),
         runs,
         influence,
+        claims: Vec::new(),
     };
+    summary.claims = crate::lab::claims::check(&summary);
     Ok((summary, results))
 }

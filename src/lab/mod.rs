@@ -6,6 +6,7 @@
 //! `lab` feature (on by default; the FMU builds the library without it).
 
 pub mod bench;
+pub mod claims;
 pub mod dataset;
 pub mod episode;
 pub mod experiments;
@@ -16,6 +17,7 @@ pub mod people;
 pub mod potential_field;
 pub mod report;
 pub mod scene;
+pub mod stats;
 pub mod svg;
 pub mod train;
 

@@ -1,8 +1,9 @@
 //! Report files of `safehri reproduce`: summary.json, table.md (Table I and the hypothesis
 //! checks) and the SVG figures (Fig. 3 metric grid, Fig. 4 trajectories, Fig. 6 influence).
 
-use crate::config::{Strategy, Uncertainty};
+use crate::config::{Config, Objective, Strategy, Uncertainty};
 use crate::lab::experiments::{RunResult, RunSummary, Summary, STRATEGIES, UNCERTAINTIES};
+use crate::lab::stats::Verdict;
 use crate::lab::svg::{figure, Cell, Heatmap, Panel, Path, PathPanel, Series};
 use std::fmt::Write as _;
 use std::path::{Path as FsPath, PathBuf};
@@ -17,16 +18,44 @@ pub fn uncertainty_name(u: Uncertainty) -> &'static str {
     u.name()
 }
 
+/// One regime of a summary: what a table or figure of that regime reads.
+pub struct View<'a> {
+    /// The summary.
+    pub s: &'a Summary,
+    /// The regime's index.
+    pub index: usize,
+    /// The regime's name.
+    pub regime: &'a str,
+    /// The regime's base configuration.
+    pub base: &'a Config,
+}
+
+impl<'a> View<'a> {
+    /// The view of regime `index`.
+    pub fn of(s: &'a Summary, index: usize) -> Self {
+        let r = &s.settings.regimes[index];
+        View {
+            s,
+            index,
+            regime: &r.name,
+            base: &r.base,
+        }
+    }
+}
+
+/// The run of the view's regime with the paper's objective.
 fn find<'a>(
-    s: &'a Summary,
+    v: &View<'a>,
     model: &str,
     u: Uncertainty,
     st: Strategy,
     safety: bool,
     gamma: f64,
 ) -> Option<&'a RunSummary> {
-    s.runs.iter().find(|r| {
-        r.model == model
+    v.s.runs.iter().find(|r| {
+        r.regime == v.regime
+            && r.objective == Objective::SigmaNorm
+            && r.model == model
             && r.uncertainty == u
             && r.strategy == st
             && r.safety == safety
@@ -56,19 +85,9 @@ const TABLE_ORDER: [Strategy; 3] = [
 /// A Table I row: its label, the runs' model and uncertainty, the paper's (mean, SD) triple.
 type TableRow<'a> = (String, &'a str, Uncertainty, [(f64, f64); 3]);
 
-/// table.md: our Table I beside the paper's, other per-run numbers, and the hypothesis checks.
-pub fn table_md(s: &Summary) -> String {
-    let g = s.settings.gamma;
-    let mut t = String::new();
-    let _ = writeln!(
-        t,
-        "# Table I: safety interventions per episode (mean ± SD, safety on)\n"
-    );
-    let _ = writeln!(
-        t,
-        "{} episodes x {} steps, gamma = {}, seed {}.\n",
-        s.settings.episodes, s.settings.steps, g, s.settings.seed
-    );
+/// Table I of one regime beside the paper's.
+fn table_i(t: &mut String, v: &View<'_>) {
+    let g = v.s.settings.gamma;
     let _ = writeln!(t, "| | risk-seeking | risk-averse | risk-neutral | paper: seeking | paper: averse | paper: neutral |");
     let _ = writeln!(t, "|---|---|---|---|---|---|---|");
     // One row per uncertainty type (linear model), then the network model's, as in Table I.
@@ -84,7 +103,11 @@ pub fn table_md(s: &Summary) -> String {
             )
         })
         .collect();
-    if s.runs.iter().any(|r| r.model == NETWORK) {
+    if v.s
+        .runs
+        .iter()
+        .any(|r| r.model == NETWORK && r.regime == v.regime)
+    {
         rows.push((
             "neural network dynamics".into(),
             NETWORK,
@@ -95,7 +118,7 @@ pub fn table_md(s: &Summary) -> String {
     for (name, model, u, paper) in rows {
         let mut row = format!("| {name} |");
         for st in TABLE_ORDER {
-            match find(s, model, u, st, true, g) {
+            match find(v, model, u, st, true, g) {
                 Some(r) => {
                     let _ = write!(
                         row,
@@ -111,19 +134,153 @@ pub fn table_md(s: &Summary) -> String {
         }
         let _ = writeln!(t, "{row}");
     }
-    let _ = writeln!(t, "\n# Per run\n");
+}
+
+/// Verdicts at a glance: per claim and regime, how many of its comparisons (uncertainty x
+/// safety x objective x strategy) hold, are contradicted, or are inconclusive.
+fn glance(t: &mut String, s: &Summary) {
+    let ids = ["H1", "H2", "H3", "table1_order", "nn_order", "influence"];
+    let mut head = String::from("| claim |");
+    let mut rule = String::from("|---|");
+    for r in &s.regimes {
+        let _ = write!(head, " {} |", r.name);
+        rule.push_str("---|");
+    }
     let _ = writeln!(
         t,
-        "| model | uncertainty | strategy | safety | gamma | interventions | final held-out err | final runtime err | min distance | steps d < d_min | infeasible steps | mean distance |"
+        "Verdicts at a glance (holds / contradicted / inconclusive comparisons):\n\n{head}\n{rule}"
     );
-    let _ = writeln!(t, "|---|---|---|---|---|---|---|---|---|---|---|---|");
+    for id in ids {
+        let mut row = format!("| {id} |");
+        for r in &s.regimes {
+            let count = |v: Verdict| {
+                s.claims
+                    .iter()
+                    .filter(|c| c.id == id && c.regime == r.name && c.verdict == v)
+                    .count()
+            };
+            let _ = write!(
+                row,
+                " {} / {} / {} |",
+                count(Verdict::Holds),
+                count(Verdict::Contradicted),
+                count(Verdict::Inconclusive)
+            );
+        }
+        let _ = writeln!(t, "{row}");
+    }
+    t.push('\n');
+}
+
+/// The regime's safety outcome as it is: over its runs with safety on, the steps closer than
+/// d_min and the episodes that had any.
+fn safety_outcome(t: &mut String, v: &View) {
+    let on: Vec<_> =
+        v.s.runs
+            .iter()
+            .filter(|r| r.regime == v.regime && r.safety)
+            .collect();
+    let steps: u64 = on.iter().map(|r| r.collision_steps).sum();
+    let d_min = v.base.safety.d_min;
+    let episodes = on
+        .iter()
+        .flat_map(|r| r.episode_min_distance.iter())
+        .filter(|d| **d < d_min)
+        .count();
+    let total_episodes: usize = on.iter().map(|r| r.episode_min_distance.len()).sum();
+    let closest = on
+        .iter()
+        .map(|r| r.min_distance)
+        .fold(f64::INFINITY, f64::min);
+    let _ = writeln!(
+        t,
+        "Safety on, {} runs: {steps} steps closer than d_min = {d_min} m, in {episodes} of \
+         {total_episodes} episodes; closest approach {closest:.2} m.\n",
+        on.len()
+    );
+}
+
+fn verdict_name(v: Verdict) -> &'static str {
+    match v {
+        Verdict::Holds => "holds",
+        Verdict::Contradicted => "**contradicted**",
+        Verdict::Inconclusive => "inconclusive",
+    }
+}
+
+/// table.md: per regime Table I beside the paper's and the claims with their verdicts; then
+/// every run's numbers.
+pub fn table_md(s: &Summary) -> String {
+    let mut t = String::new();
+    let _ = writeln!(
+        t,
+        "# Reproduction: {} episodes x {} steps per run, gamma = {}, seed {}\n",
+        s.settings.episodes, s.settings.steps, s.settings.gamma, s.settings.seed
+    );
+    let _ = writeln!(
+        t,
+        "Every run of a regime uses the same episodes (seeds in summary.json `episode_seeds`), so the \
+         claims are paired comparisons: mean difference, its 95% interval (paired t) and p-value; a \
+         claim holds or is contradicted only where the interval excludes zero.\n"
+    );
+    glance(&mut t, s);
+    for (i, r) in s.regimes.iter().enumerate() {
+        let v = View::of(s, i);
+        let _ = writeln!(
+            t,
+            "# Regime `{}` ({}: F(0) W = {:.3e}, 2 lambda Sigma_theta(0) = {:.3e})\n",
+            r.name, r.j_regime, r.f0_w, r.two_lambda_sigma0
+        );
+        safety_outcome(&mut t, &v);
+        let _ = writeln!(
+            t,
+            "Table I, safety interventions per episode (mean ± SD, safety on):\n"
+        );
+        table_i(&mut t, &v);
+        let _ = writeln!(
+            t,
+            "\n| claim | uncertainty | safety | objective | compared | n | mean diff | 95% interval | p | verdict | paper | note |"
+        );
+        let _ = writeln!(t, "|---|---|---|---|---|---|---|---|---|---|---|---|");
+        for c in s.claims.iter().filter(|c| c.regime == r.name) {
+            let _ = writeln!(
+                t,
+                "| {} | {} | {} | {} | {} | {} | {:+.3e} | [{:+.3e}, {:+.3e}] | {:.3} | {} | {} | {} |",
+                c.id,
+                c.uncertainty,
+                c.safety,
+                c.objective,
+                c.compared,
+                c.n,
+                c.mean_diff,
+                c.ci95[0],
+                c.ci95[1],
+                c.p_value,
+                verdict_name(c.verdict),
+                c.paper,
+                c.note
+            );
+        }
+        let _ = writeln!(t);
+    }
+    let _ = writeln!(t, "# Per run\n");
+    let _ = writeln!(
+        t,
+        "| regime | model | uncertainty | strategy | objective | safety | gamma | interventions | final held-out err | final runtime err | min distance | steps d < d_min | infeasible steps | mean distance |"
+    );
+    let _ = writeln!(
+        t,
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+    );
     for r in &s.runs {
         let _ = writeln!(
             t,
-            "| {} | {} | {} | {} | {} | {:.1} ± {:.1} | {:.4} | {:.4} | {:.2} | {} | {} | {:.2} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {:.1} ± {:.1} | {:.4} | {:.4} | {:.2} | {} | {} | {:.2} |",
+            r.regime,
             r.model,
             uncertainty_name(r.uncertainty),
             strategy_name(r.strategy),
+            r.objective,
             if r.safety { "on" } else { "off" },
             r.gamma,
             r.interventions_mean,
@@ -136,141 +293,7 @@ pub fn table_md(s: &Summary) -> String {
             r.mean_distance
         );
     }
-    let _ = writeln!(
-        t,
-        "\n# Hypotheses (final held-out error = mean over the last 10 steps)\n"
-    );
-    for line in hypothesis_lines(s) {
-        let _ = writeln!(t, "- {line}");
-    }
     t
-}
-
-fn verdict(b: bool) -> &'static str {
-    if b {
-        "holds"
-    } else {
-        "does not hold"
-    }
-}
-
-/// One line per hypothesis check, computed from the runs.
-pub fn hypothesis_lines(s: &Summary) -> Vec<String> {
-    let g = s.settings.gamma;
-    let h = |u, st, safety| {
-        find(s, LINEAR, u, st, safety, g)
-            .map(|r| r.final_heldout_error)
-            .unwrap_or(f64::NAN)
-    };
-    let mut out = Vec::new();
-    for u in UNCERTAINTIES {
-        for safety in [true, false] {
-            let (seek, neu) = (
-                h(u, Strategy::RiskSeeking, safety),
-                h(u, Strategy::RiskNeutral, safety),
-            );
-            out.push(format!(
-                "H1 ({} uncertainty, safety {}): risk-seeking held-out {:.4} vs risk-neutral {:.4}: {}",
-                uncertainty_name(u),
-                if safety { "on" } else { "off" },
-                seek,
-                neu,
-                verdict(seek < neu)
-            ));
-        }
-    }
-    for u in UNCERTAINTIES {
-        for st in STRATEGIES {
-            let (on, off) = (h(u, st, true), h(u, st, false));
-            out.push(format!(
-                "H2 ({} uncertainty, {}): held-out with safety {:.4} vs without {:.4}: {}",
-                uncertainty_name(u),
-                strategy_name(st),
-                on,
-                off,
-                verdict(on > off)
-            ));
-        }
-    }
-    let gain = |u| {
-        let neu = h(u, Strategy::RiskNeutral, false);
-        neu - h(u, Strategy::RiskSeeking, false).min(h(u, Strategy::RiskAverse, false))
-    };
-    let gains: Vec<f64> = UNCERTAINTIES.iter().map(|u| gain(*u)).collect();
-    let best = gains
-        .iter()
-        .copied()
-        .enumerate()
-        .max_by(|a, b| a.1.total_cmp(&b.1))
-        .map(|(i, _)| i);
-    out.push(format!(
-        "H3: held-out gain of the best exploring strategy over risk-neutral (safety off): intrinsic {:.4}, interactive {:.4}, full {:.4}: {}",
-        gains[0],
-        gains[1],
-        gains[2],
-        verdict(best == Some(1))
-    ));
-    for u in UNCERTAINTIES {
-        let d = |st| {
-            find(s, LINEAR, u, st, false, g)
-                .map(|r| r.mean_distance)
-                .unwrap_or(f64::NAN)
-        };
-        out.push(format!(
-            "Regime ({} uncertainty, safety off): mean robot-human distance seeking {:.2}, averse {:.2}, neutral {:.2}",
-            uncertainty_name(u),
-            d(Strategy::RiskSeeking),
-            d(Strategy::RiskAverse),
-            d(Strategy::RiskNeutral)
-        ));
-    }
-    if s.runs.iter().any(|r| r.model == NETWORK) {
-        let run = |st, safety| find(s, NETWORK, Uncertainty::Full, st, safety, g);
-        let h = |st, safety| {
-            run(st, safety)
-                .map(|r| r.final_heldout_error)
-                .unwrap_or(f64::NAN)
-        };
-        for safety in [false, true] {
-            let (seek, avers, neu) = (
-                h(Strategy::RiskSeeking, safety),
-                h(Strategy::RiskAverse, safety),
-                h(Strategy::RiskNeutral, safety),
-            );
-            out.push(format!(
-                "Network (Section VIII, safety {}): held-out seeking {:.4}, averse {:.4}, neutral {:.4}: risk-seeking best {}; risk-averse worst {}",
-                if safety { "on" } else { "off" },
-                seek,
-                avers,
-                neu,
-                verdict(seek < avers && seek < neu),
-                verdict(avers > seek && avers > neu)
-            ));
-        }
-        let cost = |st| h(st, true) - h(st, false);
-        let costs: Vec<f64> = STRATEGIES.iter().map(|st| cost(*st)).collect();
-        let seeking_most = costs[1] > costs[0] && costs[1] > costs[2];
-        out.push(format!(
-            "Network: cost of safety in held-out error (on - off): neutral {:+.4}, seeking {:+.4}, averse {:+.4}: largest for risk-seeking {}",
-            costs[0],
-            costs[1],
-            costs[2],
-            verdict(seeking_most)
-        ));
-        if let Some(r) = run(Strategy::RiskNeutral, false) {
-            let min = r
-                .heldout_error
-                .iter()
-                .copied()
-                .fold(f64::INFINITY, f64::min);
-            let last = r.heldout_error.last().copied().unwrap_or(f64::NAN);
-            out.push(format!(
-                "Network: held-out error creeping up (risk-neutral, safety off): minimum {min:.4} over the episode, {last:.4} at its end: {}",
-                verdict(last > min * 1.05)
-            ));
-        }
-    }
-    out
 }
 
 /// Picks a curve and its optional band from a run.
@@ -291,19 +314,15 @@ fn color(st: Strategy) -> usize {
 
 fn label(st: Strategy, safety: bool) -> String {
     format!(
-        "{} ({})",
+        "{}, safety {}",
         strategy_name(st),
-        if safety {
-            "safe, dashed"
-        } else {
-            "unsafe, solid"
-        }
+        if safety { "on (dashed)" } else { "off" }
     )
 }
 
 #[allow(clippy::too_many_arguments)]
 fn metric_panel(
-    s: &Summary,
+    s: &View<'_>,
     model: &str,
     u: Uncertainty,
     gamma: f64,
@@ -329,37 +348,41 @@ fn metric_panel(
     }
     Panel {
         title: title.into(),
-        x_label: "step".into(),
+        x_label: format!("step (t_s = {} s)", s.base.dt),
         y_label: y_label.into(),
         series,
         log_y: false,
     }
 }
 
-/// The three metrics of Fig. 3 and the Section VIII figure: name and curve picker.
-fn metric_rows() -> [(&'static str, Box<SeriesPick>); 3] {
+/// The three metrics of Fig. 3 and the Section VIII figure: name, axis label (with units) and
+/// curve picker.
+fn metric_rows() -> [(&'static str, &'static str, Box<SeriesPick>); 3] {
     [
         (
             "runtime error",
+            "|x_H - x_H(k|k-1)| [m, m/s]",
             Box::new(|r: &RunSummary| (r.runtime_error.clone(), Some(r.runtime_error_se.clone()))),
         ),
         (
             "held-out error",
+            "mean 1-step error [m, m/s]",
             Box::new(|r: &RunSummary| (r.heldout_error.clone(), Some(r.heldout_error_se.clone()))),
         ),
         (
             "interventions (cumulative)",
+            "interventions [count]",
             Box::new(|r: &RunSummary| (r.interventions_cumulative.clone(), None)),
         ),
     ]
 }
 
 /// Fig. 3: rows runtime error, held-out error, cumulative interventions; columns uncertainty.
-pub fn fig_metrics(s: &Summary) -> String {
-    let g = s.settings.gamma;
+pub fn fig_metrics(s: &View<'_>) -> String {
+    let g = s.s.settings.gamma;
     let mut cells = Vec::new();
     let rows = metric_rows();
-    for (name, pick) in rows.iter() {
+    for (name, axis, pick) in rows.iter() {
         for u in UNCERTAINTIES {
             let title = format!("{} uncertainty: {}", uncertainty_name(u), name);
             cells.push(Cell::Lines(metric_panel(
@@ -368,13 +391,16 @@ pub fn fig_metrics(s: &Summary) -> String {
                 u,
                 g,
                 &title,
-                name,
+                axis,
                 pick.as_ref(),
             )));
         }
     }
     figure(
-        "Fig. 3: metrics over time (mean ± standard error over episodes)",
+        &format!(
+            "Fig. 3: metrics over time (mean ± standard error over episodes; regime {})",
+            s.regime
+        ),
         3,
         3,
         420.0,
@@ -383,27 +409,45 @@ pub fn fig_metrics(s: &Summary) -> String {
     )
 }
 
-/// Fig. 4: episode 0 under interactive uncertainty for each strategy, without (top) and with
-/// (bottom) the safety monitor.
-pub fn fig_trajectories(s: &Summary, results: &[RunResult]) -> String {
-    let g = s.settings.gamma;
-    let d_min = s.settings.base.safety.d_min;
+/// Fig. 4: one episode under interactive uncertainty for each strategy, without (top) and with
+/// (bottom) the safety monitor: the episode where the unguarded risk-neutral robot comes
+/// closest to the person (the paths cross: the monitor at work).
+pub fn fig_trajectories(s: &View<'_>, results: &[RunResult]) -> String {
+    let g = s.s.settings.gamma;
+    let d_min = s.base.safety.d_min;
+    let run = |st: Strategy, safety: bool| {
+        results.iter().find(|r| {
+            r.spec.regime == s.index
+                && r.spec.objective == Objective::SigmaNorm
+                && r.spec.model == crate::config::HumanModelKind::Linear
+                && r.spec.uncertainty == Uncertainty::Interactive
+                && r.spec.strategy == st
+                && r.spec.safety == safety
+                && r.spec.gamma == g
+        })
+    };
+    let closest = |l: &crate::lab::episode::EpisodeLog| {
+        l.distance.iter().copied().fold(f64::INFINITY, f64::min)
+    };
+    let episode = run(Strategy::RiskNeutral, false)
+        .and_then(|r| {
+            r.logs
+                .iter()
+                .enumerate()
+                .min_by(|a, b| closest(a.1).total_cmp(&closest(b.1)))
+                .map(|(i, _)| i)
+        })
+        .unwrap_or(0);
     let mut cells = Vec::new();
     for safety in [false, true] {
         for st in STRATEGIES {
-            let r = results.iter().find(|r| {
-                r.spec.uncertainty == Uncertainty::Interactive
-                    && r.spec.strategy == st
-                    && r.spec.safety == safety
-                    && r.spec.gamma == g
-            });
-            let Some(log) = r.and_then(|r| r.logs.first()) else {
+            let Some(log) = run(st, safety).and_then(|r| r.logs.get(episode)) else {
                 cells.push(Cell::Empty);
                 continue;
             };
             let pts = |p: &Vec<[f64; 3]>| p.iter().map(|q| [q[0], q[1]]).collect::<Vec<_>>();
             // Circle of radius d_min around the person at the closest approach.
-            let (k_min, _) =
+            let (k_min, d) =
                 log.distance
                     .iter()
                     .enumerate()
@@ -414,13 +458,10 @@ pub fn fig_trajectories(s: &Summary, results: &[RunResult]) -> String {
             let hp = log.human_path.get(k_min + 1).copied().unwrap_or([0.0; 3]);
             cells.push(Cell::Paths(PathPanel {
                 title: format!(
-                    "{} ({})",
+                    "{}, safety {}: closest {:.2} m",
                     strategy_name(st),
-                    if safety {
-                        "with safety"
-                    } else {
-                        "without safety"
-                    }
+                    if safety { "on" } else { "off" },
+                    d
                 ),
                 paths: vec![
                     Path {
@@ -430,7 +471,7 @@ pub fn fig_trajectories(s: &Summary, results: &[RunResult]) -> String {
                         dashed: false,
                     },
                     Path {
-                        label: "human".into(),
+                        label: "person".into(),
                         points: pts(&log.human_path),
                         color: 3,
                         dashed: true,
@@ -442,7 +483,10 @@ pub fn fig_trajectories(s: &Summary, results: &[RunResult]) -> String {
         }
     }
     figure(
-        "Fig. 4: example trajectories, interactive uncertainty (circle: d_min at closest approach)",
+        &format!(
+            "Fig. 4: episode {episode} (where the paths cross), interactive uncertainty, regime {} (circle: d_min around the person at the closest approach)",
+            s.regime
+        ),
         2,
         3,
         380.0,
@@ -452,20 +496,24 @@ pub fn fig_trajectories(s: &Summary, results: &[RunResult]) -> String {
 }
 
 /// Fig. 6: per gamma, the influence map, held-out error and reachable-set size over time.
-pub fn fig_influence(s: &Summary) -> String {
+pub fn fig_influence(s: &View<'_>) -> String {
     let mut cells = Vec::new();
-    let d_min = s.settings.base.safety.d_min;
+    let d_min = s.base.safety.d_min;
+    let maps: Vec<_> =
+        s.s.influence
+            .iter()
+            .filter(|m| m.regime == s.regime)
+            .collect();
     // One colour scale for every map: values capped at the largest influence on the d_min
     // circle, so that what the robot does outside the safe bubble is visible and comparable.
-    let cap = s
-        .influence
+    let cap = maps
         .iter()
         .map(|m| {
-            let person = s.settings.person_with(m.gamma);
-            crate::lab::metrics::influence(&person, s.settings.base.dt, [d_min, 0.0])
+            let person = s.s.settings.person_with(s.index, m.gamma);
+            crate::lab::metrics::influence(&person, s.base.dt, [d_min, 0.0])
         })
         .fold(0.0, f64::max);
-    for map in &s.influence {
+    for map in &maps {
         let capped = map
             .values
             .iter()
@@ -477,7 +525,7 @@ pub fn fig_influence(s: &Summary) -> String {
             y_range: (-map.extent, map.extent),
             values: capped,
             circle: Some(([0.0, 0.0], d_min)),
-            colorbar_label: format!("|x_H(k+1) change|, capped at {cap:.3}"),
+            colorbar_label: format!("|x_H(k+1) change| [m, m/s], capped at {cap:.3}"),
         }));
         let u = Uncertainty::Interactive;
         cells.push(Cell::Lines(metric_panel(
@@ -486,7 +534,7 @@ pub fn fig_influence(s: &Summary) -> String {
             u,
             map.gamma,
             &format!("held-out error, gamma = {}", map.gamma),
-            "held-out error",
+            "mean 1-step error [m, m/s]",
             &|r| (r.heldout_error.clone(), Some(r.heldout_error_se.clone())),
         )));
         cells.push(Cell::Lines(metric_panel(
@@ -495,13 +543,16 @@ pub fn fig_influence(s: &Summary) -> String {
             u,
             map.gamma,
             &format!("reachable set, gamma = {}", map.gamma),
-            "volume",
+            "volume [m^D (m/s)^D]",
             &|r| (r.reachable_set.clone(), Some(r.reachable_set_se.clone())),
         )));
     }
-    let rows = s.influence.len().max(1);
+    let rows = maps.len().max(1);
     figure(
-        "Fig. 6: influence, held-out error and safe reachable-set size (interactive uncertainty)",
+        &format!(
+            "Fig. 6: influence, held-out error and safe reachable-set size (interactive uncertainty; regime {})",
+            s.regime
+        ),
         rows,
         3,
         420.0,
@@ -511,19 +562,19 @@ pub fn fig_influence(s: &Summary) -> String {
 }
 
 /// Section VIII figure: runtime error, held-out error and interventions of the network model.
-pub fn fig_network(s: &Summary) -> String {
-    let g = s.settings.gamma;
+pub fn fig_network(s: &View<'_>) -> String {
+    let g = s.s.settings.gamma;
     let rows = metric_rows();
     let cells: Vec<Cell> = rows
         .iter()
-        .map(|(name, pick)| {
+        .map(|(name, axis, pick)| {
             Cell::Lines(metric_panel(
                 s,
                 NETWORK,
                 Uncertainty::Full,
                 g,
                 &format!("network model: {name}"),
-                name,
+                axis,
                 pick.as_ref(),
             ))
         })
@@ -545,16 +596,18 @@ pub fn write_all(
     results: &[RunResult],
 ) -> std::io::Result<Vec<PathBuf>> {
     std::fs::create_dir_all(dir)?;
+    // The figures show the first regime (`default`): the others are in table.md.
+    let v = View::of(s, 0);
     let files = [
         (
             "summary.json",
             serde_json::to_string_pretty(s).map_err(std::io::Error::other)? + "\n",
         ),
         ("table.md", table_md(s)),
-        ("fig3_metrics.svg", fig_metrics(s)),
-        ("fig4_trajectories.svg", fig_trajectories(s, results)),
-        ("fig6_influence.svg", fig_influence(s)),
-        ("fig7_network.svg", fig_network(s)),
+        ("fig3_metrics.svg", fig_metrics(&v)),
+        ("fig4_trajectories.svg", fig_trajectories(&v, results)),
+        ("fig6_influence.svg", fig_influence(&v)),
+        ("fig7_network.svg", fig_network(&v)),
     ];
     let mut out = Vec::new();
     for (name, text) in files {

@@ -405,7 +405,13 @@ fn paths_cell(p: &PathPanel, cw: f64, ch: f64, id: usize) -> String {
     let (pw, ph) = area(cw, ch, RIGHT);
     let (xr, yr) = equalize(xr, yr, pw / ph);
     let fr = Frame::new(cw, ch, RIGHT, xr, yr);
-    let mut out = axes(&fr, &lin_ticks(xr), &lin_ticks(yr), ["x", "y"], true);
+    let mut out = axes(
+        &fr,
+        &lin_ticks(xr),
+        &lin_ticks(yr),
+        ["x [m]", "y [m]"],
+        true,
+    );
     heading(&mut out, cw, &p.title);
     if circles.is_empty() && tracks.iter().all(Vec::is_empty) {
         no_data(&mut out, &fr);
@@ -468,7 +474,13 @@ fn heat_cell(hm: &Heatmap, cw: f64, ch: f64) -> String {
         out.push_str("</g>\n");
         colorbar(&mut out, &fr, (lo, hi), &hm.colorbar_label);
     }
-    out += &axes(&fr, &lin_ticks(xr), &lin_ticks(yr), ["x", "y"], false);
+    out += &axes(
+        &fr,
+        &lin_ticks(xr),
+        &lin_ticks(yr),
+        ["x [m]", "y [m]"],
+        false,
+    );
     heading(&mut out, cw, &hm.title);
     if ev.is_none() {
         no_data(&mut out, &fr);

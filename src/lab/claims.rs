@@ -1,0 +1,331 @@
+//! The paper's claims, checked on a reproduction: one entry per claim x regime x uncertainty x
+//! safety (and objective), each a paired comparison over the same episodes (`stats::paired`),
+//! with the verdict its 95% interval carries.
+//!
+//! - `H1` (risk-seeking improves the model): final held-out error, risk-seeking minus
+//!   risk-neutral, expected negative.
+//! - `H2` (the safety controller lowers the efficiency of adaptation): held-out error with
+//!   safety minus without, expected positive, per strategy.
+//! - `H3` (exploration helps most under interactive uncertainty): the risk-seeking gain over
+//!   risk-neutral (neutral minus seeking held-out error) under interactive uncertainty minus
+//!   that under intrinsic (and under full) uncertainty, expected positive.
+//! - `table1_order` (Table I): interventions per episode with safety on, risk-seeking (and
+//!   risk-averse) minus risk-neutral, expected with the sign of the paper's Table I.
+//! - `nn_order` (Section VIII): with the network model, risk-seeking learns the best model
+//!   (seeking minus neutral held-out error, negative) and risk-averse the worst (averse minus
+//!   neutral, positive).
+//! - `influence` (Section IX): the cost of safety for risk-seeking (held-out error on minus off)
+//!   is smaller at gamma = 70 than at 30: the cost at 30 minus the cost at 70, positive.
+
+use crate::config::{HumanModelKind, Objective, Strategy, Uncertainty};
+use crate::lab::experiments::{RunSummary, Summary, UNCERTAINTIES};
+use crate::lab::report::PAPER_TABLE_I;
+use crate::lab::stats::{paired, Expect, Verdict};
+use serde::{Deserialize, Serialize};
+
+/// One checked claim.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Claim {
+    /// `H1`, `H2`, `H3`, `table1_order`, `nn_order` or `influence`.
+    pub id: String,
+    /// The regime.
+    pub regime: String,
+    /// The uncertainty type (or the two compared, for H3).
+    pub uncertainty: String,
+    /// `on`, `off`, or `on - off` (H2, influence).
+    pub safety: String,
+    /// The exploring strategies' objective.
+    pub objective: Objective,
+    /// What is compared (the paired difference).
+    pub compared: String,
+    /// What the paper says.
+    pub paper: String,
+    /// The sign the claim predicts for the difference.
+    pub expected: Expect,
+    /// Pairs (episodes).
+    pub n: usize,
+    /// Mean paired difference.
+    pub mean_diff: f64,
+    /// Its 95% confidence interval (paired t).
+    pub ci95: [f64; 2],
+    /// Two-sided p-value.
+    pub p_value: f64,
+    /// `holds`, `contradicted` or `inconclusive`.
+    pub verdict: Verdict,
+    /// Why a verdict is what it is where the numbers alone do not say (empty otherwise).
+    pub note: String,
+}
+
+struct Ctx<'a> {
+    s: &'a Summary,
+    regime: &'a str,
+    gamma: f64,
+    out: Vec<Claim>,
+}
+
+impl<'a> Ctx<'a> {
+    fn run(
+        &self,
+        model: HumanModelKind,
+        u: Uncertainty,
+        st: Strategy,
+        objective: Objective,
+        safety: bool,
+        gamma: f64,
+    ) -> Option<&'a RunSummary> {
+        self.s.runs.iter().find(|r| {
+            r.regime == self.regime
+                && r.model == model.name()
+                && r.uncertainty == u
+                && r.strategy == st
+                && r.objective == objective
+                && r.safety == safety
+                && r.gamma == gamma
+        })
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn push(
+        &mut self,
+        id: &str,
+        uncertainty: String,
+        safety: &str,
+        objective: Objective,
+        compared: String,
+        paper: &str,
+        expected: Expect,
+        d: Vec<f64>,
+    ) {
+        let p = paired(&d);
+        let note = if !d.is_empty() && d.iter().all(|x| *x == 0.0) {
+            if uncertainty == "intrinsic" {
+                "identical runs: under intrinsic uncertainty Sigma_H does not depend on the \
+                 control, so every strategy keeps the reference"
+            } else {
+                "identical runs"
+            }
+        } else {
+            ""
+        };
+        self.out.push(Claim {
+            note: note.into(),
+            id: id.into(),
+            regime: self.regime.into(),
+            uncertainty,
+            safety: safety.into(),
+            objective,
+            compared,
+            paper: paper.into(),
+            expected,
+            n: p.n,
+            mean_diff: p.mean_diff,
+            verdict: p.verdict(expected),
+            ci95: p.ci95,
+            p_value: p.p_value,
+        });
+    }
+}
+
+fn diff(a: &[f64], b: &[f64]) -> Vec<f64> {
+    a.iter().zip(b).map(|(x, y)| x - y).collect()
+}
+
+fn heldout(r: &RunSummary) -> &[f64] {
+    &r.episode_final_heldout_error
+}
+
+fn on_off(safety: bool) -> &'static str {
+    if safety {
+        "on"
+    } else {
+        "off"
+    }
+}
+
+/// Every claim, in every regime of `s`.
+pub fn check(s: &Summary) -> Vec<Claim> {
+    let mut out = Vec::new();
+    for regime in &s.settings.regimes {
+        let mut c = Ctx {
+            s,
+            regime: &regime.name,
+            gamma: s.settings.gamma,
+            out: Vec::new(),
+        };
+        regime_claims(&mut c);
+        out.extend(c.out);
+    }
+    out
+}
+
+fn regime_claims(c: &mut Ctx<'_>) {
+    use HumanModelKind::{Linear, Mlp};
+    use Strategy::{RiskAverse, RiskNeutral, RiskSeeking};
+    let g = c.gamma;
+    let sigma = Objective::SigmaNorm;
+    let objectives = c.s.settings.objectives.clone();
+    // H1.
+    for &objective in &objectives {
+        for u in UNCERTAINTIES {
+            for safety in [true, false] {
+                let (Some(seek), Some(neu)) = (
+                    c.run(Linear, u, RiskSeeking, objective, safety, g),
+                    c.run(Linear, u, RiskNeutral, sigma, safety, g),
+                ) else {
+                    continue;
+                };
+                let d = diff(heldout(seek), heldout(neu));
+                c.push(
+                    "H1",
+                    u.name().into(),
+                    on_off(safety),
+                    objective,
+                    format!("final held-out error: risk_seeking ({objective}) - risk_neutral"),
+                    "risk-seeking improves the estimated model (lower held-out error)",
+                    Expect::Negative,
+                    d,
+                );
+            }
+        }
+    }
+    // H2.
+    for u in UNCERTAINTIES {
+        for st in [RiskNeutral, RiskSeeking, RiskAverse] {
+            let (Some(on), Some(off)) = (
+                c.run(Linear, u, st, sigma, true, g),
+                c.run(Linear, u, st, sigma, false, g),
+            ) else {
+                continue;
+            };
+            let d = diff(heldout(on), heldout(off));
+            c.push(
+                "H2",
+                u.name().into(),
+                "on - off",
+                sigma,
+                format!("final held-out error of {st}: safety on - off"),
+                "the safety controller lowers the efficiency of adaptation (higher held-out error)",
+                Expect::Positive,
+                d,
+            );
+        }
+    }
+    // H3.
+    for safety in [true, false] {
+        let gain = |c: &Ctx<'_>, u| -> Option<Vec<f64>> {
+            let seek = c.run(Linear, u, RiskSeeking, sigma, safety, g)?;
+            let neu = c.run(Linear, u, RiskNeutral, sigma, safety, g)?;
+            Some(diff(heldout(neu), heldout(seek)))
+        };
+        let Some(inter) = gain(c, Uncertainty::Interactive) else {
+            continue;
+        };
+        for other in [Uncertainty::Intrinsic, Uncertainty::Full] {
+            let Some(o) = gain(c, other) else { continue };
+            c.push(
+                "H3",
+                format!("interactive - {}", other.name()),
+                on_off(safety),
+                sigma,
+                format!(
+                    "risk-seeking gain in held-out error over risk-neutral: interactive - {}",
+                    other.name()
+                ),
+                "active exploration helps most under interactive uncertainty",
+                Expect::Positive,
+                diff(&inter, &o),
+            );
+        }
+    }
+    // Table I (safety on).
+    let table: Vec<(Uncertainty, [(f64, f64); 3])> = UNCERTAINTIES
+        .iter()
+        .zip(PAPER_TABLE_I.iter())
+        .map(|(u, (_, p))| (*u, *p))
+        .collect();
+    for (u, paper) in table {
+        // The paper's order: (seeking, averse, neutral).
+        for (st, mean) in [(RiskSeeking, paper[0].0), (RiskAverse, paper[1].0)] {
+            let (Some(a), Some(neu)) = (
+                c.run(Linear, u, st, sigma, true, g),
+                c.run(Linear, u, RiskNeutral, sigma, true, g),
+            ) else {
+                continue;
+            };
+            let ints = |r: &RunSummary| -> Vec<f64> {
+                r.episode_interventions.iter().map(|v| *v as f64).collect()
+            };
+            let expected = if mean > paper[2].0 {
+                Expect::Positive
+            } else {
+                Expect::Negative
+            };
+            c.push(
+                "table1_order",
+                u.name().into(),
+                "on",
+                sigma,
+                format!("interventions per episode: {st} - risk_neutral"),
+                &format!("Table I: {st} {mean} vs risk_neutral {}", paper[2].0),
+                expected,
+                diff(&ints(a), &ints(neu)),
+            );
+        }
+    }
+    // Section VIII.
+    for safety in [true, false] {
+        let u = Uncertainty::Full;
+        let Some(neu) = c.run(Mlp, u, RiskNeutral, sigma, safety, g) else {
+            continue;
+        };
+        for (st, expected, says) in [
+            (
+                RiskSeeking,
+                Expect::Negative,
+                "risk-seeking learns the best model",
+            ),
+            (
+                RiskAverse,
+                Expect::Positive,
+                "risk-averse learns the worst model",
+            ),
+        ] {
+            let Some(r) = c.run(Mlp, u, st, sigma, safety, g) else {
+                continue;
+            };
+            c.push(
+                "nn_order",
+                u.name().into(),
+                on_off(safety),
+                sigma,
+                format!("network model, final held-out error: {st} - risk_neutral"),
+                says,
+                expected,
+                diff(heldout(r), heldout(neu)),
+            );
+        }
+    }
+    // Section IX.
+    let gammas = c.s.settings.influence_gammas.clone();
+    for &high in gammas.iter().filter(|x| **x > g) {
+        let u = Uncertainty::Interactive;
+        let cost = |c: &Ctx<'_>, gamma| -> Option<Vec<f64>> {
+            let on = c.run(Linear, u, RiskSeeking, sigma, true, gamma)?;
+            let off = c.run(Linear, u, RiskSeeking, sigma, false, gamma)?;
+            Some(diff(heldout(on), heldout(off)))
+        };
+        let (Some(low_cost), Some(high_cost)) = (cost(c, g), cost(c, high)) else {
+            continue;
+        };
+        c.push(
+            "influence",
+            u.name().into(),
+            "on - off",
+            sigma,
+            format!("risk-seeking cost of safety in held-out error: gamma {g} - gamma {high}"),
+            "with more influence safety costs risk-seeking less",
+            Expect::Positive,
+            diff(&low_cost, &high_cost),
+        );
+    }
+}

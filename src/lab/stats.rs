@@ -1,0 +1,114 @@
+//! Paired comparisons with a verdict: the mean difference of paired samples, its 95%
+//! confidence interval and two-sided p-value from Student's t (statrs), and the verdict the
+//! interval carries (a claim holds or is contradicted only where the interval excludes zero).
+
+use serde::{Deserialize, Serialize};
+use statrs::distribution::{ContinuousCDF, StudentsT};
+
+/// What a claim predicts about the mean difference.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Expect {
+    /// The difference is negative (the first is lower).
+    Negative,
+    /// The difference is positive.
+    Positive,
+}
+
+/// Whether the data carry the claim.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Verdict {
+    /// The interval excludes zero on the predicted side.
+    Holds,
+    /// The interval excludes zero on the other side.
+    Contradicted,
+    /// The interval contains zero (or there are too few pairs).
+    Inconclusive,
+}
+
+/// A paired comparison.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Paired {
+    /// Number of pairs.
+    pub n: usize,
+    /// Mean of the differences.
+    pub mean_diff: f64,
+    /// 95% confidence interval of the mean difference (paired t).
+    pub ci95: [f64; 2],
+    /// Two-sided p-value of "mean difference = 0".
+    pub p_value: f64,
+}
+
+/// The paired t comparison of the differences `d` (first minus second of each pair).
+pub fn paired(d: &[f64]) -> Paired {
+    let n = d.len();
+    let mean = d.iter().sum::<f64>() / n.max(1) as f64;
+    if n < 2 {
+        return Paired {
+            n,
+            mean_diff: mean,
+            ci95: [f64::NEG_INFINITY, f64::INFINITY],
+            p_value: 1.0,
+        };
+    }
+    let var = d.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / (n - 1) as f64;
+    let se = (var / n as f64).sqrt();
+    let t = StudentsT::new(0.0, 1.0, (n - 1) as f64).expect("n > 1 degrees of freedom");
+    let q = t.inverse_cdf(0.975);
+    if se == 0.0 {
+        // Every pair has the same difference: the interval is that point.
+        return Paired {
+            n,
+            mean_diff: mean,
+            ci95: [mean, mean],
+            p_value: if mean == 0.0 { 1.0 } else { 0.0 },
+        };
+    }
+    let stat = mean / se;
+    Paired {
+        n,
+        mean_diff: mean,
+        ci95: [mean - q * se, mean + q * se],
+        p_value: 2.0 * (1.0 - t.cdf(stat.abs())),
+    }
+}
+
+impl Paired {
+    /// The verdict for a claim that predicts `expect`.
+    pub fn verdict(&self, expect: Expect) -> Verdict {
+        let [lo, hi] = self.ci95;
+        let (below, above) = (hi < 0.0, lo > 0.0);
+        match expect {
+            Expect::Negative if below => Verdict::Holds,
+            Expect::Negative if above => Verdict::Contradicted,
+            Expect::Positive if above => Verdict::Holds,
+            Expect::Positive if below => Verdict::Contradicted,
+            _ => Verdict::Inconclusive,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A textbook case: differences 1..=5 have mean 3, sd sqrt(2.5), se sqrt(0.5), and
+    /// t_{0.975, 4} = 2.7764451051977987.
+    #[test]
+    fn paired_t_by_hand() {
+        let p = paired(&[1.0, 2.0, 3.0, 4.0, 5.0]);
+        let half = 2.776_445_105_197_799 * 0.5f64.sqrt();
+        assert!((p.mean_diff - 3.0).abs() < 1e-15);
+        assert!((p.ci95[0] - (3.0 - half)).abs() < 1e-9 && (p.ci95[1] - (3.0 + half)).abs() < 1e-9);
+        // t = 3 / sqrt(0.5) = 4.2426; two-sided p for 4 degrees of freedom = 0.013236.
+        assert!((p.p_value - 0.013_236).abs() < 1e-5, "{}", p.p_value);
+        assert_eq!(p.verdict(Expect::Positive), Verdict::Holds);
+        assert_eq!(p.verdict(Expect::Negative), Verdict::Contradicted);
+        let zero = paired(&[1.0, -1.0, 2.0, -2.0]);
+        assert_eq!(zero.verdict(Expect::Positive), Verdict::Inconclusive);
+        let tie = paired(&[0.0; 10]);
+        assert_eq!((tie.ci95, tie.p_value), ([0.0, 0.0], 1.0));
+        assert_eq!(tie.verdict(Expect::Negative), Verdict::Inconclusive);
+    }
+}
