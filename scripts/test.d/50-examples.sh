@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# examples/: the Rust example for every strategy (exit 0: no approach below d_min), the C
+# example against the static library, and the Python example against the installed package
+# (scripts/test.d/40-python.sh installs it into .venv). The three run the same scene through
+# three front ends, so their summary lines must be identical.
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+OUT=build/examples
+mkdir -p "$OUT"
+for s in risk_neutral risk_seeking risk_averse; do
+  echo "-- cargo run --release --example crossing $s"
+  cargo run --quiet --release --example crossing "$s" > "$OUT/rust-$s.txt"
+  tail -n 1 "$OUT/rust-$s.txt"
+done
+echo "-- examples/c/crossing.c"
+cargo build --quiet --release --lib
+cc -std=c99 -Wall -Wextra -pedantic -Werror -Iinclude examples/c/crossing.c \
+  target/release/libsafehri.a -lm -lpthread -ldl -o "$OUT/crossing-c"
+"$OUT/crossing-c" > "$OUT/c.txt"
+want=$(tail -n 1 "$OUT/rust-risk_neutral.txt")
+got=$(tail -n 1 "$OUT/c.txt")
+if [ "$got" != "$want" ]; then
+  echo "C example: '$got', Rust example: '$want'" >&2
+  exit 1
+fi
+echo "C example agrees with the Rust example: $got"
+if [ -f examples/python/crossing.py ]; then
+  echo "-- examples/python/crossing.py"
+  .venv/bin/python examples/python/crossing.py > "$OUT/python.txt"
+  got=$(tail -n 1 "$OUT/python.txt")
+  if [ "$got" != "$want" ]; then
+    echo "Python example: '$got', Rust example: '$want'" >&2
+    exit 1
+  fi
+  echo "Python example agrees with the Rust example: $got"
+fi
