@@ -3,8 +3,9 @@
 //! overlap between master seeds), and its summary.json carries the documented fields: regimes,
 //! episode seeds, runs with their regime, and claims whose verdicts follow their intervals.
 
-use safehri::lab::experiments::{reproduce, ExperimentSettings};
+use safehri::lab::experiments::ExperimentSettings;
 use safehri::lab::report::write_all;
+use safehri::lab::reproduce;
 
 fn run(threads: usize, seed: u64, dir: &std::path::Path) -> Vec<(String, Vec<u8>)> {
     let s = ExperimentSettings {

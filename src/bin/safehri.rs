@@ -4,10 +4,11 @@
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use safehri::config::{Strategy, Uncertainty};
-use safehri::lab::experiments::{reproduce, ExperimentSettings, Regime};
+use safehri::lab::experiments::{ExperimentSettings, Regime};
 use safehri::lab::long_run::{aggregate, run_episodes, RunSettings};
 use safehri::lab::people::PersonKind;
 use safehri::lab::report;
+use safehri::lab::reproduce;
 use safehri::Config;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;

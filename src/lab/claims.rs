@@ -19,42 +19,15 @@
 
 use crate::config::{HumanModelKind, Objective, Strategy, Uncertainty};
 use crate::lab::experiments::{RunSummary, Summary, UNCERTAINTIES};
-use crate::lab::report::PAPER_TABLE_I;
-use crate::lab::stats::{paired, Expect, Verdict};
-use serde::{Deserialize, Serialize};
+use crate::lab::stats::{paired, Claim, Expect};
 
-/// One checked claim.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Claim {
-    /// `H1`, `H2`, `H3`, `table1_order`, `nn_order` or `influence`.
-    pub id: String,
-    /// The regime.
-    pub regime: String,
-    /// The uncertainty type (or the two compared, for H3).
-    pub uncertainty: String,
-    /// `on`, `off`, or `on - off` (H2, influence).
-    pub safety: String,
-    /// The exploring strategies' objective.
-    pub objective: Objective,
-    /// What is compared (the paired difference).
-    pub compared: String,
-    /// What the paper says.
-    pub paper: String,
-    /// The sign the claim predicts for the difference.
-    pub expected: Expect,
-    /// Pairs (episodes).
-    pub n: usize,
-    /// Mean paired difference.
-    pub mean_diff: f64,
-    /// Its 95% confidence interval (paired t).
-    pub ci95: [f64; 2],
-    /// Two-sided p-value.
-    pub p_value: f64,
-    /// `holds`, `contradicted` or `inconclusive`.
-    pub verdict: Verdict,
-    /// Why a verdict is what it is where the numbers alone do not say (empty otherwise).
-    pub note: String,
-}
+/// Table I of the paper (interventions, safety on), mean +- SD: (seeking, averse, neutral).
+pub const PAPER_TABLE_I: [(&str, [(f64, f64); 3]); 4] = [
+    ("intrinsic", [(4.6, 0.2), (4.6, 0.3), (5.2, 1.7)]),
+    ("interactive", [(19.7, 2.3), (0.9, 0.09), (6.3, 2.0)]),
+    ("full", [(13.2, 3.5), (4.5, 0.7), (7.0, 1.4)]),
+    ("neural network", [(7.2, 1.3), (4.6, 2.5), (4.2, 1.8)]),
+];
 
 struct Ctx<'a> {
     s: &'a Summary,

@@ -281,7 +281,7 @@ pub struct Summary {
     /// Influence maps, one per regime and gamma.
     pub influence: Vec<InfluenceMap>,
     /// The paper's claims, checked (`claims::check`).
-    pub claims: Vec<crate::lab::claims::Claim>,
+    pub claims: Vec<crate::lab::stats::Claim>,
 }
 
 /// A run with its raw episode logs (for figures).
@@ -620,8 +620,9 @@ pub fn influence_map(
     }
 }
 
-/// Runs everything; `progress(done, total, label)` is called after each run.
-pub fn reproduce(
+/// Runs every run of the grid; `progress(done, total, label)` is called after each run. The
+/// summary's `claims` are left empty (`lab::reproduction::reproduce` checks them).
+pub fn run_grid(
     s: &ExperimentSettings,
     progress: &(dyn Fn(usize, usize, &str) + Sync),
 ) -> Result<(Summary, Vec<RunResult>)> {
@@ -693,7 +694,7 @@ pub fn reproduce(
             network: network_runs(s, r),
         })
         .collect();
-    let mut summary = Summary {
+    let summary = Summary {
         version: env!("CARGO_PKG_VERSION").into(),
         settings: s.clone(),
         regimes,
@@ -702,6 +703,5 @@ pub fn reproduce(
         influence,
         claims: Vec::new(),
     };
-    summary.claims = crate::lab::claims::check(&summary);
     Ok((summary, results))
 }

@@ -16,6 +16,7 @@ pub mod metrics;
 pub mod people;
 pub mod potential_field;
 pub mod report;
+pub mod reproduction;
 pub mod scene;
 pub mod stats;
 pub mod svg;
@@ -23,7 +24,8 @@ pub mod train;
 
 pub use dataset::{generate, Dataset, DatasetConfig};
 pub use episode::{run_episode, EpisodeLog};
-pub use experiments::{reproduce, ExperimentSettings, Summary};
+pub use experiments::{ExperimentSettings, Summary};
 pub use potential_field::PotentialFieldHuman;
+pub use reproduction::reproduce;
 pub use scene::{Scene, SceneSettings};
 pub use train::{displacement_mse, hold_mse, train, train_on, TrainConfig};

@@ -2,6 +2,7 @@
 //! checks) and the SVG figures (Fig. 3 metric grid, Fig. 4 trajectories, Fig. 6 influence).
 
 use crate::config::{Config, Objective, Strategy, Uncertainty};
+use crate::lab::claims::PAPER_TABLE_I;
 use crate::lab::experiments::{RunResult, RunSummary, Summary, STRATEGIES, UNCERTAINTIES};
 use crate::lab::stats::Verdict;
 use crate::lab::svg::{figure, Cell, Heatmap, Panel, Path, PathPanel, Series};
@@ -67,14 +68,6 @@ fn find<'a>(
 const LINEAR: &str = "linear";
 /// `model` of the network runs in summary.json.
 const NETWORK: &str = "mlp";
-
-/// Table I of the paper (interventions, safety on), mean +- SD: (seeking, averse, neutral).
-pub const PAPER_TABLE_I: [(&str, [(f64, f64); 3]); 4] = [
-    ("intrinsic", [(4.6, 0.2), (4.6, 0.3), (5.2, 1.7)]),
-    ("interactive", [(19.7, 2.3), (0.9, 0.09), (6.3, 2.0)]),
-    ("full", [(13.2, 3.5), (4.5, 0.7), (7.0, 1.4)]),
-    ("neural network", [(7.2, 1.3), (4.6, 2.5), (4.2, 1.8)]),
-];
 
 const TABLE_ORDER: [Strategy; 3] = [
     Strategy::RiskSeeking,

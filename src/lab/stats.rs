@@ -2,6 +2,7 @@
 //! confidence interval and two-sided p-value from Student's t (statrs), and the verdict the
 //! interval carries (a claim holds or is contradicted only where the interval excludes zero).
 
+use crate::config::Objective;
 use serde::{Deserialize, Serialize};
 use statrs::distribution::{ContinuousCDF, StudentsT};
 
@@ -87,6 +88,39 @@ impl Paired {
             _ => Verdict::Inconclusive,
         }
     }
+}
+
+/// One checked claim.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Claim {
+    /// `H1`, `H2`, `H3`, `table1_order`, `nn_order` or `influence`.
+    pub id: String,
+    /// The regime.
+    pub regime: String,
+    /// The uncertainty type (or the two compared, for H3).
+    pub uncertainty: String,
+    /// `on`, `off`, or `on - off` (H2, influence).
+    pub safety: String,
+    /// The exploring strategies' objective.
+    pub objective: Objective,
+    /// What is compared (the paired difference).
+    pub compared: String,
+    /// What the paper says.
+    pub paper: String,
+    /// The sign the claim predicts for the difference.
+    pub expected: Expect,
+    /// Pairs (episodes).
+    pub n: usize,
+    /// Mean paired difference.
+    pub mean_diff: f64,
+    /// Its 95% confidence interval (paired t).
+    pub ci95: [f64; 2],
+    /// Two-sided p-value.
+    pub p_value: f64,
+    /// `holds`, `contradicted` or `inconclusive`.
+    pub verdict: Verdict,
+    /// Why a verdict is what it is where the numbers alone do not say (empty otherwise).
+    pub note: String,
 }
 
 #[cfg(test)]

@@ -140,7 +140,10 @@ pub fn figure(
     let mut out = format!("<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{fw}\" ");
     w!(out, "height=\"{fh}\" viewBox=\"0 0 {fw} {fh}\" {FONT}>\n");
     out.push_str("<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n");
-    let bold = format!("{MID} font-size=\"15\" font-weight=\"bold\"");
+    let bold = format!(
+        "{MID} font-size=\"{}\" font-weight=\"bold\"",
+        n(fitting_font(15.0, width, title))
+    );
     text(&mut out, [width / 2.0, 22.0], &bold, title);
     for (i, cell) in cells.iter().enumerate() {
         let (x, y) = (n((i % cols) as f64 * cw), n(top + (i / cols) as f64 * ch));
@@ -604,8 +607,20 @@ fn el(out: &mut String, spec: &str, vals: &[f64], extra: &str) {
 
 /// Panel title, centred at the top of a cell.
 fn heading(out: &mut String, cw: f64, title: &str) {
-    let bold = format!("{MID} font-size=\"12\" font-weight=\"bold\"");
+    let bold = format!(
+        "{MID} font-size=\"{}\" font-weight=\"bold\"",
+        n(fitting_font(12.0, cw, title))
+    );
     text(out, [cw / 2.0, 18.0], &bold, title);
+}
+
+/// Bold sans-serif glyphs average at most about 0.62 em: the largest font size up to `size`
+/// at which `title` fits in `width` less a margin (so that no title runs off its figure).
+fn fitting_font(size: f64, width: f64, title: &str) -> f64 {
+    const EM_PER_CHAR: f64 = 0.62;
+    let chars = title.chars().count().max(1) as f64;
+    size.min((width - 16.0).max(0.0) / (EM_PER_CHAR * chars))
+        .max(6.0)
 }
 
 /// The "no data" note in the middle of a plot area.
@@ -746,6 +761,21 @@ mod tests {
             assert_eq!(open, count(format!("</{tag}>")), "unbalanced <{tag}>");
         }
         assert!(!svg.contains("NaN") && !svg.contains("inf"));
+    }
+
+    /// A long title gets a smaller font, so that it fits its figure; a short one keeps 15.
+    #[test]
+    fn titles_fit_their_figure() {
+        let long = "x".repeat(100);
+        let svg = figure(&long, 1, 1, 400.0, 300.0, &[]);
+        let size: f64 = svg
+            .split("font-size=\"")
+            .nth(2)
+            .and_then(|t| t.split('"').next())
+            .and_then(|t| t.parse().ok())
+            .unwrap();
+        assert!(size < 15.0 && size * 0.62 * 100.0 <= 400.0, "font {size}");
+        assert_eq!(fitting_font(15.0, 1140.0, "Fig. 3"), 15.0);
     }
 
     #[test]
