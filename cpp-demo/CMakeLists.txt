@@ -13,7 +13,7 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 option(SAFEHRI_WERROR "Treat compiler warnings as errors" ON)
 
-find_package(safehri 0.1 REQUIRED CONFIG)
+find_package(safehri 0.2 REQUIRED CONFIG)
 message(STATUS "safehri ${safehri_VERSION} from ${safehri_DIR}")
 
 add_executable(safehri_demo main.cpp)

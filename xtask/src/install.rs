@@ -216,8 +216,8 @@ mod tests {
         assert!(pc.contains(&format!("Version: {VERSION}\n")));
         assert!(pc.contains("Libs: -L${libdir} -lsafehri\n"));
         assert!(pc.contains("Libs.private: -lgcc_s -lutil -lrt -lpthread -lm -ldl -lc\n"));
-        let cfg = cmake_config("libsafehri.so.0.1.0");
-        assert!(cfg.contains("IMPORTED_LOCATION \"${_safehri_prefix}/lib/libsafehri.so.0.1.0\""));
+        let cfg = cmake_config("libsafehri.so.0.2.0");
+        assert!(cfg.contains("IMPORTED_LOCATION \"${_safehri_prefix}/lib/libsafehri.so.0.2.0\""));
         assert!(cfg.contains("IMPORTED_SONAME \"libsafehri.so.0\""));
         assert!(cmake_config_version().contains(&format!("set(PACKAGE_VERSION \"{VERSION}\")")));
     }
