@@ -3,12 +3,15 @@ MJCF scene. The people walk between goals that cross the robot's path (a potenti
 attraction to the goal, mild repulsion from the robot, walking-speed limit); the robot is
 driven by one SafeHri.fmu instance guarding it against every person (`humans` = the number of
 people), through fmpy's FMU2Slave, called once per control period dt with the states at t, its
-output u (acceleration) applied as a force over [t, t+dt] while MuJoCo steps.
+output u (acceleration) applied as a force over [t, t+dt] while MuJoCo steps. With
+`--backend native` the same agent is the Python package instead (`import safehri`, numpy in
+and out, no FMU): the same numbers, without FMI.
 
 Prints, for each strategy with safety on and off, the interventions, the minimum distance to
 any person (over every physics step) and the goals reached, and saves a trajectory plot.
 
     python python-demo/mujoco_demo.py [--steps 400] [--people 3] [--out mujoco_demo.png] [--fmu PATH]
+                                      [--backend fmu|native]
 """
 
 import argparse
@@ -92,10 +95,50 @@ PERSON_STARTS = [(0.5, -5.0), (3.0, 5.0), (-2.5, -4.0), (5.5, -5.5), (-4.5, 5.0)
                  (-1.0, -6.0), (4.0, 4.5)]
 
 
+class NativeController:
+    """The Python package (`safehri.Agent`) behind the calls the demo makes on fmu_util.SafeHri:
+    `dt`, `get(["d_min"])`, `step_people` (same output keys) and `close`."""
+
+    def __init__(self, parameters):
+        import safehri
+
+        self.agent = safehri.Agent({
+            "seed": int(parameters["seed"]), "humans": int(parameters["humans"]),
+            "explore": {"strategy": STRATEGIES[parameters["strategy"]]},
+            "safety": {"enabled": bool(parameters["safety_enabled"])},
+        })
+        config = self.agent.config
+        self.dt = config["dt"]
+        self.d_min = config["safety"]["d_min"]
+
+    def get(self, names):
+        assert list(names) == ["d_min"], names
+        return {"d_min": self.d_min}
+
+    def step_people(self, robot, robot_goal, people):
+        slots = np.asarray(people, dtype=float)
+        out = self.agent.step(robot=np.asarray(robot, dtype=float), robot_goal=robot_goal,
+                              humans=slots[:, :4], human_goals=slots[:, 4:])
+        u = out.u
+        # The FMU's names for the same channels (its first release called intervention
+        # `safety_active`).
+        return {"u.x": u[0], "u.y": u[1], "safety_active": out.intervention,
+                "interventions": out.interventions, "distances": list(out.per_person("distance"))}
+
+    def close(self):
+        pass
+
+
+BACKENDS = ("fmu", "native")
+
+
 def run(strategy=0, safety=True, steps=400, seed=1, fmu_path=fmu_util.FMU_PATH, unzipdir=None,
-        people=3, guarded=None):
-    """One episode; returns trajectories, the FMU's interventions and the minimum distance to any
-    person. `guarded` (default: all) is how many of the people the FMU is told about."""
+        people=3, guarded=None, backend="fmu"):
+    """One episode; returns trajectories, the agent's interventions and the minimum distance to
+    any person. `guarded` (default: all) is how many of the people the agent is told about;
+    `backend` is "fmu" (SafeHri.fmu through fmpy) or "native" (the safehri Python package)."""
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
     guarded = people if guarded is None else guarded
     model = mujoco.MjModel.from_xml_string(mjcf(people))
     data = mujoco.MjData(model)
@@ -110,9 +153,12 @@ def run(strategy=0, safety=True, steps=400, seed=1, fmu_path=fmu_util.FMU_PATH, 
         data.qpos[j[f"person{i}_x"]], data.qpos[j[f"person{i}_y"]] = PERSON_STARTS[i]
     mujoco.mj_forward(model, data)
 
-    ctrl = SafeHri(fmu_path, name=f"mujoco-{strategy}-{int(safety)}", unzipdir=unzipdir,
-                   parameters={"strategy": strategy, "safety_enabled": safety, "seed": seed,
-                               "humans": guarded})
+    parameters = {"strategy": strategy, "safety_enabled": safety, "seed": seed, "humans": guarded}
+    if backend == "native":
+        ctrl = NativeController(parameters)
+    else:
+        ctrl = SafeHri(fmu_path, name=f"mujoco-{strategy}-{int(safety)}", unzipdir=unzipdir,
+                       parameters=parameters)
     d_min = ctrl.get(["d_min"])["d_min"]
     substeps = int(round(ctrl.dt / model.opt.timestep))
     assert abs(substeps * model.opt.timestep - ctrl.dt) < 1e-9, "dt must be a multiple of the timestep"
@@ -156,6 +202,7 @@ def run(strategy=0, safety=True, steps=400, seed=1, fmu_path=fmu_util.FMU_PATH, 
     ctrl.close()
     return {
         "strategy": STRATEGIES[strategy], "safety": safety, "d_min": d_min, "people": people,
+        "backend": backend,
         "interventions": out["interventions"], "min_distance": min(distances),
         "goals_reached": robot_goal_k - 1,
         "robot": np.array(traj_r), "person": np.array(traj_h),
@@ -187,7 +234,8 @@ def plot(results, path):
         ax.set_aspect("equal", adjustable="datalim")
         ax.grid(alpha=0.3)
     axes[0, 0].legend(fontsize=8, loc="upper left")
-    fig.suptitle(f"SafeHri.fmu driving a MuJoCo robot around {results[0]['people']} walking people "
+    driver = "SafeHri.fmu" if results[0]["backend"] == "fmu" else "safehri (Python package)"
+    fig.suptitle(f"{driver} driving a MuJoCo robot around {results[0]['people']} walking people "
                  f"(d_min = {results[0]['d_min']} m)")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -201,20 +249,25 @@ def main(argv=None):
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--people", type=int, default=3, help="people in the scene (1 to 8)")
     ap.add_argument("--out", default="mujoco_demo.png")
+    ap.add_argument("--backend", choices=BACKENDS, default="fmu",
+                    help="fmu: SafeHri.fmu through fmpy; native: the safehri Python package")
     args = ap.parse_args(argv)
-    from fmpy import extract
+    unzipdir = None
+    if args.backend == "fmu":
+        from fmpy import extract
 
-    unzipdir = extract(args.fmu)
+        unzipdir = extract(args.fmu)
     results = []
     print(f"{'strategy':<14}{'safety':<8}{'interventions':>14}{'min distance [m]':>18}{'goals':>7}")
     for strategy in (0, 1, 2):
         for safety in (True, False):
-            res = run(strategy, safety, args.steps, args.seed, args.fmu, unzipdir, args.people)
+            res = run(strategy, safety, args.steps, args.seed, args.fmu, unzipdir, args.people,
+                      backend=args.backend)
             results.append(res)
             print(f"{res['strategy']:<14}{'on' if safety else 'off':<8}"
                   f"{res['interventions']:>14}{res['min_distance']:>18.3f}{res['goals_reached']:>7}")
     plot(results, args.out)
-    print(f"d_min = {results[0]['d_min']} m; trajectory plot: {args.out}")
+    print(f"backend {args.backend}; d_min = {results[0]['d_min']} m; trajectory plot: {args.out}")
     return results
 
 

@@ -627,7 +627,8 @@ impl Config {
             ));
         }
         non_negative("explore.trust", x.trust)?;
-        if x.objective == Objective::InformationGain && !(e.w_var > 0.0) {
+        // (w_var is finite and >= 0 here: checked above.)
+        if x.objective == Objective::InformationGain && e.w_var <= 0.0 {
             return Err(Error::config(
                 "explore.objective",
                 "the information gain needs a process noise: estimator.w_var > 0",

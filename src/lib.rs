@@ -44,6 +44,9 @@ pub use error::{Error, Result};
 /// types do not mix).
 pub use nalgebra;
 
+/// This crate's version (the CLI's `--version`, the Python package's `__version__`).
+pub const VERSION: &str = env!("CARGO_PKG_VERSION");
+
 /// The README's Rust code, compiled and run as a doctest (so that it keeps building).
 #[cfg(doctest)]
 #[doc = include_str!("../README.md")]

@@ -70,3 +70,43 @@ def test_main_prints_the_table_and_saves_the_plot(tmp_path, fmu_path, capsys):
         assert name in text
     assert out.stat().st_size > 10_000
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+# The native backend: the same demo stepping the Python package (`import safehri`) instead of
+# the FMU. It needs the package installed (scripts/test.d/40-python.sh installs it and runs
+# these tests with -k native; 30-fmu.sh runs before the install, where they skip).
+
+@pytest.fixture(scope="module")
+def native_runs():
+    pytest.importorskip("safehri")
+    return {(s, on): mujoco_demo.run(s, on, steps=300, seed=1, backend="native")
+            for s in (0, 1, 2) for on in (True, False)}
+
+
+def test_native_backend_steps_the_same_agent_as_the_fmu(runs, native_runs):
+    # One core behind both: the same controls, so the same trajectories and counts.
+    for key, fmu in runs.items():
+        native = native_runs[key]
+        assert native["backend"] == "native" and fmu["backend"] == "fmu"
+        assert native["interventions"] == fmu["interventions"], key
+        assert native["goals_reached"] == fmu["goals_reached"], key
+        np.testing.assert_allclose(native["robot"], fmu["robot"], rtol=0, atol=1e-9, err_msg=str(key))
+        np.testing.assert_allclose(native["distances"], fmu["distances"], rtol=0, atol=1e-9)
+
+
+def test_native_backend_keeps_every_distance_above_d_min(native_runs):
+    for strategy in (0, 1, 2):
+        res = native_runs[(strategy, True)]
+        assert res["min_distance"] > res["d_min"], (res["strategy"], res["min_distance"])
+    off = native_runs[(0, False)]
+    assert off["min_distance"] < off["d_min"] and off["interventions"] == 0
+
+
+def test_native_backend_main_runs_without_the_fmu(tmp_path, capsys):
+    pytest.importorskip("safehri")
+    out = tmp_path / "native.png"
+    results = mujoco_demo.main(["--steps", "40", "--out", str(out), "--backend", "native",
+                                "--fmu", str(tmp_path / "absent.fmu")])
+    assert len(results) == 6 and all(r["backend"] == "native" for r in results)
+    assert "backend native" in capsys.readouterr().out
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -372,28 +372,28 @@ pub fn aggregate(runs: &[RunReport], d_min: f64) -> RunAggregate {
     }
 }
 
-/// Runs `episodes` runs of `config` (any dimension and human model) on `threads` threads;
-/// run i draws its scene, person and agent seed from `episode_rng(seed, i)`, so the result
-/// does not depend on the thread count. `progress(steps)` gets the steps done since its
-/// last call.
-pub fn run_episodes(
+/// Episode `episode` of a run of `config` seeded `seed`, alone: its scene, person and agent
+/// seed come from `episode_rng(seed, episode)`, so it is exactly run `episode` of
+/// `run_episodes(config, settings, _, seed, _, _)`, whatever runs it (a thread of
+/// `run_episodes`, a shard of a campaign on another machine). `progress(steps)` gets the steps
+/// done since its last call.
+pub fn run_episode(
     config: &crate::config::Config,
     settings: &RunSettings,
-    episodes: usize,
     seed: u64,
-    threads: usize,
+    episode: u64,
     progress: &(dyn Fn(usize) + Sync),
-) -> Result<Vec<RunReport>> {
+) -> Result<RunReport> {
     use crate::config::HumanModelKind;
     config.validate()?;
     fn one<const D: usize, const N: usize, const P: usize>(
         config: &crate::config::Config,
         settings: &RunSettings,
         seed: u64,
-        i: usize,
+        episode: u64,
         progress: &(dyn Fn(usize) + Sync),
     ) -> Result<RunReport> {
-        let mut rng = episode_rng(seed, i as u64);
+        let mut rng = episode_rng(seed, episode);
         let mut c = config.clone();
         c.seed = rng.random();
         let mut agent = Agent::<D, N, P>::new(c)?;
@@ -405,13 +405,28 @@ pub fn run_episodes(
         progress(report.steps - last);
         Ok(report)
     }
-    let run_one = |i: usize| match (config.dim, config.model) {
-        (2, HumanModelKind::Linear) => one::<2, 4, 8>(config, settings, seed, i, progress),
+    match (config.dim, config.model) {
+        (2, HumanModelKind::Linear) => one::<2, 4, 8>(config, settings, seed, episode, progress),
         (2, HumanModelKind::Mlp) => {
-            one::<2, 4, { crate::nn::LAST_HIDDEN + 1 }>(config, settings, seed, i, progress)
+            one::<2, 4, { crate::nn::LAST_HIDDEN + 1 }>(config, settings, seed, episode, progress)
         }
-        _ => one::<3, 6, 12>(config, settings, seed, i, progress),
-    };
+        _ => one::<3, 6, 12>(config, settings, seed, episode, progress),
+    }
+}
+
+/// Runs `episodes` runs of `config` (any dimension and human model) on `threads` threads;
+/// run i is `run_episode(config, settings, seed, i)`, so the result does not depend on the
+/// thread count. `progress(steps)` gets the steps done since its last call.
+pub fn run_episodes(
+    config: &crate::config::Config,
+    settings: &RunSettings,
+    episodes: usize,
+    seed: u64,
+    threads: usize,
+    progress: &(dyn Fn(usize) + Sync),
+) -> Result<Vec<RunReport>> {
+    config.validate()?;
+    let run_one = |i: usize| run_episode(config, settings, seed, i as u64, progress);
     let next = std::sync::atomic::AtomicUsize::new(0);
     let slots: Vec<std::sync::Mutex<Option<Result<RunReport>>>> =
         (0..episodes).map(|_| std::sync::Mutex::new(None)).collect();

@@ -1,9 +1,10 @@
 //! Paired comparisons with a verdict: the mean difference of paired samples, its 95%
 //! confidence interval and two-sided p-value from Student's t (statrs), and the verdict the
-//! interval carries (a claim holds or is contradicted only where the interval excludes zero).
+//! interval carries (a claim holds or is contradicted only where the interval excludes zero);
+//! exact (Clopper-Pearson) intervals of a rate, for the safety campaigns.
 
 use serde::{Deserialize, Serialize};
-use statrs::distribution::{ContinuousCDF, StudentsT};
+use statrs::distribution::{Beta, ContinuousCDF, StudentsT};
 
 /// What a claim predicts about the mean difference.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -89,9 +90,54 @@ impl Paired {
     }
 }
 
+/// The exact (Clopper-Pearson) two-sided interval of a rate at `confidence` (for example
+/// 0.95) from `k` events in `n` trials: [0, 1] for n = 0. It covers the true rate with at
+/// least that probability whatever the rate, also for k = 0 (where a normal approximation
+/// claims a zero-width interval).
+pub fn clopper_pearson(k: u64, n: u64, confidence: f64) -> [f64; 2] {
+    if n == 0 || k > n || !(confidence > 0.0 && confidence < 1.0) {
+        return [0.0, 1.0];
+    }
+    let alpha = 1.0 - confidence;
+    let (k, n) = (k as f64, n as f64);
+    let quantile = |a: f64, b: f64, p: f64| {
+        Beta::new(a, b)
+            .map(|d| d.inverse_cdf(p))
+            .unwrap_or(f64::NAN)
+    };
+    let lo = if k == 0.0 {
+        0.0
+    } else {
+        quantile(k, n - k + 1.0, alpha / 2.0)
+    };
+    let hi = if k == n {
+        1.0
+    } else {
+        quantile(k + 1.0, n - k, 1.0 - alpha / 2.0)
+    };
+    [lo, hi]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Closed forms: k = 0 gives the upper bound 1 - (alpha/2)^(1/n), k = n the lower bound
+    /// (alpha/2)^(1/n); a textbook value for k = 5 of n = 20 (0.0866, 0.4910).
+    #[test]
+    fn clopper_pearson_by_hand() {
+        let [lo, hi] = clopper_pearson(0, 100, 0.95);
+        assert_eq!(lo, 0.0);
+        assert!((hi - (1.0 - 0.025f64.powf(0.01))).abs() < 1e-9, "{hi}");
+        let [lo, hi] = clopper_pearson(10, 10, 0.95);
+        assert!((lo - 0.025f64.powf(0.1)).abs() < 1e-9 && hi == 1.0, "{lo}");
+        let [lo, hi] = clopper_pearson(5, 20, 0.95);
+        assert!(
+            (lo - 0.0866).abs() < 1e-4 && (hi - 0.4910).abs() < 1e-4,
+            "{lo} {hi}"
+        );
+        assert_eq!(clopper_pearson(0, 0, 0.95), [0.0, 1.0]);
+    }
 
     /// A textbook case: differences 1..=5 have mean 3, sd sqrt(2.5), se sqrt(0.5), and
     /// t_{0.975, 4} = 2.7764451051977987.

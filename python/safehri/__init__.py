@@ -1,0 +1,45 @@
+"""safehri: keep a robot safe around people while it learns how they move.
+
+    import numpy as np, safehri
+    agent = safehri.Agent({"safety": {"d_min": 1.5}})
+    out = agent.step(robot=np.array([-3.0, 0.5, 1.0, 0.0]), robot_goal=np.array([6.0, 0.0]),
+                     humans=np.array([[2.0, 0.0, 0.0, 0.0]]), human_goals=np.array([[-5.0, 1.0]]))
+    out.u, out.phi, out.humans[0]["distance"]
+
+The agent is the Rust core (the same one as the C library and SafeHri.fmu); the outputs
+are the channels of one contract (`STEP_CHANNELS`, `HUMAN_CHANNELS`; docs/outputs.md).
+"""
+
+import pathlib as _pathlib
+
+from . import _native
+from ._native import Agent, StepResult, check_config, default_config
+from .errors import ConfigError, Error, InputError, SolverError, StateError
+
+__version__ = _native.__version__
+
+#: Step-level output channels: (name, kind, unit, shape, description), from the core's table.
+STEP_CHANNELS = tuple(_native.STEP_CHANNELS)
+#: Per-person output channels, from the core's table.
+HUMAN_CHANNELS = tuple(_native.HUMAN_CHANNELS)
+#: Most people one agent guards.
+MAX_HUMANS = _native.MAX_HUMANS
+
+__all__ = [
+    "Agent", "StepResult", "ConfigError", "Error", "InputError", "SolverError", "StateError",
+    "STEP_CHANNELS", "HUMAN_CHANNELS", "MAX_HUMANS", "check_config", "default_config",
+    "fmu_path", "__version__",
+]
+
+
+def fmu_path():
+    """Path of the SafeHri.fmu shipped in this package (FMI 2.0 co-simulation, the same agent
+    behind value references). Raises FileNotFoundError when this build has none (a package
+    built without copying target/fmu/SafeHri.fmu into python/safehri/ first)."""
+    path = _pathlib.Path(__file__).resolve().parent / "SafeHri.fmu"
+    if not path.is_file():
+        raise FileNotFoundError(
+            f"{path} is missing: this safehri package was built without its FMU. Build it with "
+            "`cargo xtask fmu --portable`, copy target/fmu/SafeHri.fmu to python/safehri/ and "
+            "reinstall (scripts/test.d/40-python.sh does this)")
+    return path

@@ -1,0 +1,471 @@
+//! `safehri.Agent` and `safehri.StepResult`: the core's `AnyAgent` stepped from numpy arrays,
+//! its flat output read through the channel tables of `safehri::output`.
+
+use crate::config::resolve;
+use crate::errors::{input_error, to_py};
+use numpy::{PyArray1, PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
+use pyo3::exceptions::{PyAttributeError, PyIndexError, PyKeyError};
+use pyo3::prelude::*;
+use pyo3::types::{PyBytes, PyDict, PyList, PyString, PyType};
+use safehri::any_agent::{AnyAgent, FlatInput};
+use safehri::config::MAX_HUMANS;
+use safehri::output::{
+    human_channel, step_channel, Channel, FlatHuman, FlatOutput, Kind, Shape, HUMAN_CHANNELS,
+    MAX_POS, MAX_STATE, STEP_CHANNELS,
+};
+
+/// Values of one person in the core's flat layout: state (2D), then goal (D).
+const PER_HUMAN: usize = MAX_STATE + MAX_POS;
+
+/// Copies `obj` (a numpy array or anything numpy.asarray takes) into `out` in row-major
+/// order, checking its shape: `(len,)` when `rows` is None, `(rows, len)` otherwise, where a
+/// single person may also be given as a 1-D `(len,)` row.
+fn read_array(
+    py: Python<'_>,
+    name: &str,
+    obj: &Bound<'_, PyAny>,
+    rows: Option<usize>,
+    len: usize,
+    out: &mut [f64],
+) -> PyResult<()> {
+    let converted;
+    // Fast path: a float64 ndarray, no conversion.
+    let array: &Bound<'_, PyArrayDyn<f64>> = match obj.cast::<PyArrayDyn<f64>>() {
+        Ok(a) => a,
+        Err(_) => {
+            converted = py
+                .import("numpy")?
+                .call_method1("asarray", (obj, "float64"))
+                .map_err(|e| input_error(name, &format!("must be an array of numbers ({e})")))?;
+            converted.cast::<PyArrayDyn<f64>>()?
+        }
+    };
+    let shape = array.shape();
+    let ok = match (rows, shape) {
+        (None, [n]) => *n == len,
+        (Some(r), [n, m]) => *n == r && *m == len,
+        (Some(1), [n]) => *n == len,
+        _ => false,
+    };
+    if !ok {
+        let want = match rows {
+            None => format!("({len},)"),
+            Some(r) => format!("({r}, {len})"),
+        };
+        return Err(input_error(
+            name,
+            &format!("expected shape {want}, got {shape:?}"),
+        ));
+    }
+    let n = rows.unwrap_or(1) * len;
+    if array.is_c_contiguous() {
+        // SAFETY: the GIL is held and no Python code runs while the slice is read, so nothing
+        // can write to the array meanwhile; it is copied out at once.
+        let src = unsafe { array.as_slice() }.map_err(|e| input_error(name, &e.to_string()))?;
+        out[..n].copy_from_slice(src);
+    } else {
+        // Strided views (a column, a transposed array): element by element, logical order.
+        let view = array.try_readonly()?;
+        for (o, v) in out[..n].iter_mut().zip(view.as_array().iter()) {
+            *o = *v;
+        }
+    }
+    Ok(())
+}
+
+/// Value `c` of `v` as Python: a float, int or bool for scalars; a 1-D array for axes and
+/// states; an N x N array for matrices.
+fn channel_value<'py, T>(
+    py: Python<'py>,
+    c: &Channel<T>,
+    v: &T,
+    dim: usize,
+) -> PyResult<Bound<'py, PyAny>> {
+    Ok(match c.shape {
+        Shape::Scalar => {
+            let x = (c.read)(v, 0);
+            match c.kind {
+                Kind::Real => x.into_pyobject(py)?.into_any(),
+                Kind::Integer => (x as u64).into_pyobject(py)?.into_any(),
+                Kind::Boolean => (x != 0.0).into_pyobject(py)?.to_owned().into_any(),
+            }
+        }
+        Shape::Axes | Shape::State => {
+            let n = c.shape.len(dim);
+            let mut buf = [0.0; MAX_STATE];
+            for (k, b) in buf[..n].iter_mut().enumerate() {
+                *b = (c.read)(v, k);
+            }
+            PyArray1::from_slice(py, &buf[..n]).into_any()
+        }
+        Shape::Matrix => {
+            let n = 2 * dim;
+            let values: Vec<f64> = (0..n * n).map(|k| (c.read)(v, k)).collect();
+            PyArray1::from_vec(py, values).reshape([n, n])?.into_any()
+        }
+    })
+}
+
+/// What one step produced: the step-level channels as attributes and keys (`out.u`,
+/// `out["phi"]`; names and meanings in `safehri.STEP_CHANNELS`), and per person the
+/// per-person channels (`out.humans[i]["distance"]`, `safehri.HUMAN_CHANNELS`). Values are
+/// converted when read.
+#[pyclass(module = "safehri", frozen)]
+pub struct StepResult {
+    out: FlatOutput,
+    humans: Vec<FlatHuman>,
+}
+
+impl StepResult {
+    fn step_value<'py>(&self, py: Python<'py>, name: &str) -> Option<PyResult<Bound<'py, PyAny>>> {
+        step_channel(name).map(|c| channel_value(py, c, &self.out, self.out.dim))
+    }
+
+    fn human_dict<'py>(&self, py: Python<'py>, i: usize) -> PyResult<Bound<'py, PyDict>> {
+        let h = &self.humans[i];
+        let d = PyDict::new(py);
+        for c in HUMAN_CHANNELS {
+            d.set_item(c.name, channel_value(py, c, h, self.out.dim)?)?;
+        }
+        Ok(d)
+    }
+}
+
+#[pymethods]
+impl StepResult {
+    /// Channels first: `out.u` is then one lookup, not a failed generic lookup (an
+    /// AttributeError raised and cleared, about 1 us) followed by `__getattr__`.
+    fn __getattribute__<'py>(
+        slf: &Bound<'py, Self>,
+        name: &Bound<'py, PyString>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        if let Some(v) = slf.get().step_value(slf.py(), name.to_str()?) {
+            return v;
+        }
+        // SAFETY: both pointers are live objects held by the Bound references.
+        unsafe {
+            Bound::from_owned_ptr_or_err(
+                slf.py(),
+                pyo3::ffi::PyObject_GenericGetAttr(slf.as_ptr(), name.as_ptr()),
+            )
+        }
+    }
+
+    fn __getattr__<'py>(&self, py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyAny>> {
+        self.step_value(py, name).unwrap_or_else(|| {
+            Err(PyAttributeError::new_err(format!(
+                "StepResult has no channel `{name}` (see safehri.STEP_CHANNELS)"
+            )))
+        })
+    }
+
+    fn __getitem__<'py>(&self, py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyAny>> {
+        self.step_value(py, name)
+            .unwrap_or_else(|| Err(PyKeyError::new_err(name.to_string())))
+    }
+
+    fn __contains__(&self, name: &str) -> bool {
+        step_channel(name).is_some()
+    }
+
+    /// The step-level channel names, in table order.
+    fn keys(&self) -> Vec<&'static str> {
+        STEP_CHANNELS.iter().map(|c| c.name).collect()
+    }
+
+    /// Position dimension D (2 or 3).
+    #[getter]
+    fn dim(&self) -> usize {
+        self.out.dim
+    }
+
+    /// Per person (in the order of `humans`), a dict of the per-person channels.
+    #[getter]
+    fn humans<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        let list = PyList::empty(py);
+        for i in 0..self.humans.len() {
+            list.append(self.human_dict(py, i)?)?;
+        }
+        Ok(list)
+    }
+
+    /// Person `i`'s channels as a dict.
+    fn human<'py>(&self, py: Python<'py>, i: usize) -> PyResult<Bound<'py, PyDict>> {
+        if i >= self.humans.len() {
+            return Err(PyIndexError::new_err(format!(
+                "person {i} out of range (0..{})",
+                self.humans.len()
+            )));
+        }
+        self.human_dict(py, i)
+    }
+
+    /// Per-person channel `name` of every person stacked: shape (H,) for scalars, (H, 2D)
+    /// for states, (H, 2D, 2D) for matrices.
+    fn per_person<'py>(&self, py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyAny>> {
+        let c = human_channel(name).ok_or_else(|| {
+            PyKeyError::new_err(format!(
+                "no per-person channel `{name}` (see safehri.HUMAN_CHANNELS)"
+            ))
+        })?;
+        let n = c.shape.len(self.out.dim);
+        let values: Vec<f64> = self
+            .humans
+            .iter()
+            .flat_map(|h| (0..n).map(move |k| (c.read)(h, k)))
+            .collect();
+        let flat = PyArray1::from_vec(py, values);
+        let h = self.humans.len();
+        let d2 = 2 * self.out.dim;
+        Ok(match c.shape {
+            Shape::Scalar => flat.into_any(),
+            Shape::Axes | Shape::State => flat.reshape([h, n])?.into_any(),
+            Shape::Matrix => flat.reshape([h, d2, d2])?.into_any(),
+        })
+    }
+
+    /// Every step-level channel, and `humans` (a list of per-person dicts).
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        for c in STEP_CHANNELS {
+            d.set_item(c.name, channel_value(py, c, &self.out, self.out.dim)?)?;
+        }
+        d.set_item("humans", self.humans(py)?)?;
+        Ok(d)
+    }
+
+    fn __repr__(&self) -> String {
+        let o = &self.out;
+        format!(
+            "StepResult(u={:?}, phi={}, distance={}, intervention={}, infeasible={}, steps={})",
+            &o.u[..o.dim],
+            o.phi,
+            o.distance,
+            o.intervention,
+            o.infeasible,
+            o.steps
+        )
+    }
+}
+
+/// The safehri agent: human-model estimation, the reference strategy and the safety monitor
+/// of one robot guarding `humans` people (planar or spatial, as its config says).
+///
+/// `Agent(config=None)`: config is None (the defaults), a dict, TOML text or a path to a
+/// .toml/.json file; errors raise `safehri.ConfigError` naming the field.
+#[pyclass(module = "safehri")]
+pub struct Agent {
+    inner: AnyAgent,
+}
+
+/// The flat inputs of one step, gathered from Python arrays into fixed buffers (no
+/// allocation).
+struct Inputs {
+    robot: [f64; MAX_STATE],
+    robot_goal: [f64; MAX_POS],
+    humans: [f64; MAX_HUMANS * PER_HUMAN],
+    u_ref: Option<[f64; MAX_POS]>,
+}
+
+impl Agent {
+    fn gather(
+        &self,
+        py: Python<'_>,
+        robot: &Bound<'_, PyAny>,
+        robot_goal: &Bound<'_, PyAny>,
+        humans: &Bound<'_, PyAny>,
+        human_goals: &Bound<'_, PyAny>,
+        u_ref: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Inputs> {
+        let d = self.inner.dim();
+        let h = self.inner.humans();
+        let mut inputs = Inputs {
+            robot: [0.0; MAX_STATE],
+            robot_goal: [0.0; MAX_POS],
+            humans: [0.0; MAX_HUMANS * PER_HUMAN],
+            u_ref: None,
+        };
+        read_array(py, "robot", robot, None, 2 * d, &mut inputs.robot)?;
+        read_array(
+            py,
+            "robot_goal",
+            robot_goal,
+            None,
+            d,
+            &mut inputs.robot_goal,
+        )?;
+        let mut states = [0.0; MAX_HUMANS * MAX_STATE];
+        let mut goals = [0.0; MAX_HUMANS * MAX_POS];
+        read_array(py, "humans", humans, Some(h), 2 * d, &mut states)?;
+        read_array(py, "human_goals", human_goals, Some(h), d, &mut goals)?;
+        // The core's layout: per person, state (2D) then goal (D).
+        for k in 0..h {
+            let row = &mut inputs.humans[k * 3 * d..(k + 1) * 3 * d];
+            row[..2 * d].copy_from_slice(&states[k * 2 * d..(k + 1) * 2 * d]);
+            row[2 * d..].copy_from_slice(&goals[k * d..(k + 1) * d]);
+        }
+        if let Some(r) = u_ref.filter(|r| !r.is_none()) {
+            let mut buf = [0.0; MAX_POS];
+            read_array(py, "u_ref", r, None, d, &mut buf)?;
+            inputs.u_ref = Some(buf);
+        }
+        Ok(inputs)
+    }
+
+    fn flat<'a>(&self, i: &'a Inputs) -> FlatInput<'a> {
+        let d = self.inner.dim();
+        FlatInput {
+            robot: &i.robot[..2 * d],
+            robot_goal: &i.robot_goal[..d],
+            humans: &i.humans[..self.inner.humans() * 3 * d],
+            external_reference: i.u_ref.as_ref().map(|r| &r[..d]),
+        }
+    }
+}
+
+#[pymethods]
+impl Agent {
+    #[new]
+    #[pyo3(signature = (config=None))]
+    fn new(py: Python<'_>, config: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
+        let config = resolve(py, config)?;
+        let inner = safehri::files::agent_for(config).map_err(to_py)?;
+        Ok(Agent { inner })
+    }
+
+    /// One control period. `robot`: x_R = [position; velocity] (2D values); `robot_goal`:
+    /// D values; `humans`: one row per person, [position; velocity] (shape (H, 2D));
+    /// `human_goals`: one row per person (shape (H, D)); `u_ref`: D values, for the external
+    /// strategy. Returns a `StepResult` (`.u` is the safe control). Bad input raises
+    /// `safehri.InputError` naming it; the agent is then unchanged.
+    #[pyo3(signature = (robot, robot_goal, humans, human_goals, u_ref=None))]
+    fn step(
+        &mut self,
+        py: Python<'_>,
+        robot: &Bound<'_, PyAny>,
+        robot_goal: &Bound<'_, PyAny>,
+        humans: &Bound<'_, PyAny>,
+        human_goals: &Bound<'_, PyAny>,
+        u_ref: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<StepResult> {
+        let inputs = self.gather(py, robot, robot_goal, humans, human_goals, u_ref)?;
+        let out = self.inner.step(&self.flat(&inputs)).map_err(to_py)?;
+        let humans = (0..self.inner.humans())
+            .map(|i| self.inner.human(i).unwrap_or_default())
+            .collect();
+        Ok(StepResult { out, humans })
+    }
+
+    /// Back to the state right after construction.
+    fn reset(&mut self) {
+        self.inner.reset()
+    }
+
+    /// Restarts person `i`'s model from the prior (another person took that slot).
+    fn reset_human(&mut self, i: usize) -> PyResult<()> {
+        self.inner.reset_human(i).map_err(to_py)
+    }
+
+    /// Switches the reference strategy (`risk_neutral`, `risk_seeking`, `risk_averse`,
+    /// `external`) from the next step on.
+    fn set_strategy(&mut self, strategy: &str) -> PyResult<()> {
+        let s = strategy.parse().map_err(|e: safehri::Error| {
+            crate::errors::config_error(e.to_string(), Some("explore.strategy".into()))
+        })?;
+        self.inner.set_strategy(s);
+        Ok(())
+    }
+
+    /// Turns the safety monitor on or off from the next step on.
+    fn set_safety_enabled(&mut self, on: bool) {
+        self.inner.set_safety_enabled(on)
+    }
+
+    /// The configuration in force, as nested dicts (what `Agent(config=...)` takes).
+    #[getter]
+    fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        pythonize::pythonize(py, self.inner.config())
+            .map_err(|e| pyo3::exceptions::PyTypeError::new_err(e.to_string()))
+    }
+
+    /// The configuration in force as TOML text.
+    fn config_toml(&self) -> String {
+        self.inner.config().to_toml()
+    }
+
+    /// Position dimension D (2 or 3).
+    #[getter]
+    fn dim(&self) -> usize {
+        self.inner.dim()
+    }
+
+    /// Number of people guarded (rows of `humans`).
+    #[getter]
+    fn humans(&self) -> usize {
+        self.inner.humans()
+    }
+
+    /// The whole state as versioned bytes (`Agent.from_bytes` restores it; continuing the
+    /// restored agent is bit-identical).
+    fn to_bytes<'py>(&self, py: Python<'py>) -> Bound<'py, PyBytes> {
+        PyBytes::new(py, &self.inner.to_bytes())
+    }
+
+    /// An agent restored from `to_bytes` output; raises `safehri.StateError` on foreign,
+    /// truncated or other-version bytes.
+    #[classmethod]
+    fn from_bytes(_cls: &Bound<'_, PyType>, state: &[u8]) -> PyResult<Self> {
+        Ok(Agent {
+            inner: AnyAgent::from_bytes(state).map_err(to_py)?,
+        })
+    }
+
+    /// Replaces this agent's state by `state` (pickle's restore step).
+    fn __setstate__(&mut self, state: &[u8]) -> PyResult<()> {
+        self.inner = AnyAgent::from_bytes(state).map_err(to_py)?;
+        Ok(())
+    }
+
+    /// Pickle (and copy) through the state bytes: `Agent()` then `__setstate__(bytes)`.
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<(Bound<'py, PyType>, (), Bound<'py, PyBytes>)> {
+        let state = slf.borrow().to_bytes(slf.py());
+        Ok((slf.get_type(), (), state))
+    }
+
+    fn __repr__(&self) -> String {
+        let c = self.inner.config();
+        format!(
+            "Agent(dim={}, humans={}, strategy={}, model={})",
+            c.dim,
+            c.humans,
+            c.explore.strategy,
+            c.model.name()
+        )
+    }
+
+    /// Nanoseconds per step of the core alone (`AnyAgent::step` from flat slices, no Python)
+    /// over `n` steps of a copy of this agent on the same inputs: the baseline that the
+    /// Python step's overhead is measured against (python/bench_step.py).
+    #[pyo3(signature = (robot, robot_goal, humans, human_goals, n))]
+    fn _core_step_ns(
+        &self,
+        py: Python<'_>,
+        robot: &Bound<'_, PyAny>,
+        robot_goal: &Bound<'_, PyAny>,
+        humans: &Bound<'_, PyAny>,
+        human_goals: &Bound<'_, PyAny>,
+        n: usize,
+    ) -> PyResult<f64> {
+        let inputs = self.gather(py, robot, robot_goal, humans, human_goals, None)?;
+        let mut copy = self.inner.clone();
+        let input = self.flat(&inputs);
+        let start = std::time::Instant::now();
+        for _ in 0..n {
+            let out = copy.step(&input).map_err(to_py)?;
+            std::hint::black_box(out);
+        }
+        Ok(start.elapsed().as_nanos() as f64 / n.max(1) as f64)
+    }
+}

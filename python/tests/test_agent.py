@@ -1,0 +1,241 @@
+"""The Python package: the same numbers as the FMU (the Rust core behind the FMI), configs
+from dicts, TOML and paths, errors that name the field, pickling, bad input refused."""
+
+import copy
+import importlib.metadata
+import pathlib
+import pickle
+import re
+
+import numpy as np
+import pytest
+
+import safehri
+from conftest import ROOT, FmuAgent, crossing, same_output, step_crossing
+
+
+def test_a_step_gives_a_bounded_control_and_every_channel_of_the_contract():
+    agent = safehri.Agent()
+    out = step_crossing(agent, 0)
+    assert isinstance(out.u, np.ndarray) and out.u.shape == (2,) and out.u.dtype == np.float64
+    u_max = agent.config["robot"]["u_max"]
+    assert np.all(np.abs(out.u) <= u_max + 1e-12)
+    # The keys are the core's channel table, in its order; values by kind.
+    names = [c[0] for c in safehri.STEP_CHANNELS]
+    assert out.keys() == names and "u" in names and "steps" in out
+    assert isinstance(out["steps"], int) and out.steps == 1
+    assert isinstance(out.intervention, bool) and isinstance(out.phi, float)
+    assert np.isnan(out.objective)  # risk-neutral: no objective
+    assert out.backstop_phi < 0.0
+    person = out.humans[0]
+    assert list(person) == [c[0] for c in safehri.HUMAN_CHANNELS]
+    assert person["human_pred"].shape == (4,) and person["human_cov"].shape == (4, 4)
+    np.testing.assert_allclose(person["human_pred_std"], np.sqrt(np.diag(person["human_cov"])))
+    robot, _, human, _ = crossing(0)
+    assert person["distance"] == pytest.approx(np.linalg.norm(robot[:2] - human[:2]))
+    assert out.distance == person["distance"]
+    with pytest.raises(AttributeError, match="no channel `bogus`"):
+        out.bogus
+
+
+@pytest.mark.parametrize("strategy", ["risk_neutral", "risk_seeking"])
+def test_steps_equal_the_fmu_on_a_scripted_scene(fmu, strategy):
+    # The FMU is the Rust core behind FMI value references: stepping both through the same
+    # 60 periods of the crossing scene gives the same numbers, channel by channel.
+    text = f'[explore]\nstrategy = "{strategy}"\n'
+    agent = safehri.Agent(text)
+    ref = FmuAgent(fmu, text)
+    interventions = 0
+    try:
+        for k in range(60):
+            robot, goal, human, human_goal = crossing(k)
+            out = agent.step(robot=robot, robot_goal=goal, humans=human[None], human_goals=human_goal[None])
+            f = ref.step(robot, goal, human, human_goal)
+            got = {"u.x": out.u[0], "u.y": out.u[1], "reference.x": out.reference[0],
+                   "reference.y": out.reference[1], "phi": out.phi, "distance": out.distance,
+                   "lambda_sea": out.lambda_sea, "prediction_error": out.humans[0]["prediction_error"],
+                   "theta_uncertainty": out.humans[0]["theta_uncertainty"],
+                   "reachable_set": out.reachable_set, "interventions": out.interventions}
+            for i, axis in enumerate(["x", "y", "vx", "vy"]):
+                got[f"human_pred.{axis}"] = out.humans[0]["human_pred"][i]
+            for name, value in got.items():
+                assert value == pytest.approx(f[name], rel=1e-12, abs=1e-12), (k, name)
+            interventions = out.interventions
+    finally:
+        ref.close()
+    # The scene makes the monitor act: the comparison covers the constrained path too.
+    assert interventions > 0
+
+
+def test_config_from_dict_toml_text_and_paths(tmp_path):
+    assert safehri.Agent().config == safehri.default_config()
+    from_dict = safehri.Agent({"dt": 0.05, "safety": {"d_min": 1.5}})
+    assert from_dict.config["dt"] == 0.05 and from_dict.config["safety"]["d_min"] == 1.5
+    from_toml = safehri.Agent("dt = 0.05\n[safety]\nd_min = 1.5\n")
+    assert from_toml.config == from_dict.config
+    toml_file = tmp_path / "c.toml"
+    toml_file.write_text(from_dict.config_toml())
+    json_file = tmp_path / "c.json"
+    json_file.write_text('{"dt": 0.05, "safety": {"d_min": 1.5}}')
+    for path in (toml_file, str(toml_file), json_file, str(json_file)):
+        assert safehri.Agent(path).config == from_dict.config, path
+    # The repository's own configs load.
+    for path in sorted((ROOT / "configs").glob("*.toml"))[:3]:
+        safehri.check_config(path)
+    spatial = safehri.Agent({"dim": 3, "humans": 2})
+    assert (spatial.dim, spatial.humans) == (3, 2)
+
+
+@pytest.mark.parametrize("config, field", [
+    ({"safety": {"d_min": -1.0}}, "safety.d_min"),
+    ({"dt": float("nan")}, "dt"),
+    ({"safety": {"d_min": "far"}}, "safety.d_min"),
+    ({"explore": {"strategy": "brave"}}, "explore.strategy"),
+    ({"humans": 0}, "humans"),
+    ("[estimator]\nforgetting = 1.5\n", "estimator.forgetting"),
+    ('model = "mlp"\ndim = 3\n', "model"),
+])
+def test_config_errors_name_the_field(config, field):
+    with pytest.raises(safehri.ConfigError) as e:
+        safehri.Agent(config)
+    assert e.value.field == field
+    assert field in str(e.value)
+    assert isinstance(e.value, ValueError) and isinstance(e.value, safehri.Error)
+
+
+def test_unknown_keys_syntax_errors_missing_files_and_wrong_types():
+    with pytest.raises(safehri.ConfigError, match="bogus"):
+        safehri.Agent({"safety": {"bogus": 1}})
+    with pytest.raises(safehri.ConfigError, match="bogus"):
+        safehri.Agent("bogus = 1\n")
+    with pytest.raises(safehri.ConfigError, match="line 1"):
+        safehri.Agent("dt = = 1\n")
+    with pytest.raises(FileNotFoundError, match="nowhere.toml"):
+        safehri.Agent("/nowhere.toml")
+    with pytest.raises(FileNotFoundError):
+        safehri.Agent(pathlib.Path("/nowhere/config.json"))
+    with pytest.raises(TypeError, match="config must be"):
+        safehri.Agent(3)
+
+
+@pytest.mark.parametrize("bad, field", [
+    (dict(robot=np.array([0.0, np.nan, 0.0, 0.0])), "robot[1]"),
+    (dict(robot_goal=np.array([np.inf, 0.0])), "robot_goal[0]"),
+    (dict(humans=np.array([[2.0, 0.0, np.nan, 0.0]])), "humans[0, 2]"),
+    (dict(human_goals=np.array([[0.0, 1e300]])), "human_goals[0, 1]"),
+    (dict(humans=np.zeros((2, 4))), "humans"),
+    (dict(robot=np.zeros(3)), "robot"),
+    (dict(robot_goal="here"), "robot_goal"),
+])
+def test_bad_input_is_refused_by_name_and_the_agent_stays_usable(bad, field):
+    agent, twin = safehri.Agent(), safehri.Agent()
+    for k in range(5):
+        step_crossing(agent, k)
+        step_crossing(twin, k)
+    robot, goal, human, human_goal = crossing(5)
+    args = dict(robot=robot, robot_goal=goal, humans=human[None], human_goals=human_goal[None])
+    args.update(bad)
+    with pytest.raises(safehri.InputError) as e:
+        agent.step(**args)
+    assert e.value.field == field, str(e.value)
+    assert isinstance(e.value, ValueError)
+    # Nothing changed: the next steps are those of the twin that never saw the bad input.
+    for k in range(5, 10):
+        same_output(step_crossing(agent, k), step_crossing(twin, k))
+
+
+def test_the_external_strategy_needs_u_ref():
+    agent = safehri.Agent({"explore": {"strategy": "external"}})
+    robot, goal, human, human_goal = crossing(0)
+    with pytest.raises(safehri.InputError) as e:
+        agent.step(robot, goal, human[None], human_goal[None])
+    assert e.value.field == "u_ref"
+    out = agent.step(robot, goal, human[None], human_goal[None], u_ref=np.array([0.5, -0.25]))
+    np.testing.assert_array_equal(out.reference, [0.5, -0.25])
+
+
+def test_any_array_like_is_accepted_with_the_same_result():
+    a, b = safehri.Agent(), safehri.Agent()
+    robot, goal, human, human_goal = crossing(3)
+    ref = a.step(robot, goal, human[None], human_goal[None])
+    # Lists, float32 and strided (non-contiguous) views, and a single person as a 1-D row.
+    strided = np.zeros((4, 3))
+    strided[:, 1] = robot
+    out = b.step(strided[:, 1], goal.tolist(), human.tolist(), [human_goal.tolist()])
+    same_output(ref, out)
+    f32 = safehri.Agent().step(robot.astype(np.float32), goal, human[None], human_goal[None])
+    np.testing.assert_allclose(f32.u, ref.u, atol=1e-5)
+
+
+def test_several_people_one_row_each():
+    agent = safehri.Agent({"humans": 3})
+    robot, goal, _, _ = crossing(0)
+    humans = np.array([[2.0, 0.0, 0.0, 0.0], [0.0, 3.0, 0.0, -1.0], [-6.0, 5.0, 0.0, 0.0]])
+    goals = np.array([[-5.0, 0.0], [0.0, -5.0], [5.0, 5.0]])
+    out = agent.step(robot, goal, humans, goals)
+    d = out.per_person("distance")
+    np.testing.assert_allclose(d, np.linalg.norm(humans[:, :2] - robot[:2], axis=1))
+    assert out.distance == d.min() and out.phi == out.per_person("phi").max()
+    assert out.per_person("human_pred").shape == (3, 4)
+    assert out.per_person("human_cov").shape == (3, 4, 4)
+    assert len(out.humans) == 3 and out.human(2)["distance"] == d[2]
+    with pytest.raises(IndexError):
+        out.human(3)
+    agent.reset_human(1)
+    with pytest.raises(safehri.InputError):
+        agent.reset_human(3)
+
+
+@pytest.mark.parametrize("strategy", ["risk_neutral", "risk_seeking"])
+def test_pickle_and_bytes_round_trips_give_identical_next_steps(strategy):
+    agent = safehri.Agent({"explore": {"strategy": strategy}, "seed": 7})
+    for k in range(20):
+        step_crossing(agent, k)
+    clones = [pickle.loads(pickle.dumps(agent)), copy.deepcopy(agent),
+              safehri.Agent.from_bytes(agent.to_bytes())]
+    for k in range(20, 40):
+        ref = step_crossing(agent, k)
+        for c in clones:
+            same_output(ref, step_crossing(c, k))
+    assert clones[0].to_bytes() == agent.to_bytes()
+    with pytest.raises(safehri.StateError):
+        safehri.Agent.from_bytes(b"nope")
+    with pytest.raises(safehri.StateError):
+        safehri.Agent.from_bytes(agent.to_bytes()[:-3])
+
+
+def test_reset_and_switches():
+    agent = safehri.Agent()
+    first = step_crossing(agent, 0)
+    step_crossing(agent, 1)
+    agent.reset()
+    same_output(first, step_crossing(agent, 0))
+    agent.set_strategy("risk_averse")
+    assert agent.config["explore"]["strategy"] == "risk_averse"
+    with pytest.raises(safehri.ConfigError) as e:
+        agent.set_strategy("brave")
+    assert e.value.field == "explore.strategy"
+    agent.set_safety_enabled(False)
+    assert agent.config["safety"]["enabled"] is False
+
+
+def test_version_is_the_crates():
+    cargo = (ROOT / "Cargo.toml").read_text()
+    crate = re.search(r'^version = "([^"]+)"', cargo, re.M).group(1)
+    assert safehri.__version__ == crate
+    # The wheel's own version (python/Cargo.toml) follows the core's.
+    assert importlib.metadata.version("safehri") == safehri.__version__
+
+
+def test_the_shipped_fmu_loads_in_fmpy(fmu):
+    from fmpy import read_model_description
+
+    assert fmu.is_file() and fmu.name == "SafeHri.fmu"
+    md = read_model_description(str(fmu))
+    assert md.coSimulation is not None and md.coSimulation.modelIdentifier == "SafeHri"
+    ref = FmuAgent(fmu)
+    try:
+        out = ref.step(*crossing(0))
+    finally:
+        ref.close()
+    assert out["u.x"] == pytest.approx(step_crossing(safehri.Agent(), 0).u[0], rel=1e-12)

@@ -1,0 +1,48 @@
+#!/usr/bin/env bash
+# Python package part (python/, PyO3 + maturin): on a fresh machine too. Reuses the .venv of
+# 30-fmu.sh (created here if missing), ships the FMU that 30-fmu.sh built into the package
+# (target/fmu/SafeHri.fmu -> python/safehri/, built here if missing), `pip install
+# "./python[campaign]"`, then pytest on python/tests and the native backend of the MuJoCo demo
+# (exit code 5, "no tests collected", is a failure). The campaign tests start one local Ray
+# with 2 workers.
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+py="${PYTHON:-python3.11}"
+command -v "$py" >/dev/null || py=python3
+if [ ! -x .venv/bin/python ]; then
+  echo "== creating .venv with $py"
+  "$py" -m venv .venv
+fi
+export PATH="$PWD/.venv/bin:$PATH"
+# The MuJoCo demo's tests need the demo's requirements (30-fmu.sh installs them).
+if ! .venv/bin/python -c "import mujoco, fmpy" 2>/dev/null; then
+  .venv/bin/python -m pip install --quiet --disable-pip-version-check -r python-demo/requirements.txt
+fi
+if [ ! -f target/fmu/SafeHri.fmu ]; then
+  echo "== cargo xtask fmu (30-fmu.sh did not run)"
+  cargo xtask fmu
+fi
+cp target/fmu/SafeHri.fmu python/safehri/SafeHri.fmu
+# The wheel's Rust build shares the workspace's target directory: the core's dependencies
+# built by the steps before are reused, not rebuilt.
+export CARGO_TARGET_DIR="$PWD/target"
+echo "== pip install ./python[campaign,test]"
+.venv/bin/python -m pip install --quiet --disable-pip-version-check "./python[campaign,test]"
+run_pytest() {
+  set +e
+  MPLBACKEND=Agg .venv/bin/python -m pytest -q -p no:cacheprovider "$@"
+  local rc=$?
+  set -e
+  if [ "$rc" -eq 5 ]; then
+    echo "pytest collected no tests in $*: failing" >&2
+    exit 1
+  fi
+  [ "$rc" -eq 0 ] || exit "$rc"
+}
+echo "== pytest python/tests"
+# From another directory: the installed package is tested, not the source tree.
+(cd python/tests && run_pytest .)
+echo "== pytest python-demo (MuJoCo demo, native backend)"
+run_pytest python-demo/tests/test_mujoco_demo.py -k native
+echo "== overhead of a Python step (python/bench_step.py)"
+.venv/bin/python python/bench_step.py --steps 5000 --repeats 3
