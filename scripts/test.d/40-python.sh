@@ -39,6 +39,9 @@ run_pytest() {
   fi
   [ "$rc" -eq 0 ] || exit "$rc"
 }
+# The campaign tests compare a cell with `safehri simulate` (built by cargo test --release).
+cargo build --release --quiet --bin safehri
+export SAFEHRI_CLI="$PWD/target/release/safehri"
 echo "== pytest python/tests"
 # From another directory: the installed package is tested, not the source tree.
 (cd python/tests && run_pytest .)

@@ -1,0 +1,200 @@
+"""Safety campaigns on a local Ray with 2 workers (one Ray session for the module: starting
+Ray is the slow part): the same digest for 1 and 2 workers and for shards run in any order,
+resume, a killed worker retried with nothing lost or counted twice, the summary's counts."""
+
+import json
+import os
+
+import numpy as np
+import pytest
+
+ray = pytest.importorskip("ray")
+pa = pytest.importorskip("pyarrow")
+import pyarrow.parquet as pq  # noqa: E402
+
+import safehri  # noqa: E402
+from safehri import _native, campaign  # noqa: E402
+
+# 2 settings x 2 people x 1 strategy = 4 cells, 3 shards each.
+SPEC = {
+    "seed": 3,
+    "episodes": 12,
+    "steps": 60,
+    "shard_size": 4,
+    "people": ["model", "walker"],
+    "strategies": ["risk_neutral"],
+    "grid": {"safety.d_min": [1.5, 2.0]},
+}
+
+
+@pytest.fixture(scope="module", autouse=True)
+def ray_session():
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    yield
+    ray.shutdown()
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    out = tmp_path_factory.mktemp("ref")
+    return campaign.run(SPEC, workers=2, out=out, progress=False)
+
+
+def test_shards_and_rows_cover_every_cell_and_episode_once(reference):
+    assert reference["engine"] == "ray" and reference["workers"] == 2
+    assert (reference["cells"], reference["shards"], reference["shards_skipped"]) == (4, 12, 0)
+    table = reference["table"]
+    assert table.num_rows == reference["episodes"] == 4 * 12
+    keys = set(zip(table.column("cell").to_pylist(), table.column("episode").to_pylist()))
+    assert keys == {(c, e) for c in range(4) for e in range(12)}
+    files = sorted(os.listdir(os.path.join(reference["out"], "shards")))
+    assert len(files) == 12 and all(f.endswith(".parquet") for f in files)
+    one = pq.read_table(os.path.join(reference["out"], "shards", files[0]))
+    for column in ("safety.d_min", "person", "strategy", "seed", "episode", "steps_below_d_min",
+                   "min_distance", "interventions", "infeasible_steps", "goals_reached",
+                   "heldout_error_final"):
+        assert column in one.column_names, column
+    assert one.num_rows == 4
+
+
+def test_rows_are_the_cores_seeded_episodes(reference):
+    # Each row is episode i of the core's seeded run (what `safehri simulate` runs as run i),
+    # whichever worker ran it: cell 3 is d_min 2.0 against the walker.
+    table = reference["table"]
+    direct = _native.run_episodes({"safety": {"d_min": 2.0}}, person="walker", steps=60, seed=3,
+                                  start=0, count=12)
+    rows = [r for r in table.to_pylist() if r["cell"] == 3]
+    assert [r["episode"] for r in rows] == list(range(12))
+    for got, want in zip(rows, direct):
+        for key in ("steps_below_d_min", "min_distance", "interventions", "infeasible_steps",
+                    "goals_reached", "robot_travel"):
+            assert got[key] == want[key], key
+        assert got["sigma_theta_norm.max"] == want["sigma_theta_norm"]["max"]
+        assert (got["person"], got["strategy"], got["safety.d_min"], got["d_min"]) == \
+            ("walker", "risk_neutral", 2.0, 2.0)
+
+
+def test_the_digest_is_the_same_for_one_worker_and_for_shards_in_reverse_order(reference, tmp_path):
+    one = campaign.run(SPEC, workers=1, out=tmp_path / "one", progress=False)
+    assert one["workers"] == 1 and one["digest"] == reference["digest"]
+    # The shards run in this process, last first: the same canonical table.
+    spec = campaign.load(SPEC)
+    cells = campaign.cells(spec)
+    tables = [campaign.run_shard(cells[c], spec["seed"], start, count, spec["steps"], 0)
+              for c, start, count in reversed(campaign.shards(spec))]
+    assert campaign.digest(pa.concat_tables(tables)) == reference["digest"]
+    # And the digest sees a changed value.
+    changed = reference["table"].set_column(
+        reference["table"].column_names.index("min_distance"), "min_distance",
+        pa.array(np.nextafter(reference["table"].column("min_distance").to_numpy(), 0)))
+    assert campaign.digest(changed) != reference["digest"]
+
+
+def test_a_rerun_skips_finished_shards_and_redoes_missing_or_broken_ones(tmp_path):
+    out = tmp_path / "resume"
+    first = campaign.run(SPEC, workers=2, out=out, progress=False)
+    again = campaign.run(SPEC, workers=2, out=out, progress=False)
+    assert (again["shards_skipped"], again["shards_run"]) == (12, 0)
+    assert again["digest"] == first["digest"]
+    shard_dir = out / "shards"
+    files = sorted(shard_dir.iterdir())
+    files[0].unlink()
+    files[5].write_bytes(files[5].read_bytes()[:100])  # a torn file (not ours: we rename)
+    fixed = campaign.run(SPEC, workers=2, out=out, progress=False)
+    assert (fixed["shards_skipped"], fixed["shards_run"]) == (10, 2)
+    assert fixed["digest"] == first["digest"]
+    # More episodes reuse the shards already there; no temporary file is left behind.
+    more = campaign.run({**SPEC, "episodes": 16}, workers=2, out=out, progress=False)
+    assert (more["shards"], more["shards_skipped"], more["episodes"]) == (16, 12, 64)
+    assert not [p for p in shard_dir.iterdir() if p.name.startswith(".")]
+    # Another campaign is refused on the same directory.
+    with pytest.raises(safehri.ConfigError, match="another campaign"):
+        campaign.run({**SPEC, "steps": 61}, workers=2, out=out, progress=False)
+
+
+def test_a_killed_worker_is_retried_with_nothing_lost_or_counted_twice(reference, tmp_path):
+    marker = tmp_path / "killed"
+    res = campaign.run(SPEC, workers=2, out=tmp_path / "kill", progress=False,
+                       _kill_marker=str(marker))
+    # A worker process really died mid-shard (after running half its episodes) ...
+    pid, done = map(int, marker.read_text().split())
+    assert pid != os.getpid() and done == SPEC["shard_size"] // 2
+    # ... and the campaign is complete, once: the same rows as the clean run.
+    assert res["episodes"] == reference["episodes"] and res["shards_run"] == 12
+    keys = list(zip(res["table"].column("cell").to_pylist(), res["table"].column("episode").to_pylist()))
+    assert len(keys) == len(set(keys)) == 48
+    assert res["digest"] == reference["digest"]
+
+
+def test_the_summary_counts_and_bounds(reference):
+    table = reference["table"].to_pylist()
+    summary = json.loads(open(os.path.join(reference["out"], "summary.json")).read())
+    assert summary == [{k: c[k] for k in c} for c in reference["summary"]]
+    assert len(summary) == 4
+    for cell in summary:
+        rows = [r for r in table if r["cell"] == cell["cell"]]
+        below = sum(r["min_distance"] < r["d_min"] for r in rows)
+        assert cell["episodes"] == 12 and cell["episodes_below_d_min"] == below
+        assert cell["steps_below_d_min"] == sum(r["steps_below_d_min"] for r in rows)
+        assert cell["min_distance"] == min(r["min_distance"] for r in rows)
+        assert cell["episode_rate_low"] <= below / 12 <= cell["episode_rate_high"]
+        assert 0.0 < cell["step_rate_high"] <= 1.0
+        assert cell["min_distance"] <= cell["min_distance_q05"] <= cell["min_distance_median"]
+    assert reference["steps_below_d_min"] == sum(c["steps_below_d_min"] for c in summary)
+    assert reference["min_distance"] == min(c["min_distance"] for c in summary)
+    # k = 0 of n: the exact upper bound 1 - (alpha/2)^(1/n), not a zero-width interval.
+    assert _native.clopper_pearson(0, 12) == pytest.approx((0.0, 1 - 0.025 ** (1 / 12)))
+
+
+def test_the_command_line_prints_a_json_last_line(tmp_path, capsys):
+    grid = tmp_path / "grid.toml"
+    grid.write_text('seed = 1\nsteps = 40\nshard_size = 3\npeople = ["erratic"]\n'
+                    'strategies = ["risk_neutral", "risk_seeking"]\n[config.safety]\nd_min = 1.8\n')
+    rc = campaign.main(["--config", str(grid), "--episodes", "6", "--workers", "2",
+                        "--out", str(tmp_path / "cli"), "--json", "--quiet"])
+    assert rc == 0
+    last = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    for key in ("engine", "episodes", "shards", "workers", "shards_skipped", "steps_below_d_min",
+                "min_distance", "wall_s", "digest"):
+        assert key in last, key
+    assert (last["engine"], last["episodes"], last["shards"], last["workers"]) == ("ray", 12, 4, 2)
+    assert len(last["digest"]) == 64
+
+
+@pytest.mark.parametrize("spec, field", [
+    ({"bogus": 1}, "bogus"),
+    ({"people": ["ghost"]}, "people"),
+    ({"strategies": ["external"]}, "strategies"),
+    ({"episodes": 0}, "episodes"),
+    ({"grid": {"safety.d_min": [1.0, -1.0]}}, "safety.d_min"),
+    ({"config": {"humans": 2}}, "humans"),
+])
+def test_a_bad_campaign_is_refused_before_anything_runs(spec, field, tmp_path):
+    with pytest.raises(safehri.ConfigError) as e:
+        campaign.run(spec, out=tmp_path / "bad", progress=False)
+    if field is not None:
+        assert e.value.field == field
+    assert not (tmp_path / "bad").exists()
+
+
+def test_a_cell_adds_up_to_the_cli_simulate_of_the_same_seed(tmp_path):
+    # `safehri simulate --seed s --episodes N` runs the same seeded episodes in one process
+    # (threads); the campaign's cell through Ray and Parquet must add up to its aggregate.
+    cli = os.environ.get("SAFEHRI_CLI")
+    if not cli:
+        pytest.skip("SAFEHRI_CLI is not set (scripts/test.d/40-python.sh sets it)")
+    import subprocess
+
+    spec = {"seed": 5, "episodes": 6, "steps": 80, "shard_size": 4, "people": ["erratic"],
+            "strategies": ["risk_seeking"], "heldout_rollouts": 5}
+    res = campaign.run(spec, workers=2, out=tmp_path / "vs-cli", progress=False)
+    run = subprocess.run([cli, "simulate", "--seed", "5", "--episodes", "6", "--steps", "80",
+                          "--person", "erratic", "--strategy", "risk_seeking", "--json", "--quiet",
+                          "--threads", "2"], capture_output=True, text=True, check=True)
+    agg = json.loads(run.stdout.strip().splitlines()[-1])
+    (cell,) = res["summary"]
+    assert cell["episodes"] == agg["episodes"] == 6
+    for key in ("steps", "steps_below_d_min", "episodes_below_d_min", "interventions",
+                "infeasible_steps", "goals_reached", "min_distance"):
+        assert cell[key] == agg[key], key
+    assert cell["heldout_error_mean"] == pytest.approx(agg["heldout_error_final"], rel=1e-12)
