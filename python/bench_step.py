@@ -3,10 +3,10 @@
 Both step copies of the same agent on the same inputs (one person, the crossing scene of the
 tests, after a warm-up): the Rust number is `AnyAgent::step` timed inside the native module
 (`Agent._core_step_ns`, no Python in the loop), the Python numbers time `agent.step(...)` from a
-Python loop, with and without reading `out.u`. Prints medians over repeats (ns per step); a
-measurement, not a test.
+Python loop, with and without reading `out.u`, interleaved, in thread CPU time. Prints the
+minimum and the median over repeats (ns per step). A measurement, not a test.
 
-    python python/bench_step.py [--steps 20000] [--repeats 7] [--json]
+    python python/bench_step.py [--steps 5000] [--repeats 21] [--json]
 """
 
 import argparse
@@ -21,8 +21,8 @@ import safehri
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--steps", type=int, default=20000)
-    ap.add_argument("--repeats", type=int, default=7)
+    ap.add_argument("--steps", type=int, default=5000)
+    ap.add_argument("--repeats", type=int, default=21)
     ap.add_argument("--strategy", default="risk_neutral")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
@@ -36,47 +36,60 @@ def main(argv=None):
         agent.step(robot, goal, humans, human_goals)
 
     n = args.steps
+    clock = time.thread_time_ns
     step = agent.step
     rust, call, call_u, kw = [], [], [], []
     for _ in range(args.repeats):
-        rust.append(agent._core_step_ns(robot, goal, humans, human_goals, n))
-        t = time.perf_counter_ns()
+        # Thread CPU time, not wall time: on a machine shared with other processes the time
+        # this thread was preempted is not the binding's cost. The Rust loop runs on this
+        # thread too (the call holds it), so both sides are measured alike.
+        t = clock()
+        agent._core_step_ns(robot, goal, humans, human_goals, n)
+        rust.append((clock() - t) / n)
+        t = clock()
         for _ in range(n):
             step(robot, goal, humans, human_goals)
-        call.append((time.perf_counter_ns() - t) / n)
-        t = time.perf_counter_ns()
+        call.append((clock() - t) / n)
+        t = clock()
         for _ in range(n):
             step(robot, goal, humans, human_goals).u
-        call_u.append((time.perf_counter_ns() - t) / n)
-        t = time.perf_counter_ns()
+        call_u.append((clock() - t) / n)
+        t = clock()
         for _ in range(n):
             step(robot=robot, robot_goal=goal, humans=humans, human_goals=human_goals).u
-        kw.append((time.perf_counter_ns() - t) / n)
+        kw.append((clock() - t) / n)
         # The empty loop's own cost is not overhead of the binding.
-    t = time.perf_counter_ns()
+    t = clock()
     for _ in range(n):
         pass
-    loop = (time.perf_counter_ns() - t) / n
+    loop = (clock() - t) / n
 
-    med = {k: statistics.median(v) for k, v in
-           {"rust_step_ns": rust, "python_step_ns": call, "python_step_u_ns": call_u,
-            "python_step_kwargs_u_ns": kw}.items()}
-    med["loop_ns"] = loop
-    med["overhead_ns"] = med["python_step_ns"] - med["rust_step_ns"] - loop
-    med["overhead_u_ns"] = med["python_step_u_ns"] - med["rust_step_ns"] - loop
-    med["overhead_kwargs_u_ns"] = med["python_step_kwargs_u_ns"] - med["rust_step_ns"] - loop
+    series = {"rust_step_ns": rust, "python_step_ns": call, "python_step_u_ns": call_u,
+              "python_step_kwargs_u_ns": kw}
+    result = {"strategy": args.strategy, "steps": n, "repeats": args.repeats, "loop_ns": loop}
+    for stat, f in (("min", min), ("median", statistics.median)):
+        m = {k: f(v) for k, v in series.items()}
+        m["overhead_ns"] = m["python_step_ns"] - m["rust_step_ns"] - loop
+        m["overhead_u_ns"] = m["python_step_u_ns"] - m["rust_step_ns"] - loop
+        m["overhead_kwargs_u_ns"] = m["python_step_kwargs_u_ns"] - m["rust_step_ns"] - loop
+        result[stat] = {k: round(v, 1) for k, v in m.items()}
     if args.json:
-        print(json.dumps({k: round(v, 1) for k, v in med.items()} | {"strategy": args.strategy}))
+        print(json.dumps(result))
     else:
-        print(f"strategy {args.strategy}, {n} steps x {args.repeats} repeats, medians (ns/step):")
-        print(f"  Rust step (AnyAgent::step)                    {med['rust_step_ns']:9.0f}")
-        print(f"  Python agent.step(...)                         {med['python_step_ns']:9.0f}"
-              f"   overhead {med['overhead_ns']:6.0f}")
-        print(f"  Python agent.step(...).u                       {med['python_step_u_ns']:9.0f}"
-              f"   overhead {med['overhead_u_ns']:6.0f}")
-        print(f"  Python agent.step(robot=..., ...).u (kwargs)   {med['python_step_kwargs_u_ns']:9.0f}"
-              f"   overhead {med['overhead_kwargs_u_ns']:6.0f}")
-    return med
+        print(f"strategy {args.strategy}, {n} steps x {args.repeats} repeats (ns/step), "
+              f"min / median; the empty loop ({loop:.0f} ns) is not counted as overhead:")
+        lo, md = result["min"], result["median"]
+        rows = [("Rust step (AnyAgent::step)", "rust_step_ns", None),
+                ("Python agent.step(...)", "python_step_ns", "overhead_ns"),
+                ("Python agent.step(...).u", "python_step_u_ns", "overhead_u_ns"),
+                ("Python agent.step(robot=..., ...).u", "python_step_kwargs_u_ns",
+                 "overhead_kwargs_u_ns")]
+        for label, key, over in rows:
+            line = f"  {label:<38}{lo[key]:8.0f} / {md[key]:<8.0f}"
+            if over:
+                line += f"  overhead {lo[over]:6.0f} / {md[over]:.0f}"
+            print(line)
+    return result
 
 
 if __name__ == "__main__":

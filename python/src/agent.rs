@@ -17,15 +17,16 @@ use safehri::output::{
 /// Values of one person in the core's flat layout: state (2D), then goal (D).
 const PER_HUMAN: usize = MAX_STATE + MAX_POS;
 
-/// Copies `obj` (a numpy array or anything numpy.asarray takes) into `out` in row-major
-/// order, checking its shape: `(len,)` when `rows` is None, `(rows, len)` otherwise, where a
-/// single person may also be given as a 1-D `(len,)` row.
+/// Copies `obj` (a numpy array or anything numpy.asarray takes) into `out`, row r at
+/// `out[r * stride + offset..][..len]`, checking its shape: `(len,)` when `rows` is None,
+/// `(rows, len)` otherwise, where a single person may also be given as a 1-D `(len,)` row.
 fn read_array(
     py: Python<'_>,
     name: &str,
     obj: &Bound<'_, PyAny>,
     rows: Option<usize>,
     len: usize,
+    (stride, offset): (usize, usize),
     out: &mut [f64],
 ) -> PyResult<()> {
     let converted;
@@ -57,17 +58,18 @@ fn read_array(
             &format!("expected shape {want}, got {shape:?}"),
         ));
     }
-    let n = rows.unwrap_or(1) * len;
     if array.is_c_contiguous() {
         // SAFETY: the GIL is held and no Python code runs while the slice is read, so nothing
         // can write to the array meanwhile; it is copied out at once.
         let src = unsafe { array.as_slice() }.map_err(|e| input_error(name, &e.to_string()))?;
-        out[..n].copy_from_slice(src);
+        for (r, row) in src.chunks_exact(len).enumerate() {
+            out[r * stride + offset..][..len].copy_from_slice(row);
+        }
     } else {
         // Strided views (a column, a transposed array): element by element, logical order.
         let view = array.try_readonly()?;
-        for (o, v) in out[..n].iter_mut().zip(view.as_array().iter()) {
-            *o = *v;
+        for (k, v) in view.as_array().iter().enumerate() {
+            out[(k / len) * stride + offset + k % len] = *v;
         }
     }
     Ok(())
@@ -113,16 +115,31 @@ fn channel_value<'py, T>(
 #[pyclass(module = "safehri", frozen)]
 pub struct StepResult {
     out: FlatOutput,
-    humans: Vec<FlatHuman>,
+    /// Person 0's report inline and the others' in `rest`: one person (the usual case)
+    /// costs no allocation beyond the result object.
+    first: FlatHuman,
+    rest: Vec<FlatHuman>,
 }
 
 impl StepResult {
+    fn people(&self) -> usize {
+        1 + self.rest.len()
+    }
+
+    fn person(&self, i: usize) -> &FlatHuman {
+        if i == 0 {
+            &self.first
+        } else {
+            &self.rest[i - 1]
+        }
+    }
+
     fn step_value<'py>(&self, py: Python<'py>, name: &str) -> Option<PyResult<Bound<'py, PyAny>>> {
         step_channel(name).map(|c| channel_value(py, c, &self.out, self.out.dim))
     }
 
     fn human_dict<'py>(&self, py: Python<'py>, i: usize) -> PyResult<Bound<'py, PyDict>> {
-        let h = &self.humans[i];
+        let h = self.person(i);
         let d = PyDict::new(py);
         for c in HUMAN_CHANNELS {
             d.set_item(c.name, channel_value(py, c, h, self.out.dim)?)?;
@@ -183,7 +200,7 @@ impl StepResult {
     #[getter]
     fn humans<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
         let list = PyList::empty(py);
-        for i in 0..self.humans.len() {
+        for i in 0..self.people() {
             list.append(self.human_dict(py, i)?)?;
         }
         Ok(list)
@@ -191,10 +208,10 @@ impl StepResult {
 
     /// Person `i`'s channels as a dict.
     fn human<'py>(&self, py: Python<'py>, i: usize) -> PyResult<Bound<'py, PyDict>> {
-        if i >= self.humans.len() {
+        if i >= self.people() {
             return Err(PyIndexError::new_err(format!(
                 "person {i} out of range (0..{})",
-                self.humans.len()
+                self.people()
             )));
         }
         self.human_dict(py, i)
@@ -209,13 +226,11 @@ impl StepResult {
             ))
         })?;
         let n = c.shape.len(self.out.dim);
-        let values: Vec<f64> = self
-            .humans
-            .iter()
-            .flat_map(|h| (0..n).map(move |k| (c.read)(h, k)))
+        let values: Vec<f64> = (0..self.people())
+            .flat_map(|i| (0..n).map(move |k| (c.read)(self.person(i), k)))
             .collect();
         let flat = PyArray1::from_vec(py, values);
-        let h = self.humans.len();
+        let h = self.people();
         let d2 = 2 * self.out.dim;
         Ok(match c.shape {
             Shape::Scalar => flat.into_any(),
@@ -256,69 +271,98 @@ impl StepResult {
 #[pyclass(module = "safehri")]
 pub struct Agent {
     inner: AnyAgent,
+    /// The inputs of the latest step (reused: no allocation or initialisation per step).
+    buf: Box<Inputs>,
 }
 
-/// The flat inputs of one step, gathered from Python arrays into fixed buffers (no
-/// allocation).
+/// The flat inputs of one step, gathered from Python arrays into fixed buffers.
 struct Inputs {
     robot: [f64; MAX_STATE],
     robot_goal: [f64; MAX_POS],
+    /// Per person, state (2D) then goal (D): the core's layout.
     humans: [f64; MAX_HUMANS * PER_HUMAN],
-    u_ref: Option<[f64; MAX_POS]>,
+    u_ref: [f64; MAX_POS],
+    has_u_ref: bool,
 }
 
-impl Agent {
+impl Inputs {
+    fn new() -> Box<Self> {
+        Box::new(Inputs {
+            robot: [0.0; MAX_STATE],
+            robot_goal: [0.0; MAX_POS],
+            humans: [0.0; MAX_HUMANS * PER_HUMAN],
+            u_ref: [0.0; MAX_POS],
+            has_u_ref: false,
+        })
+    }
+
+    /// Reads the step's arguments for an agent of dimension `d` guarding `h` people.
+    #[allow(clippy::too_many_arguments)]
     fn gather(
-        &self,
+        &mut self,
         py: Python<'_>,
+        (d, h): (usize, usize),
         robot: &Bound<'_, PyAny>,
         robot_goal: &Bound<'_, PyAny>,
         humans: &Bound<'_, PyAny>,
         human_goals: &Bound<'_, PyAny>,
         u_ref: Option<&Bound<'_, PyAny>>,
-    ) -> PyResult<Inputs> {
-        let d = self.inner.dim();
-        let h = self.inner.humans();
-        let mut inputs = Inputs {
-            robot: [0.0; MAX_STATE],
-            robot_goal: [0.0; MAX_POS],
-            humans: [0.0; MAX_HUMANS * PER_HUMAN],
-            u_ref: None,
-        };
-        read_array(py, "robot", robot, None, 2 * d, &mut inputs.robot)?;
+    ) -> PyResult<()> {
+        read_array(py, "robot", robot, None, 2 * d, (0, 0), &mut self.robot)?;
         read_array(
             py,
             "robot_goal",
             robot_goal,
             None,
             d,
-            &mut inputs.robot_goal,
+            (0, 0),
+            &mut self.robot_goal,
         )?;
-        let mut states = [0.0; MAX_HUMANS * MAX_STATE];
-        let mut goals = [0.0; MAX_HUMANS * MAX_POS];
-        read_array(py, "humans", humans, Some(h), 2 * d, &mut states)?;
-        read_array(py, "human_goals", human_goals, Some(h), d, &mut goals)?;
-        // The core's layout: per person, state (2D) then goal (D).
-        for k in 0..h {
-            let row = &mut inputs.humans[k * 3 * d..(k + 1) * 3 * d];
-            row[..2 * d].copy_from_slice(&states[k * 2 * d..(k + 1) * 2 * d]);
-            row[2 * d..].copy_from_slice(&goals[k * d..(k + 1) * d]);
-        }
+        read_array(
+            py,
+            "humans",
+            humans,
+            Some(h),
+            2 * d,
+            (3 * d, 0),
+            &mut self.humans,
+        )?;
+        read_array(
+            py,
+            "human_goals",
+            human_goals,
+            Some(h),
+            d,
+            (3 * d, 2 * d),
+            &mut self.humans,
+        )?;
+        self.has_u_ref = false;
         if let Some(r) = u_ref.filter(|r| !r.is_none()) {
-            let mut buf = [0.0; MAX_POS];
-            read_array(py, "u_ref", r, None, d, &mut buf)?;
-            inputs.u_ref = Some(buf);
+            read_array(py, "u_ref", r, None, d, (0, 0), &mut self.u_ref)?;
+            self.has_u_ref = true;
         }
-        Ok(inputs)
+        Ok(())
     }
 
-    fn flat<'a>(&self, i: &'a Inputs) -> FlatInput<'a> {
-        let d = self.inner.dim();
+    fn flat(&self, (d, h): (usize, usize)) -> FlatInput<'_> {
         FlatInput {
-            robot: &i.robot[..2 * d],
-            robot_goal: &i.robot_goal[..d],
-            humans: &i.humans[..self.inner.humans() * 3 * d],
-            external_reference: i.u_ref.as_ref().map(|r| &r[..d]),
+            robot: &self.robot[..2 * d],
+            robot_goal: &self.robot_goal[..d],
+            humans: &self.humans[..h * 3 * d],
+            external_reference: self.has_u_ref.then(|| &self.u_ref[..d]),
+        }
+    }
+}
+
+impl Agent {
+    fn shape(&self) -> (usize, usize) {
+        (self.inner.dim(), self.inner.humans())
+    }
+
+    fn wrap(inner: AnyAgent) -> Self {
+        Agent {
+            inner,
+            buf: Inputs::new(),
         }
     }
 }
@@ -330,7 +374,7 @@ impl Agent {
     fn new(py: Python<'_>, config: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
         let config = resolve(py, config)?;
         let inner = safehri::files::agent_for(config).map_err(to_py)?;
-        Ok(Agent { inner })
+        Ok(Agent::wrap(inner))
     }
 
     /// One control period. `robot`: x_R = [position; velocity] (2D values); `robot_goal`:
@@ -348,12 +392,16 @@ impl Agent {
         human_goals: &Bound<'_, PyAny>,
         u_ref: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<StepResult> {
-        let inputs = self.gather(py, robot, robot_goal, humans, human_goals, u_ref)?;
-        let out = self.inner.step(&self.flat(&inputs)).map_err(to_py)?;
-        let humans = (0..self.inner.humans())
-            .map(|i| self.inner.human(i).unwrap_or_default())
-            .collect();
-        Ok(StepResult { out, humans })
+        let shape = self.shape();
+        self.buf
+            .gather(py, shape, robot, robot_goal, humans, human_goals, u_ref)?;
+        let out = self.inner.step(&self.buf.flat(shape)).map_err(to_py)?;
+        let report = |i| self.inner.human(i).unwrap_or_default();
+        Ok(StepResult {
+            out,
+            first: report(0),
+            rest: (1..self.inner.humans()).map(report).collect(),
+        })
     }
 
     /// Back to the state right after construction.
@@ -415,9 +463,7 @@ impl Agent {
     /// truncated or other-version bytes.
     #[classmethod]
     fn from_bytes(_cls: &Bound<'_, PyType>, state: &[u8]) -> PyResult<Self> {
-        Ok(Agent {
-            inner: AnyAgent::from_bytes(state).map_err(to_py)?,
-        })
+        Ok(Agent::wrap(AnyAgent::from_bytes(state).map_err(to_py)?))
     }
 
     /// Replaces this agent's state by `state` (pickle's restore step).
@@ -450,7 +496,7 @@ impl Agent {
     /// Python step's overhead is measured against (python/bench_step.py).
     #[pyo3(signature = (robot, robot_goal, humans, human_goals, n))]
     fn _core_step_ns(
-        &self,
+        &mut self,
         py: Python<'_>,
         robot: &Bound<'_, PyAny>,
         robot_goal: &Bound<'_, PyAny>,
@@ -458,9 +504,11 @@ impl Agent {
         human_goals: &Bound<'_, PyAny>,
         n: usize,
     ) -> PyResult<f64> {
-        let inputs = self.gather(py, robot, robot_goal, humans, human_goals, None)?;
+        let shape = self.shape();
+        self.buf
+            .gather(py, shape, robot, robot_goal, humans, human_goals, None)?;
         let mut copy = self.inner.clone();
-        let input = self.flat(&inputs);
+        let input = self.buf.flat(shape);
         let start = std::time::Instant::now();
         for _ in 0..n {
             let out = copy.step(&input).map_err(to_py)?;
