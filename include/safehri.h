@@ -25,8 +25,9 @@
  * Version of the C ABI: 1 for the first release, incremented when functions, types or status
  * values are added (nothing is ever removed or changed). 2: per-person outputs
  * (`SafeHriHumanOutput`, `safehri_agent_human_output`) and `safehri_output_value`.
+ * 3: `SAFEHRI_STATUS_NUMERICAL`, integrity-checked saved state (version 3 bytes).
  */
-#define SAFEHRI_ABI_VERSION 2
+#define SAFEHRI_ABI_VERSION 3
 
 /**
  * `human` argument of `safehri_output_value` for the step-level value of a channel name that
@@ -52,7 +53,7 @@
 #define SAFEHRI_COVARIANCE_LEN 36
 
 /**
- * Status returned by every fallible safehri function. `SAFEHRI_STATUS_OK` is 0; codes 2 to 6
+ * Status returned by every fallible safehri function. `SAFEHRI_STATUS_OK` is 0; codes 2 to 8
  * are the library's own errors (the same numbers as the Rust `Error::code`), codes from 100 on
  * come from the C boundary. Values are fixed forever; new codes are only ever added.
  */
@@ -87,6 +88,11 @@ typedef enum SafeHriStatus {
      * The network human model's weights file is missing, of another version or malformed.
      */
     SAFEHRI_STATUS_WEIGHTS = 7,
+    /**
+     * A step produced a non-finite value (an intermediate or an output); the agent is as it
+     * was before the call (ABI 3).
+     */
+    SAFEHRI_STATUS_NUMERICAL = 8,
     /**
      * A required pointer argument was NULL.
      */

@@ -9,6 +9,7 @@
 use crate::config::{Config, HumanModelKind, Objective, Strategy};
 use crate::dynamics::DoubleIntegrator;
 use crate::error::{Error, Result};
+use crate::estimate::model::ModelBackup;
 use crate::estimate::network::default_weights;
 use crate::estimate::plausible::bound_prediction_covariance;
 use crate::estimate::{HumanModel, NextStep, ResidualCovariance};
@@ -124,9 +125,67 @@ struct HumanTrack<const D: usize, const N: usize, const P: usize> {
     report: HumanReport<N>,
 }
 
+/// What a step changes in one track, saved before the step so that a step that produced a
+/// non-finite value can be undone without allocating.
+#[derive(Clone, Debug)]
+struct TrackBackup<const N: usize, const P: usize> {
+    model: ModelBackup<N, P>,
+    previous: Option<(SVector<f64, P>, SVector<f64, N>)>,
+    residual: ResidualCovariance<N>,
+    report: HumanReport<N>,
+}
+
+impl<const D: usize, const N: usize, const P: usize> HumanTrack<D, N, P> {
+    fn backup(&self) -> TrackBackup<N, P> {
+        TrackBackup {
+            model: self.model.backup(),
+            previous: self.previous,
+            residual: self.residual.clone(),
+            report: self.report,
+        }
+    }
+
+    fn save_into(&self, b: &mut TrackBackup<N, P>) {
+        self.model.save_into(&mut b.model);
+        b.previous = self.previous;
+        b.residual.clone_from(&self.residual);
+        b.report = self.report;
+    }
+
+    fn restore(&mut self, b: &TrackBackup<N, P>) {
+        self.model.restore(&b.model);
+        self.previous = b.previous;
+        self.residual.clone_from(&b.residual);
+        self.report = b.report;
+    }
+
+    /// The first non-finite value of this track's model or report, by name.
+    fn non_finite(&self) -> Option<&'static str> {
+        let r = &self.report;
+        if !self.model.is_finite() {
+            Some("model (theta or its statistics)")
+        } else if !r.predicted.iter().all(|v| v.is_finite()) {
+            Some("predicted")
+        } else if !r.covariance.iter().all(|v| v.is_finite()) {
+            Some("covariance")
+        } else if !r.residual_covariance.iter().all(|v| v.is_finite()) {
+            Some("residual_covariance")
+        } else if !r.prediction_error.is_finite() {
+            Some("prediction_error")
+        } else if !r.theta_uncertainty.is_finite() {
+            Some("theta_uncertainty")
+        } else if !(r.phi.is_finite() && r.distance.is_finite() && r.lambda_sea.is_finite()) {
+            Some("phi, distance or lambda_sea")
+        } else {
+            None
+        }
+    }
+}
+
 /// Buffers reused every step (rebuilt after a restore; not part of the state).
 #[derive(Clone, Debug, Default)]
 struct Scratch<const D: usize, const N: usize, const P: usize> {
+    backups: Vec<TrackBackup<N, P>>,
     beliefs: Vec<HumanBelief<N>>,
     evals: Vec<SafetyEval<N>>,
     halfspaces: Vec<Halfspace<D>>,
@@ -153,10 +212,13 @@ pub struct Agent<const D: usize, const N: usize, const P: usize> {
 
 /// Magic bytes and version of the saved state.
 const STATE_MAGIC: &[u8; 4] = b"SHRI";
-/// Version of the saved-state layout; bumped on any change.
-pub const STATE_VERSION: u16 = 2;
+/// Version of the saved-state layout; bumped on any change. 3: a CRC-32 of everything before
+/// it closes the bytes.
+pub const STATE_VERSION: u16 = 3;
 /// Bytes before the payload: magic (4), version (2), D (1), P (1).
 pub const STATE_HEADER: usize = 8;
+/// Bytes after the payload: the CRC-32 (IEEE, little endian) of the header and the payload.
+pub const STATE_CHECKSUM: usize = 4;
 
 /// The header of a saved agent state: what `from_bytes` checks before the payload, and what
 /// `AnyAgent` dispatches on.
@@ -186,7 +248,8 @@ impl StateHeader {
         let version = u16::from_le_bytes([head[4], head[5]]);
         if version != STATE_VERSION {
             return Err(Error::State(format!(
-                "state version {version}, this build reads {STATE_VERSION}"
+                "state version {version}, this build reads {STATE_VERSION} (states saved by \
+                 another release cannot be restored: save them again with this one)"
             )));
         }
         Ok(StateHeader {
@@ -207,6 +270,20 @@ impl StateHeader {
 /// Largest magnitude accepted for any input coordinate (m, m/s, m/s^2): far beyond any scene,
 /// small enough that every intermediate result stays finite.
 pub const INPUT_LIMIT: f64 = 1e6;
+
+/// Largest magnitude of an entry of theta a caller may set: with inputs within INPUT_LIMIT
+/// a feature is at most about 2e12 (the 1/d^2 block, d^2 clamped at 1e-6), so predictions stay
+/// below 1e20 and their squares far from overflow.
+pub const THETA_LIMIT: f64 = 1e6;
+
+/// Largest magnitude of an entry of Sigma_theta a caller may set or a restored state may hold
+/// (the default prior is 0.01; the paper's drift reaches 1e6 only after 10^6 unexcited
+/// steps): Sigma_H = Phi Sigma_theta Phi^T then stays below 1e40 and its norms finite.
+pub const SIGMA_THETA_LIMIT: f64 = 1e9;
+
+fn within(v: f64, limit: f64) -> bool {
+    v.is_finite() && v.abs() <= limit
+}
 
 /// Checks every entry is finite and within +-INPUT_LIMIT; `what` names the input (built only on
 /// error: no allocation).
@@ -322,6 +399,7 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
         };
         let rows = n * if self.config.safety.backstop { 2 } else { 1 };
         self.scratch = Scratch {
+            backups: self.tracks.iter().map(HumanTrack::backup).collect(),
             beliefs: vec![belief; n],
             evals: vec![zero_eval; n],
             halfspaces: vec![
@@ -393,15 +471,23 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
         self.tracks.get(i).map(|t| &t.model)
     }
 
-    /// Replaces theta (the N x P matrix C) of human `i`; every entry must be finite.
+    /// Replaces theta (the N x P matrix C) of human `i`; every entry must be finite and
+    /// within +-THETA_LIMIT.
     pub fn set_theta(&mut self, i: usize, theta: &SMatrix<f64, N, P>) -> Result<()> {
         let n = self.tracks.len();
         let track = self
             .tracks
             .get_mut(i)
             .ok_or_else(|| Error::input("human", format!("index {i} out of range (0..{n})")))?;
-        if let Some(bad) = theta.iter().position(|v| !v.is_finite()) {
-            return Err(Error::input(format!("theta[{bad}]"), "must be finite"));
+        // Column-major index: the caller's row-major one is checked by `AnyAgent` first.
+        if let Some(bad) = theta.iter().position(|v| !within(*v, THETA_LIMIT)) {
+            return Err(Error::input(
+                format!("theta[{bad}]"),
+                format!(
+                    "must be finite and within +-{THETA_LIMIT:e}, got {}",
+                    theta[bad]
+                ),
+            ));
         }
         track.model.theta = *theta;
         Ok(())
@@ -409,13 +495,23 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
 
     /// Replaces Sigma_theta of human `i` from its full (N P) x (N P) matrix (theta ordered row
     /// by row of C). It must be finite, symmetric, positive semi-definite, of the form
-    /// I_N (x) A + 1 1^T (x) B that the recursion keeps, and zero on known parameters.
+    /// I_N (x) A + 1 1^T (x) B that the recursion keeps, zero on known parameters, and every
+    /// entry within +-SIGMA_THETA_LIMIT.
     pub fn set_sigma_theta(&mut self, i: usize, full: &nalgebra::DMatrix<f64>) -> Result<()> {
         let n = self.tracks.len();
         let track = self
             .tracks
             .get_mut(i)
             .ok_or_else(|| Error::input("human", format!("index {i} out of range (0..{n})")))?;
+        if let Some(bad) = full
+            .iter()
+            .find(|v| v.is_finite() && v.abs() > SIGMA_THETA_LIMIT)
+        {
+            return Err(Error::input(
+                "sigma_theta",
+                format!("every entry must be within +-{SIGMA_THETA_LIMIT:e}, got {bad}"),
+            ));
+        }
         let mask = track.model.mask;
         track.model.cov.set_sigma_theta_full(full, N, &mask)
     }
@@ -489,9 +585,69 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
     }
 
     /// One control period: observe, adapt, predict, choose the reference, filter. On error
-    /// nothing has changed.
+    /// nothing has changed: bad inputs are refused before anything runs, and a step that
+    /// produced a non-finite value anywhere (`Error::Numerical`) is undone, so an `Ok` step
+    /// has finite outputs (except the documented sentinels: the objectives are NaN when not
+    /// exploring, `backstop_phi` is -inf when the backstop is off).
     pub fn step(&mut self, obs: &Observation<'_, D, N>) -> Result<StepOutput<D, N>> {
         self.validate(obs)?;
+        for (track, b) in self.tracks.iter().zip(self.scratch.backups.iter_mut()) {
+            track.save_into(b);
+        }
+        let rng = self.rng.clone();
+        let out = self.advance(obs);
+        match self.non_finite(&out) {
+            None => {
+                // Saturating: a restored counter may sit at the top of its range.
+                self.steps = self.steps.saturating_add(1);
+                if out.intervention {
+                    self.interventions = self.interventions.saturating_add(1);
+                }
+                Ok(StepOutput {
+                    interventions: self.interventions,
+                    steps: self.steps,
+                    ..out
+                })
+            }
+            Some(what) => {
+                for (track, b) in self.tracks.iter_mut().zip(&self.scratch.backups) {
+                    track.restore(b);
+                }
+                self.rng = rng;
+                Err(Error::Numerical(format!(
+                    "the step produced a non-finite {what}; the agent is as before the step \
+                     (settings or parameters beyond what the model can represent)"
+                )))
+            }
+        }
+    }
+
+    /// The first non-finite value of a step's result and the agent's state, by name.
+    fn non_finite(&self, out: &StepOutput<D, N>) -> Option<&'static str> {
+        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        let exploring = matches!(
+            self.config.explore.strategy,
+            Strategy::RiskSeeking | Strategy::RiskAverse
+        );
+        if let Some(what) = self.tracks.iter().find_map(HumanTrack::non_finite) {
+            Some(what)
+        } else if !finite(out.u.as_slice()) || !finite(out.reference.as_slice()) {
+            Some("control (u or reference)")
+        } else if !(out.phi.is_finite() && out.distance.is_finite() && out.lambda_sea.is_finite()) {
+            Some("phi, distance or lambda_sea")
+        } else if !out.reachable_set.is_finite() {
+            Some("reachable_set")
+        } else if exploring && !(out.objective.is_finite() && out.objective_neutral.is_finite()) {
+            Some("objective")
+        } else if self.config.safety.backstop && !out.backstop_phi.is_finite() {
+            Some("backstop_phi")
+        } else {
+            None
+        }
+    }
+
+    /// The step's computation; `step` checks it and counts it.
+    fn advance(&mut self, obs: &Observation<'_, D, N>) -> StepOutput<D, N> {
         let cfg = &self.config;
         let norm = cfg.explore.norm;
         let robot = DoubleIntegrator::<D, N>::new(cfg.dt);
@@ -615,12 +771,8 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
             cfg.robot.u_max,
             &self.scratch.halfspaces[..n],
         );
-        self.steps += 1;
-        if report.intervention {
-            self.interventions += 1;
-        }
         let h0 = &self.tracks[0].report;
-        Ok(StepOutput {
+        StepOutput {
             u: report.u,
             reference,
             phi: report.phi,
@@ -628,6 +780,7 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
             lambda_sea: report.lambda_sea,
             intervention: report.intervention,
             infeasible: report.infeasible,
+            // Counted by `step` once the result is known to be finite.
             interventions: self.interventions,
             steps: self.steps,
             predicted: h0.predicted,
@@ -638,11 +791,77 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
             objective,
             objective_neutral,
             backstop_phi: report.backstop_phi,
-        })
+        }
+    }
+
+    /// Checks what a checksum cannot: that decoded bytes describe an agent its configuration
+    /// could have reached (counters, models, covariances, reports within the step's limits),
+    /// so that a state crafted or corrupted before it was checksummed cannot make a step
+    /// non-finite or index out of bounds.
+    fn check_restored(&mut self) -> std::result::Result<(), String> {
+        if self.interventions > self.steps {
+            return Err(format!(
+                "{} interventions in {} steps",
+                self.interventions, self.steps
+            ));
+        }
+        let c = &self.config;
+        let fresh = match c.model {
+            HumanModelKind::Linear => {
+                let fresh = HumanModel::<D, N, P>::new(&c.estimator, &c.human, c.dt)
+                    .map_err(|e| e.to_string())?;
+                if self.template.model != fresh {
+                    return Err("the prior model disagrees with its configuration".into());
+                }
+                fresh
+            }
+            HumanModelKind::Mlp => self
+                .template
+                .model
+                .network_reference(&c.estimator, &c.network),
+        };
+        let fin = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        for (i, t) in std::iter::once(&mut *self.template)
+            .chain(&mut self.tracks)
+            .enumerate()
+        {
+            let who = if i == 0 {
+                "prior".to_string()
+            } else {
+                format!("person {}", i - 1)
+            };
+            t.model
+                .check_restored(&fresh, THETA_LIMIT, SIGMA_THETA_LIMIT)
+                .map_err(|e| format!("{who}: {e}"))?;
+            if let Some((phi, x)) = &t.previous {
+                t.model
+                    .check_previous(phi, x, INPUT_LIMIT)
+                    .map_err(|e| format!("{who}: {e}"))?;
+            }
+            if !t.residual.is_consistent() {
+                return Err(format!("{who}: inconsistent residual covariance"));
+            }
+            let r = &t.report;
+            let values_ok = fin(r.predicted.as_slice())
+                && fin(r.covariance.as_slice())
+                && fin(r.residual_covariance.as_slice())
+                && r.prediction_error.is_finite()
+                && r.prediction_error >= 0.0
+                && r.theta_uncertainty.is_finite()
+                && r.lambda_sea.is_finite()
+                // Before the first step phi is -inf and the distance +inf.
+                && !r.phi.is_nan()
+                && !r.distance.is_nan()
+                && r.distance >= 0.0;
+            if !values_ok {
+                return Err(format!("{who}: report holds values no step produces"));
+            }
+        }
+        Ok(())
     }
 
     /// The whole state as versioned bytes (no pointers): magic, version, dimension D, feature
-    /// count P, payload.
+    /// count P, payload, CRC-32.
     pub fn to_bytes(&self) -> Vec<u8> {
         let mut out = Vec::with_capacity(4096);
         StateHeader {
@@ -653,6 +872,8 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
         .write(&mut out);
         let payload = postcard::to_allocvec(self).expect("agent state always serializes");
         out.extend_from_slice(&payload);
+        let crc = crc32fast::hash(&out);
+        out.extend_from_slice(&crc.to_le_bytes());
         out
     }
 
@@ -671,7 +892,23 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
                 header.features
             )));
         }
-        let (mut agent, rest): (Self, &[u8]) = postcard::take_from_bytes(&bytes[STATE_HEADER..])
+        // A CRC-32 detects every single-bit flip and burst of up to 32 bits: corrupted bytes
+        // are refused before anything is decoded.
+        let Some(body_len) = bytes.len().checked_sub(STATE_CHECKSUM) else {
+            return Err(Error::State("truncated state (no checksum)".into()));
+        };
+        let (body, tail) = bytes.split_at(body_len);
+        if body_len < STATE_HEADER {
+            return Err(Error::State("truncated state (no payload)".into()));
+        }
+        let stored = u32::from_le_bytes([tail[0], tail[1], tail[2], tail[3]]);
+        let actual = crc32fast::hash(body);
+        if stored != actual {
+            return Err(Error::State(format!(
+                "corrupt state: checksum {stored:08x} does not match its contents ({actual:08x})"
+            )));
+        }
+        let (mut agent, rest): (Self, &[u8]) = postcard::take_from_bytes(&body[STATE_HEADER..])
             .map_err(|e| Error::State(format!("corrupt payload: {e}")))?;
         if !rest.is_empty() {
             return Err(Error::State(format!("{} trailing bytes", rest.len())));
@@ -685,7 +922,96 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
                 "saved humans or dimension disagree with its config".into(),
             ));
         }
+        agent
+            .check_restored()
+            .map_err(|e| Error::State(format!("inconsistent state: {e}")))?;
         agent.build_scratch();
         Ok(agent)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Vector2, Vector4};
+
+    fn scene() -> ([HumanObservation<2, 4>; 1], Vector4<f64>, Vector2<f64>) {
+        (
+            [HumanObservation {
+                state: Vector4::new(1.0, 0.5, 0.0, 0.0),
+                goal: Vector2::new(-4.0, 3.0),
+            }],
+            Vector4::new(-3.0, 0.0, 0.5, 0.0),
+            Vector2::new(5.0, 0.0),
+        )
+    }
+
+    /// The net under the limits: a model driven beyond what f64 holds (here by writing theta
+    /// directly, which the setters refuse) makes the step an `Error::Numerical` and leaves
+    /// every byte of the agent as it was; without the net the same step returned Ok with an
+    /// infinite prediction error (issue 13).
+    #[test]
+    fn a_non_finite_step_is_an_error_and_changes_nothing() {
+        for strategy in [Strategy::RiskNeutral, Strategy::RiskSeeking] {
+            let mut c = Config::default();
+            c.explore.strategy = strategy;
+            let mut agent = PlanarAgent::new(c).unwrap();
+            let (humans, robot, goal) = scene();
+            let obs = Observation {
+                robot,
+                robot_goal: goal,
+                humans: &humans,
+                external_reference: None,
+            };
+            agent.step(&obs).unwrap();
+            agent.tracks[0].model.theta = SMatrix::from_element(1e155);
+            let before = agent.to_bytes();
+            // The unchecked computation really is non-finite: the net has something to catch.
+            let mut unchecked = agent.clone();
+            let raw = unchecked.advance(&obs);
+            assert!(
+                !unchecked.tracks[0].report.prediction_error.is_finite() || !raw.phi.is_finite()
+            );
+            match agent.step(&obs) {
+                Err(Error::Numerical(m)) => assert!(m.contains("non-finite"), "{m}"),
+                other => panic!("{strategy:?}: expected a numerical error, got {other:?}"),
+            }
+            assert_eq!(agent.to_bytes(), before, "{strategy:?}: the agent changed");
+            assert_eq!(agent.steps(), 1);
+            // And it stays usable: back to a sane theta, the next step is Ok.
+            agent.tracks[0].model.theta = SMatrix::zeros();
+            assert!(agent.step(&obs).is_ok());
+        }
+    }
+
+    /// The setters refuse what would overflow a step, naming the limit; nothing changes.
+    #[test]
+    fn setters_refuse_values_beyond_their_limits() {
+        let mut agent = PlanarAgent::new(Config::default()).unwrap();
+        let before = agent.to_bytes();
+        let e = agent
+            .set_theta(0, &SMatrix::from_element(1e155))
+            .unwrap_err();
+        assert!(e.to_string().contains("within"), "{e}");
+        let sigma = agent.tracks[0].model.cov.sigma_theta_full(4) * 1e300;
+        let e = agent.set_sigma_theta(0, &sigma).unwrap_err();
+        assert!(e.to_string().contains("within"), "{e}");
+        assert_eq!(agent.to_bytes(), before);
+        // At the limits a step is finite.
+        agent
+            .set_theta(0, &SMatrix::from_element(THETA_LIMIT))
+            .unwrap();
+        let at_limit = nalgebra::DMatrix::<f64>::identity(32, 32) * SIGMA_THETA_LIMIT;
+        agent.set_sigma_theta(0, &at_limit).unwrap();
+        let (humans, robot, goal) = scene();
+        let out = agent
+            .step(&Observation {
+                robot,
+                robot_goal: goal,
+                humans: &humans,
+                external_reference: None,
+            })
+            .unwrap();
+        assert!(out.prediction_error.is_finite() && out.theta_uncertainty.is_finite());
     }
 }

@@ -228,8 +228,15 @@ impl AnyAgent {
         let (n, p) = self.theta_shape();
         check_len("theta", values.len(), n * p)?;
         // Name a bad entry by its row-major index, the caller's layout.
-        if let Some(bad) = values.iter().position(|v| !v.is_finite()) {
-            return Err(Error::input(format!("theta[{bad}]"), "must be finite"));
+        let limit = crate::agent::THETA_LIMIT;
+        if let Some(bad) = values
+            .iter()
+            .position(|v| !(v.is_finite() && v.abs() <= limit))
+        {
+            return Err(Error::input(
+                format!("theta[{bad}]"),
+                format!("must be finite and within +-{limit:e}, got {}", values[bad]),
+            ));
         }
         match self {
             AnyAgent::Planar(a) => a.set_theta(i, &SMatrix::<f64, 4, 8>::from_row_slice(values)),

@@ -457,9 +457,14 @@ const _: () = assert!(2 * MAX_HUMANS <= crate::safety::active_set::MAX_ROWS);
 /// Accepted control periods (s): a subnormal or tiny period would make every rate infinite.
 pub const DT_RANGE: (f64, f64) = (1e-4, 60.0);
 
-/// Largest magnitude of any numeric setting: beyond it products of settings could overflow.
+/// Largest magnitude of any real setting: beyond it products of settings could overflow.
 pub const SETTING_LIMIT: f64 = 1e9;
 
+/// Smallest non-zero magnitude of any real setting: below it (subnormal or tiny values)
+/// quotients of settings overflow, for example a period over a process noise of 1e-320.
+pub const SETTING_MIN: f64 = 1e-12;
+
+/// Every real setting is 0 or has a magnitude in [SETTING_MIN, SETTING_LIMIT].
 fn finite(field: &str, v: f64) -> Result<()> {
     if !v.is_finite() {
         Err(Error::config(field, format!("must be finite, got {v}")))
@@ -467,6 +472,11 @@ fn finite(field: &str, v: f64) -> Result<()> {
         Err(Error::config(
             field,
             format!("must be within +-{SETTING_LIMIT:e}, got {v}"),
+        ))
+    } else if v != 0.0 && v.abs() < SETTING_MIN {
+        Err(Error::config(
+            field,
+            format!("must be 0 or at least {SETTING_MIN:e} in magnitude, got {v:e}"),
         ))
     } else {
         Ok(())
@@ -584,7 +594,8 @@ impl Config {
         non_negative("estimator.sigma0", e.sigma0)?;
         non_negative("estimator.d_theta", e.d_theta)?;
         non_negative("estimator.w_var", e.w_var)?;
-        if !(e.f_trace_max >= 1.0 && e.f_trace_max.is_finite()) {
+        finite("estimator.f_trace_max", e.f_trace_max)?;
+        if e.f_trace_max < 1.0 {
             return Err(Error::config(
                 "estimator.f_trace_max",
                 format!("must be a finite number >= 1, got {}", e.f_trace_max),
@@ -627,7 +638,7 @@ impl Config {
             ));
         }
         non_negative("explore.trust", x.trust)?;
-        if x.objective == Objective::InformationGain && !(e.w_var > 0.0) {
+        if x.objective == Objective::InformationGain && e.w_var <= 0.0 {
             return Err(Error::config(
                 "explore.objective",
                 "the information gain needs a process noise: estimator.w_var > 0",
@@ -673,6 +684,10 @@ mod tests {
             ("[safety]\nd_min = 0.0", "safety.d_min"),
             ("[robot]\nu_max = nan", "robot.u_max"),
             ("[robot]\nv_max = 1e300", "robot.v_max"),
+            ("dt = 1e-320", "dt"),
+            ("[estimator]\nw_var = 1e-320", "estimator.w_var"),
+            ("[estimator]\nf_trace_max = 1e300", "estimator.f_trace_max"),
+            ("[human]\nk1_p = 5e-324", "human.k1_p"),
             ("[explore]\ngrid = 1", "explore.grid"),
             ("humans = 0", "humans"),
             ("model = \"mlp\"\ndim = 3", "model"),

@@ -17,6 +17,9 @@ pub enum Error {
     Solver(String),
     /// A neural-network weights file is malformed, of another version or of another shape.
     Weights(String),
+    /// A step produced a non-finite intermediate or output (a net under the input and setting
+    /// limits that should make this impossible); the agent is left as it was before the step.
+    Numerical(String),
 }
 
 impl Error {
@@ -29,6 +32,7 @@ impl Error {
             Error::State(_) => 5,
             Error::Solver(_) => 6,
             Error::Weights(_) => 7,
+            Error::Numerical(_) => 8,
         }
     }
 
@@ -58,6 +62,7 @@ impl fmt::Display for Error {
             Error::State(m) => write!(f, "cannot restore state: {m}"),
             Error::Solver(m) => write!(f, "QP solver failed: {m}"),
             Error::Weights(m) => write!(f, "invalid MLP weights: {m}"),
+            Error::Numerical(m) => write!(f, "numerical failure: {m}"),
         }
     }
 }

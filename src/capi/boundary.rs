@@ -6,7 +6,7 @@ use std::cell::RefCell;
 use std::ffi::{c_char, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
-/// Status returned by every fallible safehri function. `SAFEHRI_STATUS_OK` is 0; codes 2 to 6
+/// Status returned by every fallible safehri function. `SAFEHRI_STATUS_OK` is 0; codes 2 to 8
 /// are the library's own errors (the same numbers as the Rust `Error::code`), codes from 100 on
 /// come from the C boundary. Values are fixed forever; new codes are only ever added.
 #[repr(C)]
@@ -29,6 +29,9 @@ pub enum SafeHriStatus {
     SAFEHRI_STATUS_SOLVER = 6,
     /// The network human model's weights file is missing, of another version or malformed.
     SAFEHRI_STATUS_WEIGHTS = 7,
+    /// A step produced a non-finite value (an intermediate or an output); the agent is as it
+    /// was before the call (ABI 3).
+    SAFEHRI_STATUS_NUMERICAL = 8,
     /// A required pointer argument was NULL.
     SAFEHRI_STATUS_NULL_POINTER = 100,
     /// The caller's buffer is too small; the required size was written to the size argument.
@@ -48,7 +51,7 @@ use SafeHriStatus::*;
 
 impl SafeHriStatus {
     /// Every status, for `safehri_status_name` and the tests.
-    pub(crate) const ALL: [SafeHriStatus; 12] = [
+    pub(crate) const ALL: [SafeHriStatus; 13] = [
         SAFEHRI_STATUS_OK,
         SAFEHRI_STATUS_INVALID_CONFIG,
         SAFEHRI_STATUS_INVALID_INPUT,
@@ -56,6 +59,7 @@ impl SafeHriStatus {
         SAFEHRI_STATUS_STATE,
         SAFEHRI_STATUS_SOLVER,
         SAFEHRI_STATUS_WEIGHTS,
+        SAFEHRI_STATUS_NUMERICAL,
         SAFEHRI_STATUS_NULL_POINTER,
         SAFEHRI_STATUS_BUFFER_TOO_SMALL,
         SAFEHRI_STATUS_WRONG_ORDER,
@@ -73,6 +77,7 @@ impl SafeHriStatus {
             SAFEHRI_STATUS_STATE => "SAFEHRI_STATUS_STATE\0",
             SAFEHRI_STATUS_SOLVER => "SAFEHRI_STATUS_SOLVER\0",
             SAFEHRI_STATUS_WEIGHTS => "SAFEHRI_STATUS_WEIGHTS\0",
+            SAFEHRI_STATUS_NUMERICAL => "SAFEHRI_STATUS_NUMERICAL\0",
             SAFEHRI_STATUS_NULL_POINTER => "SAFEHRI_STATUS_NULL_POINTER\0",
             SAFEHRI_STATUS_BUFFER_TOO_SMALL => "SAFEHRI_STATUS_BUFFER_TOO_SMALL\0",
             SAFEHRI_STATUS_WRONG_ORDER => "SAFEHRI_STATUS_WRONG_ORDER\0",
@@ -91,6 +96,7 @@ impl From<&Error> for SafeHriStatus {
             Error::State(_) => SAFEHRI_STATUS_STATE,
             Error::Solver(_) => SAFEHRI_STATUS_SOLVER,
             Error::Weights(_) => SAFEHRI_STATUS_WEIGHTS,
+            Error::Numerical(_) => SAFEHRI_STATUS_NUMERICAL,
         }
     }
 }

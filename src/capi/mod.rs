@@ -31,7 +31,8 @@ use std::ffi::c_char;
 /// Version of the C ABI: 1 for the first release, incremented when functions, types or status
 /// values are added (nothing is ever removed or changed). 2: per-person outputs
 /// (`SafeHriHumanOutput`, `safehri_agent_human_output`) and `safehri_output_value`.
-pub const SAFEHRI_ABI_VERSION: u32 = 2;
+/// 3: `SAFEHRI_STATUS_NUMERICAL`, integrity-checked saved state (version 3 bytes).
+pub const SAFEHRI_ABI_VERSION: u32 = 3;
 
 /// `human` argument of `safehri_output_value` for the step-level value of a channel name that
 /// is also per-person (for example "distance", the smallest).
@@ -124,6 +125,8 @@ mod tests {
             Error::Parse("p".into()),
             Error::State("s".into()),
             Error::Solver("q".into()),
+            Error::Weights("w".into()),
+            Error::Numerical("n".into()),
         ];
         for e in &errors {
             assert_eq!(SafeHriStatus::from(e) as i32, e.code(), "{e}");

@@ -282,6 +282,175 @@ impl<const D: usize, const N: usize, const P: usize> HumanModel<D, N, P> {
     pub fn theta_uncertainty(&self, norm: CovNorm) -> f64 {
         self.cov.norm(N, norm)
     }
+
+    /// Checks a restored previous step (varphi(k-1), x_H(k-1)) against what a step could have
+    /// recorded: x_H within `input_limit`; an analytic varphi within the features' bound, a
+    /// network's varphi equal to the network's output on the recorded input window.
+    pub fn check_previous(
+        &mut self,
+        phi: &SVector<f64, P>,
+        x: &SVector<f64, N>,
+        input_limit: f64,
+    ) -> std::result::Result<(), String> {
+        if x.iter().any(|v| !(v.is_finite() && v.abs() <= input_limit)) {
+            return Err("previous state beyond the input limit".into());
+        }
+        let ok = match &mut self.features {
+            FeatureMap::Analytic => {
+                let limit = crate::human::features::feature_limit(input_limit);
+                phi.iter().all(|v| v.is_finite() && v.abs() <= limit)
+            }
+            FeatureMap::Network(net) => {
+                let again: SVector<f64, P> = net.regressor(|h, input| h.write_input(input));
+                !net.history.is_empty() && again == *phi
+            }
+        };
+        if ok {
+            Ok(())
+        } else {
+            Err("previous regressor is not one a step records".into())
+        }
+    }
+
+    /// This network model with the recursion settings and mask that `est` and `prior` give
+    /// it (what a restored network model is checked against: its network is in the state).
+    pub fn network_reference(&self, est: &EstimatorConfig, prior: &NetworkConfig) -> Self {
+        let mask = SVector::<f64, P>::from_element(1.0);
+        let mut m = self.clone();
+        m.params = recursion::<N, P>(est, &mask, prior.f0, prior.sigma0, self.out_scale);
+        m.mask = mask;
+        m
+    }
+
+    /// Checks a restored model against the model its configuration builds (`fresh`: the
+    /// same settings, mask and feature source; for the network model the same network), and
+    /// its values against the limits a step needs: theta within `theta_limit`, the learning
+    /// gain and Sigma_theta symmetric positive semi-definite, zero on known features.
+    pub fn check_restored(
+        &self,
+        fresh: &Self,
+        theta_limit: f64,
+        sigma_limit: f64,
+    ) -> std::result::Result<(), String> {
+        if self.params != fresh.params || self.mask != fresh.mask {
+            return Err("model settings disagree with its configuration".into());
+        }
+        if self.out_mean != fresh.out_mean || self.out_scale != fresh.out_scale {
+            return Err("model output scaling disagrees with its network".into());
+        }
+        match (&self.features, &fresh.features) {
+            (FeatureMap::Analytic, FeatureMap::Analytic) => {}
+            (FeatureMap::Network(a), FeatureMap::Network(b)) => {
+                if a.mlp != b.mlp {
+                    return Err("network differs from the agent's".into());
+                }
+                if !a.history.is_consistent()
+                    || a.history.dim() != b.history.dim()
+                    || a.history.history() != b.history.history()
+                {
+                    return Err("network input window is inconsistent".into());
+                }
+            }
+            _ => return Err("feature source disagrees with its configuration".into()),
+        }
+        if !self.is_finite() {
+            return Err("non-finite theta or statistics".into());
+        }
+        if self.theta.iter().any(|v| v.abs() > theta_limit) {
+            return Err(format!("theta beyond +-{theta_limit:e}"));
+        }
+        let c = &self.cov;
+        let n = N as f64;
+        if c.e.iter().any(|v| v.abs() > theta_limit) {
+            return Err(format!("E[theta_tilde] beyond +-{theta_limit:e}"));
+        }
+        if c.a.iter().chain(c.b.iter()).any(|v| v.abs() > sigma_limit) {
+            return Err(format!("Sigma_theta beyond +-{sigma_limit:e}"));
+        }
+        // The anti-windup suspends forgetting whenever trace(F) would pass its bound, and
+        // without forgetting trace(F) only falls: it never exceeds the bound (>= trace F(0)).
+        if c.f.trace() > self.params.f_trace_max * (1.0 + 1e-9) {
+            return Err("F beyond its anti-windup bound".into());
+        }
+        // Sigma_theta = I (x) A + 1 1^T (x) B has the eigenvalues of A and of A + N B.
+        for (name, m) in [
+            ("F", c.f),
+            ("Sigma_theta", c.a),
+            ("Sigma_theta", c.a + c.b * n),
+        ] {
+            if !psd(&m) {
+                return Err(format!("{name} is not symmetric positive semi-definite"));
+            }
+        }
+        for r in 0..P {
+            for col in 0..P {
+                let known = self.mask[r] == 0.0 || self.mask[col] == 0.0;
+                if known && (c.f[(r, col)] != 0.0 || c.a[(r, col)] != 0.0 || c.b[(r, col)] != 0.0) {
+                    return Err(format!(
+                        "statistics of known feature {} are not zero",
+                        r.min(col)
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Whether theta and every statistic of the recursion are finite.
+    pub fn is_finite(&self) -> bool {
+        self.theta.iter().all(|v| v.is_finite()) && self.cov.is_finite()
+    }
+
+    /// A backup of what a step changes (theta, the statistics, a network's input window),
+    /// for `restore`; allocates (a network's window), so the agent makes it once.
+    pub fn backup(&self) -> ModelBackup<N, P> {
+        ModelBackup {
+            theta: self.theta,
+            cov: self.cov.clone(),
+            history: match &self.features {
+                FeatureMap::Analytic => None,
+                FeatureMap::Network(net) => Some(net.history.clone()),
+            },
+        }
+    }
+
+    /// Overwrites `backup` with what a step changes, without allocating once `backup` came
+    /// from `backup()` of a model of the same shape.
+    pub fn save_into(&self, backup: &mut ModelBackup<N, P>) {
+        backup.theta = self.theta;
+        backup.cov.clone_from(&self.cov);
+        if let (FeatureMap::Network(net), Some(h)) = (&self.features, backup.history.as_mut()) {
+            h.copy_from(&net.history);
+        }
+    }
+
+    /// Puts back what `save_into` saved (no allocation).
+    pub fn restore(&mut self, backup: &ModelBackup<N, P>) {
+        self.theta = backup.theta;
+        self.cov.clone_from(&backup.cov);
+        if let (FeatureMap::Network(net), Some(h)) = (&mut self.features, backup.history.as_ref()) {
+            net.history.copy_from(h);
+        }
+    }
+}
+
+/// Whether `m` is symmetric and positive semi-definite, up to rounding relative to its
+/// largest entry (allocates: for restores, not for steps).
+pub(crate) fn psd<const P: usize>(m: &SMatrix<f64, P, P>) -> bool {
+    let tol = 1e-8 * m.amax().max(f64::MIN_POSITIVE);
+    if (m - m.transpose()).amax() > tol {
+        return false;
+    }
+    let dynamic = nalgebra::DMatrix::from_column_slice(P, P, m.as_slice());
+    dynamic.symmetric_eigenvalues().min() >= -tol
+}
+
+/// What one step of a `HumanModel` changes, saved so that a failed step can be undone.
+#[derive(Clone, Debug)]
+pub struct ModelBackup<const N: usize, const P: usize> {
+    theta: SMatrix<f64, N, P>,
+    cov: Covariance<P>,
+    history: Option<History>,
 }
 
 #[cfg(test)]

@@ -31,6 +31,14 @@ impl<const N: usize> Default for ResidualCovariance<N> {
 }
 
 impl<const N: usize> ResidualCovariance<N> {
+    /// Whether this could be a running covariance: finite, symmetric PSD sum (up to
+    /// rounding) and a weight in [0, 1].
+    pub fn is_consistent(&self) -> bool {
+        self.sum.iter().all(|v| v.is_finite())
+            && (0.0..=1.0).contains(&self.weight)
+            && crate::estimate::model::psd(&self.sum)
+    }
+
     /// Adds a residual with weight alpha = 1 / window (window >= 1 step).
     pub fn update(&mut self, residual: &SVector<f64, N>, window: f64) {
         let alpha = 1.0 / window.max(1.0);

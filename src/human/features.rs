@@ -12,6 +12,12 @@ use nalgebra::SVector;
 /// Squared distances below this are clamped in 1/d^2 (the human and robot would collide).
 pub const MIN_DIST_SQ: f64 = 1e-6;
 
+/// Largest magnitude of an analytic feature for inputs within +-`input_limit`: the
+/// relative velocity over the clamped d^2 (the other features are smaller).
+pub fn feature_limit(input_limit: f64) -> f64 {
+    2.0 * input_limit / MIN_DIST_SQ
+}
+
 /// Index ranges of the feature blocks for position dimension `D`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct FeatureLayout {

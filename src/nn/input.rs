@@ -70,6 +70,27 @@ impl History {
         }
     }
 
+    /// Makes this ring a copy of `other`, reusing its buffer: no allocation when both have
+    /// the same shape (the agent's per-step backup).
+    pub fn copy_from(&mut self, other: &History) {
+        self.dim = other.dim;
+        self.history = other.history;
+        self.buf.clone_from(&other.buf);
+        self.start = other.start;
+        self.len = other.len;
+    }
+
+    /// Whether the ring's bookkeeping fits its buffer (a restored ring must, or reading it
+    /// would index out of bounds), and every sample is finite.
+    pub fn is_consistent(&self) -> bool {
+        self.dim >= 1
+            && self.history < 1 << 16
+            && self.buf.len() == self.capacity() * self.slot_len()
+            && self.start < self.capacity()
+            && self.len <= self.capacity()
+            && self.buf.iter().all(|v| v.is_finite())
+    }
+
     /// Position dimension D.
     pub fn dim(&self) -> usize {
         self.dim
