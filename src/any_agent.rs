@@ -154,6 +154,11 @@ impl AnyAgent {
         with_agent!(self, a => a.human(i).map(FlatHuman::from_report))
     }
 
+    /// Steps since the last reset.
+    pub fn steps(&self) -> u64 {
+        with_agent!(self, a => a.steps())
+    }
+
     /// Number of people guarded.
     pub fn humans(&self) -> usize {
         self.config().humans

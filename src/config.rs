@@ -460,11 +460,11 @@ pub const DT_RANGE: (f64, f64) = (1e-4, 60.0);
 /// Largest magnitude of any real setting: beyond it products of settings could overflow.
 pub const SETTING_LIMIT: f64 = 1e9;
 
-/// Smallest non-zero magnitude of any real setting: below it (subnormal or tiny values)
-/// quotients of settings overflow, for example a period over a process noise of 1e-320.
+/// Smallest value of a setting that must be > 0: below it (subnormal or tiny values)
+/// quotients of settings overflow, for example a speed over a backstop deceleration of 1e-320.
 pub const SETTING_MIN: f64 = 1e-12;
 
-/// Every real setting is 0 or has a magnitude in [SETTING_MIN, SETTING_LIMIT].
+/// A finite setting within +-SETTING_LIMIT.
 fn finite(field: &str, v: f64) -> Result<()> {
     if !v.is_finite() {
         Err(Error::config(field, format!("must be finite, got {v}")))
@@ -473,25 +473,25 @@ fn finite(field: &str, v: f64) -> Result<()> {
             field,
             format!("must be within +-{SETTING_LIMIT:e}, got {v}"),
         ))
-    } else if v != 0.0 && v.abs() < SETTING_MIN {
-        Err(Error::config(
-            field,
-            format!("must be 0 or at least {SETTING_MIN:e} in magnitude, got {v:e}"),
-        ))
     } else {
         Ok(())
     }
 }
 
+/// A setting in [SETTING_MIN, SETTING_LIMIT].
 fn positive(field: &str, v: f64) -> Result<()> {
     finite(field, v)?;
-    if v > 0.0 {
+    if v >= SETTING_MIN {
         Ok(())
     } else {
-        Err(Error::config(field, format!("must be > 0, got {v}")))
+        Err(Error::config(
+            field,
+            format!("must be > 0 (at least {SETTING_MIN:e}), got {v:e}"),
+        ))
     }
 }
 
+/// A setting in [0, SETTING_LIMIT].
 fn non_negative(field: &str, v: f64) -> Result<()> {
     finite(field, v)?;
     if v >= 0.0 {
@@ -638,10 +638,13 @@ impl Config {
             ));
         }
         non_negative("explore.trust", x.trust)?;
-        if x.objective == Objective::InformationGain && e.w_var <= 0.0 {
+        // The gain divides by w_var: a tiny one makes it infinite.
+        if x.objective == Objective::InformationGain && e.w_var < SETTING_MIN {
             return Err(Error::config(
                 "explore.objective",
-                "the information gain needs a process noise: estimator.w_var > 0",
+                format!(
+                    "the information gain needs a process noise: estimator.w_var >= {SETTING_MIN:e}"
+                ),
             ));
         }
         if x.refine > 16 {
@@ -685,9 +688,12 @@ mod tests {
             ("[robot]\nu_max = nan", "robot.u_max"),
             ("[robot]\nv_max = 1e300", "robot.v_max"),
             ("dt = 1e-320", "dt"),
-            ("[estimator]\nw_var = 1e-320", "estimator.w_var"),
+            ("[safety]\nbackstop_accel = 1e-320", "safety.backstop_accel"),
+            (
+                "[estimator]\nw_var = 1e-320\n[explore]\nobjective = \"information_gain\"",
+                "explore.objective",
+            ),
             ("[estimator]\nf_trace_max = 1e300", "estimator.f_trace_max"),
-            ("[human]\nk1_p = 5e-324", "human.k1_p"),
             ("[explore]\ngrid = 1", "explore.grid"),
             ("humans = 0", "humans"),
             ("model = \"mlp\"\ndim = 3", "model"),

@@ -2,7 +2,7 @@
 //! sets within the documented limits; what is beyond them is refused up front.
 
 use safehri::any_agent::{AnyAgent, FlatInput, FlatOutput};
-use safehri::config::{Config, Strategy};
+use safehri::config::{Config, Objective, Strategy};
 use safehri::error::Error;
 
 /// Every numeric leaf of the configuration, as a dotted path (the C ABI's spelling).
@@ -121,9 +121,9 @@ fn run_scene(agent: &mut AnyAgent, steps: usize) -> Result<(), String> {
 }
 
 /// Issue 13, item 2: every numeric field at edge values (0, subnormal, tiny, huge, infinite,
-/// negative) is refused by validation or gives finite Ok steps under every strategy. Before
-/// the lower bounds, `dt = 1e-320` and `estimator.w_var = 1e-320` validated and stepped to
-/// infinite outputs with status Ok.
+/// negative) is refused by validation or gives finite Ok steps under every strategy. Without
+/// the lower bound on settings that must be > 0, `safety.backstop_accel = 1e-320` validated
+/// and stepped to an infinite backstop index (before the net: with status Ok).
 #[test]
 fn every_numeric_field_at_edge_values_is_refused_or_steps_finite() {
     let edges = [
@@ -153,13 +153,15 @@ fn every_numeric_field_at_edge_values_is_refused_or_steps_finite() {
     let mut accepted = 0;
     let mut refused = 0;
     let mut failures = Vec::new();
-    for strategy in [
-        Strategy::RiskSeeking,
-        Strategy::RiskAverse,
-        Strategy::External,
+    for (strategy, objective) in [
+        (Strategy::RiskSeeking, Objective::SigmaNorm),
+        (Strategy::RiskSeeking, Objective::InformationGain),
+        (Strategy::RiskAverse, Objective::SigmaNorm),
+        (Strategy::External, Objective::SigmaNorm),
     ] {
         let mut base = Config::default();
         base.explore.strategy = strategy;
+        base.explore.objective = objective;
         for path in &paths {
             for &v in &edges {
                 let Some(result) = with_field(&base, path, v) else {
@@ -173,12 +175,14 @@ fn every_numeric_field_at_edge_values_is_refused_or_steps_finite() {
                 let mut agent = match AnyAgent::new(config) {
                     Ok(a) => a,
                     Err(e) => {
-                        failures.push(format!("{strategy:?} {path} = {v:e}: new: {e}"));
+                        failures.push(format!(
+                            "{strategy:?} {objective:?} {path} = {v:e}: new: {e}"
+                        ));
                         continue;
                     }
                 };
                 if let Err(e) = run_scene(&mut agent, 25) {
-                    failures.push(format!("{strategy:?} {path} = {v:e}: {e}"));
+                    failures.push(format!("{strategy:?} {objective:?} {path} = {v:e}: {e}"));
                 }
             }
         }

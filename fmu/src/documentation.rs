@@ -16,8 +16,8 @@ pub const TABLE_END: &str = "<!-- fmu-variables:end -->";
 fn bound(v: &Var, x: Option<f64>) -> String {
     match x {
         None => String::new(),
-        // The smallest positive double: the parameter must be > 0.
-        Some(5e-324) => "5e-324 (> 0)".into(),
+        // The smallest value of a setting that must be > 0 (`safehri::config::SETTING_MIN`).
+        Some(m) if m == safehri::config::SETTING_MIN => format!("{} (> 0)", bound_text(v.kind, m)),
         Some(m) => bound_text(v.kind, m),
     }
 }
@@ -132,7 +132,7 @@ mod tests {
             "| `robot.x` | Real | input | continuous | m | -1000000.0 | 1000000.0 | -5.0 |"
         ));
         let d_min = VARIABLES.iter().find(|v| v.name == "d_min").unwrap();
-        assert_eq!(bound(d_min, Some(5e-324)), "5e-324 (> 0)");
+        assert_eq!(bound(d_min, Some(1e-12)), "1e-12 (> 0)");
         assert!(md.contains("\\|x_H(k) - x_H(k\\|k-1)\\|"));
         assert!(md.contains("| `u.x` | Real | output | discrete | m/s2 |  |  | calculated |"));
     }

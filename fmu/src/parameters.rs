@@ -286,12 +286,12 @@ mod tests {
     #[test]
     fn accepted_ranges_are_the_validators() {
         let range = |p: Param| p.accepted_range().unwrap();
-        // > 0: the smallest positive double; >= 0: zero (not -0.0); the settings' limit.
-        let limit = safehri::config::SETTING_LIMIT;
-        assert_eq!(range(Param::DMin), (Some(5e-324), Some(limit)));
+        // > 0: the settings' minimum; >= 0: zero (not -0.0); the settings' limit.
+        let (min, limit) = (safehri::config::SETTING_MIN, safehri::config::SETTING_LIMIT);
+        assert_eq!(range(Param::DMin), (Some(min), Some(limit)));
         assert_eq!(range(Param::Eta), (Some(0.0), Some(limit)));
         assert!(range(Param::Eta).0.unwrap().is_sign_positive());
-        assert_eq!(range(Param::Forgetting), (Some(5e-324), Some(1.0)));
+        assert_eq!(range(Param::Forgetting), (Some(min), Some(1.0)));
         assert_eq!(Param::Strategy.accepted_range(), None);
         // The search itself, on a range with both ends inside the doubles.
         let inside = |x: f64| (-0.25..=0.75).contains(&x);

@@ -1,7 +1,9 @@
 //! FMU states: fmi2GetFMUstate / fmi2SetFMUstate keep an in-memory copy of the model;
 //! fmi2SerializeFMUstate writes it as versioned bytes without pointers: `SHFM`, the layout
 //! version (u16, little endian), the GUID, then a postcard payload with the mode, the times,
-//! the sample count, the parameters, inputs and outputs and the agent's own versioned bytes.
+//! the sample count, the parameters, inputs and outputs and the agent's own versioned bytes,
+//! then a CRC-32 (little endian) of everything before it: corrupted bytes are refused before
+//! they are decoded, and what decodes is checked for consistency.
 
 use crate::instance::{Instance, Model};
 use crate::parameters::Params;
@@ -12,8 +14,10 @@ use serde::{Deserialize, Serialize};
 
 /// Magic bytes of a serialized FMU state.
 pub const STATE_MAGIC: &[u8; 4] = b"SHFM";
-/// Layout version of a serialized FMU state; bumped on any change.
-pub const STATE_VERSION: u16 = 4;
+/// Layout version of a serialized FMU state; bumped on any change. 5: the closing CRC-32.
+pub const STATE_VERSION: u16 = 5;
+/// Bytes of the closing checksum.
+const CHECKSUM: usize = 4;
 /// Tag of an in-memory FMU state (detects foreign pointers).
 pub const SAVED_TAG: u64 = 0x5348_5249_5354_4154;
 
@@ -72,6 +76,8 @@ impl Instance {
         out.extend_from_slice(&STATE_VERSION.to_le_bytes());
         out.extend_from_slice(self.guid.as_bytes());
         out.extend_from_slice(&postcard::to_allocvec(&saved).expect("FMU state serializes"));
+        let crc = crc32fast::hash(&out);
+        out.extend_from_slice(&crc.to_le_bytes());
         out
     }
 
@@ -85,13 +91,22 @@ impl Instance {
         let version = u16::from_le_bytes([bytes[4], bytes[5]]);
         if version != STATE_VERSION {
             return Err(format!(
-                "serialized state version {version}, this FMU reads {STATE_VERSION}"
+                "serialized state version {version}, this FMU reads {STATE_VERSION} (states \
+                 serialized by another release cannot be restored)"
             ));
         }
         if &bytes[6..head] != self.guid.as_bytes() {
             return Err("serialized state is from another model (GUID differs)".into());
         }
-        let (saved, rest): (SavedModel, &[u8]) = postcard::take_from_bytes(&bytes[head..])
+        if bytes.len() < head + CHECKSUM {
+            return Err("serialized state is truncated (no checksum)".into());
+        }
+        let (body, tail) = bytes.split_at(bytes.len() - CHECKSUM);
+        let stored = u32::from_le_bytes([tail[0], tail[1], tail[2], tail[3]]);
+        if stored != crc32fast::hash(body) {
+            return Err("serialized state is corrupt (checksum mismatch)".into());
+        }
+        let (saved, rest): (SavedModel, &[u8]) = postcard::take_from_bytes(&body[head..])
             .map_err(|e| format!("corrupt serialized state: {e}"))?;
         if !rest.is_empty() {
             return Err(format!("{} trailing bytes in serialized state", rest.len()));
@@ -135,9 +150,22 @@ impl Instance {
         // Outputs may be NaN or infinite where the contract says so (objective, backstop_phi).
         let finite = saved.inputs.iter().all(|x| x.is_finite())
             && saved.time.is_finite()
-            && saved.start_time.is_finite();
+            && saved.start_time.is_finite()
+            && saved.time >= saved.start_time;
         if !finite {
-            return Err("serialized state holds non-finite values".into());
+            return Err(
+                "serialized state holds non-finite values or a time before its start".into(),
+            );
+        }
+        // The agent counts the samples it stepped (it may also have been reset with the FMU).
+        if let Some(a) = &agent {
+            let steps = a.steps();
+            if steps > saved.samples {
+                return Err(format!(
+                    "serialized state is inconsistent ({steps} agent steps in {} samples)",
+                    saved.samples
+                ));
+            }
         }
         let model = Model {
             mode: saved.mode,

@@ -168,3 +168,107 @@ fn network_weights_are_read_from_the_resources() {
     );
     unsafe { fmi2FreeInstance(c) };
 }
+
+/// Issue 13: every single-bit flip of a serialized FMU state (one person, two people, the
+/// network model) is refused by the closing CRC-32, and a refused state leaves the instance
+/// as it was. Re-checksummed (what the checksum alone would not catch), some flips decode:
+/// those restore an instance whose next step is OK with finite outputs, or refuse cleanly.
+#[test]
+fn every_bit_flip_of_a_serialized_state_is_refused() {
+    let (_dir, uri) = resources_dir();
+    for (name, humans, model, stride) in [
+        ("one person", 1, 0, 1),
+        ("two people", 2, 0, 1),
+        ("network", 1, 1, 13),
+    ] {
+        let log = Log::default();
+        let a = instantiate_at(
+            Some(&log),
+            name,
+            &crate::guid(),
+            FMI2_CO_SIMULATION,
+            Some(&uri),
+        );
+        assert_eq!(set_int(a, "humans", humans), FMI2_OK);
+        assert_eq!(set_int(a, "human_model", model), FMI2_OK);
+        assert_eq!(set_int(a, "strategy", 1), FMI2_OK);
+        initialize(a);
+        run_steps(a, 0, 4);
+        let (mut s, bytes) = save(a);
+        // What a refused state must leave alone: the agent and the times (the mode goes to
+        // Error, as FMI 2.0 has it after fmi2Error, from which fmi2SetFMUstate recovers).
+        let snapshot = |c| {
+            let m = &inst(c).model;
+            (
+                m.agent.as_ref().map(|g| g.to_bytes()),
+                m.time,
+                m.samples,
+                m.inputs.clone(),
+            )
+        };
+        let before = snapshot(a);
+        let mut flipped = bytes.clone();
+        let mut tried = 0;
+        for bit in (0..bytes.len() * 8).step_by(stride) {
+            flipped[bit / 8] ^= 1 << (bit % 8);
+            assert!(
+                inst(a).deserialize(&flipped).is_err(),
+                "{name}: bit {bit} accepted"
+            );
+            flipped[bit / 8] ^= 1 << (bit % 8);
+            tried += 1;
+        }
+        assert!(tried > 1000);
+        flipped[bytes.len() / 2] ^= 1;
+        assert_eq!(restore(a, &flipped), FMI2_ERROR);
+        assert!(
+            log.last_error().contains("checksum"),
+            "{}",
+            log.last_error()
+        );
+        assert!(
+            snapshot(a) == before,
+            "{name}: a refused state changed the instance"
+        );
+        let back = |c| unsafe { fmi2SetFMUstate(c, s) };
+        assert_eq!(back(a), FMI2_OK, "{name}: recovers from the refusal");
+        // Without the checksum's protection (re-checksummed flips past the header).
+        let head = 6 + crate::guid().len();
+        let step_by = stride.max(bytes.len() * 8 / 3000);
+        let mut accepted = 0;
+        for bit in (head * 8..(bytes.len() - 4) * 8).step_by(step_by) {
+            let mut forged = bytes.clone();
+            forged[bit / 8] ^= 1 << (bit % 8);
+            let n = forged.len() - 4;
+            let crc = crc32fast::hash(&forged[..n]);
+            forged[n..].copy_from_slice(&crc.to_le_bytes());
+            if restore(a, &forged) != FMI2_OK {
+                assert_eq!(back(a), FMI2_OK);
+                continue;
+            }
+            accepted += 1;
+            // The next step is OK and finite, or an error that leaves the instance usable.
+            let _ = set_reals(a, &STATE_INPUTS, &scene(4));
+            let t = inst(a).model.time;
+            if unsafe { fmi2DoStep(a, t, 0.1, 1) } == FMI2_OK {
+                let (st, out) = get_reals(a, &REAL_OUTPUTS);
+                assert_eq!(st, FMI2_OK);
+                let objective = REAL_OUTPUTS.iter().position(|n| n.contains("objective"));
+                for (i, v) in out.iter().enumerate() {
+                    let sentinel = Some(i) == objective || REAL_OUTPUTS[i].contains("backstop");
+                    assert!(
+                        v.is_finite() || sentinel,
+                        "{name}: bit {bit}: output {} = {v}",
+                        REAL_OUTPUTS[i]
+                    );
+                }
+            }
+            assert_eq!(back(a), FMI2_OK, "{name}: {:?}", log.errors());
+        }
+        assert!(accepted > 0, "{name}: re-checksummed, some flips decode");
+        unsafe {
+            assert_eq!(fmi2FreeFMUstate(a, &mut s), FMI2_OK);
+            fmi2FreeInstance(a);
+        }
+    }
+}
