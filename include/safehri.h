@@ -445,7 +445,8 @@ enum SafeHriStatus safehri_agent_human_output(const struct SafeHriAgent *agent,
  * per-person channels such as "human_pred", "distance", for person `human`) of the latest
  * step into `*out`. A name that is both (for example "distance": the smallest, or person
  * `human`'s) reads the per-person value when `human` is not `SAFEHRI_ALL_HUMANS`.
- * `SAFEHRI_STATUS_INVALID_ARGUMENT` for an unknown channel or an index out of range.
+ * `SAFEHRI_STATUS_INVALID_ARGUMENT` for an unknown (or non-UTF-8) channel or an index out
+ * of range.
  *
  * # Safety
  * `agent` is NULL or a live agent; `channel` is NULL or a NUL-terminated string; `out` is
@@ -531,7 +532,7 @@ void safehri_config_free(struct SafeHriConfig *config);
 /**
  * Reads the numeric field at a dotted path (for example "dt", "safety.d_min",
  * "human.k1_p"; integer fields such as "dim" are converted to double).
- * `SAFEHRI_STATUS_INVALID_ARGUMENT` if the path names no numeric field.
+ * `SAFEHRI_STATUS_INVALID_ARGUMENT` if the path names no numeric field (or is not UTF-8).
  *
  * # Safety
  * `config` is NULL or a live config; `path` is NULL or a NUL-terminated string; `out` is
@@ -544,7 +545,7 @@ enum SafeHriStatus safehri_config_get_number(const struct SafeHriConfig *config,
 /**
  * Sets the numeric field at a dotted path and validates the result; on failure nothing
  * changes. Integer fields need an integral value. `SAFEHRI_STATUS_INVALID_ARGUMENT` for an
- * unknown path or a non-integral value for an integer field, `SAFEHRI_STATUS_INVALID_CONFIG`
+ * unknown or non-UTF-8 path or a non-integral value for an integer field, `SAFEHRI_STATUS_INVALID_CONFIG`
  * if the value is out of range (for example `dim` other than 2 or 3).
  *
  * # Safety

@@ -1,7 +1,7 @@
 //! `SafeHriAgent`: create, free, step, reset, strategy and safety switches, sizes.
 
 use super::boundary::{
-    check_ptr, get_mut, get_ref, get_slice, get_str, guard, guard_void, guard_with, put, CResult,
+    check_ptr, get_mut, get_name, get_ref, get_slice, guard, guard_void, guard_with, put, CResult,
     Failure,
 };
 use super::config::SafeHriConfig;
@@ -458,7 +458,8 @@ pub unsafe extern "C" fn safehri_agent_human_output(
 /// per-person channels such as "human_pred", "distance", for person `human`) of the latest
 /// step into `*out`. A name that is both (for example "distance": the smallest, or person
 /// `human`'s) reads the per-person value when `human` is not `SAFEHRI_ALL_HUMANS`.
-/// `SAFEHRI_STATUS_INVALID_ARGUMENT` for an unknown channel or an index out of range.
+/// `SAFEHRI_STATUS_INVALID_ARGUMENT` for an unknown (or non-UTF-8) channel or an index out
+/// of range.
 ///
 /// # Safety
 /// `agent` is NULL or a live agent; `channel` is NULL or a NUL-terminated string; `out` is
@@ -472,7 +473,7 @@ pub unsafe extern "C" fn safehri_output_value(
     out: *mut f64,
 ) -> SafeHriStatus {
     with_agent_ref("safehri_output_value", agent, |a| unsafe {
-        let name = get_str(channel, "channel")?;
+        let name = get_name(channel, "channel")?;
         check_ptr(out, "out")?;
         let dim = a.agent.dim();
         let bad = |what: String| Failure::new(SAFEHRI_STATUS_INVALID_ARGUMENT, what);

@@ -286,6 +286,23 @@ pub(crate) unsafe fn get_str<'a>(p: *const c_char, what: &str) -> CResult<&'a st
     })
 }
 
+/// Reads a NUL-terminated name (a configuration path, a channel): one that is not UTF-8
+/// names nothing in the tables, so it is an invalid argument like any other unknown name.
+///
+/// # Safety
+/// `p` is NULL or points to a NUL-terminated string valid for `'a`.
+pub(crate) unsafe fn get_name<'a>(p: *const c_char, what: &str) -> CResult<&'a str> {
+    if p.is_null() {
+        return Err(null(what));
+    }
+    std::ffi::CStr::from_ptr(p).to_str().map_err(|e| {
+        Failure::new(
+            SAFEHRI_STATUS_INVALID_ARGUMENT,
+            format!("`{what}` is not valid UTF-8 (so it names nothing): {e}"),
+        )
+    })
+}
+
 /// Fails unless `p` is non-NULL and aligned for `T`.
 #[inline(always)]
 pub(crate) fn check_ptr<T>(p: *mut T, what: &str) -> CResult {

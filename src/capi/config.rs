@@ -1,7 +1,9 @@
 //! `SafeHriConfig`: the default configuration, configurations from TOML or JSON text, numeric
 //! fields by dotted path, and the text back.
 
-use super::boundary::{get_mut, get_ref, get_str, guard, guard_void, put, CResult, Failure};
+use super::boundary::{
+    get_mut, get_name, get_ref, get_str, guard, guard_void, put, CResult, Failure,
+};
 use super::SafeHriStatus::{self, *};
 use crate::config::Config;
 use std::ffi::c_char;
@@ -104,7 +106,7 @@ fn json_path<'a>(
 
 /// Reads the numeric field at a dotted path (for example "dt", "safety.d_min",
 /// "human.k1_p"; integer fields such as "dim" are converted to double).
-/// `SAFEHRI_STATUS_INVALID_ARGUMENT` if the path names no numeric field.
+/// `SAFEHRI_STATUS_INVALID_ARGUMENT` if the path names no numeric field (or is not UTF-8).
 ///
 /// # Safety
 /// `config` is NULL or a live config; `path` is NULL or a NUL-terminated string; `out` is
@@ -117,7 +119,7 @@ pub unsafe extern "C" fn safehri_config_get_number(
 ) -> SafeHriStatus {
     guard("safehri_config_get_number", || unsafe {
         let config = get_ref(config, "config")?;
-        let path = get_str(path, "path")?;
+        let path = get_name(path, "path")?;
         let mut value = serde_json::to_value(&config.inner)
             .map_err(|e| Failure::new(SAFEHRI_STATUS_PANIC, e.to_string()))?;
         let v = json_path(&mut value, path)?;
@@ -127,7 +129,7 @@ pub unsafe extern "C" fn safehri_config_get_number(
 
 /// Sets the numeric field at a dotted path and validates the result; on failure nothing
 /// changes. Integer fields need an integral value. `SAFEHRI_STATUS_INVALID_ARGUMENT` for an
-/// unknown path or a non-integral value for an integer field, `SAFEHRI_STATUS_INVALID_CONFIG`
+/// unknown or non-UTF-8 path or a non-integral value for an integer field, `SAFEHRI_STATUS_INVALID_CONFIG`
 /// if the value is out of range (for example `dim` other than 2 or 3).
 ///
 /// # Safety
@@ -141,7 +143,7 @@ pub unsafe extern "C" fn safehri_config_set_number(
 ) -> SafeHriStatus {
     guard("safehri_config_set_number", || unsafe {
         let config = get_mut(config, "config")?;
-        let path = get_str(path, "path")?;
+        let path = get_name(path, "path")?;
         let mut tree = serde_json::to_value(&config.inner)
             .map_err(|e| Failure::new(SAFEHRI_STATUS_PANIC, e.to_string()))?;
         let slot = json_path(&mut tree, path)?;
