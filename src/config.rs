@@ -5,6 +5,7 @@
 //! K, forgetting, F(0), Sigma_theta(0), d_theta) and tune only what the README's "Design
 //! decisions" section explains (time step, human gains, robot speed limit, k_phi, W).
 
+use crate::budget::StepShape;
 use crate::error::{Error, Result};
 use serde::{Deserialize, Serialize};
 
@@ -502,6 +503,18 @@ fn non_negative(field: &str, v: f64) -> Result<()> {
 }
 
 impl Config {
+    /// What the cost of a step of this configuration depends on (`budget`).
+    pub fn step_shape(&self) -> StepShape {
+        StepShape {
+            humans: self.humans,
+            dim: self.dim,
+            grid: self.explore.grid,
+            samples: self.explore.samples,
+            refine: self.explore.refine,
+            network: self.model == HumanModelKind::Mlp,
+        }
+    }
+
     /// Parses TOML text (missing fields take their defaults) and validates it.
     pub fn from_toml(text: &str) -> Result<Config> {
         let c: Config = toml::from_str(text).map_err(|e| Error::Parse(e.to_string()))?;
@@ -652,6 +665,9 @@ impl Config {
                 "explore.refine",
                 format!("must be <= 16, got {}", x.refine),
             ));
+        }
+        if let Some(why) = self.step_shape().over_budget() {
+            return Err(Error::config("explore", why));
         }
         Ok(())
     }

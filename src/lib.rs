@@ -19,6 +19,7 @@
 
 pub mod agent;
 pub mod any_agent;
+pub mod budget;
 #[cfg(feature = "capi")]
 pub mod capi;
 pub mod config;

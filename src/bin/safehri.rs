@@ -3,7 +3,7 @@
 
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
-use safehri::config::{Strategy, Uncertainty};
+use safehri::config::{HumanModelKind, Strategy, Uncertainty};
 use safehri::lab::experiments::{reproduce, ExperimentSettings, Regime};
 use safehri::lab::long_run::{aggregate, run_episodes, RunSettings};
 use safehri::lab::people::PersonKind;
@@ -376,13 +376,48 @@ fn run_bench(a: BenchArgs) -> Result<(), String> {
         "step {:<13} median {seeking16:>10.0} ns  ({steps} steps, risk_seeking)",
         "16 people"
     );
+    // The compute budget: the worst-case step of the largest configuration validation allows,
+    // per model and dimension, measured beside the budget's prediction (safehri::budget).
+    let mut worst_parts = Vec::new();
+    for (name, model, dim) in [
+        ("linear_2d", HumanModelKind::Linear, 2),
+        ("linear_3d", HumanModelKind::Linear, 3),
+        ("network_2d", HumanModelKind::Mlp, 2),
+    ] {
+        let c = safehri::lab::bench::largest_allowed(model, dim);
+        let shape = c.step_shape();
+        let steps = (a.steps / 100).max(30);
+        let (median, max) = safehri::lab::bench::step_ns_config(&c, steps);
+        let evals = (shape.humans * shape.candidates()) as f64;
+        println!(
+            "worst {name:<12} {} people, grid {}, {} samples, {} refine: predicted {:.2} ms, \
+             measured median {:.2} ms, max {:.2} ms ({steps} steps; {:.0} ns per evaluation)",
+            shape.humans,
+            shape.grid,
+            shape.samples,
+            shape.refine,
+            shape.predicted_ns() / 1e6,
+            median / 1e6,
+            max / 1e6,
+            median / evals,
+        );
+        worst_parts.push(format!(
+            "\"{name}\": {{\"humans\": {}, \"grid\": {}, \"predicted_ns\": {}, \"median_ns\": {}, \"max_ns\": {}}}",
+            shape.humans,
+            shape.grid,
+            shape.predicted_ns().round() as u64,
+            median.round() as u64,
+            max.round() as u64
+        ));
+    }
     if a.json {
         println!(
-            "{{\"step_ns\": {{{}}}{capi}, \"step_ns_mlp\": {{{}}}, \"step_ns_humans\": {{{}}}, \"step_ns_humans_seeking_16\": {}}}",
+            "{{\"step_ns\": {{{}}}{capi}, \"step_ns_mlp\": {{{}}}, \"step_ns_humans\": {{{}}}, \"step_ns_humans_seeking_16\": {}, \"worst_case\": {{{}}}}}",
             parts.join(", "),
             mlp_parts.join(", "),
             crowd_parts.join(", "),
-            seeking16.round() as u64
+            seeking16.round() as u64,
+            worst_parts.join(", ")
         );
     }
     Ok(())

@@ -245,3 +245,82 @@ pub fn step_ns_humans(humans: usize, strategy: Strategy, steps: usize) -> f64 {
     }
     median(&mut times)
 }
+
+/// Median and largest nanoseconds of one exploring (risk-seeking) step of `config` (any
+/// dimension and model), its people on a ring around the robot walking across its path, so
+/// that several are near it at once. For the compute budget (`budget`).
+pub fn step_ns_config(config: &Config, steps: usize) -> (f64, f64) {
+    use crate::any_agent::{AnyAgent, FlatInput};
+    let mut config = config.clone();
+    config.explore.strategy = Strategy::RiskSeeking;
+    let (d, n) = (config.dim, config.humans);
+    let mut agent = AnyAgent::new(config.clone()).expect("bench configs are valid");
+    let mut robot = vec![0.0; 2 * d];
+    robot[0] = -6.0;
+    let goal = {
+        let mut g = vec![0.0; d];
+        g[0] = 6.0;
+        g
+    };
+    let mut times = Vec::with_capacity(steps);
+    for k in 0..steps {
+        let t = k as f64 * config.dt;
+        let mut humans = Vec::with_capacity(n * 3 * d);
+        for p in 0..n {
+            let a = std::f64::consts::TAU * p as f64 / n as f64 + 0.3 * t;
+            let mut s = vec![0.0; 3 * d];
+            s[0] = 5.0 * a.cos();
+            s[1] = 5.0 * a.sin();
+            s[d] = -1.5 * a.sin();
+            s[d + 1] = 1.5 * a.cos();
+            s[2 * d] = -s[0];
+            s[2 * d + 1] = -s[1];
+            humans.extend(s);
+        }
+        let input = FlatInput {
+            robot: &robot,
+            robot_goal: &goal,
+            humans: &humans,
+            external_reference: None,
+        };
+        let start = Instant::now();
+        let out = agent
+            .step(std::hint::black_box(&input))
+            .expect("valid observation");
+        times.push(start.elapsed().as_nanos() as f64);
+        for i in 0..d {
+            robot[d + i] = (robot[d + i] + out.u[i] * config.dt).clamp(-2.0, 2.0);
+            robot[i] += robot[d + i] * config.dt;
+        }
+    }
+    let max = times.iter().copied().fold(0.0, f64::max);
+    (median(&mut times), max)
+}
+
+/// The allowed configuration with the largest predicted step for a model and dimension: the
+/// most refine rounds and samples, then the largest grid and the most people the budget
+/// takes.
+pub fn largest_allowed(model: HumanModelKind, dim: usize) -> Config {
+    let mut best: Option<(f64, Config)> = None;
+    for humans in 1..=crate::config::MAX_HUMANS {
+        for grid in 2..=21 {
+            let mut c = Config {
+                dim,
+                humans,
+                model,
+                ..Config::default()
+            };
+            c.explore.grid = grid;
+            c.explore.samples = 256;
+            c.explore.refine = 16;
+            if c.validate().is_err() {
+                continue;
+            }
+            let ns = c.step_shape().predicted_ns();
+            if !matches!(&best, Some((b, _)) if *b >= ns) {
+                best = Some((ns, c));
+            }
+        }
+    }
+    best.expect("the defaults are allowed").1
+}
