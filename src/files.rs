@@ -9,15 +9,27 @@ use crate::config::{Config, HumanModelKind};
 use crate::error::{Error, Result};
 use crate::estimate::network::default_weights;
 use crate::nn::MlpWeights;
+use std::fs::File;
 use std::io::Read;
+use std::path::Path;
 
 /// Largest weights file read (bytes); the built-in one is about 140 kB.
 pub const MAX_WEIGHTS_BYTES: u64 = 16 << 20;
 
 /// Reads and validates the weights file at `path` (named `network.weights` in errors).
 pub fn read_weights(path: &str) -> Result<MlpWeights> {
-    let fail = |why: String| Error::Weights(format!("network.weights = `{path}`: {why}"));
-    let meta = std::fs::metadata(path).map_err(|e| fail(format!("cannot read it: {e}")))?;
+    read_weights_from(Path::new(path), &format!("network.weights = `{path}`"))
+}
+
+/// Reads and validates the weights file at `path`; errors start with `named` (the setting or
+/// resource that named the file). Opened without blocking and checked on the open handle,
+/// so that a FIFO put in place between a check and the open cannot block either.
+pub fn read_weights_from(path: &Path, named: &str) -> Result<MlpWeights> {
+    let fail = |why: String| Error::Weights(format!("{named}: {why}"));
+    let file = open_nonblocking(path).map_err(|e| fail(format!("cannot read it: {e}")))?;
+    let meta = file
+        .metadata()
+        .map_err(|e| fail(format!("cannot read it: {e}")))?;
     if !meta.is_file() {
         return Err(fail(
             "not a regular file (a directory, FIFO, socket or device)".into(),
@@ -30,13 +42,26 @@ pub fn read_weights(path: &str) -> Result<MlpWeights> {
         )));
     }
     let mut text = String::new();
-    std::fs::File::open(path)
-        .and_then(|f| f.take(MAX_WEIGHTS_BYTES + 1).read_to_string(&mut text))
+    file.take(MAX_WEIGHTS_BYTES + 1)
+        .read_to_string(&mut text)
         .map_err(|e| fail(format!("cannot read it: {e}")))?;
     if text.len() as u64 > MAX_WEIGHTS_BYTES {
         return Err(fail("grew past the size limit while being read".into()));
     }
     MlpWeights::from_json(&text).map_err(|e| fail(e.to_string()))
+}
+
+/// Opens `path` for reading; on Unix with O_NONBLOCK, which makes opening a FIFO without a
+/// writer return at once (for a regular file it changes nothing).
+fn open_nonblocking(path: &Path) -> std::io::Result<File> {
+    let mut options = std::fs::OpenOptions::new();
+    options.read(true);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::OpenOptionsExt;
+        options.custom_flags(libc::O_NONBLOCK);
+    }
+    options.open(path)
 }
 
 /// The weights `config` asks for: `network.weights` read from disk, or the built-in ones.
@@ -98,10 +123,24 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("safehri-fifo-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let fifo = dir.join("w.json");
-        let ok = std::process::Command::new("mkfifo").arg(&fifo).status();
-        if ok.map(|s| s.success()).unwrap_or(false) {
-            assert!(reason(fifo.to_str().unwrap()).contains("not a regular file"));
-        }
+        let made = std::process::Command::new("mkfifo").arg(&fifo).status();
+        assert!(made.is_ok_and(|s| s.success()), "mkfifo failed");
+        // In a thread with a deadline: a read that blocks fails the test instead of hanging it.
+        let path = fifo.to_str().unwrap().to_string();
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            let _ = tx.send(reason(&path));
+        });
+        let why = rx
+            .recv_timeout(std::time::Duration::from_secs(5))
+            .expect("reading a FIFO blocked");
+        assert!(why.contains("not a regular file"), "{why}");
+        assert!(why.starts_with("network.weights = `"), "{why}");
+        // The same for the file opened directly (no check before the open to rely on).
+        let why = read_weights_from(&fifo, "resources/mlp_weights.json").unwrap_err();
+        assert!(why
+            .to_string()
+            .contains("resources/mlp_weights.json: not a regular file"));
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

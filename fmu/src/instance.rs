@@ -14,6 +14,7 @@ use safehri::agent::PlanarMlpAgent;
 use safehri::any_agent::AnyAgent;
 use safehri::config::HumanModelKind;
 use safehri::estimate::network::default_weights;
+use safehri::files::read_weights_from;
 use safehri::nn::MlpWeights;
 use std::ffi::CString;
 use std::path::PathBuf;
@@ -143,11 +144,11 @@ impl Instance {
     /// path in the configuration, so that no absolute path ends up in the agent's state.
     fn network_weights(&self) -> Result<MlpWeights, String> {
         let file = self.resources.as_ref().map(|d| d.join(WEIGHTS_FILE));
-        match file.filter(|f| f.is_file()) {
-            Some(f) => std::fs::read_to_string(&f)
-                .map_err(|e| e.to_string())
-                .and_then(|text| MlpWeights::from_json(&text).map_err(|e| e.to_string()))
-                .map_err(|e| format!("resources/{WEIGHTS_FILE}: {e}")),
+        // Something at that name that is not a regular file (a FIFO, a device, a directory)
+        // is refused, not skipped: a misplaced resource should not silently change the model.
+        match file.filter(|f| f.symlink_metadata().is_ok()) {
+            Some(f) => read_weights_from(&f, &format!("resources/{WEIGHTS_FILE}"))
+                .map_err(|e| e.to_string()),
             None => default_weights().map_err(|e| e.to_string()),
         }
     }

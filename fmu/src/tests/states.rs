@@ -272,3 +272,36 @@ fn every_bit_flip_of_a_serialized_state_is_refused() {
         }
     }
 }
+
+/// A FIFO or a directory where the weights resource should be is refused at once, naming the
+/// resource (it used to be skipped for the built-in weights; read, a FIFO would block).
+#[test]
+fn a_weights_resource_that_is_not_a_regular_file_is_refused_quickly() {
+    let (dir, uri) = resources_dir();
+    let path = dir.path().join(crate::instance::WEIGHTS_FILE);
+    std::fs::remove_file(&path).unwrap();
+    let made = std::process::Command::new("mkfifo").arg(&path).status();
+    assert!(made.is_ok_and(|s| s.success()), "mkfifo failed");
+    let log = Log::default();
+    let c = instantiate_at(
+        Some(&log),
+        "fifo",
+        &crate::guid(),
+        FMI2_CO_SIMULATION,
+        Some(&uri),
+    );
+    assert_eq!(set_int(c, "human_model", 1), FMI2_OK);
+    let start = std::time::Instant::now();
+    unsafe {
+        assert_eq!(fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0), FMI2_OK);
+        assert_eq!(fmi2EnterInitializationMode(c), FMI2_OK);
+        assert_eq!(fmi2ExitInitializationMode(c), FMI2_ERROR);
+    }
+    assert!(start.elapsed() < std::time::Duration::from_secs(5));
+    let msg = log.last_error();
+    assert!(
+        msg.contains("resources/mlp_weights.json") && msg.contains("not a regular file"),
+        "{msg}"
+    );
+    unsafe { fmi2FreeInstance(c) };
+}
