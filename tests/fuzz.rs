@@ -227,8 +227,9 @@ fn fuzz_config_text() {
             );
         }
     }
+    eprintln!("config fuzz: {parsed} parsed, {stepped} stepped");
     assert!(
-        parsed > 100 && stepped > 100,
+        parsed > 500 && stepped > 500,
         "{parsed} parsed, {stepped} stepped"
     );
 }
