@@ -25,8 +25,9 @@
  * Version of the C ABI: 1 for the first release, incremented when functions, types or status
  * values are added (nothing is ever removed or changed). 2: per-person outputs
  * (`SafeHriHumanOutput`, `safehri_agent_human_output`) and `safehri_output_value`.
+ * 3: `SAFEHRI_STATUS_NUMERICAL`, integrity-checked saved state (version 3 bytes).
  */
-#define SAFEHRI_ABI_VERSION 2
+#define SAFEHRI_ABI_VERSION 3
 
 /**
  * `human` argument of `safehri_output_value` for the step-level value of a channel name that
@@ -52,7 +53,7 @@
 #define SAFEHRI_COVARIANCE_LEN 36
 
 /**
- * Status returned by every fallible safehri function. `SAFEHRI_STATUS_OK` is 0; codes 2 to 6
+ * Status returned by every fallible safehri function. `SAFEHRI_STATUS_OK` is 0; codes 2 to 8
  * are the library's own errors (the same numbers as the Rust `Error::code`), codes from 100 on
  * come from the C boundary. Values are fixed forever; new codes are only ever added.
  */
@@ -87,6 +88,11 @@ typedef enum SafeHriStatus {
      * The network human model's weights file is missing, of another version or malformed.
      */
     SAFEHRI_STATUS_WEIGHTS = 7,
+    /**
+     * A step produced a non-finite value (an intermediate or an output); the agent is as it
+     * was before the call (ABI 3).
+     */
+    SAFEHRI_STATUS_NUMERICAL = 8,
     /**
      * A required pointer argument was NULL.
      */
@@ -439,7 +445,8 @@ enum SafeHriStatus safehri_agent_human_output(const struct SafeHriAgent *agent,
  * per-person channels such as "human_pred", "distance", for person `human`) of the latest
  * step into `*out`. A name that is both (for example "distance": the smallest, or person
  * `human`'s) reads the per-person value when `human` is not `SAFEHRI_ALL_HUMANS`.
- * `SAFEHRI_STATUS_INVALID_ARGUMENT` for an unknown channel or an index out of range.
+ * `SAFEHRI_STATUS_INVALID_ARGUMENT` for an unknown (or non-UTF-8) channel or an index out
+ * of range.
  *
  * # Safety
  * `agent` is NULL or a live agent; `channel` is NULL or a NUL-terminated string; `out` is
@@ -525,7 +532,7 @@ void safehri_config_free(struct SafeHriConfig *config);
 /**
  * Reads the numeric field at a dotted path (for example "dt", "safety.d_min",
  * "human.k1_p"; integer fields such as "dim" are converted to double).
- * `SAFEHRI_STATUS_INVALID_ARGUMENT` if the path names no numeric field.
+ * `SAFEHRI_STATUS_INVALID_ARGUMENT` if the path names no numeric field (or is not UTF-8).
  *
  * # Safety
  * `config` is NULL or a live config; `path` is NULL or a NUL-terminated string; `out` is
@@ -538,7 +545,7 @@ enum SafeHriStatus safehri_config_get_number(const struct SafeHriConfig *config,
 /**
  * Sets the numeric field at a dotted path and validates the result; on failure nothing
  * changes. Integer fields need an integral value. `SAFEHRI_STATUS_INVALID_ARGUMENT` for an
- * unknown path or a non-integral value for an integer field, `SAFEHRI_STATUS_INVALID_CONFIG`
+ * unknown or non-UTF-8 path or a non-integral value for an integer field, `SAFEHRI_STATUS_INVALID_CONFIG`
  * if the value is out of range (for example `dim` other than 2 or 3).
  *
  * # Safety

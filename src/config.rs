@@ -5,6 +5,7 @@
 //! K, forgetting, F(0), Sigma_theta(0), d_theta) and tune only what the README's "Design
 //! decisions" section explains (time step, human gains, robot speed limit, k_phi, W).
 
+use crate::budget::StepShape;
 use crate::error::{Error, Result};
 use serde::{Deserialize, Serialize};
 
@@ -457,9 +458,14 @@ const _: () = assert!(2 * MAX_HUMANS <= crate::safety::active_set::MAX_ROWS);
 /// Accepted control periods (s): a subnormal or tiny period would make every rate infinite.
 pub const DT_RANGE: (f64, f64) = (1e-4, 60.0);
 
-/// Largest magnitude of any numeric setting: beyond it products of settings could overflow.
+/// Largest magnitude of any real setting: beyond it products of settings could overflow.
 pub const SETTING_LIMIT: f64 = 1e9;
 
+/// Smallest value of a setting that must be > 0: below it (subnormal or tiny values)
+/// quotients of settings overflow, for example a speed over a backstop deceleration of 1e-320.
+pub const SETTING_MIN: f64 = 1e-12;
+
+/// A finite setting within +-SETTING_LIMIT.
 fn finite(field: &str, v: f64) -> Result<()> {
     if !v.is_finite() {
         Err(Error::config(field, format!("must be finite, got {v}")))
@@ -473,15 +479,20 @@ fn finite(field: &str, v: f64) -> Result<()> {
     }
 }
 
+/// A setting in [SETTING_MIN, SETTING_LIMIT].
 fn positive(field: &str, v: f64) -> Result<()> {
     finite(field, v)?;
-    if v > 0.0 {
+    if v >= SETTING_MIN {
         Ok(())
     } else {
-        Err(Error::config(field, format!("must be > 0, got {v}")))
+        Err(Error::config(
+            field,
+            format!("must be > 0 (at least {SETTING_MIN:e}), got {v:e}"),
+        ))
     }
 }
 
+/// A setting in [0, SETTING_LIMIT].
 fn non_negative(field: &str, v: f64) -> Result<()> {
     finite(field, v)?;
     if v >= 0.0 {
@@ -492,6 +503,18 @@ fn non_negative(field: &str, v: f64) -> Result<()> {
 }
 
 impl Config {
+    /// What the cost of a step of this configuration depends on (`budget`).
+    pub fn step_shape(&self) -> StepShape {
+        StepShape {
+            humans: self.humans,
+            dim: self.dim,
+            grid: self.explore.grid,
+            samples: self.explore.samples,
+            refine: self.explore.refine,
+            network: self.model == HumanModelKind::Mlp,
+        }
+    }
+
     /// Parses TOML text (missing fields take their defaults) and validates it.
     pub fn from_toml(text: &str) -> Result<Config> {
         let c: Config = toml::from_str(text).map_err(|e| Error::Parse(e.to_string()))?;
@@ -584,7 +607,8 @@ impl Config {
         non_negative("estimator.sigma0", e.sigma0)?;
         non_negative("estimator.d_theta", e.d_theta)?;
         non_negative("estimator.w_var", e.w_var)?;
-        if !(e.f_trace_max >= 1.0 && e.f_trace_max.is_finite()) {
+        finite("estimator.f_trace_max", e.f_trace_max)?;
+        if e.f_trace_max < 1.0 {
             return Err(Error::config(
                 "estimator.f_trace_max",
                 format!("must be a finite number >= 1, got {}", e.f_trace_max),
@@ -627,11 +651,13 @@ impl Config {
             ));
         }
         non_negative("explore.trust", x.trust)?;
-        // (w_var is finite and >= 0 here: checked above.)
-        if x.objective == Objective::InformationGain && e.w_var <= 0.0 {
+        // The gain divides by w_var: a tiny one makes it infinite.
+        if x.objective == Objective::InformationGain && e.w_var < SETTING_MIN {
             return Err(Error::config(
                 "explore.objective",
-                "the information gain needs a process noise: estimator.w_var > 0",
+                format!(
+                    "the information gain needs a process noise: estimator.w_var >= {SETTING_MIN:e}"
+                ),
             ));
         }
         if x.refine > 16 {
@@ -639,6 +665,9 @@ impl Config {
                 "explore.refine",
                 format!("must be <= 16, got {}", x.refine),
             ));
+        }
+        if let Some(why) = self.step_shape().over_budget() {
+            return Err(Error::config("explore", why));
         }
         Ok(())
     }
@@ -674,6 +703,13 @@ mod tests {
             ("[safety]\nd_min = 0.0", "safety.d_min"),
             ("[robot]\nu_max = nan", "robot.u_max"),
             ("[robot]\nv_max = 1e300", "robot.v_max"),
+            ("dt = 1e-320", "dt"),
+            ("[safety]\nbackstop_accel = 1e-320", "safety.backstop_accel"),
+            (
+                "[estimator]\nw_var = 1e-320\n[explore]\nobjective = \"information_gain\"",
+                "explore.objective",
+            ),
+            ("[estimator]\nf_trace_max = 1e300", "estimator.f_trace_max"),
             ("[explore]\ngrid = 1", "explore.grid"),
             ("humans = 0", "humans"),
             ("model = \"mlp\"\ndim = 3", "model"),
