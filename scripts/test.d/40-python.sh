@@ -14,23 +14,26 @@ if [ ! -x .venv/bin/python ]; then
   "$py" -m venv .venv
 fi
 export PATH="$PWD/.venv/bin:$PATH"
+PY="$PWD/.venv/bin/python"
 # The MuJoCo demo's tests need the demo's requirements (30-fmu.sh installs them).
-if ! .venv/bin/python -c "import mujoco, fmpy" 2>/dev/null; then
-  .venv/bin/python -m pip install --quiet --disable-pip-version-check -r python-demo/requirements.txt
+if ! "$PY" -c "import mujoco, fmpy" 2>/dev/null; then
+  "$PY" -m pip install --quiet --disable-pip-version-check -r python-demo/requirements.txt
 fi
 if [ ! -f target/fmu/SafeHri.fmu ]; then
   echo "== cargo xtask fmu (30-fmu.sh did not run)"
   cargo xtask fmu
 fi
 cp target/fmu/SafeHri.fmu python/safehri/SafeHri.fmu
-# The wheel's Rust build shares the workspace's target directory: the core's dependencies
-# built by the steps before are reused, not rebuilt.
-export CARGO_TARGET_DIR="$PWD/target"
+# The wheel's Rust build keeps its own target directory under target/ (kept between runs).
+# Not target/ itself: the core is also a cdylib, so its rlib has no hash in its file name,
+# and a root build (other features, another lock file) would overwrite the rlib this build
+# linked against.
+export CARGO_TARGET_DIR="$PWD/target/python"
 echo "== pip install ./python[campaign,test]"
-.venv/bin/python -m pip install --quiet --disable-pip-version-check "./python[campaign,test]"
+"$PY" -m pip install --quiet --disable-pip-version-check "./python[campaign,test]"
 run_pytest() {
   set +e
-  MPLBACKEND=Agg .venv/bin/python -m pytest -q -p no:cacheprovider "$@"
+  MPLBACKEND=Agg "$PY" -m pytest -q -p no:cacheprovider "$@"
   local rc=$?
   set -e
   if [ "$rc" -eq 5 ]; then
@@ -48,4 +51,4 @@ echo "== pytest python/tests"
 echo "== pytest python-demo (MuJoCo demo, native backend)"
 run_pytest python-demo/tests/test_mujoco_demo.py -k native
 echo "== overhead of a Python step (python/bench_step.py)"
-.venv/bin/python python/bench_step.py --steps 5000 --repeats 3
+"$PY" python/bench_step.py --steps 5000 --repeats 5
