@@ -198,3 +198,23 @@ def test_a_cell_adds_up_to_the_cli_simulate_of_the_same_seed(tmp_path):
                 "infeasible_steps", "goals_reached", "min_distance"):
         assert cell[key] == agg[key], key
     assert cell["heldout_error_mean"] == pytest.approx(agg["heldout_error_final"], rel=1e-12)
+
+
+def test_address_joins_an_existing_cluster(tmp_path):
+    # The module's Ray is a cluster like any other: a driver in another process joins it with
+    # --address (as it would `ray start --head`'s) and computes the same table.
+    import subprocess
+    import sys
+
+    grid = tmp_path / "grid.toml"
+    grid.write_text('seed = 2\nsteps = 30\nshard_size = 2\npeople = ["noisy"]\n')
+    address = ray.get_runtime_context().gcs_address
+    run = subprocess.run([sys.executable, "-m", "safehri.campaign", "--config", str(grid),
+                          "--episodes", "4", "--workers", "2", "--address", address,
+                          "--out", str(tmp_path / "joined"), "--json", "--quiet"],
+                         capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr[-2000:]
+    last = json.loads(run.stdout.strip().splitlines()[-1])
+    assert (last["engine"], last["episodes"], last["shards"], last["workers"]) == ("ray", 4, 2, 2)
+    local = campaign.run(str(grid), episodes=4, workers=2, out=tmp_path / "local", progress=False)
+    assert last["digest"] == local["digest"]
