@@ -151,7 +151,7 @@ pub fn constraint<const D: usize, const N: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use nalgebra::{Matrix4, Vector4};
+    use nalgebra::{Matrix4, Vector2, Vector4};
 
     fn params() -> IndexParams {
         IndexParams {
@@ -189,6 +189,216 @@ mod tests {
         assert!((h.l[0] + 2.2).abs() < 1e-12 && h.l[1].abs() < 1e-15);
         // S = -1 - 1 - 0 - grad_robot . (v_R, 0) = -2 - (-4)(-2) = -10.
         assert!((h.s + 10.0).abs() < 1e-12);
+    }
+
+    /// Relative velocity not parallel to the relative position, so the tangential term of
+    /// dphi/dp_R is non-zero. Human at (1, -1) moving at (0.5, 0.5), robot at (4, 3) moving at
+    /// (-0.5, 0.5): rel_p = (3, 4), d = 5, n = (0.6, 0.8), rel_v = (-1, 0), d_dot = -0.6.
+    #[test]
+    fn phi_and_gradients_by_hand_with_a_tangential_velocity() {
+        let p = params();
+        let xr = Vector4::new(4.0, 3.0, -0.5, 0.5);
+        let xh = Vector4::new(1.0, -1.0, 0.5, 0.5);
+        let e = evaluate::<2, 4>(&p, &xr, &xh, &Matrix4::zeros());
+        assert!((e.d - 5.0).abs() < 1e-15 && (e.d_dot + 0.6).abs() < 1e-15);
+        // phi = 4 + 0.2 - 25 - 2 (-0.6) = -19.6.
+        assert!((e.phi + 19.6).abs() < 1e-12, "{}", e.phi);
+        // dphi/dp_R = -2 rel_p - k_phi (rel_v - d_dot n) / d
+        //           = (-6, -8) - 2 ((-1, 0) + 0.6 (0.6, 0.8)) / 5 = (-6, -8) - (-0.256, 0.192);
+        // dphi/dv_R = -k_phi n = (-1.2, -1.6).
+        let want = Vector4::new(-5.744, -8.192, -1.2, -1.6);
+        assert!((e.grad_robot - want).norm() < 1e-12, "{}", e.grad_robot);
+        assert_eq!(e.grad_human, -e.grad_robot);
+        // The tangential term is what makes dphi/dp_R differ from -2 rel_p: it is checked.
+        assert!((e.grad_robot[1] + 8.0).abs() > 0.1);
+    }
+
+    /// Robot and human at the same point: the direction falls back to the x axis, so with a
+    /// relative velocity (1, 0) d_dot = 1 and the tangential term vanishes; with (0, 1) the
+    /// direction is still x (d_dot = 0), not y.
+    #[test]
+    fn coincident_positions_use_the_x_axis_as_the_direction() {
+        let p = params();
+        let xh = Vector4::new(1.0, 2.0, 0.0, 0.0);
+        let e = evaluate::<2, 4>(
+            &p,
+            &Vector4::new(1.0, 2.0, 1.0, 0.0),
+            &xh,
+            &Matrix4::zeros(),
+        );
+        assert_eq!((e.d, e.d_dot), (0.0, 1.0));
+        // phi = 4 + 0.2 - 0 - 2 * 1 = 2.2; dphi/dx_R = (0, 0, -k_phi n) = (0, 0, -2, 0).
+        assert!((e.phi - 2.2).abs() < 1e-12, "{}", e.phi);
+        assert_eq!(e.grad_robot, Vector4::new(0.0, 0.0, -2.0, 0.0));
+        let e = evaluate::<2, 4>(
+            &p,
+            &Vector4::new(1.0, 2.0, 0.0, 1.0),
+            &xh,
+            &Matrix4::zeros(),
+        );
+        assert_eq!(e.d_dot, 0.0);
+        assert_eq!(e.grad_robot[2], -2.0);
+        assert_eq!(e.grad_robot[3], 0.0);
+        // Just apart (d = 1e-6 along y) the direction is y.
+        let e = evaluate::<2, 4>(
+            &p,
+            &Vector4::new(1.0, 2.0 + 1e-6, 0.0, 1.0),
+            &xh,
+            &Matrix4::zeros(),
+        );
+        assert!((e.d_dot - 1.0).abs() < 1e-12 && (e.grad_robot[3] + 2.0).abs() < 1e-12);
+    }
+
+    /// phi of a robot state (Sigma_H = 0, so lambda_SEA = lambda_0 does not depend on x_R).
+    fn phi_at(p: &IndexParams, xr: &Vector4<f64>, xh: &Vector4<f64>) -> f64 {
+        evaluate::<2, 4>(p, xr, xh, &Matrix4::zeros()).phi
+    }
+
+    /// dphi/dx_R and dphi/dx_H against central finite differences of phi, at states with and
+    /// without a tangential relative velocity.
+    #[test]
+    fn gradients_match_finite_differences_of_phi() {
+        let p = params();
+        let cases = [
+            (
+                Vector4::new(4.0, 3.0, -0.5, 0.5),
+                Vector4::new(1.0, -1.0, 0.5, 0.5),
+            ),
+            (
+                Vector4::new(-1.3, 2.2, 0.7, -1.9),
+                Vector4::new(0.4, 0.1, -0.3, 0.8),
+            ),
+            (Vector4::new(3.0, 0.0, -1.0, 0.0), Vector4::zeros()),
+        ];
+        let h = 1e-6;
+        for (xr, xh) in cases {
+            let e = evaluate::<2, 4>(&p, &xr, &xh, &Matrix4::zeros());
+            for i in 0..4 {
+                let mut dx = Vector4::zeros();
+                dx[i] = h;
+                let fd_r = (phi_at(&p, &(xr + dx), &xh) - phi_at(&p, &(xr - dx), &xh)) / (2.0 * h);
+                let fd_h = (phi_at(&p, &xr, &(xh + dx)) - phi_at(&p, &xr, &(xh - dx))) / (2.0 * h);
+                assert!(
+                    (fd_r - e.grad_robot[i]).abs() < 1e-6,
+                    "dphi/dx_R[{i}] at {xr}: fd {fd_r} vs {}",
+                    e.grad_robot[i]
+                );
+                assert!(
+                    (fd_h - e.grad_human[i]).abs() < 1e-6,
+                    "dphi/dx_H[{i}]: fd {fd_h} vs {}",
+                    e.grad_human[i]
+                );
+            }
+        }
+    }
+
+    /// The linearised rate of phi along the step the robot takes with control u and the
+    /// predicted human step, by finite differences of phi alone:
+    /// (phi(x_R + eps (x_R(k+1) - x_R), x_H + eps (x_H(k+1|k) - x_H)) - phi) / (eps t_s).
+    fn phi_rate_fd(
+        p: &IndexParams,
+        robot: &DoubleIntegrator<2, 4>,
+        xr: &Vector4<f64>,
+        xh: &Vector4<f64>,
+        xh_pred: &Vector4<f64>,
+        u: &Vector2<f64>,
+    ) -> f64 {
+        let eps = 1e-6;
+        let dr = robot.step(xr, u) - xr;
+        let dh = xh_pred - xh;
+        let plus = phi_at(p, &(xr + dr * eps), &(xh + dh * eps));
+        let minus = phi_at(p, &(xr - dr * eps), &(xh - dh * eps));
+        (plus - minus) / (2.0 * eps * p.dt)
+    }
+
+    /// L u - S = phi_dot(u) - rate + lambda_SEA: L and S reproduce, for every u, the
+    /// finite-difference rate of phi, with rate = -eta where phi >= 0 and, with the guard,
+    /// -phi / t_s where phi < 0.
+    #[test]
+    fn l_and_s_match_finite_differences_of_phi_along_the_step() {
+        let robot = DoubleIntegrator::<2, 4>::new(0.1);
+        let xh = Vector4::new(1.0, -1.0, 0.5, 0.5);
+        let xh_pred = Vector4::new(1.05, -0.93, 0.5, 0.7);
+        let controls = [
+            Vector2::zeros(),
+            Vector2::new(3.0, -1.0),
+            Vector2::new(-2.0, 4.0),
+        ];
+        // phi < 0 (d = 5) with the guard, and phi > 0 (d about 1.4).
+        for (xr, guard) in [
+            (Vector4::new(4.0, 3.0, -0.5, 0.5), true),
+            (Vector4::new(2.0, 0.0, -1.5, 0.8), false),
+            (Vector4::new(2.0, 0.0, -1.5, 0.8), true),
+        ] {
+            let p = IndexParams {
+                discrete_guard: guard,
+                ..params()
+            };
+            let e = evaluate::<2, 4>(&p, &xr, &xh, &Matrix4::zeros());
+            let c = constraint(&p, &e, &robot, &xr, &xh, &xh_pred);
+            let rate = if e.phi >= 0.0 { -p.eta } else { -e.phi / p.dt };
+            assert!(c.s.is_finite());
+            for u in controls {
+                let fd = phi_rate_fd(&p, &robot, &xr, &xh, &xh_pred, &u);
+                let analytic = c.l.dot(&u) - c.s + rate - e.lambda_sea;
+                assert!(
+                    (fd - analytic).abs() < 1e-5,
+                    "phi {} u {u}: fd {fd} vs {analytic}",
+                    e.phi
+                );
+            }
+        }
+    }
+
+    /// The default (guard on) branch by hand, at the state of the tangential case (phi = -19.6):
+    /// the required rate is -phi / t_s = 196 instead of no constraint.
+    #[test]
+    fn the_discrete_guard_constrains_where_phi_is_negative_by_hand() {
+        let robot = DoubleIntegrator::<2, 4>::new(0.1);
+        let xr = Vector4::new(4.0, 3.0, -0.5, 0.5);
+        let xh = Vector4::new(1.0, -1.0, 0.5, 0.5);
+        // Constant-velocity prediction: x_H(k+1|k) - x_H = t_s (0.5, 0.5, 0, 0).
+        let xh_pred = Vector4::new(1.05, -0.95, 0.5, 0.5);
+        let guarded = IndexParams {
+            discrete_guard: true,
+            ..params()
+        };
+        assert!(
+            crate::config::SafetyConfig::default().discrete_guard,
+            "the default is on"
+        );
+        let e = evaluate::<2, 4>(&guarded, &xr, &xh, &Matrix4::zeros());
+        let c = constraint(&guarded, &e, &robot, &xr, &xh, &xh_pred);
+        // L = g_R^T grad / t_s = 0.05 dphi/dp_R + dphi/dv_R
+        //   = (-0.2872 - 1.2, -0.4096 - 1.6) = (-1.4872, -2.0096).
+        assert!(
+            (c.l - Vector2::new(-1.4872, -2.0096)).norm() < 1e-12,
+            "{}",
+            c.l
+        );
+        // S = 196 - lambda (1) - dphi/dx_H . (0.5, 0.5, 0, 0) - dphi/dx_R . (v_R, 0)
+        //   = 196 - 1 - 6.968 - (2.872 - 4.096) = 189.256.
+        assert!((c.s - 189.256).abs() < 1e-9, "{}", c.s);
+        // Without the guard, the same state carries no constraint; with phi >= 0 both agree.
+        let unguarded = params();
+        let e0 = evaluate::<2, 4>(&unguarded, &xr, &xh, &Matrix4::zeros());
+        assert_eq!(e0.phi, e.phi);
+        let c0 = constraint(&unguarded, &e0, &robot, &xr, &xh, &xh_pred);
+        assert_eq!(c0.s, f64::INFINITY);
+        assert_eq!(c0.l, c.l);
+        let close = Vector4::new(2.0, 0.0, -2.0, 0.0);
+        let eg = evaluate::<2, 4>(&guarded, &close, &Vector4::zeros(), &Matrix4::zeros());
+        let eu = evaluate::<2, 4>(&unguarded, &close, &Vector4::zeros(), &Matrix4::zeros());
+        assert!(eg.phi > 0.0);
+        let zero = Vector4::zeros();
+        assert_eq!(
+            constraint(&guarded, &eg, &robot, &close, &zero, &zero),
+            constraint(&unguarded, &eu, &robot, &close, &zero, &zero)
+        );
+        // At phi = 0 exactly the paper's branch (rate -eta) applies, not the guard's (rate 0).
+        let at_zero = SafetyEval { phi: 0.0, ..e };
+        let cz = constraint(&guarded, &at_zero, &robot, &xr, &xh, &xh_pred);
+        assert!((cz.s - (189.256 - 196.0 - 1.0)).abs() < 1e-9, "{}", cz.s);
     }
 
     #[test]
