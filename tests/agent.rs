@@ -3,7 +3,7 @@
 
 use nalgebra::{SVector, Vector2, Vector3, Vector4, Vector6};
 use safehri::agent::{HumanObservation, Observation, PlanarAgent, SpatialAgent, StepOutput};
-use safehri::config::{Config, Strategy, Uncertainty};
+use safehri::config::{Config, InitialGuess, Strategy, Uncertainty};
 use safehri::dynamics::DoubleIntegrator;
 use safehri::lab::PotentialFieldHuman;
 use safehri::Error;
@@ -282,19 +282,21 @@ fn several_humans_each_constrain_the_robot() {
     assert!((out.u - out1.u).norm() < 1e-5, "{} vs {}", out.u, out1.u);
 }
 
-#[test]
-fn spatial_agent_runs_and_keeps_distance() {
+/// A spatial head-on scene: robot and person at the same height, each with its goal behind
+/// the other. Returns the smallest distance over 100 steps and the agent.
+fn spatial_head_on(strategy: Strategy, monitor: bool) -> (f64, SpatialAgent) {
     let mut c = Config {
         dim: 3,
         ..Config::default()
     };
-    c.explore.strategy = Strategy::RiskSeeking;
+    c.explore.strategy = strategy;
+    c.safety.enabled = monitor;
     let mut agent = SpatialAgent::new(c.clone()).unwrap();
     let sim = PotentialFieldHuman::<3, 6>::new(c.human.clone(), c.dt, 0.0);
     let robot_model = DoubleIntegrator::<3, 6>::new(c.dt);
     let mut r = Vector6::new(-5.0, 0.0, 1.0, 0.0, 0.0, 0.0);
-    let mut h = Vector6::new(3.0, 0.5, 0.0, 0.0, 0.0, 0.0);
-    let (gr, gh) = (Vector3::new(6.0, 0.0, 0.0), Vector3::new(-6.0, 0.0, 1.0));
+    let mut h = Vector6::new(3.0, 0.2, 1.0, 0.0, 0.0, 0.0);
+    let (gr, gh) = (Vector3::new(6.0, 0.0, 1.0), Vector3::new(-6.0, 0.0, 1.0));
     let mut min_d = f64::INFINITY;
     for _ in 0..100 {
         let humans = [HumanObservation { state: h, goal: gh }];
@@ -310,9 +312,27 @@ fn spatial_agent_runs_and_keeps_distance() {
         r = robot_model.step(&r, &out.u);
         min_d = min_d.min((r.fixed_rows::<3>(0) - h.fixed_rows::<3>(0)).norm());
     }
-    assert!(min_d >= c.safety.d_min, "min distance {min_d}");
-    let bytes = agent.to_bytes();
-    assert_eq!(SpatialAgent::from_bytes(&bytes).unwrap().to_bytes(), bytes);
+    (min_d, agent)
+}
+
+/// The spatial agent on a scene with power: with the monitor off every strategy drives into
+/// the person (closer than d_min / 4); with it on, the same scene never comes closer than
+/// d_min. The state of the spatial agent round-trips.
+#[test]
+fn spatial_agent_keeps_a_distance_it_loses_without_the_monitor() {
+    let d_min = Config::default().safety.d_min;
+    for st in [
+        Strategy::RiskNeutral,
+        Strategy::RiskSeeking,
+        Strategy::RiskAverse,
+    ] {
+        let (open, _) = spatial_head_on(st, false);
+        let (guarded, agent) = spatial_head_on(st, true);
+        assert!(open < 0.25 * d_min, "{st:?} unguarded: min distance {open}");
+        assert!(guarded >= d_min, "{st:?} guarded: min distance {guarded}");
+        let bytes = agent.to_bytes();
+        assert_eq!(SpatialAgent::from_bytes(&bytes).unwrap().to_bytes(), bytes);
+    }
 }
 
 #[test]
@@ -337,4 +357,97 @@ fn reset_returns_to_the_initial_state() {
     assert_ne!(agent.to_bytes(), fresh);
     agent.reset();
     assert_eq!(agent.to_bytes(), fresh);
+}
+
+/// The tie rule at agent level: under intrinsic uncertainty the estimated features do not
+/// depend on the robot, so J is the same for every control and the exploring strategies must
+/// fall back to the risk-neutral reference (the candidate nearest the anchor), step after step,
+/// with and without the trust region. The twin: under full uncertainty J depends on u and the
+/// exploring references leave the risk-neutral one.
+#[test]
+fn ties_in_j_make_the_exploring_reference_the_risk_neutral_one() {
+    for goal_aware in [true, false] {
+        for st in [Strategy::RiskSeeking, Strategy::RiskAverse] {
+            let mut c = config(st, Uncertainty::Intrinsic);
+            c.explore.goal_aware = goal_aware;
+            let mut neutral = c.clone();
+            neutral.explore.strategy = Strategy::RiskNeutral;
+            let explored = trajectory(&c, 40);
+            let reference = trajectory(&neutral, 40);
+            for (k, (a, b)) in explored.iter().zip(&reference).enumerate() {
+                // J is tied: the chosen reference has the anchor's J, and it is the anchor
+                // (the risk-neutral reference clamped to the box), so the safe control is the
+                // risk-neutral agent's, bit for bit.
+                assert!(a.objective.is_finite());
+                let tol = safehri::explore::TIE_TOL * a.objective_neutral.abs();
+                assert!((a.objective - a.objective_neutral).abs() <= tol, "{a:?}");
+                assert_eq!(a.u, b.u, "{st:?} step {k}");
+            }
+            let mut full = c.clone();
+            full.estimator.uncertainty = Uncertainty::Full;
+            let mut full_neutral = full.clone();
+            full_neutral.explore.strategy = Strategy::RiskNeutral;
+            let differs = trajectory(&full, 40)
+                .iter()
+                .zip(&trajectory(&full_neutral, 40))
+                .filter(|(a, b)| (a.reference - b.reference).norm() > 1e-6)
+                .count();
+            assert!(differs > 10, "{st:?} goal_aware {goal_aware}: {differs}");
+        }
+    }
+}
+
+/// The first prediction of an agent for `initial`, at a scene where the robot influences the
+/// person.
+fn first_prediction(
+    uncertainty: Uncertainty,
+    initial: InitialGuess,
+) -> (Vector4<f64>, Vector4<f64>) {
+    let mut c = config(Strategy::RiskNeutral, uncertainty);
+    c.estimator.initial = initial;
+    let mut agent = PlanarAgent::new(c.clone()).unwrap();
+    let robot = Vector4::new(-1.0, 0.5, 0.8, 0.0);
+    let human = Vector4::new(1.0, 0.0, 0.3, -0.2);
+    let goal = Vector2::new(-6.0, 2.0);
+    let out = agent
+        .step(&Observation {
+            robot,
+            robot_goal: Vector2::new(5.0, 0.0),
+            humans: &[HumanObservation { state: human, goal }],
+            external_reference: None,
+        })
+        .unwrap();
+    let truth = PotentialFieldHuman::<2, 4>::new(c.human.clone(), c.dt, 0.0)
+        .next_mean(&human, &robot, &goal);
+    (out.predicted, truth)
+}
+
+/// `estimator.initial = {scaled = s}`: the estimated blocks start at s times the nominal model.
+/// With every block estimated, the first predicted displacement is s times the nominal
+/// model's (the potential-field person's own next mean), and `hold` (s = 0) predicts no
+/// motion; with only the interactive block estimated the prediction is affine in s, between
+/// the known part (s = 0) and the nominal model (s = 1).
+#[test]
+fn the_scaled_initial_guess_is_the_nominal_model_times_the_scale() {
+    let human = Vector4::new(1.0, 0.0, 0.3, -0.2);
+    let (hold, truth) = first_prediction(Uncertainty::Full, InitialGuess::Hold);
+    assert_eq!(hold, human, "hold predicts the person holds their state");
+    for s in [0.5, 1.0, 1.3] {
+        let (p, _) = first_prediction(Uncertainty::Full, InitialGuess::Scaled(s));
+        let want = human + (truth - human) * s;
+        assert!((p - want).norm() < 1e-12, "s {s}: {p} vs {want}");
+    }
+    assert!(
+        (truth - human).norm() > 0.01,
+        "the person moves: the check has power"
+    );
+    let (p0, _) = first_prediction(Uncertainty::Interactive, InitialGuess::Scaled(0.0));
+    let (p1, _) = first_prediction(Uncertainty::Interactive, InitialGuess::Scaled(1.0));
+    let (ph, _) = first_prediction(Uncertainty::Interactive, InitialGuess::Scaled(0.5));
+    assert!((p1 - truth).norm() < 1e-12, "{p1} vs {truth}");
+    assert!((ph - (p0 + p1) * 0.5).norm() < 1e-12);
+    assert!(
+        (p0 - human).norm() > 1e-3 && (p0 - truth).norm() > 1e-4,
+        "{p0}"
+    );
 }
