@@ -100,6 +100,33 @@ fn the_backstop_alone_keeps_slower_people_out_at_a_small_price() {
     }
 }
 
+/// The discrete guard (default on): with the backstop off, so that the guard is the only
+/// thing between phi < 0 at one sample and phi > 0 below d_min at the next, the model-class
+/// person never comes closer than d_min; turning the guard off on the same scenes brings the
+/// close approaches back (docs/design.md, "Discrete guard"). Both for the defaults and for
+/// the paper's margin.
+#[test]
+fn without_the_discrete_guard_the_sampled_robot_comes_closer_than_d_min() {
+    for mut c in [Config::default(), Config::paper()] {
+        c.safety.backstop = false;
+        assert!(c.safety.discrete_guard);
+        let guarded = cell(&c, PersonKind::Model, 60);
+        c.safety.discrete_guard = false;
+        let open = cell(&c, PersonKind::Model, 60);
+        assert_eq!(
+            guarded.total.steps_below_d_min, 0,
+            "guarded: min distance {}",
+            guarded.total.min_distance
+        );
+        assert!(
+            open.total.steps_below_d_min > 5,
+            "unguarded: {} steps below d_min, min distance {}",
+            open.total.steps_below_d_min,
+            open.total.min_distance
+        );
+    }
+}
+
 /// Per-episode seeds: the same (seed, episode) always gives the same run, whatever the
 /// thread count; another seed gives other scenes.
 #[test]
