@@ -517,6 +517,8 @@ mod tests {
     use super::*;
     use nalgebra::{DMatrix, DVector};
 
+    /// The paper's recursion with forgetting `lambda`; the anti-windup bound is the default
+    /// one (trace(f) at most trace(F(0)) = P for F(0) = I), so that tests see it act.
     fn params<const P: usize>(lambda: f64, d: f64, rows: usize) -> RlsParams<P> {
         RlsParams {
             lambda,
@@ -524,7 +526,7 @@ mod tests {
             d_theta: SVector::from_element(d),
             drift: Drift::Paper,
             cap: SVector::from_element(f64::INFINITY),
-            f_trace_max: 1e12,
+            f_trace_max: P as f64,
             rows,
         }
     }
@@ -541,7 +543,7 @@ mod tests {
     fn structured_recursion_matches_the_dense_equations() {
         const P: usize = 3;
         let n = 2;
-        let prm = params::<P>(0.97, 1e-2, n);
+        let prm = params::<P>(0.9, 1e-2, n);
         let mut cov = Covariance::<P>::initial(&SVector::from_element(1.0), 1.0, 0.05);
         let np = n * P;
         let mut f_full = DMatrix::<f64>::identity(np, np);
@@ -550,20 +552,34 @@ mod tests {
         let dth = DVector::from_element(np, 1e-2);
         let w_full = DMatrix::<f64>::identity(n, n) * prm.w;
         let mut seed = 7u64;
-        for _ in 0..25 {
-            let phi = SVector::<f64, P>::from_fn(|_, _| lcg(&mut seed));
+        let (mut suspended, mut forgetting) = (0, 0);
+        for k in 0..40 {
+            // Weak excitation on two steps of three: forgetting then pushes trace(f) up to
+            // the anti-windup bound, so both of its branches are compared.
+            let scale = if k % 3 == 0 { 1.0 } else { 0.05 };
+            let phi = SVector::<f64, P>::from_fn(|_, _| lcg(&mut seed) * scale);
             let mut big_phi = DMatrix::<f64>::zeros(n, np);
             for r in 0..n {
                 for j in 0..P {
                     big_phi[(r, r * P + j)] = phi[j];
                 }
             }
-            let lam = prm.lambda;
-            let inner = (DMatrix::identity(n, n) * lam + &big_phi * &f_full * big_phi.transpose())
+            let dense_f = |lam: f64| {
+                let inner = (DMatrix::identity(n, n) * lam
+                    + &big_phi * &f_full * big_phi.transpose())
                 .try_inverse()
                 .unwrap();
-            let f_new =
-                (&f_full - &f_full * big_phi.transpose() * inner * &big_phi * &f_full) / lam;
+                (&f_full - &f_full * big_phi.transpose() * inner * &big_phi * &f_full) / lam
+            };
+            // Anti-windup in the dense form: F = I_N (x) f, so trace(F) = N trace(f); where
+            // forgetting would take trace(f) above the bound the step uses lambda = 1.
+            let mut f_new = dense_f(prm.lambda);
+            if f_new.trace() / n as f64 > prm.f_trace_max {
+                f_new = dense_f(1.0);
+                suspended += 1;
+            } else {
+                forgetting += 1;
+            }
             let sigma_h = &big_phi * &sig * big_phi.transpose() + &w_full;
             let ptp = big_phi.transpose() * &big_phi;
             e_full = (DMatrix::identity(np, np) - &f_new * &ptp) * &e_full + &dth;
@@ -601,6 +617,58 @@ mod tests {
                 }
             }
         }
+        // Both branches of the anti-windup rule were compared.
+        assert!(suspended > 0 && forgetting > 0, "{suspended} {forgetting}");
+    }
+
+    /// Anti-windup: lambda = 0.9, three directions excited in turn every fifth step and a
+    /// fourth never: forgetting would grow the unexcited entries of f as 0.9^-k. The bound
+    /// keeps trace(f) <= trace(F(0)) = 4 at every step, by suspending forgetting on some steps
+    /// (the never-excited entry then stays put) and not on others (it divides by 0.9).
+    /// Without the bound the same steps wind it up past 1e20.
+    #[test]
+    fn forgetting_is_suspended_at_the_trace_bound_and_winds_up_without_it() {
+        const P: usize = 4;
+        let bounded_prm = params::<P>(0.9, 0.0, 2);
+        let unbounded_prm = RlsParams {
+            f_trace_max: f64::INFINITY,
+            ..bounded_prm.clone()
+        };
+        let init = Covariance::<P>::initial(&SVector::from_element(1.0), 1.0, 0.01);
+        let (mut bounded, mut unbounded) = (init.clone(), init);
+        let (mut suspended, mut forgetting) = (0, 0);
+        for k in 0..500 {
+            let mut phi = SVector::<f64, P>::zeros();
+            if k % 5 == 0 {
+                phi[(k / 5) % 3] = 1.0;
+            }
+            let before = bounded.f[(3, 3)];
+            bounded = bounded.propagate(&phi, &bounded_prm).0;
+            unbounded = unbounded.propagate(&phi, &unbounded_prm).0;
+            assert!(
+                bounded.f.trace() <= 4.0 * (1.0 + 1e-12),
+                "step {k}: {}",
+                bounded.f
+            );
+            if bounded.f[(3, 3)] == before {
+                suspended += 1;
+            } else {
+                assert!((bounded.f[(3, 3)] - before / 0.9).abs() < 1e-12 * before);
+                forgetting += 1;
+            }
+        }
+        assert!(
+            suspended > 10 && forgetting > 10,
+            "{suspended} {forgetting}"
+        );
+        assert!(unbounded.f.trace() > 1e20, "{}", unbounded.f.trace());
+        // By hand, the first step: f00 = (1 - 1 / 1.9) / 0.9, f11 = 1 / 0.9; trace 3.86 < 4.
+        let phi = SVector::<f64, P>::new(1.0, 0.0, 0.0, 0.0);
+        let one = Covariance::<P>::initial(&SVector::from_element(1.0), 1.0, 0.01)
+            .propagate(&phi, &bounded_prm)
+            .0;
+        assert!((one.f[(0, 0)] - (1.0 - 1.0 / 1.9) / 0.9).abs() < 1e-15);
+        assert!((one.f[(1, 1)] - 1.0 / 0.9).abs() < 1e-15);
     }
 
     /// With lambda = 1 and F(0) = f0 I, RLS equals ridge least squares with regulariser I / f0;
@@ -611,7 +679,12 @@ mod tests {
         const P: usize = 4;
         const N: usize = 2;
         for &lambda in &[1.0, 0.95] {
-            let prm = params::<P>(lambda, 0.0, N);
+            // Weighted least squares is RLS without anti-windup: the bound is lifted here (a
+            // suspended step is not exponential weighting; the test above checks that rule).
+            let prm = RlsParams {
+                f_trace_max: f64::INFINITY,
+                ..params::<P>(lambda, 0.0, N)
+            };
             let f0 = 10.0;
             let mut cov = Covariance::<P>::initial(&SVector::from_element(1.0), f0, 0.0);
             let mut theta = SMatrix::<f64, N, P>::zeros();
