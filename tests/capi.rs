@@ -2,8 +2,9 @@
 //! reset or restore, and the ABI's step is bit-identical to the Rust agent's.
 #![cfg(feature = "capi")]
 
-use safehri::agent::{HumanObservation, Observation, PlanarAgent};
+use safehri::agent::{HumanObservation, Observation, PlanarAgent, PlanarMlpAgent, StepOutput};
 use safehri::capi::*;
+use safehri::config::{HumanModelKind, Strategy};
 use safehri::Config;
 use std::ffi::CStr;
 use std::ptr;
@@ -182,15 +183,73 @@ fn a_forced_panic_is_caught_poisons_the_agent_and_reset_or_restore_heal_it() {
     }
 }
 
-#[test]
-fn the_abi_step_is_the_rust_agent_step_bit_for_bit() {
-    let agent = new_agent();
-    let mut rust = PlanarAgent::new(Config::default()).unwrap();
+/// The whole C output struct an ABI step must produce for a Rust step output, written field
+/// by field from the Rust types (not through the crate's own translator): padding entries
+/// zero, the covariance row-major 2D x 2D.
+fn expected_output(r: &StepOutput<2, 4>) -> SafeHriOutput {
+    let mut e = zero_output();
+    e.dim = 2;
+    e.intervention = r.intervention;
+    e.infeasible = r.infeasible;
+    e.u[..2].copy_from_slice(r.u.as_slice());
+    e.reference[..2].copy_from_slice(r.reference.as_slice());
+    e.phi = r.phi;
+    e.distance = r.distance;
+    e.lambda_sea = r.lambda_sea;
+    e.interventions = r.interventions;
+    e.steps = r.steps;
+    e.predicted[..4].copy_from_slice(r.predicted.as_slice());
+    for row in 0..4 {
+        for col in 0..4 {
+            e.covariance[row * 4 + col] = r.covariance[(row, col)];
+        }
+    }
+    e.prediction_error = r.prediction_error;
+    e.theta_uncertainty = r.theta_uncertainty;
+    e.reachable_set = r.reachable_set;
+    e.objective = r.objective;
+    e
+}
+
+fn abi_agent(toml: &str, strategy: Strategy) -> *mut SafeHriAgent {
+    let text = std::ffi::CString::new(toml).unwrap();
+    let mut cfg = ptr::null_mut();
+    let mut agent = ptr::null_mut();
+    unsafe {
+        assert_eq!(
+            safehri_config_from_toml(text.as_ptr(), &mut cfg),
+            SafeHriStatus::SAFEHRI_STATUS_OK,
+            "{}",
+            last_error()
+        );
+        assert_eq!(
+            safehri_agent_new(cfg, &mut agent),
+            SafeHriStatus::SAFEHRI_STATUS_OK,
+            "{}",
+            last_error()
+        );
+        safehri_config_free(cfg);
+        assert_eq!(
+            safehri_agent_set_strategy(agent, strategy.code()),
+            SafeHriStatus::SAFEHRI_STATUS_OK
+        );
+    }
+    agent
+}
+
+/// Runs the ABI agent and the Rust agent side by side for 60 steps; every byte of every
+/// output must agree. Returns how many steps the monitor intervened and how many had a
+/// finite objective (so that the comparison covered those fields with real values).
+fn compare_abi_and_rust<const P: usize>(
+    agent: *mut SafeHriAgent,
+    rust: &mut safehri::agent::Agent<2, 4, P>,
+) -> (u64, usize) {
     let mut scene = Scene::new();
     let mut out = zero_output();
+    let mut objectives = 0;
     for k in 0..60 {
         let status = unsafe { safehri_agent_step(agent, &scene.obs(), &mut out) };
-        assert_eq!(status, SafeHriStatus::SAFEHRI_STATUS_OK);
+        assert_eq!(status, SafeHriStatus::SAFEHRI_STATUS_OK, "{}", last_error());
         let humans = [HumanObservation {
             state: nalgebra::Vector4::from_column_slice(&scene.human[..4]),
             goal: nalgebra::Vector2::from_column_slice(&scene.human[4..]),
@@ -203,20 +262,117 @@ fn the_abi_step_is_the_rust_agent_step_bit_for_bit() {
                 external_reference: None,
             })
             .unwrap();
-        assert_eq!(&out.u[..2], r.u.as_slice(), "step {k}");
-        assert_eq!(&out.predicted[..4], r.predicted.as_slice());
-        assert_eq!(out.covariance[4 + 1], r.covariance[(1, 1)]);
-        assert_eq!(out.phi.to_bits(), r.phi.to_bits());
-        assert_eq!(out.intervention, r.intervention);
-        assert_eq!(out.interventions, r.interventions);
-        assert_eq!(out.prediction_error.to_bits(), r.prediction_error.to_bits());
+        assert!(
+            bits(&out) == bits(&expected_output(&r)),
+            "step {k}: ABI {out:?}\nRust {r:?}"
+        );
+        // The covariance compared is a real one (positive variances), not zeros.
+        assert!(
+            (0..4).all(|i| r.covariance[(i, i)] > 0.0),
+            "{}",
+            r.covariance
+        );
+        objectives += r.objective.is_finite() as usize;
         scene.advance(&out.u, k);
     }
-    assert!(
-        out.interventions > 0,
-        "the scene should make the monitor act"
-    );
     unsafe { safehri_agent_free(agent) };
+    (out.interventions, objectives)
+}
+
+#[test]
+fn the_abi_step_is_the_rust_agent_step_bit_for_bit() {
+    for strategy in [Strategy::RiskNeutral, Strategy::RiskSeeking] {
+        let agent = abi_agent("", strategy);
+        let mut c = Config::default();
+        c.explore.strategy = strategy;
+        let mut rust = PlanarAgent::new(c).unwrap();
+        let (interventions, objectives) = compare_abi_and_rust(agent, &mut rust);
+        assert!(interventions > 0, "the scene should make the monitor act");
+        if strategy == Strategy::RiskSeeking {
+            assert_eq!(objectives, 60, "the exploring objective is compared");
+        }
+    }
+}
+
+/// The network model through the C ABI (`model = "mlp"`, the built-in weights and a weights
+/// file) is the Rust network agent, byte for byte.
+#[test]
+fn the_abi_network_model_step_is_the_rust_network_agent_step_bit_for_bit() {
+    let weights = safehri::estimate::network::default_weights().unwrap();
+    let file = std::env::temp_dir().join(format!("safehri-capi-{}.json", std::process::id()));
+    std::fs::write(&file, weights.to_json_pretty()).unwrap();
+    let mut c = Config {
+        model: HumanModelKind::Mlp,
+        ..Config::default()
+    };
+    c.explore.strategy = Strategy::RiskSeeking;
+    let from_file = format!(
+        "model = \"mlp\"\n[network]\nweights = {:?}\n",
+        file.to_str().unwrap()
+    );
+    for toml in ["model = \"mlp\"\n", from_file.as_str()] {
+        let agent = abi_agent(toml, Strategy::RiskSeeking);
+        let mut rust = PlanarMlpAgent::with_network(c.clone(), &weights).unwrap();
+        let (interventions, objectives) = compare_abi_and_rust(agent, &mut rust);
+        assert!(interventions > 0, "{toml}: the monitor acts");
+        assert_eq!(objectives, 60, "{toml}");
+    }
+    // The linear agent on the same scene differs: the comparison can tell the models apart.
+    let linear = abi_agent("", Strategy::RiskSeeking);
+    let mut scene = Scene::new();
+    let mut a = zero_output();
+    unsafe { safehri_agent_step(linear, &scene.obs(), &mut a) };
+    scene.advance(&a.u, 0);
+    unsafe { safehri_agent_step(linear, &scene.obs(), &mut a) };
+    let mlp = abi_agent("model = \"mlp\"\n", Strategy::RiskSeeking);
+    let mut scene = Scene::new();
+    let mut b = zero_output();
+    unsafe { safehri_agent_step(mlp, &scene.obs(), &mut b) };
+    scene.advance(&b.u, 0);
+    unsafe { safehri_agent_step(mlp, &scene.obs(), &mut b) };
+    assert!(bits(&a) != bits(&b));
+    unsafe {
+        safehri_agent_free(linear);
+        safehri_agent_free(mlp);
+    }
+    std::fs::remove_file(&file).unwrap();
+}
+
+/// A weights file that is missing or malformed is SAFEHRI_STATUS_WEIGHTS (7), named in the
+/// last error; the same configuration with the built-in weights is fine.
+#[test]
+fn a_bad_weights_file_is_the_weights_status() {
+    assert_eq!(SafeHriStatus::SAFEHRI_STATUS_WEIGHTS as i32, 7);
+    assert_eq!(safehri::Error::Weights(String::new()).code(), 7);
+    let name = unsafe { CStr::from_ptr(safehri_status_name(7)) };
+    assert_eq!(name.to_str().unwrap(), "SAFEHRI_STATUS_WEIGHTS");
+    let bad = std::env::temp_dir().join(format!("safehri-bad-{}.json", std::process::id()));
+    std::fs::write(&bad, "{\"format\": \"safehri-mlp\", \"version\": 7}").unwrap();
+    let missing = "/nonexistent/safehri-weights.json";
+    for (path, says) in [(bad.to_str().unwrap(), "version"), (missing, "cannot read")] {
+        let toml = format!("model = \"mlp\"\n[network]\nweights = {path:?}\n");
+        let text = std::ffi::CString::new(toml).unwrap();
+        let mut cfg = ptr::null_mut();
+        let mut agent = ptr::null_mut();
+        unsafe {
+            assert_eq!(
+                safehri_config_from_toml(text.as_ptr(), &mut cfg),
+                SafeHriStatus::SAFEHRI_STATUS_OK
+            );
+            assert_eq!(
+                safehri_agent_new(cfg, &mut agent),
+                SafeHriStatus::SAFEHRI_STATUS_WEIGHTS
+            );
+            assert!(agent.is_null());
+            let msg = last_error();
+            assert!(
+                msg.contains("network.weights") && msg.contains(says),
+                "{msg}"
+            );
+            safehri_config_free(cfg);
+        }
+    }
+    std::fs::remove_file(&bad).unwrap();
 }
 
 #[test]

@@ -37,6 +37,8 @@ static void test_version(void) {
     CHECK(SAFEHRI_STATUS_OK == 0 && SAFEHRI_STATUS_INVALID_CONFIG == 2);
     CHECK(SAFEHRI_STATUS_INVALID_INPUT == 3 && SAFEHRI_STATUS_PARSE == 4);
     CHECK(SAFEHRI_STATUS_STATE == 5 && SAFEHRI_STATUS_SOLVER == 6);
+    CHECK(SAFEHRI_STATUS_WEIGHTS == 7);
+    CHECK(strcmp(safehri_status_name(SAFEHRI_STATUS_WEIGHTS), "SAFEHRI_STATUS_WEIGHTS") == 0);
     CHECK(SAFEHRI_STATUS_NULL_POINTER == 100 && SAFEHRI_STATUS_BUFFER_TOO_SMALL == 101);
     CHECK(SAFEHRI_STATUS_WRONG_ORDER == 102 && SAFEHRI_STATUS_INVALID_ARGUMENT == 103);
     CHECK(SAFEHRI_STATUS_PANIC == 199);
@@ -158,6 +160,29 @@ static void test_agent_errors(void) {
     CHECK_OK(safehri_agent_new(cfg, &twin_a));
     CHECK_OK(safehri_agent_new(cfg, &twin_b));
     safehri_config_free(cfg); /* the agents copied it */
+
+    /* The network model: built-in weights step; a weights file that is not there is
+     * SAFEHRI_STATUS_WEIGHTS (7), naming the setting. */
+    {
+        SafeHriConfig *mlp = NULL;
+        SafeHriAgent *nn = NULL;
+        Scene sc = scene_new(2, 0.0);
+        SafeHriObservation o = scene_obs(&sc);
+        CHECK_OK(safehri_config_from_toml("model = \"mlp\"\n", &mlp));
+        CHECK_OK(safehri_agent_new(mlp, &nn));
+        CHECK_OK(safehri_agent_dims(nn, &dims));
+        CHECK(dims.theta_cols == 33); /* the last hidden layer (32) and a bias */
+        CHECK_OK(safehri_agent_step(nn, &o, &out));
+        CHECK(out.steps == 1 && isfinite(out.u[0]) && isfinite(out.predicted[0]));
+        safehri_agent_free(nn);
+        safehri_config_free(mlp);
+        CHECK_OK(safehri_config_from_toml(
+            "model = \"mlp\"\n[network]\nweights = \"/nonexistent/safehri-w.json\"\n", &mlp));
+        nn = (SafeHriAgent *)&mlp;
+        CHECK_STATUS(safehri_agent_new(mlp, &nn), SAFEHRI_STATUS_WEIGHTS, "network.weights");
+        CHECK(nn == NULL);
+        safehri_config_free(mlp);
+    }
     twin_scene = scene_new(2, 0.0);
 
     CHECK_OK(safehri_agent_dims(twin_a, &dims));
@@ -390,6 +415,41 @@ static void test_spatial_and_multi_human(void) {
     CHECK_OK(safehri_agent_step(a, &obs, &out));
     CHECK(out.steps == 1 && out.distance > 0.0);
     safehri_agent_free(a);
+
+    /* Person 2 constrains the robot: 2.2 m ahead of the resting robot on its way to the goal
+     * and walking at it at 1 m/s (phi = 4 + 0.2 - 4.84 + k_phi > 0), while person 1 is far.
+     * The two-person agent brakes; the same step without person 2 does not, and its control
+     * is another. */
+    {
+        SafeHriAgent *both = NULL, *alone = NULL;
+        SafeHriOutput with2, without2;
+        SafeHriHumanOutput h2;
+        memcpy(humans, p.human, 6 * sizeof(double));
+        memcpy(humans + 6, p.human, 6 * sizeof(double));
+        humans[6] = p.robot[0] + 2.2;
+        humans[7] = p.robot[1];
+        humans[8] = -1.0;
+        humans[9] = 0.0;
+        humans[10] = -10.0;
+        humans[11] = p.robot[1];
+        CHECK_OK(safehri_agent_new(cfg, &both));
+        obs = scene_obs(&p);
+        obs.humans = humans;
+        obs.humans_len = 12;
+        CHECK_OK(safehri_agent_step(both, &obs, &with2));
+        CHECK_OK(safehri_config_set_number(cfg, "humans", 1.0));
+        CHECK_OK(safehri_agent_new(cfg, &alone));
+        obs.humans_len = 6;
+        CHECK_OK(safehri_agent_step(alone, &obs, &without2));
+        CHECK(with2.intervention && !without2.intervention);
+        CHECK(with2.u[0] != without2.u[0]);
+        CHECK(with2.u[0] < without2.u[0]); /* it brakes away from person 2 */
+        CHECK_OK(safehri_agent_human_output(both, 1, &h2));
+        CHECK(h2.phi > 0.0 && with2.phi == h2.phi && with2.distance == h2.distance);
+        CHECK(fabs(h2.distance - 2.2) < 1e-12);
+        safehri_agent_free(both);
+        safehri_agent_free(alone);
+    }
     safehri_config_free(cfg);
 }
 
