@@ -1,12 +1,9 @@
 //! `Agent::step` allocates nothing with one human, for every strategy and both human models,
-//! and neither does the network's run-time path (a counting global allocator watches the
-//! calling thread).
+//! and neither do the monitor's intervening and infeasible steps, counted on a scene that
+//! reaches them (a counting global allocator watches the calling thread).
 
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
 use safehri::agent::{HumanObservation, Observation, PlanarAgent, SpatialAgent};
 use safehri::config::{Config, Strategy, Uncertainty};
-use safehri::nn::{input_len, robot_columns, History, Mlp, MlpScratch, LAST_HIDDEN};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
@@ -123,43 +120,73 @@ fn one_human_steps_allocate_nothing() {
     assert!(allocations() > before && v.len() == 16);
 }
 
+/// The agent's own path through the monitor's expensive branches: a robot scripted to drive at
+/// 2 m/s straight at a person walking at it (and, with two people, between them) makes the
+/// monitor intervene and then find no feasible control; those steps allocate nothing either,
+/// for both human models. The branches are counted, so the test cannot pass on a scene
+/// where they are not reached.
 #[test]
-fn run_time_network_path_allocates_nothing() {
-    let mut rng = ChaCha8Rng::seed_from_u64(0);
-    let n_in = input_len(2, 3);
-    let net = Mlp::he_init(n_in, [64, 64], 4, &mut rng);
-    let mut scratch = MlpScratch::new(&net);
-    let mut hist = History::new(2, 3);
-    let mut input = vec![0.0; n_in];
-    let mut out = [0.0; 4];
-    let mut varphi = [0.0; LAST_HIDDEN];
-    let cols = robot_columns(2, 3);
-    let before = allocations();
-    let mut acc = 0.0;
-    for k in 0..20 {
-        let t = k as f64 * 0.1;
-        let x_h = [t, -t, 0.5, 0.1];
-        let x_r = [3.0 - t, 1.0, -0.4, 0.0];
-        let goal = [4.0, 4.0];
-        hist.push(&x_h, &x_r, &goal);
-        hist.write_input(&mut input);
-        net.forward(&input, &mut scratch, &mut out);
-        net.last_hidden(&input, &mut scratch, &mut varphi);
-        hist.write_input_with_last(&x_h, &x_r, &goal, &mut input);
-        net.first_layer_partial(&input, cols.clone(), &mut scratch);
-        for c in 0..10 {
-            let values = [
-                x_r[0] - x_h[0] + c as f64 * 0.01,
-                x_r[1] - x_h[1],
-                -0.4,
-                0.0,
-            ];
-            net.last_hidden_from_partial(&values, &mut scratch, &mut varphi);
-            net.output_from_hidden(&varphi, &mut out);
-            acc += out[0];
+fn intervening_and_infeasible_steps_allocate_nothing() {
+    use safehri::agent::StepOutput;
+    use safehri::config::HumanModelKind;
+    let weights = safehri::estimate::network::default_weights().unwrap();
+    for model in [HumanModelKind::Linear, HumanModelKind::Mlp] {
+        for humans in [1usize, 2] {
+            for strategy in [Strategy::RiskNeutral, Strategy::RiskSeeking] {
+                let mut c = Config {
+                    model,
+                    humans,
+                    ..Config::default()
+                };
+                c.explore.strategy = strategy;
+                let people = [
+                    HumanObservation {
+                        state: nalgebra::Vector4::new(0.0, 0.0, -1.5, 0.0),
+                        goal: nalgebra::Vector2::new(-10.0, 0.0),
+                    },
+                    HumanObservation {
+                        state: nalgebra::Vector4::new(-2.0, 2.6, 0.0, -1.0),
+                        goal: nalgebra::Vector2::new(-2.0, -10.0),
+                    },
+                ];
+                let mut step: Box<dyn FnMut(&Observation<'_, 2, 4>) -> StepOutput<2, 4>> =
+                    match model {
+                        HumanModelKind::Linear => {
+                            let mut a = PlanarAgent::new(c.clone()).unwrap();
+                            Box::new(move |o| a.step(o).unwrap())
+                        }
+                        HumanModelKind::Mlp => {
+                            let mut a =
+                                safehri::agent::PlanarMlpAgent::with_network(c.clone(), &weights)
+                                    .unwrap();
+                            Box::new(move |o| a.step(o).unwrap())
+                        }
+                    };
+                let (mut interventions, mut infeasible) = (0, 0);
+                let before = allocations();
+                for k in 0..40 {
+                    // Scripted, whatever the monitor asks: x = -6 + 0.2 k at 2 m/s.
+                    let x = -6.0 + 0.2 * k as f64;
+                    let obs = Observation {
+                        robot: nalgebra::Vector4::new(x, 0.0, 2.0, 0.0),
+                        robot_goal: nalgebra::Vector2::new(5.0, 0.0),
+                        humans: &people[..humans],
+                        external_reference: None,
+                    };
+                    let out = step(&obs);
+                    interventions += out.intervention as usize;
+                    infeasible += out.infeasible as usize;
+                }
+                let n = allocations() - before;
+                let what = format!("{model:?} {humans} people {strategy:?}");
+                assert_eq!(n, 0, "{what}: {n} allocations");
+                assert!(interventions > 0, "{what}: the monitor never intervened");
+                assert!(
+                    infeasible > 0,
+                    "{what}: no infeasible step ({interventions} interventions)"
+                );
+                assert!(infeasible < interventions, "{what}");
+            }
         }
     }
-    let n = allocations() - before;
-    assert!(acc.is_finite());
-    assert_eq!(n, 0, "{n} allocations on the run-time network path");
 }
