@@ -215,3 +215,74 @@ fn retraining_with_the_default_seed_reproduces_the_shipped_weights() {
     }
     assert_eq!(trained.training.seed, shipped.training.seed);
 }
+
+/// docs/network.md: "on fresh trajectories its error is about 1% of the `hold` model's". The
+/// shipped network on 40 trajectories of another dataset seed, against the noise-free labels:
+/// between 0.3% and 3% of the error of predicting no motion (hold), and the hold model's own
+/// error is what a person walking at this dataset's speeds makes (the check has power: a
+/// network that predicted nothing would be at 100%).
+#[test]
+fn the_shipped_network_error_is_about_one_percent_of_the_hold_models() {
+    use safehri::lab::dataset::{generate, DatasetConfig};
+    use safehri::lab::{displacement_mse, hold_mse};
+    let test = generate(&DatasetConfig {
+        trajectories: 40,
+        seed: 99,
+        ..Default::default()
+    });
+    let net = default_weights().unwrap().network();
+    let (e_net, e_hold) = (displacement_mse(&net, &test, true), hold_mse(&test, true));
+    let ratio = e_net / e_hold;
+    assert!(
+        (0.003..0.03).contains(&ratio),
+        "net {e_net:e}, hold {e_hold:e}: {ratio}"
+    );
+    assert!(e_hold > 1e-4, "{e_hold}");
+}
+
+/// `safehri train-mlp --history N` writes a weights file whose input window is N samples (the
+/// network's input length follows), which an agent configured with it loads and runs; the
+/// default window is 3. One epoch keeps it short; the losses are not the point here.
+#[test]
+fn train_mlp_history_sets_the_input_window_of_the_written_weights() {
+    use safehri::nn::{input_len, MlpWeights};
+    let dir = std::env::temp_dir().join(format!("safehri-train-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut lens = Vec::new();
+    for history in [Some(2usize), None] {
+        let out = dir.join(format!("h{history:?}.json"));
+        let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_safehri"));
+        cmd.args(["train-mlp", "--quiet", "--epochs", "1", "--out"])
+            .arg(&out);
+        if let Some(h) = history {
+            cmd.args(["--history", &h.to_string()]);
+        }
+        let run = cmd.output().unwrap();
+        assert!(
+            run.status.success(),
+            "{}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        let w = MlpWeights::from_json(&std::fs::read_to_string(&out).unwrap()).unwrap();
+        let want = history.unwrap_or(3);
+        assert_eq!(w.history, want);
+        assert_eq!(w.network().input_len(), input_len(2, want));
+        // An agent reads the file and steps.
+        let mut c = mlp_config();
+        c.network.weights = out.to_str().unwrap().to_string();
+        let mut agent = safehri::files::agent_for(c).unwrap();
+        let input = safehri::any_agent::FlatInput {
+            robot: &[-3.0, 0.0, 0.5, 0.0],
+            robot_goal: &[5.0, 0.0],
+            humans: &[1.0, 0.5, 0.0, 0.0, 4.0, 4.0],
+            external_reference: None,
+        };
+        for _ in 0..5 {
+            let o = agent.step(&input).unwrap();
+            assert!(o.u.iter().all(|v| v.is_finite()));
+        }
+        lens.push(w.network().input_len());
+    }
+    assert_ne!(lens[0], lens[1]);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
