@@ -1,5 +1,6 @@
 """The fmpy demo, the benchmark script and the fmpy loop of docs/fmu.md."""
 
+import json
 import re
 
 import numpy as np
@@ -28,13 +29,29 @@ def test_fmpy_demo_simulates_and_plots(tmp_path, fmu_path):
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
-def test_bench_reports_the_fmpy_period_and_the_rust_step(fmu_path):
-    rows = bench.main(["--steps", "400", "--fmu", str(fmu_path)])
-    neutral = rows["risk_neutral"]
-    assert 0 < neutral["fmpy_dostep_ns"] < neutral["fmpy_period_ns"]
-    assert neutral["rust_step_ns"] is not None and neutral["rust_step_ns"] > 0
-    # The FMU's own share (doStep, the agent step included) is small next to fmpy's overhead.
-    assert neutral["fmpy_dostep_ns"] < 0.5 * neutral["fmpy_period_ns"]
+def test_bench_reports_the_fmpy_period_and_the_rust_step(fmu_path, capsys):
+    """Structure, not speed: every strategy has a row with the three fields in integer
+    nanoseconds, positive and finite; doStep is a part of each measured period, so its median
+    is at most the period's; the table prints the same numbers in microseconds. No timing
+    assertion: how fast a shared machine runs is not a property of the code."""
+    rows = bench.main(["--steps", "400", "--fmu", str(fmu_path), "--json"])
+    assert set(rows) == {"risk_neutral", "risk_seeking", "risk_averse"}
+    out = capsys.readouterr().out
+    for name, row in rows.items():
+        assert set(row) == {"fmpy_period_ns", "fmpy_dostep_ns", "rust_step_ns"}, name
+        for key in ("fmpy_period_ns", "fmpy_dostep_ns"):
+            assert isinstance(row[key], int) and 0 < row[key] < 10**12, (name, key, row[key])
+        assert row["fmpy_dostep_ns"] <= row["fmpy_period_ns"], (name, row)
+        rust = row["rust_step_ns"]
+        if (fmu_util.ROOT / "target" / "release" / "safehri").exists():
+            assert isinstance(rust, int) and 0 < rust < 10**12, (name, rust)
+        else:
+            assert rust is None
+        line = next(ln for ln in out.splitlines() if ln.startswith(name))
+        assert f"{row['fmpy_period_ns'] / 1000:.1f} us" in line, line
+        assert f"{row['fmpy_dostep_ns'] / 1000:.1f} us" in line, line
+    # The last line is the same rows as JSON.
+    assert json.loads(out.strip().splitlines()[-1]) == rows
 
 
 def test_docs_fmpy_loop_runs_as_written(monkeypatch):

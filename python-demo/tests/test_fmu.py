@@ -173,13 +173,44 @@ def test_simulate_fmu_with_a_scripted_person(fmu_path, capfd):
     types = {v.name: (np.int32 if v.type == "Integer" else np.float64) for v in md.modelVariables}
     signals = np.array(rows, dtype=[("time", np.float64)] + [(n, types[n]) for n in names])
     result = simulate_fmu(str(fmu_path), stop_time=6.0, output_interval=0.1, input=signals,
-                          output=["u.x", "u.y", "distance", "phi", "safety_active", "interventions"])
+                          output=["u.x", "u.y", "reference.x", "reference.y", "distance", "phi",
+                                  "safety_active", "interventions"])
     assert capfd.readouterr().out == ""
     assert len(result) == len(t)
-    assert np.all(np.isfinite(result["u.x"])) and np.all(np.abs(result["u.x"]) <= 10.0 + 1e-9)
     assert result["u.x"][0] == 0.0  # before the first step: zero control (start value)
-    assert result["interventions"][-1] > 0  # the person crosses the robot's path
-    assert result["distance"][-1] > 0.0
+    start = {v.name: float(v.start) for v in md.modelVariables
+             if v.causality == "parameter" and v.type == "Real"}
+    d_min, k_phi, eta, lambda0 = (start[n] for n in ("d_min", "k_phi", "eta", "lambda0"))
+    u_max, k_p, k_v, dt = (start[n] for n in ("u_max", "k_p", "k_v", "dt"))
+    v_max = 2.0  # robot.v_max, the speed limit of the control box (not an FMU parameter)
+    active = result["safety_active"].astype(bool)
+    # Row k holds what the step at t_(k-1) computed from the inputs at t_(k-1).
+    for k in range(1, len(t)):
+        x = scene(k - 1)
+        p_r, v_r, p_h, v_h, g_r = (np.array(x[0:2]), np.array(x[2:4]), np.array(x[4:6]),
+                                   np.array(x[6:8]), np.array(x[10:12]))
+        row = result[k]
+        # The distance the FMU reports is the one of the recorded positions.
+        d = np.linalg.norm(p_r - p_h)
+        assert abs(row["distance"] - d) < 1e-12, (k, row["distance"], d)
+        # The risk-neutral reference -k_p (p - g) - k_v v, computed here.
+        ref = -k_p * (p_r - g_r) - k_v * v_r
+        assert np.allclose([row["reference.x"], row["reference.y"]], ref, rtol=0, atol=1e-12)
+        # u lies in the control box |u| <= u_max, |v + dt u| <= v_max.
+        u = np.array([row["u.x"], row["u.y"]])
+        lo = np.clip((-v_max - v_r) / dt, -u_max, u_max)
+        hi = np.clip((v_max - v_r) / dt, -u_max, u_max)
+        assert np.all(u >= lo - 1e-9) and np.all(u <= hi + 1e-9), (k, u, lo, hi)
+        # Where the monitor did not act, u is the reference clamped to that box.
+        if not active[k]:
+            assert np.allclose(u, np.clip(ref, lo, hi), rtol=0, atol=1e-12), (k, u, ref)
+        # phi = d_min^2 + rho - d^2 - k_phi d_dot with rho = (eta + lambda_SEA) dt and
+        # lambda_SEA >= lambda_0: the margin phi leaves is at least (eta + lambda_0) dt.
+        d_dot = (p_r - p_h) @ (v_r - v_h) / d
+        rho = row["phi"] - d_min**2 + d**2 + k_phi * d_dot
+        assert rho >= (eta + lambda0) * dt - 1e-9, (k, rho)
+    assert active.any() and not active.all(), "the person crosses the robot's path, then not"
+    assert result["interventions"][-1] == active.sum()
 
 
 def test_step_matches_between_two_instances_and_instances_are_independent(unzipdir):
@@ -326,21 +357,62 @@ def test_step_size_must_divide_dt_and_time_must_match(unzipdir):
     a.fmu.freeInstance()
 
 
-def test_neural_network_human_model_runs_from_the_packed_weights(unzipdir, fmu_path):
-    with zipfile.ZipFile(fmu_path) as z:
-        assert "resources/mlp_weights.json" in z.namelist()
+def nn_run(unzipdir, name, steps=30):
+    """The network model's outputs on the scripted scene, from the FMU extracted at unzipdir."""
     log = CapturingCallbacks()
-    nn = SafeHri(unzipdir=unzipdir, name="nn", callbacks=log, logging_on=True,
-                 parameters={"human_model": 1})
-    lin = SafeHri(unzipdir=unzipdir, name="lin")
-    for k in range(30):
-        a, b = nn.step(scene(k)), lin.step(scene(k))
-        assert all(math.isfinite(a[n]) for n in REAL_OUTPUTS)
-    # A different model of the person: different predictions of the same scene.
-    assert a["human_pred.x"] != b["human_pred.x"]
-    assert a["prediction_error"] < 0.5
+    nn = SafeHri(unzipdir=str(unzipdir), name=name, callbacks=log, parameters={"human_model": 1})
+    outs = [nn.step(scene(k)) for k in range(steps)]
     nn.close()
+    return outs
+
+
+def test_neural_network_human_model_runs_from_the_packed_weights(unzipdir, fmu_path, tmp_path):
+    import json
+    import shutil
+
+    with zipfile.ZipFile(fmu_path) as z:
+        packed = z.read("resources/mlp_weights.json")
+    # The packed file is the built-in default (assets/mlp_default.json), byte for byte.
+    assert packed == (fmu_util.ROOT / "assets" / "mlp_default.json").read_bytes()
+    base = nn_run(unzipdir, "nn")
+    lin = SafeHri(unzipdir=unzipdir, name="lin")
+    lin_outs = [lin.step(scene(k)) for k in range(30)]
     lin.close()
+    assert all(math.isfinite(o[n]) for o in base for n in REAL_OUTPUTS)
+    # A different model of the person: different predictions of the same scene.
+    assert base[-1]["human_pred.x"] != lin_outs[-1]["human_pred.x"]
+    # A bound derived from the step: the scripted person moves |(-0.3, -0.5)| dt = 0.058 m per
+    # step at constant velocity, which is exactly the hold model's error. The network, trained
+    # on people who accelerate towards their goals, starts worse than that on this person and,
+    # its last layer adapted over 10 steps, errs by less than half of it.
+    step = math.hypot(0.3, 0.5) * 0.1
+    errors = [o["prediction_error"] for o in base]
+    assert errors[0] == 0.0  # no prediction to compare with yet
+    assert errors[1] > step, errors
+    assert max(errors[10:]) < step / 2, errors
+    # The weights are read from resources/: a copy of the FMU whose file has one bias of the
+    # last layer moved by 0.05 predicts otherwise from the first step on ...
+    perturbed = tmp_path / "perturbed"
+    shutil.copytree(unzipdir, perturbed)
+    w = json.loads(packed)
+    w["layers"][-1]["bias"][0] += 0.05
+    (perturbed / "resources" / "mlp_weights.json").write_text(json.dumps(w))
+    moved = nn_run(perturbed, "nn_perturbed")
+    assert moved[0]["human_pred.x"] != base[0]["human_pred.x"]
+    assert all(m != b for m, b in zip(moved, base))
+    # ... while a copy without the file falls back to the same built-in weights: the same
+    # outputs as the packed file, bit for bit.
+    fallback = tmp_path / "fallback"
+    shutil.copytree(unzipdir, fallback)
+    (fallback / "resources" / "mlp_weights.json").unlink()
+    assert nn_run(fallback, "nn_builtin") == base
+    # A malformed file is refused at initialization, naming the file.
+    (perturbed / "resources" / "mlp_weights.json").write_text("{")
+    log = CapturingCallbacks()
+    with pytest.raises(FMICallException):
+        SafeHri(unzipdir=str(perturbed), name="nn_bad", callbacks=log,
+                parameters={"human_model": 1})
+    assert any("mlp_weights.json" in m for m in log.errors()), log.messages
     # The network adapts its whole last layer: other uncertainty types are refused, with a reason.
     log = CapturingCallbacks()
     with pytest.raises(FMICallException):
@@ -375,12 +447,105 @@ def test_outputs_are_not_settable_stop_time_and_empty_directional_derivatives(un
     fmu.freeInstance()
 
 
+def fnv1a_128(data):
+    """FNV-1a, 128 bits (offset basis and prime of the FNV reference), written here."""
+    h = 0x6C62272E07BB014262B821756295C58D
+    for byte in data:
+        h = ((h ^ byte) * 0x0000000001000000000000000000013B) % (1 << 128)
+    return h
+
+
+def test_guid_is_the_hash_of_the_model_description_and_the_binary_checks_it(unzipdir):
+    # The hash, checked against published test vectors first.
+    assert fnv1a_128(b"") == 0x6C62272E07BB014262B821756295C58D
+    assert fnv1a_128(b"a") == 0xD228CB696F1A8CAF78912B704E4A8964
+    # The GUID of modelDescription.xml is the hash of its own text with the GUID and the
+    # generation date replaced by placeholders: computed here from the packed file, not by
+    # the FMU's code.
+    text = (pathlib.Path(unzipdir) / "modelDescription.xml").read_text()
+    guid = re.search(r'guid="(\{[0-9a-f-]+\})"', text).group(1)
+    date = re.search(r'generationDateAndTime="([^"]*)"', text).group(1)
+    blank = text.replace(f'guid="{guid}"', 'guid="@GUID@"', 1).replace(
+        f'generationDateAndTime="{date}"', 'generationDateAndTime="@DATE@"', 1)
+    h = f"{fnv1a_128(blank.encode()):032x}"
+    assert guid == f"{{{h[:8]}-{h[8:12]}-{h[12:16]}-{h[16:20]}-{h[20:]}}}"
+    assert read_model_description(unzipdir).guid == guid
+    # The binary accepts that GUID and refuses it with one digit changed.
+    SafeHri(unzipdir=unzipdir, name="g_ok", guid=guid).close()
+    flipped = guid[:-2] + ("0" if guid[-2] != "0" else "1") + "}"
+    log = CapturingCallbacks()
+    with pytest.raises(Exception, match="instantiate"):
+        SafeHri(unzipdir=unzipdir, name="g_flip", callbacks=log, guid=flipped)
+    assert any("GUID mismatch" in m for m in log.errors()), log.messages
+
+
 def test_wrong_guid_is_refused(unzipdir):
     log = CapturingCallbacks()
     with pytest.raises(Exception, match="instantiate"):
         SafeHri(unzipdir=unzipdir, name="g", callbacks=log,
                 guid="{00000000-0000-0000-0000-000000000000}")
     assert any("GUID mismatch" in m for m in log.errors()), log.messages
+
+
+def test_functions_not_provided_behave_as_documented(unzipdir):
+    """docs/fmu.md, "Functions not provided": no String variables but `config`; input
+    derivatives and output derivatives refused with fmi2Error (fmi2OK for empty lists);
+    fmi2CancelStep refused (no step is ever pending); fmi2GetStatus fmi2Discard, fmi2LastSuccessfulTime the time,
+    fmi2Terminated false, the other status kinds fmi2Discard."""
+    import ctypes
+
+    from fmpy.fmi2 import fmi2Discard, fmi2Error, fmi2OK
+
+    def started(name):
+        a = SafeHri(unzipdir=unzipdir, name=name)
+        a.step(scene(0))
+        a.step(scene(1))
+        lib = a.fmu.dll
+        for f in ("fmi2SetRealInputDerivatives", "fmi2GetRealOutputDerivatives",
+                  "fmi2CancelStep", "fmi2GetStatus", "fmi2GetRealStatus",
+                  "fmi2GetIntegerStatus", "fmi2GetBooleanStatus"):
+            getattr(lib, f).restype = ctypes.c_int
+        return a, lib, a.fmu.component
+
+    one = (ctypes.c_int * 1)(1)
+    value = (ctypes.c_double * 1)(1.0)
+    nothing_u, nothing_i, nothing_d = (ctypes.c_uint * 1)(), (ctypes.c_int * 1)(), (ctypes.c_double * 1)()
+    a, lib, c = started("np")
+    # Empty lists are fine; there is nothing to cancel.
+    assert lib.fmi2SetRealInputDerivatives(c, nothing_u, 0, nothing_i, nothing_d) == fmi2OK
+    assert lib.fmi2GetRealOutputDerivatives(c, nothing_u, 0, nothing_i, nothing_d) == fmi2OK
+    # The status queries.
+    status = ctypes.c_int(-1)
+    assert lib.fmi2GetStatus(c, 0, ctypes.byref(status)) == fmi2Discard
+    real = ctypes.c_double(-1.0)
+    assert lib.fmi2GetRealStatus(c, 2, ctypes.byref(real)) == fmi2OK  # fmi2LastSuccessfulTime
+    assert real.value == pytest.approx(2 * a.dt, abs=1e-12)
+    assert lib.fmi2GetRealStatus(c, 0, ctypes.byref(real)) == fmi2Discard
+    integer = ctypes.c_int(-1)
+    assert lib.fmi2GetIntegerStatus(c, 0, ctypes.byref(integer)) == fmi2Discard
+    flag = ctypes.c_int(7)
+    assert lib.fmi2GetBooleanStatus(c, 3, ctypes.byref(flag)) == fmi2OK  # fmi2Terminated
+    assert flag.value == 0
+    assert a.fmu.getString([]) == []
+    # The instance still steps after all of that.
+    assert math.isfinite(a.step(scene(2))["u.x"])
+    a.close()
+    # Each refusal, on an instance of its own (fmi2Error ends an instance's normal life).
+    a, lib, c = started("np_in")
+    assert lib.fmi2SetRealInputDerivatives(c, (ctypes.c_uint * 1)(a.vr["robot.x"]), 1, one,
+                                           value) == fmi2Error
+    a.fmu.freeInstance()
+    a, lib, c = started("np_out")
+    assert lib.fmi2GetRealOutputDerivatives(c, (ctypes.c_uint * 1)(a.vr["u.x"]), 1, one,
+                                            value) == fmi2Error
+    a.fmu.freeInstance()
+    a, lib, c = started("np_cancel")
+    assert lib.fmi2CancelStep(c) == fmi2Error
+    a.fmu.freeInstance()
+    a, lib, c = started("np_str")
+    with pytest.raises(FMICallException):
+        a.fmu.getString([a.vr["robot.x"]])  # only `config` is a String variable
+    a.fmu.freeInstance()
 
 
 def test_resource_uri_with_spaces_and_logging_categories(tmp_path, fmu_path):
