@@ -490,8 +490,8 @@ def test_wrong_guid_is_refused(unzipdir):
 def test_functions_not_provided_behave_as_documented(unzipdir):
     """docs/fmu.md, "Functions not provided": no String variables but `config`; input
     derivatives and output derivatives refused with fmi2Error (fmi2OK for empty lists);
-    fmi2CancelStep refused (no step is ever pending); fmi2GetStatus fmi2Discard, fmi2LastSuccessfulTime the time,
-    fmi2Terminated false, the other status kinds fmi2Discard."""
+    fmi2CancelStep refused (no step is ever pending); fmi2GetStatus fmi2Discard,
+    fmi2LastSuccessfulTime the time, fmi2Terminated false, the other status kinds fmi2Discard."""
     import ctypes
 
     from fmpy.fmi2 import fmi2Discard, fmi2Error, fmi2OK
@@ -509,7 +509,8 @@ def test_functions_not_provided_behave_as_documented(unzipdir):
 
     one = (ctypes.c_int * 1)(1)
     value = (ctypes.c_double * 1)(1.0)
-    nothing_u, nothing_i, nothing_d = (ctypes.c_uint * 1)(), (ctypes.c_int * 1)(), (ctypes.c_double * 1)()
+    nothing_u, nothing_i = (ctypes.c_uint * 1)(), (ctypes.c_int * 1)()
+    nothing_d = (ctypes.c_double * 1)()
     a, lib, c = started("np")
     # Empty lists are fine; there is nothing to cancel.
     assert lib.fmi2SetRealInputDerivatives(c, nothing_u, 0, nothing_i, nothing_d) == fmi2OK
