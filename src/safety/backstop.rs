@@ -171,6 +171,33 @@ mod tests {
         assert!((g_h.norm() - e.grad_human_norm).abs() < 1e-6);
     }
 
+    /// Where phi_B >= 0 the required rate is 0 (do not get worse): robot at (2.5, 0) moving at
+    /// (-1, 0), s = -1, c = 2.5, phi_B = 2 + 0.625 - 2.5 = 0.125; L = -0.55 along x and
+    /// S = 0 - 1.5 * 1 - (-1)(-1) = -2.5.
+    #[test]
+    fn inside_the_backstop_set_the_rate_is_zero_by_hand() {
+        let p = params();
+        let xr = Vector4::new(2.5, 0.0, -1.0, 0.0);
+        let e = evaluate::<2, 4>(&p, &xr, &Vector4::zeros());
+        assert!((e.phi - 0.125).abs() < 1e-12, "{}", e.phi);
+        let h = constraint(&p, &e, &DoubleIntegrator::<2, 4>::new(0.1), &xr);
+        assert!((h.l[0] + 0.55).abs() < 1e-12 && h.l[1].abs() < 1e-15);
+        assert!((h.s + 2.5).abs() < 1e-12, "{}", h.s);
+    }
+
+    /// Robot on the person: the direction falls back to the x axis, so a robot moving at
+    /// (0, 1) has s = 0 along it and the full closing speed V: phi_B = 2 + 1.5^2 / 10 = 2.225
+    /// and dphi_B/dv_R = -(c / a) n = (-0.3, 0).
+    #[test]
+    fn coincident_positions_use_the_x_axis() {
+        let p = params();
+        let xh = Vector4::new(1.0, 1.0, 0.0, 0.0);
+        let e = evaluate::<2, 4>(&p, &Vector4::new(1.0, 1.0, 0.0, 1.0), &xh);
+        assert_eq!(e.closing, 1.5);
+        assert!((e.phi - 2.225).abs() < 1e-12, "{}", e.phi);
+        assert!((e.grad_robot[2] + 0.3).abs() < 1e-15 && e.grad_robot[3] == 0.0);
+    }
+
     /// Fleeing faster than V: no closing speed, phi_B = d_min - d.
     #[test]
     fn fleeing_faster_than_the_person_leaves_only_the_distance() {

@@ -264,6 +264,110 @@ mod tests {
         assert!((r2.u - r.u).norm() < 1e-6 && r2.intervention && r2.critical == 0);
     }
 
+    /// A small correction is an intervention, a reference already inside is not: from the hand
+    /// numbers (u_x >= 10 / 2.2 = 4.545...), u_ref = (4, 1) moves by 0.545 to (4.545, 1), and
+    /// u_ref = (5, 1) passes unchanged.
+    #[test]
+    fn a_small_correction_counts_as_an_intervention() {
+        let m = monitor();
+        let xr = Vector4::new(2.0, 0.0, -2.0, 0.0);
+        let mut ev = [evaluate::<2, 4>(&m.params, &xr, &Vector4::zeros(), &Matrix4::zeros()); 1];
+        let mut hs = [Halfspace {
+            l: Vector2::zeros(),
+            s: 0.0,
+        }; 1];
+        let humans = [belief(Vector4::zeros())];
+        let r = m.filter(&Vector2::new(4.0, 1.0), &xr, &humans, &mut ev, &mut hs);
+        assert!(
+            (r.u - Vector2::new(10.0 / 2.2, 1.0)).norm() < 1e-9,
+            "{}",
+            r.u
+        );
+        assert!(r.intervention && !r.infeasible && r.phi > 0.0);
+        assert!((r.phi - 4.2).abs() < 1e-12 && r.distance == 2.0 && r.critical == 0);
+        assert_eq!(r.lambda_sea, 1.0);
+        let r = m.filter(&Vector2::new(5.0, 1.0), &xr, &humans, &mut ev, &mut hs);
+        assert_eq!(r.u, Vector2::new(5.0, 1.0));
+        assert!(!r.intervention && !r.infeasible);
+        // A change below the tolerance ACTED_TOL (1 + |u_ref|) (here 1e-9 x 5.6) is rounding,
+        // not an intervention; one of 3 times that is.
+        let edge = 10.0 / 2.2;
+        let r = m.filter(
+            &Vector2::new(edge - 4e-9, 1.0),
+            &xr,
+            &humans,
+            &mut ev,
+            &mut hs,
+        );
+        assert!((r.u[0] - edge).abs() < 1e-12 && !r.intervention, "{}", r.u);
+        let r = m.filter(
+            &Vector2::new(edge - 1.7e-8, 1.0),
+            &xr,
+            &humans,
+            &mut ev,
+            &mut hs,
+        );
+        assert!((r.u[0] - edge).abs() < 1e-12 && r.intervention, "{}", r.u);
+        // Switched off, the monitor reports phi but passes the reference.
+        let off = SafetyMonitor {
+            enabled: false,
+            ..m.clone()
+        };
+        let r = off.filter(&Vector2::new(4.0, 1.0), &xr, &humans, &mut ev, &mut hs);
+        assert_eq!(r.u, Vector2::new(4.0, 1.0));
+        assert!(!r.intervention && (r.phi - 4.2).abs() < 1e-12);
+    }
+
+    /// With the backstop, each person has two rows: the model's at k and the backstop's at
+    /// n + k, each the constraint of its own module for that person; backstop_phi is the
+    /// largest phi_B (0.125 by hand for the near person, see backstop.rs).
+    #[test]
+    fn with_the_backstop_the_rows_are_the_models_then_the_backstops() {
+        let bp = BackstopParams {
+            d_min: 2.0,
+            v_human: 1.5,
+            accel: 5.0,
+            dt: 0.1,
+        };
+        let m = SafetyMonitor {
+            backstop: Some(bp),
+            ..monitor()
+        };
+        assert_eq!(m.rows_per_human(), 2);
+        assert_eq!(monitor().rows_per_human(), 1);
+        let xr = Vector4::new(2.5, 0.0, -1.0, 0.0);
+        let humans = [
+            belief(Vector4::zeros()),
+            belief(Vector4::new(-20.0, 5.0, 0.0, 0.0)),
+        ];
+        let mut ev = [evaluate::<2, 4>(&m.params, &xr, &Vector4::zeros(), &Matrix4::zeros()); 2];
+        let mut hs = [Halfspace {
+            l: Vector2::zeros(),
+            s: 0.0,
+        }; 4];
+        let r = m.filter(&Vector2::new(-3.0, 0.0), &xr, &humans, &mut ev, &mut hs);
+        for (k, h) in humans.iter().enumerate() {
+            assert_eq!(hs[k], m.assess(&xr, h).1, "model row {k}");
+            let b = backstop::evaluate::<2, 4>(&bp, &xr, &h.state);
+            assert_eq!(
+                hs[2 + k],
+                backstop::constraint(&bp, &b, &m.robot, &xr),
+                "backstop row {k}"
+            );
+        }
+        assert!((r.backstop_phi - 0.125).abs() < 1e-12, "{}", r.backstop_phi);
+        assert!(r.intervention);
+        // Without the backstop the same step reports -inf.
+        let r = monitor().filter(
+            &Vector2::new(-3.0, 0.0),
+            &xr,
+            &humans,
+            &mut ev,
+            &mut hs[..2],
+        );
+        assert_eq!(r.backstop_phi, f64::NEG_INFINITY);
+    }
+
     #[test]
     fn infeasible_case_brakes_as_hard_as_possible() {
         let m = monitor();
