@@ -280,6 +280,37 @@ mod tests {
         assert_ne!(a, other);
     }
 
+    /// The GUID against independent values: the hash against FNV-1a-128 test vectors
+    /// (computed with Python's integers), and the GUID as the hash of the written XML with
+    /// its GUID and date put back to the placeholders (python-demo/tests/test_fmu.py does the
+    /// same on the packed FMU, with its own hash).
+    #[test]
+    fn guid_is_the_fnv1a_128_of_the_written_description() {
+        assert_eq!(fnv1a_128(b""), 0x6c62272e07bb014262b821756295c58d);
+        assert_eq!(fnv1a_128(b"a"), 0xd228cb696f1a8caf78912b704e4a8964);
+        assert_eq!(fnv1a_128(b"foobar"), 0x343e1662793c64bf6f0d3597ba446f18);
+        assert_eq!(
+            format_guid(0x0123456789abcdef0011223344556677),
+            "{01234567-89ab-cdef-0011-223344556677}"
+        );
+        let date = "2024-01-02T03:04:05Z";
+        let xml = model_description_xml(date);
+        let g = guid();
+        let blank = xml
+            .replacen(
+                &format!("guid=\"{g}\""),
+                &format!("guid=\"{GUID_PLACEHOLDER}\""),
+                1,
+            )
+            .replacen(
+                &format!("generationDateAndTime=\"{date}\""),
+                &format!("generationDateAndTime=\"{DATE_PLACEHOLDER}\""),
+                1,
+            );
+        assert_ne!(blank, xml);
+        assert_eq!(format_guid(fnv1a_128(blank.as_bytes())), g);
+    }
+
     #[test]
     fn generation_time_is_utc_to_the_second_and_honours_source_date_epoch() {
         assert_eq!(date_and_time(Some("0")), "1970-01-01T00:00:00Z");
