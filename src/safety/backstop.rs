@@ -185,6 +185,52 @@ mod tests {
         assert!((h.s + 2.5).abs() < 1e-12, "{}", h.s);
     }
 
+    /// L u - S = (worst-case rate of phi_B) - rate for every u, the worst-case rate taken from
+    /// finite differences of phi_B alone: along the robot's step, plus V times the norm of
+    /// its gradient in the person's position. At a state with a tangential velocity (so that
+    /// |dphi_B/dp_H| != 1), inside and outside the set phi_B <= 0.
+    #[test]
+    fn l_and_s_match_the_finite_difference_worst_case_rate() {
+        let p = params();
+        let robot = DoubleIntegrator::<2, 4>::new(0.1);
+        let xh = Vector4::new(0.3, -0.4, 0.0, 0.0);
+        let phi = |xr: &Vector4<f64>, xh: &Vector4<f64>| evaluate::<2, 4>(&p, xr, xh).phi;
+        for xr in [
+            Vector4::new(2.5, 1.0, -0.7, 1.3),
+            Vector4::new(1.8, 0.9, -1.2, 0.4),
+        ] {
+            let e = evaluate::<2, 4>(&p, &xr, &xh);
+            assert!(
+                (e.grad_human_norm - 1.0).abs() > 0.01,
+                "{}",
+                e.grad_human_norm
+            );
+            let c = constraint(&p, &e, &robot, &xr);
+            let rate = if e.phi >= 0.0 { 0.0 } else { -e.phi / p.dt };
+            let h = 1e-6;
+            let mut g_h = nalgebra::Vector2::zeros();
+            for i in 0..2 {
+                let mut dx = Vector4::zeros();
+                dx[i] = h;
+                g_h[i] = (phi(&xr, &(xh + dx)) - phi(&xr, &(xh - dx))) / (2.0 * h);
+            }
+            for u in [
+                nalgebra::Vector2::zeros(),
+                nalgebra::Vector2::new(3.0, -2.0),
+            ] {
+                let dr = robot.step(&xr, &u) - xr;
+                let along =
+                    (phi(&(xr + dr * h), &xh) - phi(&(xr - dr * h), &xh)) / (2.0 * h * p.dt);
+                let worst = along + p.v_human * g_h.norm();
+                let analytic = c.l.dot(&u) - c.s + rate;
+                assert!(
+                    (worst - analytic).abs() < 1e-5,
+                    "{xr} {u}: {worst} vs {analytic}"
+                );
+            }
+        }
+    }
+
     /// Robot on the person: the direction falls back to the x axis, so a robot moving at
     /// (0, 1) has s = 0 along it and the full closing speed V: phi_B = 2 + 1.5^2 / 10 = 2.225
     /// and dphi_B/dv_R = -(c / a) n = (-0.3, 0).

@@ -230,7 +230,9 @@ mod tests {
             &mut hs,
         );
         assert_eq!(r.u, Vector2::new(3.0, -1.0));
-        assert!(!r.intervention && !r.infeasible && r.phi < 0.0);
+        assert!(!r.intervention && !r.infeasible && !r.solver_fallback && r.phi < 0.0);
+        // phi < 0 without the guard: no constraint at all (S = +inf), nothing to solve.
+        assert_eq!(hs[0].s, f64::INFINITY);
     }
 
     #[test]
