@@ -140,7 +140,19 @@ cmake -S cpp-demo -B build/cpp-demo -DCMAKE_PREFIX_PATH="$PREFIX" > "$OUT/cpp-de
 grep -q "safehri $version from $LIB/cmake/safehri" "$OUT/cpp-demo-cmake.log"
 cmake --build build/cpp-demo
 readelf -d build/cpp-demo/safehri_demo | grep -q 'NEEDED.*\[libsafehri.so.0\]'
-(cd build/cpp-demo && ./safehri_demo)
+(cd build/cpp-demo && ./safehri_demo) | tee "$OUT/cpp-demo.txt"
+# The demo's own table: with safety on no strategy has a step below d_min and every minimum
+# distance is at least d_min; with safety off some strategy has such steps (the scenes have
+# the power to show the monitor's effect).
+awk -v d_min=2.0 '
+  $2 == "on" && NF >= 7 { on++; if ($5 != 0 || $4 < d_min) { print "safety on, " $1 ": " $5 " steps below d_min, min " $4; bad = 1 } }
+  $2 == "off" && NF >= 7 { off++; below += $5 }
+  END {
+    if (on != 4 || off != 4) { print "expected 4 rows with safety on and 4 off, got " on " and " off; exit 1 }
+    if (below == 0) { print "with safety off no step came below d_min: the demo shows nothing"; exit 1 }
+    exit bad
+  }' "$OUT/cpp-demo.txt"
+echo "   C++ demo table: no step below d_min with safety on, some with it off"
 test "$(wc -l < build/cpp-demo/safehri_demo.csv)" -gt 100
 echo "-- C++ demo under valgrind"
 (cd build/cpp-demo && "${VALGRIND[@]}" ./safehri_demo --csv valgrind.csv > /dev/null)
