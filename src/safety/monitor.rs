@@ -264,6 +264,17 @@ mod tests {
             &mut hs,
         );
         assert!((r2.u - r.u).norm() < 1e-6 && r2.intervention && r2.critical == 0);
+        // Two people at the same place tie in phi: the first is the critical one.
+        let same = belief(Vector4::zeros());
+        let r3 = m.filter(
+            &Vector2::new(-5.0, 0.0),
+            &xr,
+            &[same, same],
+            &mut ev,
+            &mut hs,
+        );
+        assert_eq!(r3.critical, 0);
+        assert!((r3.u - r.u).norm() < 1e-6);
     }
 
     /// A small correction is an intervention, a reference already inside is not: from the hand
