@@ -177,6 +177,11 @@ mod tests {
         assert!((e.lambda_sea - 1.0).abs() < 1e-15 && (e.rho - 0.2).abs() < 1e-15);
         // phi = 4 + 0.2 - 9 + 2 = -2.8.
         assert!((e.phi + 2.8).abs() < 1e-12);
+        // d_min enters squared: with d_min = 3, phi = 9 + 0.2 - 9 + 2 = 2.2 (d_min = 2 cannot
+        // tell d_min^2 from 2 d_min).
+        let p3 = IndexParams { d_min: 3.0, ..p };
+        let e3 = evaluate::<2, 4>(&p3, &xr, &xh, &Matrix4::zeros());
+        assert!((e3.phi - 2.2).abs() < 1e-12, "{}", e3.phi);
         // dphi/dp_R = -2 (3, 0) - 2 ((-1, 0) - (-1)(1, 0)) / 3 = (-6, 0); dphi/dv_R = -2 (1, 0).
         assert!((e.grad_robot - Vector4::new(-6.0, 0.0, -2.0, 0.0)).norm() < 1e-12);
         // Closer and faster: robot at (2, 0) moving at (-2, 0); phi = 4 + 0.2 - 4 + 4 = 4.2.
