@@ -14,6 +14,7 @@ use crate::estimate::network::default_weights;
 use crate::estimate::plausible::bound_prediction_covariance;
 use crate::estimate::{HumanModel, NextStep, ResidualCovariance};
 use crate::explore::{optimize, risk_neutral};
+use crate::finite::all_finite;
 use crate::nn::MlpWeights;
 use crate::safety::backstop::BackstopParams;
 use crate::safety::index::{Halfspace, IndexParams, SafetyEval};
@@ -164,11 +165,11 @@ impl<const D: usize, const N: usize, const P: usize> HumanTrack<D, N, P> {
         let r = &self.report;
         if !self.model.is_finite() {
             Some("model (theta or its statistics)")
-        } else if !r.predicted.iter().all(|v| v.is_finite()) {
+        } else if !all_finite(r.predicted.as_slice()) {
             Some("predicted")
-        } else if !r.covariance.iter().all(|v| v.is_finite()) {
+        } else if !all_finite(r.covariance.as_slice()) {
             Some("covariance")
-        } else if !r.residual_covariance.iter().all(|v| v.is_finite()) {
+        } else if !all_finite(r.residual_covariance.as_slice()) {
             Some("residual_covariance")
         } else if !r.prediction_error.is_finite() {
             Some("prediction_error")

@@ -13,8 +13,10 @@
 //!   predicted = BASE + humans (PER_PERSON + candidates x per_evaluation(model, dim))
 //!               [+ REACHABLE_3D + humans REACHABLE_3D_PER_PERSON in 3D] ns,
 //!
-//! and validation refuses a configuration whose prediction exceeds `STEP_BUDGET_NS`, half of
-//! the 10 ms no step may take, for the noise of a shared machine (docs/robustness.md).
+//! and validation refuses a configuration whose prediction exceeds `STEP_BUDGET_NS`, 4 ms of
+//! the 10 ms no step may take: the rest is the margin a shared, loaded machine needs (the
+//! largest allowed configurations measured 1.5 to 2.5 times their prediction under the load
+//! of other builds; docs/robustness.md).
 
 /// What the cost of a step depends on (the configuration's settings; this module reads no
 /// configuration, so that the configuration can ask it).
@@ -34,9 +36,9 @@ pub struct StepShape {
     pub network: bool,
 }
 
-/// The largest predicted worst-case step a configuration may have (ns): half of the 10 ms
-/// bound, the other half a margin for a loaded or slower machine.
-pub const STEP_BUDGET_NS: f64 = 5.0e6;
+/// The largest predicted worst-case step a configuration may have (ns): 4 of the 10 ms bound,
+/// the rest a margin for a loaded or slower machine.
+pub const STEP_BUDGET_NS: f64 = 4.0e6;
 
 /// Fixed cost of a step (ns): validation, the monitor's set-up, the reachable set.
 pub const BASE_NS: f64 = 5.0e3;

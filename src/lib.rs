@@ -28,6 +28,7 @@ pub mod error;
 pub mod estimate;
 pub mod explore;
 pub mod files;
+pub mod finite;
 pub mod gaussian;
 pub mod human;
 #[cfg(feature = "lab")]

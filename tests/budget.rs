@@ -47,7 +47,7 @@ fn the_defaults_and_the_shipped_crowds_are_within_the_budget() {
     for (model, dim, humans) in [
         (HumanModelKind::Linear, 2, 32),
         (HumanModelKind::Linear, 3, 8),
-        (HumanModelKind::Mlp, 2, 8),
+        (HumanModelKind::Mlp, 2, 6),
     ] {
         let c = Config {
             model,

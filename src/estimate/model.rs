@@ -398,7 +398,7 @@ impl<const D: usize, const N: usize, const P: usize> HumanModel<D, N, P> {
 
     /// Whether theta and every statistic of the recursion are finite.
     pub fn is_finite(&self) -> bool {
-        self.theta.iter().all(|v| v.is_finite()) && self.cov.is_finite()
+        crate::finite::all_finite(self.theta.as_slice()) && self.cov.is_finite()
     }
 
     /// A backup of what a step changes (theta, the statistics, a network's input window),

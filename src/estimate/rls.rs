@@ -379,12 +379,11 @@ impl<const P: usize> Covariance<P> {
 
     /// Whether every entry is finite.
     pub fn is_finite(&self) -> bool {
-        self.f
-            .iter()
-            .chain(self.a.iter())
-            .chain(self.b.iter())
-            .chain(self.e.iter())
-            .all(|v| v.is_finite())
+        use crate::finite::all_finite;
+        all_finite(self.f.as_slice())
+            && all_finite(self.a.as_slice())
+            && all_finite(self.b.as_slice())
+            && all_finite(self.e.as_slice())
     }
 }
 
