@@ -8,14 +8,16 @@ use std::path::{Path, PathBuf};
 const SRC: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/src");
 
 /// The core: the math and the agent over it.
-const CORE: [&str; 12] = [
+const CORE: [&str; 14] = [
     "agent.rs",
     "any_agent.rs",
+    "budget.rs",
     "config.rs",
     "dynamics.rs",
     "error.rs",
     "estimate",
     "explore.rs",
+    "finite.rs",
     "gaussian.rs",
     "human",
     "nn",
