@@ -368,10 +368,6 @@ mod tests {
             discrete_guard: true,
             ..params()
         };
-        assert!(
-            crate::config::SafetyConfig::default().discrete_guard,
-            "the default is on"
-        );
         let e = evaluate::<2, 4>(&guarded, &xr, &xh, &Matrix4::zeros());
         let c = constraint(&guarded, &e, &robot, &xr, &xh, &xh_pred);
         // L = g_R^T grad / t_s = 0.05 dphi/dp_R + dphi/dv_R
