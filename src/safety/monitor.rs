@@ -275,6 +275,16 @@ mod tests {
         );
         assert_eq!(r3.critical, 0);
         assert!((r3.u - r.u).norm() < 1e-6);
+        // The nearer person is critical wherever it is in the list.
+        let r4 = m.filter(
+            &Vector2::new(-5.0, 0.0),
+            &xr,
+            &[far, belief(Vector4::zeros())],
+            &mut ev,
+            &mut hs,
+        );
+        assert_eq!(r4.critical, 1);
+        assert_eq!((r4.phi, r4.lambda_sea), (ev[1].phi, ev[1].lambda_sea));
     }
 
     /// A small correction is an intervention, a reference already inside is not: from the hand
@@ -307,6 +317,15 @@ mod tests {
         let edge = 10.0 / 2.2;
         let r = m.filter(
             &Vector2::new(edge - 4e-9, 1.0),
+            &xr,
+            &humans,
+            &mut ev,
+            &mut hs,
+        );
+        assert!((r.u[0] - edge).abs() < 1e-12 && !r.intervention, "{}", r.u);
+        // The tolerance is relative to 1 + |u_ref| (5.65e-9 here), not to |u_ref| (4.65e-9).
+        let r = m.filter(
+            &Vector2::new(edge - 5.1e-9, 1.0),
             &xr,
             &humans,
             &mut ev,
