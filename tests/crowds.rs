@@ -10,21 +10,34 @@ use safehri::config::{Config, Strategy};
 use safehri::dynamics::DoubleIntegrator;
 use safehri::lab::people::{Person, PersonKind};
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::cell::Cell;
 
 struct Counting;
-static COUNTING: AtomicBool = AtomicBool::new(false);
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+// Per thread: the other tests of this file step their own agents on other threads at the
+// same time, and their allocations are not this step's.
+thread_local! {
+    static COUNTING: Cell<bool> = const { Cell::new(false) };
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn count_one() {
+    if COUNTING.try_with(|c| c.get()).unwrap_or(false) {
+        let _ = ALLOCATIONS.try_with(|a| a.set(a.get() + 1));
+    }
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if COUNTING.load(Ordering::Relaxed) {
-            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        }
+        count_one();
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        count_one();
+        unsafe { System.realloc(ptr, layout, new_size) }
     }
 }
 
@@ -83,11 +96,11 @@ fn crowd(
             humans: &obs,
             external_reference: None,
         };
-        ALLOCATIONS.store(0, Ordering::Relaxed);
-        COUNTING.store(count, Ordering::Relaxed);
+        ALLOCATIONS.with(|a| a.set(0));
+        COUNTING.with(|c| c.set(count));
         let out = agent.step(&o).unwrap();
-        COUNTING.store(false, Ordering::Relaxed);
-        allocations += ALLOCATIONS.load(Ordering::Relaxed);
+        COUNTING.with(|c| c.set(false));
+        allocations += ALLOCATIONS.with(|a| a.get());
         for i in 0..n {
             states[i] = people[i].step(&states[i], &x_r, &goals[i], &mut rng).1;
         }
