@@ -14,7 +14,7 @@ import pathlib as _pathlib
 
 from . import _native
 from ._native import Agent, StepResult, check_config, default_config
-from .errors import ConfigError, Error, InputError, SolverError, StateError
+from .errors import ConfigError, Error, InputError, NumericalError, SolverError, StateError
 
 __version__ = _native.__version__
 
@@ -26,7 +26,8 @@ HUMAN_CHANNELS = tuple(_native.HUMAN_CHANNELS)
 MAX_HUMANS = _native.MAX_HUMANS
 
 __all__ = [
-    "Agent", "StepResult", "ConfigError", "Error", "InputError", "SolverError", "StateError",
+    "Agent", "StepResult", "ConfigError", "Error", "InputError", "NumericalError", "SolverError",
+    "StateError",
     "STEP_CHANNELS", "HUMAN_CHANNELS", "MAX_HUMANS", "check_config", "default_config",
     "fmu_path", "__version__",
 ]

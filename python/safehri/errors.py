@@ -30,3 +30,8 @@ class StateError(Error, ValueError):
 
 class SolverError(Error, RuntimeError):
     """The QP solver failed in a way its fallback could not absorb."""
+
+
+class NumericalError(Error, ArithmeticError):
+    """A step would have produced a non-finite value (parameters set near their limits); the
+    step was undone and the agent is as before it (docs/robustness.md)."""

@@ -7,6 +7,7 @@ pyo3::import_exception!(safehri.errors, ConfigError);
 pyo3::import_exception!(safehri.errors, InputError);
 pyo3::import_exception!(safehri.errors, StateError);
 pyo3::import_exception!(safehri.errors, SolverError);
+pyo3::import_exception!(safehri.errors, NumericalError);
 
 /// A `ConfigError` naming `field` (None: not one field's fault, e.g. a syntax error).
 pub fn config_error(message: String, field: Option<String>) -> PyErr {
@@ -55,5 +56,6 @@ pub fn to_py(e: safehri::Error) -> PyErr {
         E::InvalidInput { what, reason } => input_error(&python_input_name(&what), &reason),
         E::State(_) => StateError::new_err(message),
         E::Solver(_) => SolverError::new_err(message),
+        E::Numerical(_) => NumericalError::new_err(message),
     }
 }
