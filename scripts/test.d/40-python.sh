@@ -51,4 +51,6 @@ echo "== pytest python/tests"
 echo "== pytest python-demo (MuJoCo demo, native backend)"
 run_pytest python-demo/tests/test_mujoco_demo.py -k native
 echo "== overhead of a Python step (python/bench_step.py)"
-"$PY" python/bench_step.py --steps 5000 --repeats 5
+# PYTHONSAFEPATH: the script directory (python/) would otherwise shadow the installed package
+# with the source tree, which has no native module.
+PYTHONSAFEPATH=1 "$PY" python/bench_step.py --steps 5000 --repeats 5
