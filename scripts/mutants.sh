@@ -7,7 +7,9 @@
 # Not part of every CI run: a few hundred mutants, tens of minutes to hours on two cores.
 # Usage: scripts/mutants.sh [extra cargo-mutants options, e.g. --file src/safety/index.rs]
 #   JOBS=2 scripts/mutants.sh            # parallel builds (default 1)
-# Results: build/mutants/mutants.out/{caught,missed,timeout,unviable}.txt and outcomes.json.
+#   OUT=build/mutants/estimate TESTS="estimate:: explore::" scripts/mutants.sh --file 'src/estimate/**'
+#                                        # one module, with the unit tests that exercise it
+# Results: $OUT (default build/mutants)/mutants.out/{caught,missed,timeout,unviable}.txt and outcomes.json.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 command -v cargo-mutants > /dev/null || cargo install cargo-mutants --locked
@@ -16,7 +18,10 @@ for a in "$@"; do
   # Explicit --file options replace the default set.
   if [ "$a" = "--file" ] || [ "$a" = "-f" ]; then files=(); fi
 done
-mkdir -p build/mutants
+out=${OUT:-build/mutants}
+# The unit tests each mutant must fail (libtest name filters).
+read -r -a tests <<< "${TESTS:-safety:: estimate:: explore:: dynamics::}"
+mkdir -p "$out"
 # Build and run the library's unit tests only (--cargo-arg reaches both the build and the test
 # phase), in the dev profile without debug info; with one job the mutants share one target
 # directory, so the dependencies are built once across runs.
@@ -27,5 +32,5 @@ fi
 # The math's unit tests only: the lab's (training, long runs) take minutes each in the dev
 # profile and do not test these modules.
 cargo mutants --package safehri "${files[@]}" --cargo-arg=--lib \
-  --timeout "${TIMEOUT:-120}" --jobs "${JOBS:-1}" --output build/mutants "$@" \
-  -- -- safety:: estimate:: explore:: dynamics::
+  --timeout "${TIMEOUT:-120}" --jobs "${JOBS:-1}" --output "$out" "$@" \
+  -- -- "${tests[@]}"

@@ -300,9 +300,12 @@ impl<const D: usize, const N: usize, const P: usize> HumanModel<D, N, P> {
                 let limit = crate::human::features::feature_limit(input_limit);
                 phi.iter().all(|v| v.is_finite() && v.abs() <= limit)
             }
+            // An empty window records no regressor (and has none to recompute).
             FeatureMap::Network(net) => {
-                let again: SVector<f64, P> = net.regressor(|h, input| h.write_input(input));
-                !net.history.is_empty() && again == *phi
+                !net.history.is_empty() && {
+                    let again: SVector<f64, P> = net.regressor(|h, input| h.write_input(input));
+                    again == *phi
+                }
             }
         };
         if ok {
@@ -505,5 +508,243 @@ mod tests {
             m.theta,
             truth
         );
+    }
+
+    use crate::estimate::network::default_weights;
+    use crate::nn::{History, MlpScratch};
+
+    fn est() -> EstimatorConfig {
+        EstimatorConfig {
+            forgetting: 0.95,
+            w_var: 0.18,
+            d_theta: 0.01,
+            sigma_cap: 4.0,
+            f_trace_max: 1.5,
+            ..Default::default()
+        }
+    }
+
+    type Planar = HumanModel<2, 4, 8>;
+    type Network = HumanModel<2, 4, { LAST_HIDDEN + 1 }>;
+
+    fn network() -> Network {
+        Network::network(
+            &default_weights().unwrap(),
+            &est(),
+            &NetworkConfig::default(),
+        )
+        .unwrap()
+    }
+
+    fn lcg(state: &mut u64) -> f64 {
+        *state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((*state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    }
+
+    /// A planar model with every statistic away from its initial value: the output scaling
+    /// of a network model (m, s) on the analytic features, and Sigma_theta with B != 0.
+    fn scaled_planar() -> Planar {
+        let mut m = Planar::new(&est(), &HumanParams::default(), 0.1).unwrap();
+        m.out_mean = SVector::<f64, 4>::new(0.1, -0.2, 0.3, 0.05);
+        m.out_scale = 1.7;
+        let mut seed = 17u64;
+        m.theta = SMatrix::from_fn(|_, _| lcg(&mut seed));
+        m.cov.b = SMatrix::from_fn(|i, j| 0.002 * (1.0 + (i == j) as u8 as f64));
+        m
+    }
+
+    /// The settings by hand: W = w_var / s^2 in the normalised output space, d_theta and the
+    /// cap only on the estimated features, the trace bound f_trace_max f0 per estimated one.
+    #[test]
+    fn the_recursion_settings_follow_the_scale_and_the_mask() {
+        let mask = SVector::<f64, 8>::from_column_slice(&[1., 1., 1., 1., 0., 0., 0., 0.]);
+        let p = recursion::<4, 8>(&est(), &mask, 2.0, 0.5, 3.0);
+        assert_eq!(p.lambda, 0.95);
+        assert!((p.w - 0.02).abs() < 1e-15, "{}", p.w);
+        assert_eq!(p.d_theta, mask * 0.01);
+        assert_eq!(p.cap, mask * 2.0);
+        assert_eq!(p.f_trace_max, 12.0);
+        assert_eq!(p.rows, 4);
+        assert_eq!(p.drift, est().drift);
+    }
+
+    /// The network model's theta is the trained last layer (weights then bias, row by row),
+    /// its output scaling the network's, its settings those of its scale.
+    #[test]
+    fn the_network_model_starts_at_the_trained_last_layer() {
+        let w = default_weights().unwrap();
+        let m = network();
+        let last = &w.layers[3];
+        for i in 0..4 {
+            for j in 0..LAST_HIDDEN {
+                assert_eq!(m.theta[(i, j)], last.weight[i * LAST_HIDDEN + j]);
+            }
+            assert_eq!(m.theta[(i, LAST_HIDDEN)], last.bias[i]);
+        }
+        assert_eq!(m.out_scale, w.normalization.output_scale);
+        assert_eq!(m.out_mean.as_slice(), &w.normalization.output_mean[..]);
+        let s = w.normalization.output_scale;
+        assert!((m.params.w - est().w_var / (s * s)).abs() <= 1e-12 * m.params.w);
+        assert_eq!(m.mask.sum(), (LAST_HIDDEN + 1) as f64);
+        // A network for another agent shape is refused with the shapes named.
+        let wrong = HumanModel::<2, 4, 8>::network(&w, &est(), &NetworkConfig::default());
+        assert!(wrong.unwrap_err().to_string().contains("P = 8"));
+        let wrong_dim =
+            HumanModel::<3, 6, { LAST_HIDDEN + 1 }>::network(&w, &est(), &NetworkConfig::default());
+        assert!(wrong_dim.unwrap_err().to_string().contains("D = 3"));
+    }
+
+    /// varphi of the network model is the network's last hidden layer on the input window,
+    /// then a 1 (the bias feature), computed here from the window directly.
+    #[test]
+    fn the_network_regressor_is_the_last_hidden_layer_and_a_one() {
+        let w = default_weights().unwrap();
+        let mut m = network();
+        let mlp = w.network();
+        let mut history = History::new(2, w.history);
+        let mut scratch = MlpScratch::new(&mlp);
+        let mut input = vec![0.0; mlp.input_len()];
+        let goal = Vector2::new(4.0, 1.0);
+        for k in 0..5 {
+            let t = k as f64;
+            let xh = Vector4::new(0.3 * t, 0.1, 0.3, 0.0);
+            let xr = Vector4::new(2.0, 1.0 - 0.2 * t, 0.0, -0.2);
+            let phi = m.regressor(&xh, &xr, &goal);
+            history.push(xh.as_slice(), xr.as_slice(), goal.as_slice());
+            history.write_input(&mut input);
+            let mut hidden = [0.0; LAST_HIDDEN];
+            mlp.last_hidden(&input, &mut scratch, &mut hidden);
+            assert_eq!(&phi.as_slice()[..LAST_HIDDEN], &hidden[..]);
+            assert_eq!(phi[LAST_HIDDEN], 1.0);
+            assert!(hidden.iter().any(|h| *h != 0.0));
+        }
+    }
+
+    /// Two network models are equal when their networks and input windows are: a copy is,
+    /// a model that has seen a step is not, nor one whose network differs.
+    #[test]
+    fn network_models_compare_their_network_and_their_window() {
+        let a = network();
+        assert!(a == a.clone());
+        let mut stepped = a.clone();
+        stepped.regressor(
+            &Vector4::new(0.0, 0.0, 0.3, 0.0),
+            &Vector4::zeros(),
+            &Vector2::new(1.0, 0.0),
+        );
+        assert!(a != stepped);
+        let mut other_net = a.clone();
+        if let FeatureMap::Network(net) = &mut other_net.features {
+            let mut weights = default_weights().unwrap();
+            weights.layers[0].bias[0] += 0.5;
+            net.mlp = weights.network();
+        }
+        assert!(a != other_net);
+    }
+
+    /// x_H(k+1|k) = x_H(k) + m + s C varphi, entry by entry.
+    #[test]
+    fn the_prediction_adds_the_offset_and_the_scaled_displacement() {
+        let m = scaled_planar();
+        let xh = Vector4::new(1.0, 2.0, -0.5, 0.25);
+        let phi = SVector::<f64, 8>::from_fn(|i, _| 0.1 * i as f64 - 0.3);
+        let got = m.predict(&xh, &phi);
+        for i in 0..4 {
+            let c_phi: f64 = (0..8).map(|j| m.theta[(i, j)] * phi[j]).sum();
+            let want = xh[i] + m.out_mean[i] + 1.7 * c_phi;
+            assert!((got[i] - want).abs() < 1e-14, "{i}: {} vs {want}", got[i]);
+        }
+    }
+
+    /// Sigma_H = s^2 (Phi Sigma_theta Phi^T + W) with the full Sigma_theta and Phi = I (x) varphi^T.
+    #[test]
+    fn the_prediction_covariance_is_the_dense_phi_sigma_phi_t() {
+        let m = scaled_planar();
+        let phi = SVector::<f64, 8>::from_fn(|i, _| 0.2 * i as f64 - 0.5);
+        let full = m.cov.sigma_theta_full(4);
+        let mut big_phi = nalgebra::DMatrix::<f64>::zeros(4, 32);
+        for r in 0..4 {
+            for j in 0..8 {
+                big_phi[(r, r * 8 + j)] = phi[j];
+            }
+        }
+        let w = nalgebra::DMatrix::<f64>::identity(4, 4) * m.params.w;
+        let want = (&big_phi * &full * big_phi.transpose() + w) * (1.7 * 1.7);
+        let got = m.prediction_covariance(&phi);
+        for i in 0..4 {
+            for j in 0..4 {
+                assert!(
+                    (got[(i, j)] - want[(i, j)]).abs() < 1e-14,
+                    "{got} vs {want}"
+                );
+            }
+        }
+        assert!(got[(0, 1)] != 0.0, "B enters off the diagonal");
+    }
+
+    /// The update returns the prediction error in raw units and moves theta by the RLS step
+    /// on the normalised target (x_now - x_prev - m) / s.
+    #[test]
+    fn the_update_learns_the_normalised_displacement_and_returns_the_raw_error() {
+        let mut m = scaled_planar();
+        let phi = SVector::<f64, 8>::from_fn(|i, _| 0.3 - 0.1 * i as f64);
+        let x_prev = Vector4::new(0.5, -1.0, 0.2, 0.1);
+        let x_now = Vector4::new(0.6, -0.9, 0.4, 0.0);
+        let predicted = m.predict(&x_prev, &phi);
+        let (_, g) = m.cov.propagate(&phi, &m.params);
+        let theta_before = m.theta;
+        let err = m.update(&phi, &x_prev, &x_now);
+        assert!((err - (x_now - predicted)).norm() < 1e-14, "{err}");
+        let target = (x_now - x_prev - m.out_mean) / 1.7;
+        let want = theta_before + (target - theta_before * phi) * g.transpose();
+        assert!((m.theta - want).norm() < 1e-14);
+    }
+
+    /// ||Sigma_theta|| of the model is the norm of its full (N P) x (N P) Sigma_theta.
+    #[test]
+    fn the_theta_uncertainty_is_the_norm_of_the_full_covariance() {
+        let m = scaled_planar();
+        let full = m.cov.sigma_theta_full(4);
+        let fro = m.theta_uncertainty(CovNorm::Frobenius);
+        let tr = m.theta_uncertainty(CovNorm::Trace);
+        assert!((fro - full.norm()).abs() < 1e-14 * fro && fro > 0.0);
+        assert!((tr - full.trace()).abs() < 1e-14 * tr && tr > 0.0);
+    }
+
+    /// A restored previous step must be one a step could have recorded.
+    #[test]
+    fn a_previous_step_is_checked_against_what_a_step_records() {
+        let mut m = Planar::new(&est(), &HumanParams::default(), 0.1).unwrap();
+        let xh = Vector4::new(1.0, 0.0, 0.5, 0.0);
+        let xr = Vector4::new(3.0, 0.0, 0.0, 0.0);
+        let goal = Vector2::new(5.0, 0.0);
+        let phi = m.regressor(&xh, &xr, &goal);
+        assert_eq!(m.check_previous(&phi, &xh, 100.0), Ok(()));
+        // The state beyond the input limit, or not finite.
+        assert!(m.check_previous(&phi, &xh, 0.9).is_err());
+        let mut nan = xh;
+        nan[2] = f64::NAN;
+        assert!(m.check_previous(&phi, &nan, 100.0).is_err());
+        // A regressor no state within the limit gives.
+        let limit = crate::human::features::feature_limit(100.0);
+        let mut far = phi;
+        far[5] = 1.01 * limit;
+        assert!(m.check_previous(&far, &xh, 100.0).is_err());
+        far[5] = 0.99 * limit;
+        assert_eq!(m.check_previous(&far, &xh, 100.0), Ok(()));
+        far[5] = f64::INFINITY;
+        assert!(m.check_previous(&far, &xh, 100.0).is_err());
+
+        // The network's: the regressor of its recorded window, and only after a step.
+        let mut n = network();
+        let none = SVector::<f64, { LAST_HIDDEN + 1 }>::from_element(1.0);
+        assert!(n.check_previous(&none, &xh, 100.0).is_err(), "empty window");
+        let phi = n.regressor(&xh, &xr, &goal);
+        assert_eq!(n.check_previous(&phi, &xh, 100.0), Ok(()));
+        let mut other = phi;
+        other[3] += 1e-9;
+        assert!(n.check_previous(&other, &xh, 100.0).is_err());
     }
 }
