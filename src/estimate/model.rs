@@ -747,4 +747,164 @@ mod tests {
         other[3] += 1e-9;
         assert!(n.check_previous(&other, &xh, 100.0).is_err());
     }
+
+    fn refusal<const D: usize, const N: usize, const P: usize>(
+        m: &HumanModel<D, N, P>,
+        fresh: &HumanModel<D, N, P>,
+    ) -> String {
+        m.check_restored(fresh, 10.0, 5.0).unwrap_err()
+    }
+
+    /// A restored model passes when it could be the configured model after some steps, and
+    /// each way it cannot be is refused with what is wrong.
+    #[test]
+    fn a_restored_model_is_checked_against_its_configuration_and_the_limits() {
+        let fresh = Planar::new(&est(), &HumanParams::default(), 0.1).unwrap();
+        assert_eq!(fresh.check_restored(&fresh, 10.0, 5.0), Ok(()));
+        let with = |edit: &dyn Fn(&mut Planar)| {
+            let mut m = fresh.clone();
+            edit(&mut m);
+            m
+        };
+        let refused = |edit: &dyn Fn(&mut Planar), what: &str| {
+            let e = refusal(&with(edit), &fresh);
+            assert!(e.contains(what), "{e:?} should name {what:?}");
+        };
+        refused(&|m| m.params.lambda = 0.9, "settings");
+        refused(&|m| m.mask[0] = 0.0, "settings");
+        refused(&|m| m.out_mean[1] = 0.1, "output scaling");
+        refused(&|m| m.out_scale = 2.0, "output scaling");
+        refused(&|m| m.theta[(1, 2)] = f64::NAN, "non-finite");
+        refused(&|m| m.cov.e[2] = f64::INFINITY, "non-finite");
+        // The limits are inclusive: at the limit a value passes, above it it is refused.
+        let at = |edit: &dyn Fn(&mut Planar)| with(edit).check_restored(&fresh, 10.0, 5.0);
+        assert_eq!(at(&|m| m.theta[(0, 0)] = -10.0), Ok(()));
+        refused(&|m| m.theta[(0, 0)] = -10.5, "theta beyond");
+        assert_eq!(at(&|m| m.cov.e[3] = 10.0), Ok(()));
+        refused(&|m| m.cov.e[3] = 10.5, "E[theta_tilde] beyond");
+        assert_eq!(at(&|m| m.cov.a[(4, 4)] = 5.0), Ok(()));
+        refused(&|m| m.cov.a[(4, 4)] = 5.5, "Sigma_theta beyond");
+        refused(&|m| m.cov.b[(4, 4)] = 5.5, "Sigma_theta beyond");
+        // trace(F) up to the anti-windup bound (with rounding room 1e-9), not past it.
+        let bound = fresh.params.f_trace_max;
+        let single = |v: f64| {
+            move |m: &mut Planar| {
+                m.cov.f = SMatrix::zeros();
+                m.cov.f[(0, 0)] = v;
+            }
+        };
+        assert_eq!(at(&single(bound)), Ok(()));
+        assert_eq!(at(&single(bound * (1.0 + 1e-9))), Ok(()));
+        refused(&single(bound * (1.0 + 3e-9)), "anti-windup");
+        // F, A and A + N B positive semi-definite (the eigenvalues of Sigma_theta).
+        refused(&|m| m.cov.f[(1, 1)] = -1e-3, "F is not");
+        refused(&|m| m.cov.a[(1, 1)] = -1e-3, "Sigma_theta is not");
+        // A PSD but A + N B not: -0.01 on the diagonal (A + B / N and A - N B would pass).
+        refused(&|m| m.cov.b[(1, 1)] = -0.005, "Sigma_theta is not");
+        // ... and with A_11 = 0, where A (N B) = 0 would pass.
+        refused(
+            &|m| {
+                m.cov.a[(1, 1)] = 0.0;
+                m.cov.b[(1, 1)] = -0.005;
+            },
+            "Sigma_theta is not",
+        );
+
+        // Known features (interactive uncertainty: the intrinsic block is known) carry no
+        // statistics, in F, in A or in B.
+        let interactive = EstimatorConfig {
+            uncertainty: Uncertainty::Interactive,
+            ..est()
+        };
+        let fresh = Planar::new(&interactive, &HumanParams::default(), 0.1).unwrap();
+        assert_eq!(fresh.check_restored(&fresh, 10.0, 5.0), Ok(()));
+        for which in 0..3 {
+            let mut m = fresh.clone();
+            let c = &mut m.cov;
+            [&mut c.f, &mut c.a, &mut c.b][which][(2, 2)] = 0.01;
+            let e = refusal(&m, &fresh);
+            assert!(e.contains("known feature 2"), "{which}: {e}");
+        }
+    }
+
+    /// A restored network model: the same network, a consistent window of the same shape.
+    #[test]
+    fn a_restored_network_model_needs_the_agents_network_and_window_shape() {
+        let fresh = network();
+        let mut stepped = fresh.clone();
+        let goal = Vector2::new(1.0, 0.0);
+        stepped.regressor(&Vector4::new(0.0, 0.0, 0.3, 0.0), &Vector4::zeros(), &goal);
+        assert_eq!(stepped.check_restored(&fresh, 1e6, 1e6), Ok(()));
+        let edit = |f: &dyn Fn(&mut NetworkFeatures)| {
+            let mut m = stepped.clone();
+            if let FeatureMap::Network(net) = &mut m.features {
+                f(net);
+            }
+            m.check_restored(&fresh, 1e6, 1e6).unwrap_err()
+        };
+        let w = default_weights().unwrap();
+        let mut other = w.clone();
+        other.layers[1].bias[0] += 1.0;
+        let other = other.network();
+        assert!(edit(&|n| n.mlp = other.clone()).contains("network differs"));
+        let nan = [f64::NAN, 0.0, 0.0, 0.0];
+        let window = "input window is inconsistent";
+        assert!(edit(&|n| n.history.push(&nan, &[0.0; 4], &[0.0; 2])).contains(window));
+        assert!(edit(&|n| n.history = History::new(3, w.history)).contains(window));
+        assert!(edit(&|n| n.history = History::new(2, w.history + 1)).contains(window));
+        let mut analytic = stepped.clone();
+        analytic.features = FeatureMap::Analytic;
+        let e = analytic.check_restored(&fresh, 1e6, 1e6).unwrap_err();
+        assert!(e.contains("feature source"), "{e}");
+    }
+
+    #[test]
+    fn finiteness_covers_theta_and_the_statistics() {
+        let m = scaled_planar();
+        assert!(m.is_finite());
+        let mut bad = m.clone();
+        bad.theta[(3, 7)] = f64::NAN;
+        assert!(!bad.is_finite());
+        let mut bad = m.clone();
+        bad.cov.b[(0, 1)] = f64::INFINITY;
+        assert!(!bad.is_finite());
+    }
+
+    /// What `save_into` saved, `restore` puts back: theta, the statistics and the window.
+    #[test]
+    fn restore_undoes_a_step_exactly() {
+        let mut m = network();
+        let (xh, xr, goal) = (
+            Vector4::new(0.0, 0.0, 0.3, 0.0),
+            Vector4::zeros(),
+            Vector2::new(1.0, 0.0),
+        );
+        let phi = m.regressor(&xh, &xr, &goal);
+        let mut backup = m.backup();
+        m.update(&phi, &xh, &Vector4::new(0.03, 0.0, 0.3, 0.0));
+        m.regressor(&xh, &xr, &goal);
+        m.save_into(&mut backup);
+        let saved = m.clone();
+        let x2 = Vector4::new(0.03, 0.01, 0.3, 0.1);
+        let phi2 = m.regressor(&x2, &xr, &goal);
+        m.update(&phi2, &x2, &Vector4::new(0.06, 0.02, 0.3, 0.1));
+        assert!(m != saved && m.theta != saved.theta && m.cov != saved.cov);
+        m.restore(&backup);
+        assert!(m == saved);
+    }
+
+    /// psd by hand: symmetric and no eigenvalue below -1e-8 max|m_ij|.
+    #[test]
+    fn psd_means_symmetric_with_no_eigenvalue_below_the_rounding_tolerance() {
+        use nalgebra::Matrix2;
+        assert!(psd(&Matrix2::new(2.0, 1.0, 1.0, 2.0)));
+        assert!(psd(&Matrix2::new(1.0, 1.0, 1.0, 1.0)), "singular PSD");
+        assert!(psd(&Matrix2::<f64>::zeros()));
+        assert!(!psd(&Matrix2::new(1.0, 0.0, 0.0, -0.5)));
+        // The eigenvalues of the lower triangle are fine, the matrix is not symmetric.
+        assert!(!psd(&Matrix2::new(2.0, 1.5, 0.0, 2.0)));
+        // The tolerance is relative: -1e-7 passes next to 100 (tol 1e-6), not next to 1.
+        assert!(psd(&Matrix2::new(100.0, 0.0, 0.0, -1e-7)));
+        assert!(!psd(&Matrix2::new(1.0, 0.0, 0.0, -1e-7)));
+    }
 }

@@ -63,4 +63,25 @@ mod tests {
         assert!((c[(0, 0)] - (0.04f64 + 0.15).powi(2)).abs() < 1e-12);
         assert!((c[(1, 1)] - 0.0016).abs() < 1e-15);
     }
+
+    /// The centre of the reachable states is x + v t_s per axis (each position with its own
+    /// velocity), and a prediction at that centre gets the reach alone; the cap divides
+    /// the variance (here 2, not 1).
+    #[test]
+    fn the_centre_moves_each_axis_with_its_own_velocity() {
+        let dt = 0.1;
+        let x = Vector4::new(1.0, -2.0, 1.5, -0.5);
+        let centre = Vector4::new(1.15, -2.05, 1.5, -0.5);
+        let sigma = Matrix4::identity() * 2.0;
+        let c = bound_prediction_covariance(&sigma, &x, &centre, dt, 8.0);
+        let (rp, rv) = (0.04f64, 0.8f64);
+        for i in 0..2 {
+            assert!((c[(i, i)] - rp * rp).abs() < 1e-15, "{i}: {}", c[(i, i)]);
+            assert!((c[(i + 2, i + 2)] - rv * rv).abs() < 1e-12);
+        }
+        // Off the centre by 0.1 m in y: that axis's cap grows to (0.04 + 0.1)^2.
+        let off = centre + Vector4::new(0.0, 0.1, 0.0, 0.0);
+        let c = bound_prediction_covariance(&sigma, &x, &off, dt, 8.0);
+        assert!((c[(1, 1)] - 0.14f64.powi(2)).abs() < 1e-12 && (c[(0, 0)] - rp * rp).abs() < 1e-15);
+    }
 }

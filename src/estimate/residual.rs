@@ -93,4 +93,26 @@ mod tests {
         r.update(&Vector2::zeros(), 5.0);
         assert!((r.covariance()[(1, 1)] - 0.8 * before).abs() < 1e-9 * before);
     }
+
+    /// A restored running covariance must be one: finite, weight in [0, 1], PSD sum; each
+    /// condition alone refuses it.
+    #[test]
+    fn consistency_needs_a_finite_psd_sum_and_a_weight_in_zero_one() {
+        let mut r = ResidualCovariance::<2>::default();
+        assert!(r.is_consistent());
+        r.update(&Vector2::new(0.3, -0.1), 10.0);
+        assert!(r.is_consistent() && r.is_finite());
+        let edit = |f: &dyn Fn(&mut ResidualCovariance<2>)| {
+            let mut bad = r.clone();
+            f(&mut bad);
+            bad
+        };
+        assert!(!edit(&|b| b.sum[(0, 0)] = f64::NAN).is_consistent());
+        assert!(!edit(&|b| b.sum[(0, 0)] = f64::NAN).is_finite());
+        assert!(!edit(&|b| b.weight = 1.5).is_consistent());
+        assert!(!edit(&|b| b.weight = -0.1).is_consistent());
+        assert!(!edit(&|b| b.weight = f64::INFINITY).is_finite());
+        assert!(!edit(&|b| b.sum[(1, 1)] = -1.0).is_consistent());
+        assert!(edit(&|b| b.weight = 1.0).is_consistent());
+    }
 }
