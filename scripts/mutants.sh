@@ -9,6 +9,8 @@
 #   JOBS=2 scripts/mutants.sh            # parallel builds (default 1)
 #   OUT=build/mutants/estimate TESTS="estimate:: explore::" scripts/mutants.sh --file 'src/estimate/**'
 #                                        # one module, with the unit tests that exercise it
+#   TARGETS=--test=qp_active_set TESTS= scripts/mutants.sh --file src/safety/active_set.rs
+#                                        # an integration test instead of the unit tests
 # Results: $OUT (default build/mutants)/mutants.out/{caught,missed,timeout,unviable}.txt and outcomes.json.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -20,7 +22,11 @@ for a in "$@"; do
 done
 out=${OUT:-build/mutants}
 # The unit tests each mutant must fail (libtest name filters).
-read -r -a tests <<< "${TESTS:-safety:: estimate:: explore:: dynamics::}"
+read -r -a tests <<< "${TESTS-safety:: estimate:: explore:: dynamics::}"
+# The test targets built for each mutant (cargo test options), by default the library's.
+read -r -a targets <<< "${TARGETS:---lib}"
+target_args=()
+for t in "${targets[@]}"; do target_args+=("--cargo-arg=$t"); done
 mkdir -p "$out"
 # Build and run the library's unit tests only (--cargo-arg reaches both the build and the test
 # phase), in the dev profile without debug info; with one job the mutants share one target
@@ -31,6 +37,6 @@ if [ "${JOBS:-1}" = 1 ]; then
 fi
 # The math's unit tests only: the lab's (training, long runs) take minutes each in the dev
 # profile and do not test these modules.
-cargo mutants --package safehri "${files[@]}" --cargo-arg=--lib \
+cargo mutants --package safehri "${files[@]}" "${target_args[@]}" \
   --timeout "${TIMEOUT:-120}" --jobs "${JOBS:-1}" --output "$out" "$@" \
   -- -- "${tests[@]}"

@@ -762,6 +762,9 @@ mod tests {
             Covariance::<P>::initial(&SVector::from_element(1.0), 1.0, 0.05),
         );
         let (pa, pb) = (params::<P>(0.97, 0.0, 2), bounded::<P>(0.0, 1e9, 2));
+        // A bias E[theta_tilde] (a restored one: the bounded drift adds none) shrinks alike.
+        a.e = SVector::<f64, P>::new(0.1, -0.2, 0.05);
+        b.e = a.e;
         let mut seed = 5u64;
         for _ in 0..50 {
             let phi = SVector::<f64, P>::from_fn(|_, _| lcg(&mut seed));
@@ -815,6 +818,8 @@ mod tests {
         let mut seed = 9u64;
         for prm in [params::<P>(0.97, 1e-2, 3), bounded::<P>(0.05, 0.02, 3)] {
             let mut cov = Covariance::<P>::initial(&SVector::from_element(1.0), 1.0, 0.02);
+            // Correlations across blocks (B != 0), which the bounded drift alone never makes.
+            cov.b = SMatrix::from_element(0.001) + SMatrix::identity() * 0.001;
             for step in 0..60 {
                 let mut phi = SVector::<f64, P>::from_fn(|_, _| lcg(&mut seed));
                 if step % 3 == 0 {
@@ -841,6 +846,7 @@ mod tests {
         let mut seed = 21u64;
         let prm = bounded::<P>(0.05, 0.02, 4);
         let mut cov = Covariance::<P>::initial(&SVector::from_element(1.0), 1.0, 0.02);
+        cov.b = SMatrix::from_element(0.001) + SMatrix::identity() * 0.001;
         let mut capped = 0;
         for step in 0..80 {
             let mut phi = SVector::<f64, P>::from_fn(|_, _| lcg(&mut seed) * 2.0);
@@ -888,5 +894,41 @@ mod tests {
         assert!((got - want).abs() < 1e-12 * want.abs(), "{got} vs {want}");
         assert!(cov.information_after(&(phi * 2.0), &prm) > got);
         assert_eq!(cov.information_after(&SVector::zeros(), &prm), 0.0);
+    }
+
+    /// The cap is the congruence S Sigma_theta S of the uncapped update with
+    /// S = diag(min(1, sqrt(cap / Sigma_ii))), computed here on the full (N P) x (N P) matrix:
+    /// the capped parameters' rows and columns scale, the others stay, symmetry is exact.
+    #[test]
+    fn the_cap_is_the_congruence_of_the_uncapped_update() {
+        const P: usize = 3;
+        let n = 2;
+        let capped = bounded::<P>(0.1, 0.022, n);
+        let free = RlsParams {
+            cap: SVector::from_element(f64::INFINITY),
+            ..capped.clone()
+        };
+        let mut cov = Covariance::<P>::initial(&SVector::from_element(1.0), 1.0, 0.015);
+        cov.b = SMatrix::from_element(0.001) + SMatrix::identity() * 0.001;
+        // Parameter 0 barely excited (its variance grows past the cap), 1 strongly.
+        let phi = SVector::<f64, P>::new(0.05, 1.0, -0.3);
+        let full = cov.propagate(&phi, &free).0.sigma_theta_full(n);
+        let s = DVector::from_fn(n * P, |k, _| {
+            let v = full[(k, k)];
+            if v > 0.022 {
+                (0.022 / v).sqrt()
+            } else {
+                1.0
+            }
+        });
+        assert!(
+            s.iter().any(|x| *x < 1.0) && s.iter().any(|x| *x == 1.0),
+            "{s}"
+        );
+        let want = DMatrix::from_fn(n * P, n * P, |i, j| full[(i, j)] * s[i] * s[j]);
+        let got = cov.propagate(&phi, &capped).0;
+        assert!((got.sigma_theta_full(n) - &want).amax() < 1e-15, "{want}");
+        assert_eq!(got.a, got.a.transpose());
+        assert_eq!(got.b, got.b.transpose());
     }
 }
