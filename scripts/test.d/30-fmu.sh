@@ -6,12 +6,8 @@
 # (exit code 5, "no tests collected", is a failure).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-py="${PYTHON:-python3.11}"
-command -v "$py" >/dev/null || py=python3
-if [ ! -x .venv/bin/python ]; then
-  echo "== creating .venv with $py"
-  "$py" -m venv .venv
-fi
+# shellcheck source=scripts/venv.sh
+source scripts/venv.sh
 stamp=.venv/.safehri-requirements
 wanted=$(cat python-demo/requirements.txt fmu/requirements-build.txt)
 if [ "$wanted" != "$(cat "$stamp" 2>/dev/null)" ]; then
@@ -20,8 +16,6 @@ if [ "$wanted" != "$(cat "$stamp" 2>/dev/null)" ]; then
     -r python-demo/requirements.txt -r fmu/requirements-build.txt
   printf '%s' "$wanted" > "$stamp"
 fi
-# cargo-zigbuild and zig (from the ziglang wheel) are found on PATH.
-export PATH="$PWD/.venv/bin:$PATH"
 echo "== cargo xtask fmu --portable"
 cargo xtask fmu --portable
 export SAFEHRI_FMU="$PWD/target/fmu/SafeHri.fmu"

@@ -7,14 +7,8 @@
 # with 2 workers.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-py="${PYTHON:-python3.11}"
-command -v "$py" >/dev/null || py=python3
-if [ ! -x .venv/bin/python ]; then
-  echo "== creating .venv with $py"
-  "$py" -m venv .venv
-fi
-export PATH="$PWD/.venv/bin:$PATH"
-PY="$PWD/.venv/bin/python"
+# shellcheck source=scripts/venv.sh
+source scripts/venv.sh
 # The MuJoCo demo's tests need the demo's requirements (30-fmu.sh installs them).
 if ! "$PY" -c "import mujoco, fmpy" 2>/dev/null; then
   "$PY" -m pip install --quiet --disable-pip-version-check -r python-demo/requirements.txt

@@ -18,7 +18,7 @@
 //!   is smaller at gamma = 70 than at 30: the cost at 30 minus the cost at 70, positive.
 
 use crate::config::{HumanModelKind, Objective, Strategy, Uncertainty};
-use crate::lab::experiments::{RunSummary, Summary, UNCERTAINTIES};
+use crate::lab::experiments::{RunKey, RunSummary, Summary, UNCERTAINTIES};
 use crate::lab::stats::{paired, Claim, Expect};
 
 /// Table I of the paper (interventions, safety on), mean +- SD: (seeking, averse, neutral).
@@ -46,14 +46,14 @@ impl<'a> Ctx<'a> {
         safety: bool,
         gamma: f64,
     ) -> Option<&'a RunSummary> {
-        self.s.runs.iter().find(|r| {
-            r.regime == self.regime
-                && r.model == model.name()
-                && r.uncertainty == u
-                && r.strategy == st
-                && r.objective == objective
-                && r.safety == safety
-                && r.gamma == gamma
+        self.s.run(&RunKey {
+            regime: self.regime,
+            model: model.name(),
+            uncertainty: u,
+            strategy: st,
+            objective,
+            safety,
+            gamma,
         })
     }
 

@@ -284,6 +284,41 @@ pub struct Summary {
     pub claims: Vec<crate::lab::stats::Claim>,
 }
 
+/// Which run of a summary: the fields that tell runs apart (the claims and the report look
+/// runs up by it).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RunKey<'a> {
+    /// The regime's name.
+    pub regime: &'a str,
+    /// `RunSummary::model` ("linear" or "mlp").
+    pub model: &'a str,
+    /// Uncertainty type.
+    pub uncertainty: Uncertainty,
+    /// Strategy.
+    pub strategy: Strategy,
+    /// The exploring strategies' objective.
+    pub objective: Objective,
+    /// Safety monitor on.
+    pub safety: bool,
+    /// gamma.
+    pub gamma: f64,
+}
+
+impl Summary {
+    /// The run `key` names, if the summary has it.
+    pub fn run(&self, key: &RunKey) -> Option<&RunSummary> {
+        self.runs.iter().find(|r| {
+            r.regime == key.regime
+                && r.model == key.model
+                && r.uncertainty == key.uncertainty
+                && r.strategy == key.strategy
+                && r.objective == key.objective
+                && r.safety == key.safety
+                && r.gamma == key.gamma
+        })
+    }
+}
+
 /// A run with its raw episode logs (for figures).
 #[derive(Clone, Debug)]
 pub struct RunResult {

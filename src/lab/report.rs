@@ -3,7 +3,7 @@
 
 use crate::config::{Config, Objective, Strategy, Uncertainty};
 use crate::lab::claims::PAPER_TABLE_I;
-use crate::lab::experiments::{RunResult, RunSummary, Summary, STRATEGIES, UNCERTAINTIES};
+use crate::lab::experiments::{RunKey, RunResult, RunSummary, Summary, STRATEGIES, UNCERTAINTIES};
 use crate::lab::stats::Verdict;
 use crate::lab::svg::{figure, Cell, Heatmap, Panel, Path, PathPanel, Series};
 use std::fmt::Write as _;
@@ -53,14 +53,14 @@ fn find<'a>(
     safety: bool,
     gamma: f64,
 ) -> Option<&'a RunSummary> {
-    v.s.runs.iter().find(|r| {
-        r.regime == v.regime
-            && r.objective == Objective::SigmaNorm
-            && r.model == model
-            && r.uncertainty == u
-            && r.strategy == st
-            && r.safety == safety
-            && r.gamma == gamma
+    v.s.run(&RunKey {
+        regime: v.regime,
+        model,
+        uncertainty: u,
+        strategy: st,
+        objective: Objective::SigmaNorm,
+        safety,
+        gamma,
     })
 }
 
