@@ -931,4 +931,140 @@ mod tests {
         assert_eq!(got.a, got.a.transpose());
         assert_eq!(got.b, got.b.transpose());
     }
+
+    /// The precomputed objective is the entry-by-entry one in every mode: the paper's drift
+    /// and the trace norm (which it hands over), no cap, and a cap on one parameter only
+    /// (the fast path with its row correction).
+    #[test]
+    fn the_precomputed_objective_agrees_in_every_mode() {
+        const P: usize = 4;
+        let mut seed = 33u64;
+        let one_cap = RlsParams {
+            cap: SVector::<f64, P>::new(0.02, f64::INFINITY, f64::INFINITY, f64::INFINITY),
+            ..bounded::<P>(0.05, 0.0, 3)
+        };
+        let modes = [
+            (params::<P>(0.97, 1e-2, 3), CovNorm::Frobenius),
+            (params::<P>(0.97, 1e-2, 3), CovNorm::Trace),
+            (bounded::<P>(0.05, 0.02, 3), CovNorm::Trace),
+            (bounded::<P>(0.05, f64::INFINITY, 3), CovNorm::Frobenius),
+            (one_cap, CovNorm::Frobenius),
+        ];
+        for (prm, norm) in modes {
+            let mut cov = Covariance::<P>::initial(&SVector::from_element(1.0), 1.0, 0.015);
+            cov.b = SMatrix::from_element(0.001) + SMatrix::identity() * 0.001;
+            for step in 0..40 {
+                let next = NextStep::new(cov.clone());
+                for _ in 0..4 {
+                    let cand = SVector::<f64, P>::from_fn(|_, _| lcg(&mut seed) * 2.0);
+                    let want = cov.norm_after(&cand, &prm, norm);
+                    let got = next.norm_after(&cand, &prm, norm);
+                    assert!(
+                        (got - want).abs() <= 1e-10 * want,
+                        "{:?} {norm:?}: {got} vs {want}",
+                        prm.drift
+                    );
+                    let info = cov.information_after(&cand, &prm);
+                    assert_eq!(next.information_after(&cand, &prm), info);
+                    assert!(info > 0.0);
+                }
+                let mut phi = SVector::<f64, P>::from_fn(|_, _| lcg(&mut seed));
+                if step % 2 == 0 {
+                    phi[0] = 0.0; // parameter 0 unexcited: its variance reaches the cap
+                }
+                cov = cov.propagate(&phi, &prm).0;
+            }
+        }
+    }
+
+    #[test]
+    fn finiteness_covers_every_statistic() {
+        let cov = Covariance::<3>::initial(&SVector::from_element(1.0), 1.0, 0.01);
+        assert!(cov.is_finite());
+        for which in 0..4 {
+            let mut bad = cov.clone();
+            match which {
+                0 => bad.f[(0, 1)] = f64::NAN,
+                1 => bad.a[(2, 2)] = f64::INFINITY,
+                2 => bad.b[(1, 0)] = f64::NEG_INFINITY,
+                _ => bad.e[1] = f64::NAN,
+            }
+            assert!(!bad.is_finite(), "{which}");
+        }
+    }
+
+    /// The full Sigma_theta round-trips through `set_sigma_theta_full` (three blocks, a
+    /// known feature, distinct A and B), and every matrix the recursion cannot hold is
+    /// refused with the reason, leaving the statistics as they were.
+    #[test]
+    fn the_full_covariance_round_trips_and_bad_ones_are_refused() {
+        const P: usize = 3;
+        let rows = 3;
+        let mask = SVector::<f64, P>::new(1.0, 1.0, 0.0);
+        let mut cov = Covariance::<P>::initial(&mask, 1.0, 0.0);
+        // Small entries (amax 0.005): the tolerance 1e-9 max|entry| is relative.
+        let a = SMatrix::<f64, P, P>::new(4e-3, 1e-3, 0.0, 1e-3, 3e-3, 0.0, 0.0, 0.0, 0.0);
+        let b = SMatrix::<f64, P, P>::new(1e-3, -5e-4, 0.0, -5e-4, 2e-3, 0.0, 0.0, 0.0, 0.0);
+        let structured = |a: &SMatrix<f64, P, P>, b: &SMatrix<f64, P, P>, rows: usize| {
+            DMatrix::from_fn(rows * P, rows * P, |i, j| {
+                let (bi, bj, r, c) = (i / P, j / P, i % P, j % P);
+                b[(r, c)] + if bi == bj { a[(r, c)] } else { 0.0 }
+            })
+        };
+        let full = structured(&a, &b, rows);
+        cov.set_sigma_theta_full(&full, rows, &mask).unwrap();
+        assert_eq!((cov.a, cov.b), (a, b));
+        assert_eq!(cov.sigma_theta_full(rows), full);
+        // One block: B is not identifiable, A holds it all.
+        let mut one = Covariance::<P>::initial(&mask, 1.0, 0.0);
+        one.set_sigma_theta_full(&structured(&a, &b, 1), 1, &mask)
+            .unwrap();
+        assert!((one.a - (a + b)).amax() < 1e-18 && one.b == SMatrix::<f64, P, P>::zeros());
+
+        let before = cov.clone();
+        let refused = |m: DMatrix<f64>, what: &str| {
+            let mut c = before.clone();
+            let e = c
+                .set_sigma_theta_full(&m, rows, &mask)
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(what), "{e:?} should say {what:?}");
+            assert_eq!(c, before);
+        };
+        refused(DMatrix::zeros(9, 8), "must be 9 x 9");
+        refused(DMatrix::zeros(8, 9), "must be 9 x 9");
+        let mut m = full.clone();
+        m[(4, 1)] = f64::NAN;
+        refused(m, "finite");
+        // Within 1e-9 max|entry| of the structure it is accepted, beyond it refused.
+        let mut near = full.clone();
+        near[(7, 7)] += 2e-12;
+        cov.clone()
+            .set_sigma_theta_full(&near, rows, &mask)
+            .unwrap();
+        let mut m = full.clone();
+        m[(7, 7)] += 5e-11;
+        refused(m, "block (2, 2)");
+        let mut m = full.clone();
+        m[(3, 7)] += 5e-11;
+        m[(7, 3)] += 5e-11;
+        refused(m, "block (1, 2)");
+        // Structured but not symmetric: A with A_01 != A_10.
+        let mut skew = a;
+        skew[(0, 1)] += 5e-4;
+        refused(structured(&skew, &b, rows), "symmetric");
+        // A known feature (2) carries no covariance, in A or in B, on or off the diagonal.
+        let on = |m: &SMatrix<f64, P, P>, i: usize, j: usize| {
+            let mut m = *m;
+            m[(i, j)] = 1e-3;
+            m[(j, i)] = 1e-3;
+            m
+        };
+        refused(structured(&on(&a, 2, 2), &b, rows), "feature 2");
+        refused(structured(&on(&a, 0, 2), &b, rows), "feature 0");
+        refused(structured(&a, &on(&b, 2, 2), rows), "feature 2");
+        // Symmetric and structured but indefinite: A + N B with a negative eigenvalue.
+        let neg = SMatrix::<f64, P, P>::new(-2e-3, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+        refused(structured(&a, &neg, rows), "positive semi-definite");
+    }
 }
