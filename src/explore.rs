@@ -260,5 +260,150 @@ mod tests {
             1.7,
         );
         assert!((u - Vector2::new(-1.5 - 0.85, -3.0)).norm() < 1e-12);
+        // Towards a goal elsewhere: -k_p (x_R - g) - k_v v_R.
+        let u = risk_neutral::<2, 4>(
+            &nalgebra::Vector4::new(1.0, 2.0, 0.5, -1.0),
+            &Vector2::new(3.0, -1.0),
+            1.5,
+            1.7,
+        );
+        assert!(
+            (u - Vector2::new(3.0 - 0.85, -4.5 + 1.7)).norm() < 1e-12,
+            "{u}"
+        );
+    }
+
+    fn search(grid: usize, samples: usize, refine: usize) -> ExploreConfig {
+        ExploreConfig {
+            grid,
+            samples,
+            refine,
+            ..ExploreConfig::default()
+        }
+    }
+
+    /// A tie is a relative difference below TIE_TOL: J rising by 2.5e-13 of itself away from
+    /// the anchor is a tie (the anchor stays), by 2.5e-11 it is not.
+    #[test]
+    fn a_tie_is_relative_to_the_objective() {
+        let lo = Vector2::new(-1.0, -1.0);
+        let hi = Vector2::new(1.0, 1.0);
+        let inf = f64::INFINITY;
+        for (rise, tie) in [(1e-12, true), (1e-10, false)] {
+            let mut rng = ChaCha8Rng::seed_from_u64(4);
+            let f = |u: &Vector2<f64>| 4.0 + rise * u.norm_squared() / 2.0;
+            let e = optimize(
+                &ExploreConfig::default(),
+                &mut rng,
+                true,
+                &lo,
+                &hi,
+                &Vector2::zeros(),
+                inf,
+                f,
+            );
+            assert_eq!(e.u == Vector2::zeros(), tie, "rise {rise}: {}", e.u);
+        }
+    }
+
+    /// On a plateau of maxima that misses the anchor, the answer is the plateau's point
+    /// nearest the anchor, whatever point of it the search met first.
+    #[test]
+    fn on_a_plateau_the_nearest_point_wins() {
+        let lo = Vector2::new(-1.0, -1.0);
+        let hi = Vector2::new(1.0, 1.0);
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let f = |u: &Vector2<f64>| u[0].min(0.5);
+        let e = optimize(
+            &ExploreConfig::default(),
+            &mut rng,
+            true,
+            &lo,
+            &hi,
+            &Vector2::zeros(),
+            f64::INFINITY,
+            f,
+        );
+        assert_eq!(e.objective, 0.5);
+        assert_eq!(e.u, Vector2::new(0.5, 0.0), "the grid has (0.5, 0)");
+    }
+
+    /// Candidates outside the ball are pulled radially onto it: maximising u_x + u_y in the
+    /// ball of radius 1 around 0 ends exactly at (1, 1) / sqrt(2), the image of the corner.
+    #[test]
+    fn candidates_outside_the_ball_land_on_it_radially() {
+        let lo = Vector2::new(-5.0, -5.0);
+        let hi = Vector2::new(5.0, 5.0);
+        let mut rng = ChaCha8Rng::seed_from_u64(6);
+        let f = |u: &Vector2<f64>| u[0] + u[1];
+        let e = optimize(
+            &ExploreConfig::default(),
+            &mut rng,
+            true,
+            &lo,
+            &hi,
+            &Vector2::zeros(),
+            1.0,
+            f,
+        );
+        let h = std::f64::consts::FRAC_1_SQRT_2;
+        assert!((e.u - Vector2::new(h, h)).norm() < 1e-15, "{}", e.u);
+    }
+
+    /// The search as documented, candidate by candidate: the anchor, the grid^D points from
+    /// lo to hi, the random samples inside the box, then pattern search from the best point
+    /// with steps of half the grid spacing, halving each round.
+    #[test]
+    fn the_search_visits_the_anchor_the_grid_the_samples_and_the_pattern() {
+        let lo = Vector2::new(0.0, -4.0);
+        let hi = Vector2::new(8.0, 4.0);
+        let target = Vector2::new(6.0, 2.0); // a grid point: the pattern starts there
+        let mut seen = Vec::new();
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let cfg = search(5, 50, 2);
+        let e = optimize(
+            &cfg,
+            &mut rng,
+            true,
+            &lo,
+            &hi,
+            &Vector2::new(1.0, 1.0),
+            f64::INFINITY,
+            |u| {
+                seen.push(*u);
+                -(u - target).norm_squared()
+            },
+        );
+        assert_eq!(e.u, target);
+        assert_eq!(seen.len(), 1 + 25 + 50 + 2 * 4);
+        assert_eq!(seen[0], Vector2::new(1.0, 1.0));
+        // The grid: spacing (hi - lo) / (grid - 1), corners included.
+        for (idx, u) in seen[1..26].iter().enumerate() {
+            let want = Vector2::new(2.0 * (idx % 5) as f64, -4.0 + 2.0 * (idx / 5) as f64);
+            assert_eq!(*u, want, "grid point {idx}");
+        }
+        // The samples: inside the box, spread over it.
+        let samples = &seen[26..76];
+        for j in 0..2 {
+            let (mn, mx) = samples
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), u| {
+                    (a.min(u[j]), b.max(u[j]))
+                });
+            assert!(mn >= lo[j] && mx <= hi[j], "axis {j}: [{mn}, {mx}]");
+            assert!(mx - mn > 0.8 * (hi[j] - lo[j]), "axis {j}: [{mn}, {mx}]");
+        }
+        // The pattern: +-1 (half the spacing of 2) around the best, then +-0.5.
+        let pattern: Vec<_> = seen[76..].to_vec();
+        let around = |step: f64| {
+            vec![
+                target - Vector2::new(step, 0.0),
+                target + Vector2::new(step, 0.0),
+                target - Vector2::new(0.0, step),
+                target + Vector2::new(0.0, step),
+            ]
+        };
+        assert_eq!(pattern[..4], around(1.0)[..]);
+        assert_eq!(pattern[4..], around(0.5)[..]);
     }
 }
