@@ -482,9 +482,10 @@ fn polish<const D: usize>(p: &Problem<D>, w: &mut Working, u: &mut V) {
     }
 }
 
-/// Goldfarb-Idnani with H = I (module doc, step 1) on the rows b + shift and the box.
-fn dual<const D: usize>(p: &Problem<D>) -> Dual {
-    let mut u = p.clamp(&p.r);
+/// The dual method's start: the minimiser of the box alone, clamp(r), with the faces the
+/// clamp touched active and their multipliers (r_j - hi_j, or lo_j - r_j): a KKT pair of
+/// that subproblem.
+fn clamp_start<const D: usize>(p: &Problem<D>) -> (V, Working) {
     let mut w = Working::new();
     for j in 0..D {
         if p.r[j] > p.hi[j] {
@@ -493,6 +494,12 @@ fn dual<const D: usize>(p: &Problem<D>) -> Dual {
             w.add(p, p.m + 2 * j + 1, p.lo[j] - p.r[j], false);
         }
     }
+    (p.clamp(&p.r), w)
+}
+
+/// Goldfarb-Idnani with H = I (module doc, step 1) on the rows b + shift and the box.
+fn dual<const D: usize>(p: &Problem<D>) -> Dual {
+    let (mut u, mut w) = clamp_start(p);
     for _ in 0..8 * (p.ncons() + 4) {
         // The most violated constraint outside the working set.
         let mut kp = usize::MAX;
@@ -848,5 +855,85 @@ mod tests {
             assert!(paths[0] > 1_000 && paths[1] > 1_000, "{paths:?}");
             assert!(paths[2] < 200, "{paths:?}");
         }
+    }
+
+    fn problem<const D: usize>(
+        r: [f64; D],
+        rows: &[([f64; D], f64)],
+        lo: f64,
+        hi: f64,
+    ) -> Problem<D> {
+        let rows: Vec<Halfspace<D>> = rows
+            .iter()
+            .map(|(l, s)| Halfspace {
+                l: SVector::from(*l),
+                s: *s,
+            })
+            .collect();
+        let b = SVector::<f64, D>::from_element(1.0);
+        Problem::new(&SVector::from(r), &rows, &(b * lo), &(b * hi)).unwrap()
+    }
+
+    /// The start by hand: r = (3, -4, 0.5) in [-1, 1]^3 clamps to (1, -1, 0.5) with the
+    /// upper face of axis 0 (multiplier 2) and the lower face of axis 1 (multiplier 3)
+    /// active; r inside the box starts with no face.
+    #[test]
+    fn the_dual_starts_at_the_clamp_with_the_touched_faces_active() {
+        let p = problem::<3>([3.0, -4.0, 0.5], &[([1.0, 1.0, 0.0], 5.0)], -1.0, 1.0);
+        let (u, w) = clamp_start(&p);
+        assert_eq!(u[..3], [1.0, -1.0, 0.5]);
+        // Constraint m + 2j is u_j <= hi_j, m + 2j + 1 is -u_j <= -lo_j (m = 1 row).
+        assert_eq!(w.k[..w.len], [1, 4]);
+        assert_eq!(w.lam[..w.len], [2.0, 3.0]);
+        for k in 0..p.ncons() {
+            let tight = p.violation(k, &u).abs() < 1e-15;
+            assert_eq!(w.contains(k), tight, "constraint {k}");
+        }
+        let (u, w) = clamp_start(&problem::<2>([0.25, -0.5], &[], -1.0, 1.0));
+        assert_eq!((u[..2].to_vec(), w.len), (vec![0.25, -0.5], 0));
+    }
+
+    /// polish puts u and lambda at the KKT pair of the working set taken as equalities:
+    /// two rows through (1, 1) in 2-D, r = (3, 2): u = (1, 1), r - u = N lambda with
+    /// lambda = (2, 1) / |a| for the normals (1, 0) and (0, 1) scaled. A row whose
+    /// multiplier would be negative is dropped and the pair recomputed without it.
+    #[test]
+    fn polish_gives_the_kkt_pair_and_drops_a_negative_multiplier() {
+        let p = problem::<2>(
+            [3.0, 2.0],
+            &[([2.0, 0.0], 2.0), ([0.0, 1.0], 1.0)],
+            -10.0,
+            10.0,
+        );
+        let mut w = Working::new();
+        assert!(w.add(&p, 0, 0.0, false) && w.add(&p, 1, 0.0, false));
+        let mut u = [0.0; 4];
+        polish(&p, &mut w, &mut u);
+        assert_eq!(u[..2], [1.0, 1.0]);
+        assert_eq!((w.len, w.lam[0], w.lam[1]), (2, 2.0, 1.0));
+        // r = (3, 0.5): the second row (u_y <= 1) would pull u up, multiplier -0.5: dropped,
+        // and u is the projection onto the first row alone.
+        let p = problem::<2>(
+            [3.0, 0.5],
+            &[([2.0, 0.0], 2.0), ([0.0, 1.0], 1.0)],
+            -10.0,
+            10.0,
+        );
+        let mut w = Working::new();
+        assert!(w.add(&p, 0, 0.0, false) && w.add(&p, 1, 0.0, false));
+        polish(&p, &mut w, &mut u);
+        assert_eq!(u[..2], [1.0, 0.5]);
+        assert_eq!((w.len, w.k[0], w.lam[0]), (1, 0, 2.0));
+        // A zero multiplier (r on the row's normal line through the optimum) is kept.
+        let p = problem::<2>(
+            [3.0, 1.0],
+            &[([2.0, 0.0], 2.0), ([0.0, 1.0], 1.0)],
+            -10.0,
+            10.0,
+        );
+        let mut w = Working::new();
+        assert!(w.add(&p, 0, 0.0, false) && w.add(&p, 1, 0.0, false));
+        polish(&p, &mut w, &mut u);
+        assert_eq!((w.len, w.lam[0], w.lam[1]), (2, 2.0, 0.0));
     }
 }
