@@ -329,10 +329,12 @@ mod tests {
     }
 
     /// Candidates outside the ball are pulled radially onto it: maximising u_x + u_y in the
-    /// ball of radius 1 around 0 ends exactly at (1, 1) / sqrt(2), the image of the corner.
+    /// ball of radius 1 around 0 ends exactly at (1, 1) / sqrt(2), the image of the corner
+    /// (1, 1) of the search box (the box is cut at -0.2 so that no other candidate's image
+    /// is that point).
     #[test]
     fn candidates_outside_the_ball_land_on_it_radially() {
-        let lo = Vector2::new(-5.0, -5.0);
+        let lo = Vector2::new(-0.2, -0.2);
         let hi = Vector2::new(5.0, 5.0);
         let mut rng = ChaCha8Rng::seed_from_u64(6);
         let f = |u: &Vector2<f64>| u[0] + u[1];
