@@ -422,4 +422,34 @@ mod tests {
         assert!(!p.feasible);
         assert!((p.u - Vector2::new(0.0, 0.5)).norm() < 1e-5, "{}", p.u);
     }
+
+    /// No point satisfies a.u <= -inf: the closed form reports it infeasible (and b = +inf,
+    /// or NaN, as the comparisons read them).
+    #[test]
+    fn closed_form_with_infinite_or_nan_b() {
+        let lo = Vector2::new(-1.0, -1.0);
+        let hi = Vector2::new(1.0, 1.0);
+        let (r, a) = (Vector2::new(0.5, 0.2), Vector2::new(1.0, 0.0));
+        let p = project_halfspace_box(&r, &a, f64::NEG_INFINITY, &lo, &hi);
+        assert!(!p.feasible && p.u == Vector2::new(-1.0, 0.2), "{p:?}");
+        let p = project_halfspace_box(&r, &a, f64::INFINITY, &lo, &hi);
+        assert!(p.feasible && p.u == r);
+    }
+
+    /// QpSettings reach clarabel as they say; clarabel is quiet (a co-simulation plugin must
+    /// not print) and runs without presolve, as configured.
+    #[test]
+    fn the_settings_reach_clarabel() {
+        let s = QpSettings {
+            tolerance: 3e-11,
+            max_iter: 77,
+        };
+        let c = clarabel_settings(&s);
+        assert_eq!(
+            (c.tol_gap_abs, c.tol_gap_rel, c.tol_feas),
+            (3e-11, 3e-11, 3e-11)
+        );
+        assert_eq!(c.max_iter, 77);
+        assert!(!c.verbose && !c.presolve_enable);
+    }
 }
