@@ -452,4 +452,69 @@ mod tests {
         assert_eq!(c.max_iter, 77);
         assert!(!c.verbose && !c.presolve_enable);
     }
+
+    /// Where clamp(r) already satisfies the rows (or there are none) it is the answer, exactly,
+    /// without a solve; a zero row with S >= 0 is skipped and one with S < 0 can never hold.
+    #[test]
+    fn general_feasible_clamp_exactly_and_zero_rows() {
+        let lo = Vector2::new(-1.0, -1.0);
+        let hi = Vector2::new(1.0, 1.0);
+        let s = QpSettings::default();
+        let r = Vector2::new(0.3, 1.7);
+        let clamped = Vector2::new(0.3, 1.0);
+        for rows in [
+            vec![],
+            vec![(Vector2::new(1.0, 1.0), 1.3)],
+            vec![(Vector2::zeros(), 0.0)],
+        ] {
+            let p = project_general(&r, &rows, &lo, &hi, &s).unwrap();
+            assert!(p.feasible && p.u == clamped, "{rows:?}: {p:?}");
+        }
+        let p = project_general(&r, &[(Vector2::zeros(), -0.5)], &lo, &hi, &s).unwrap();
+        assert!(!p.feasible && (p.u - clamped).norm() < 1e-6, "{p:?}");
+    }
+
+    /// In three dimensions (2 D = 6 box rows, not 2 + D) the clarabel layer agrees with the
+    /// exact active-set solver, feasible and infeasible.
+    #[test]
+    fn general_agrees_with_the_active_set_solver_in_three_dimensions() {
+        use crate::safety::active_set;
+        use crate::safety::index::Halfspace;
+        use nalgebra::Vector3;
+        let lo = Vector3::new(-1.0, -2.0, -0.5);
+        let hi = Vector3::new(1.0, 0.5, 2.0);
+        let s = QpSettings::default();
+        let mut seed = 41u64;
+        let (mut feasible, mut infeasible) = (0, 0);
+        for _ in 0..200 {
+            let r = Vector3::from_fn(|_, _| 3.0 * lcg(&mut seed));
+            let rows: Vec<(Vector3<f64>, f64)> = (0..3)
+                .map(|_| {
+                    (
+                        Vector3::from_fn(|_, _| lcg(&mut seed)),
+                        lcg(&mut seed) - 0.3,
+                    )
+                })
+                .collect();
+            let ours = project_general(&r, &rows, &lo, &hi, &s).unwrap();
+            let halfspaces: Vec<Halfspace<3>> = rows
+                .iter()
+                .map(|(l, s)| Halfspace { l: *l, s: *s })
+                .collect();
+            let exact = active_set::project(&r, &halfspaces, &lo, &hi).unwrap();
+            assert_eq!(ours.feasible, exact.feasible, "{r} {rows:?}");
+            assert!(
+                (ours.u - exact.u).norm() < 1e-5,
+                "{} vs {}",
+                ours.u,
+                exact.u
+            );
+            if ours.feasible {
+                feasible += 1;
+            } else {
+                infeasible += 1;
+            }
+        }
+        assert!(feasible > 20 && infeasible > 20, "{feasible} {infeasible}");
+    }
 }
