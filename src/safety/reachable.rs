@@ -273,4 +273,24 @@ mod tests {
         let expect = 4.0 * (0.005f64 * 0.005 + 0.01);
         assert!((v - expect).abs() < 1e-12);
     }
+
+    /// A coefficient below 1e-12 of the largest (after scaling to the box) is dropped: the
+    /// inclusion-exclusion formula divides by the product of the coefficients and would lose
+    /// the answer to cancellation. A cut tilted by 1e-14 still halves the square exactly.
+    #[test]
+    fn a_negligible_coefficient_is_dropped_not_divided_by() {
+        let h = Halfspace {
+            l: Vector2::new(1.0, 1e-14),
+            s: 0.0,
+        };
+        let v = safe_control_volume(1.0, &[h]);
+        assert!((v - 2.0).abs() < 1e-12, "{v}");
+        // Tilted by 1e-6 the coefficient counts, and the area is still half the square.
+        let h = Halfspace {
+            l: Vector2::new(1.0, 1e-6),
+            s: 0.0,
+        };
+        let v = safe_control_volume(1.0, &[h]);
+        assert!((v - 2.0).abs() < 1e-9, "{v}");
+    }
 }
