@@ -292,5 +292,13 @@ mod tests {
         };
         let v = safe_control_volume(1.0, &[h]);
         assert!((v - 2.0).abs() < 1e-9, "{v}");
+        // No coefficient left at all: 0.u <= s holds everywhere for s >= 0, nowhere for s < 0.
+        for (s, want) in [(0.5, 4.0), (0.0, 4.0), (-0.5, 0.0)] {
+            let h = Halfspace {
+                l: Vector2::zeros(),
+                s,
+            };
+            assert_eq!(safe_control_volume(1.0, &[h]), want, "s = {s}");
+        }
     }
 }
