@@ -301,4 +301,25 @@ mod tests {
             assert_eq!(safe_control_volume(1.0, &[h]), want, "s = {s}");
         }
     }
+
+    /// Several cuts in 3-D: the 48^3-point midpoint estimate. Through the centre and along
+    /// the axes it is exact (u_x <= 0 and u_y <= 0: a quarter of the cube), and a tilted pair
+    /// agrees with Monte Carlo.
+    #[test]
+    fn several_cuts_in_three_dimensions_by_the_midpoint_grid() {
+        let cut = |l: Vector3<f64>, s: f64| Halfspace { l, s };
+        let quarter = [cut(Vector3::x(), 0.0), cut(Vector3::y(), 0.0)];
+        assert_eq!(safe_control_volume(2.0, &quarter), 16.0);
+        let tilted = [
+            cut(Vector3::new(1.0, 0.5, -0.3), 0.4),
+            cut(Vector3::new(-0.2, 1.0, 0.7), -0.1),
+        ];
+        let mut seed = 8u64;
+        let mc = monte_carlo(2.0, &tilted, 200_000, &mut seed);
+        let grid = safe_control_volume(2.0, &tilted);
+        assert!(
+            (grid - mc).abs() < 0.02 * 64.0 && grid > 5.0 && grid < 59.0,
+            "{grid} vs {mc}"
+        );
+    }
 }
