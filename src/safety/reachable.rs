@@ -322,4 +322,28 @@ mod tests {
             "{grid} vs {mc}"
         );
     }
+
+    /// Each case takes its exact formula, not the grid: cuts off the grid's cell centres
+    /// (u_x <= 0.3 in [-1, 1]^D) give 1.3 / 2 of the box exactly, which 48 cells per axis
+    /// cannot (31 / 48); no cut gives (2 u_max)^D.
+    #[test]
+    fn each_case_is_exact_where_a_formula_exists() {
+        let cut = |i: usize, s: f64| Halfspace {
+            l: SVector::<f64, 3>::from_fn(|j, _| (i == j) as u8 as f64),
+            s,
+        };
+        // One cut in 3-D: the box-halfspace formula.
+        let v = safe_control_volume(1.0, &[cut(0, 0.3)]);
+        assert!((v - 8.0 * 0.65).abs() < 1e-12, "{v}");
+        // Two cuts in 2-D: polygon clipping.
+        let cut2 = |i: usize, s: f64| Halfspace {
+            l: SVector::<f64, 2>::from_fn(|j, _| (i == j) as u8 as f64),
+            s,
+        };
+        let v = safe_control_volume(1.0, &[cut2(0, 0.3), cut2(1, 0.3)]);
+        assert!((v - 1.69).abs() < 1e-12, "{v}");
+        // None: the box, of side 2 u_max.
+        assert_eq!(safe_control_volume::<3>(2.0, &[]), 64.0);
+        assert_eq!(safe_control_volume::<2>(2.0, &[]), 16.0);
+    }
 }
