@@ -472,6 +472,13 @@ mod tests {
         }
         let p = project_general(&r, &[(Vector2::zeros(), -0.5)], &lo, &hi, &s).unwrap();
         assert!(!p.feasible && (p.u - clamped).norm() < 1e-6, "{p:?}");
+        // A skipped zero row beside one that binds: the binding one alone decides.
+        let rows = [(Vector2::zeros(), 0.0), (Vector2::new(0.0, 1.0), 0.5)];
+        let p = project_general(&r, &rows, &lo, &hi, &s).unwrap();
+        assert!(
+            p.feasible && (p.u - Vector2::new(0.3, 0.5)).norm() < 1e-6,
+            "{p:?}"
+        );
     }
 
     /// In three dimensions (2 D = 6 box rows, not 2 + D) the clarabel layer agrees with the

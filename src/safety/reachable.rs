@@ -285,6 +285,13 @@ mod tests {
         };
         let v = safe_control_volume(1.0, &[h]);
         assert!((v - 2.0).abs() < 1e-12, "{v}");
+        // At half the threshold (1e-12 of the largest scaled coefficient) it is dropped too.
+        let h = Halfspace {
+            l: Vector2::new(1.0, 5e-13),
+            s: 0.0,
+        };
+        let v = safe_control_volume(1.0, &[h]);
+        assert!((v - 2.0).abs() < 1e-11, "{v}");
         // Tilted by 1e-6 the coefficient counts, and the area is still half the square.
         let h = Halfspace {
             l: Vector2::new(1.0, 1e-6),
