@@ -316,7 +316,7 @@ mod tests {
     fn several_cuts_in_three_dimensions_by_the_midpoint_grid() {
         let cut = |l: Vector3<f64>, s: f64| Halfspace { l, s };
         let quarter = [cut(Vector3::x(), 0.0), cut(Vector3::y(), 0.0)];
-        assert_eq!(safe_control_volume(2.0, &quarter), 16.0);
+        assert_eq!(safe_control_volume(1.5, &quarter), 6.75);
         let tilted = [
             cut(Vector3::new(1.0, 0.5, -0.3), 0.4),
             cut(Vector3::new(-0.2, 1.0, 0.7), -0.1),
