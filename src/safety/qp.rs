@@ -524,4 +524,46 @@ mod tests {
         }
         assert!(feasible > 20 && infeasible > 20, "{feasible} {infeasible}");
     }
+
+    /// clarabel stopped before its first iteration (max_iter 0) returns an unchecked start:
+    /// it is used only where it satisfies the rows and the box, otherwise the call fails
+    /// with the status; no point outside the set is ever returned as feasible.
+    #[test]
+    fn general_uses_an_early_stop_only_at_a_checked_point() {
+        let lo = Vector2::new(-1.0, -1.0);
+        let hi = Vector2::new(1.0, 1.0);
+        let none = QpSettings {
+            max_iter: 0,
+            ..QpSettings::default()
+        };
+        let mut seed = 13u64;
+        let (mut refused, mut answered) = (0, 0);
+        for _ in 0..100 {
+            let r = Vector2::new(3.0 * lcg(&mut seed), 3.0 * lcg(&mut seed));
+            let rows: Vec<(Vector2<f64>, f64)> = (0..3)
+                .map(|_| {
+                    (
+                        Vector2::new(lcg(&mut seed), lcg(&mut seed)),
+                        0.2 * lcg(&mut seed),
+                    )
+                })
+                .collect();
+            match project_general(&r, &rows, &lo, &hi, &none) {
+                Err(e) => {
+                    assert!(e.to_string().contains("status"), "{e}");
+                    refused += 1;
+                }
+                Ok(p) => {
+                    answered += 1;
+                    if p.feasible {
+                        for (a, b) in &rows {
+                            assert!(a.dot(&p.u) <= b + 1e-6 * a.norm(), "{p:?} {rows:?}");
+                        }
+                    }
+                }
+            }
+        }
+        println!("{refused} refused, {answered} answered");
+        assert!(refused > 5, "{refused} refused, {answered} answered");
+    }
 }
