@@ -936,4 +936,27 @@ mod tests {
         polish(&p, &mut w, &mut u);
         assert_eq!((w.len, w.lam[0], w.lam[1]), (2, 2.0, 0.0));
     }
+
+    /// Problems phase 1 certifies are answered by phase 1 alone, also with no rows at all
+    /// (its iteration budget is never zero).
+    #[test]
+    fn phase_one_alone_answers_what_it_certifies() {
+        let lo = SVector::<f64, 2>::from_element(-1.0);
+        let hi = SVector::<f64, 2>::from_element(1.0);
+        for r in [
+            SVector::<f64, 2>::new(0.3, -0.2),
+            SVector::<f64, 2>::new(3.0, -4.0),
+        ] {
+            let (q, path) = solve(&r, &[], &lo, &hi).unwrap();
+            assert_eq!(path, Path::Projection);
+            assert!(q.feasible && q.u == SVector::<f64, 2>::new(r[0].min(1.0), r[1].max(-1.0)));
+        }
+        let row = Halfspace {
+            l: SVector::<f64, 2>::new(1.0, 1.0),
+            s: 0.0,
+        };
+        let (q, path) = solve(&SVector::<f64, 2>::new(0.5, 0.5), &[row], &lo, &hi).unwrap();
+        assert_eq!(path, Path::Projection);
+        assert!(q.feasible && q.u.norm() < 1e-15, "{q:?}");
+    }
 }
