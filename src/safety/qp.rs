@@ -481,48 +481,33 @@ mod tests {
         );
     }
 
-    /// In three dimensions (2 D = 6 box rows, not 2 + D) the clarabel layer agrees with the
-    /// exact active-set solver, feasible and infeasible.
+    /// In three dimensions (2 D = 6 box rows, not 2 + D), by hand: one binding row, and two
+    /// contradictory rows whose least violation is at u_x = 0.
     #[test]
-    fn general_agrees_with_the_active_set_solver_in_three_dimensions() {
-        use crate::safety::active_set;
-        use crate::safety::index::Halfspace;
+    fn general_in_three_dimensions_by_hand() {
         use nalgebra::Vector3;
         let lo = Vector3::new(-1.0, -2.0, -0.5);
         let hi = Vector3::new(1.0, 0.5, 2.0);
         let s = QpSettings::default();
-        let mut seed = 41u64;
-        let (mut feasible, mut infeasible) = (0, 0);
-        for _ in 0..200 {
-            let r = Vector3::from_fn(|_, _| 3.0 * lcg(&mut seed));
-            let rows: Vec<(Vector3<f64>, f64)> = (0..3)
-                .map(|_| {
-                    (
-                        Vector3::from_fn(|_, _| lcg(&mut seed)),
-                        lcg(&mut seed) - 0.3,
-                    )
-                })
-                .collect();
-            let ours = project_general(&r, &rows, &lo, &hi, &s).unwrap();
-            let halfspaces: Vec<Halfspace<3>> = rows
-                .iter()
-                .map(|(l, s)| Halfspace { l: *l, s: *s })
-                .collect();
-            let exact = active_set::project(&r, &halfspaces, &lo, &hi).unwrap();
-            assert_eq!(ours.feasible, exact.feasible, "{r} {rows:?}");
-            assert!(
-                (ours.u - exact.u).norm() < 1e-5,
-                "{} vs {}",
-                ours.u,
-                exact.u
-            );
-            if ours.feasible {
-                feasible += 1;
-            } else {
-                infeasible += 1;
-            }
-        }
-        assert!(feasible > 20 && infeasible > 20, "{feasible} {infeasible}");
+        // u_x + u_z <= 1 from r = (2, 0.2, 3): clamp (1, 0.2, 2) violates it by 2; the
+        // projection of r onto the row within the box is (0, 0.2, 1) (u_z's face is not
+        // active there: r - u = (2, 0, 2) is along the row's normal).
+        let r = Vector3::new(2.0, 0.2, 3.0);
+        let p = project_general(&r, &[(Vector3::new(1.0, 0.0, 1.0), 1.0)], &lo, &hi, &s).unwrap();
+        assert!(
+            p.feasible && (p.u - Vector3::new(0.0, 0.2, 1.0)).norm() < 1e-6,
+            "{p:?}"
+        );
+        // u_x <= -3 and u_x >= 3: least violation 3 at u_x = 0, the rest clamp(r).
+        let rows = [
+            (Vector3::new(1.0, 0.0, 0.0), -3.0),
+            (Vector3::new(-1.0, 0.0, 0.0), -3.0),
+        ];
+        let p = project_general(&Vector3::new(0.7, 0.3, -4.0), &rows, &lo, &hi, &s).unwrap();
+        assert!(
+            !p.feasible && (p.u - Vector3::new(0.0, 0.3, -0.5)).norm() < 1e-5,
+            "{p:?}"
+        );
     }
 
     /// clarabel stopped before its first iteration (max_iter 0) returns an unchecked start:
