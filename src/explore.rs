@@ -282,26 +282,29 @@ mod tests {
         }
     }
 
+    /// The default search maximising `f` over [-1, 1]^2 from the anchor 0, no ball.
+    fn maximise_in_unit_box(seed: u64, f: impl FnMut(&Vector2<f64>) -> f64) -> Exploration<2> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let (lo, hi) = (Vector2::from_element(-1.0), Vector2::from_element(1.0));
+        let cfg = ExploreConfig::default();
+        optimize(
+            &cfg,
+            &mut rng,
+            true,
+            &lo,
+            &hi,
+            &Vector2::zeros(),
+            f64::INFINITY,
+            f,
+        )
+    }
+
     /// A tie is a relative difference below TIE_TOL: J rising by 2.5e-13 of itself away from
     /// the anchor is a tie (the anchor stays), by 2.5e-11 it is not.
     #[test]
     fn a_tie_is_relative_to_the_objective() {
-        let lo = Vector2::new(-1.0, -1.0);
-        let hi = Vector2::new(1.0, 1.0);
-        let inf = f64::INFINITY;
         for (rise, tie) in [(1e-12, true), (1e-10, false)] {
-            let mut rng = ChaCha8Rng::seed_from_u64(4);
-            let f = |u: &Vector2<f64>| 4.0 + rise * u.norm_squared() / 2.0;
-            let e = optimize(
-                &ExploreConfig::default(),
-                &mut rng,
-                true,
-                &lo,
-                &hi,
-                &Vector2::zeros(),
-                inf,
-                f,
-            );
+            let e = maximise_in_unit_box(4, |u| 4.0 + rise * u.norm_squared() / 2.0);
             assert_eq!(e.u == Vector2::zeros(), tie, "rise {rise}: {}", e.u);
         }
     }
@@ -310,20 +313,7 @@ mod tests {
     /// nearest the anchor, whatever point of it the search met first.
     #[test]
     fn on_a_plateau_the_nearest_point_wins() {
-        let lo = Vector2::new(-1.0, -1.0);
-        let hi = Vector2::new(1.0, 1.0);
-        let mut rng = ChaCha8Rng::seed_from_u64(5);
-        let f = |u: &Vector2<f64>| u[0].min(0.5);
-        let e = optimize(
-            &ExploreConfig::default(),
-            &mut rng,
-            true,
-            &lo,
-            &hi,
-            &Vector2::zeros(),
-            f64::INFINITY,
-            f,
-        );
+        let e = maximise_in_unit_box(5, |u| u[0].min(0.5));
         assert_eq!(e.objective, 0.5);
         assert_eq!(e.u, Vector2::new(0.5, 0.0), "the grid has (0.5, 0)");
     }

@@ -897,43 +897,29 @@ mod tests {
     /// two rows through (1, 1) in 2-D, r = (3, 2): u = (1, 1), r - u = N lambda with
     /// lambda = (2, 1) / |a| for the normals (1, 0) and (0, 1) scaled. A row whose
     /// multiplier would be negative is dropped and the pair recomputed without it.
-    #[test]
-    fn polish_gives_the_kkt_pair_and_drops_a_negative_multiplier() {
-        let p = problem::<2>(
-            [3.0, 2.0],
-            &[([2.0, 0.0], 2.0), ([0.0, 1.0], 1.0)],
-            -10.0,
-            10.0,
-        );
+    /// polish on the rows u_x <= 1 (normal (2, 0) scaled) and u_y <= 1, both in the working
+    /// set, from r: the point and the working set it leaves.
+    fn polished(r: [f64; 2]) -> (V, Working) {
+        let p = problem::<2>(r, &[([2.0, 0.0], 2.0), ([0.0, 1.0], 1.0)], -10.0, 10.0);
         let mut w = Working::new();
         assert!(w.add(&p, 0, 0.0, false) && w.add(&p, 1, 0.0, false));
         let mut u = [0.0; 4];
         polish(&p, &mut w, &mut u);
+        (u, w)
+    }
+
+    #[test]
+    fn polish_gives_the_kkt_pair_and_drops_a_negative_multiplier() {
+        let (u, w) = polished([3.0, 2.0]);
         assert_eq!(u[..2], [1.0, 1.0]);
         assert_eq!((w.len, w.lam[0], w.lam[1]), (2, 2.0, 1.0));
         // r = (3, 0.5): the second row (u_y <= 1) would pull u up, multiplier -0.5: dropped,
         // and u is the projection onto the first row alone.
-        let p = problem::<2>(
-            [3.0, 0.5],
-            &[([2.0, 0.0], 2.0), ([0.0, 1.0], 1.0)],
-            -10.0,
-            10.0,
-        );
-        let mut w = Working::new();
-        assert!(w.add(&p, 0, 0.0, false) && w.add(&p, 1, 0.0, false));
-        polish(&p, &mut w, &mut u);
+        let (u, w) = polished([3.0, 0.5]);
         assert_eq!(u[..2], [1.0, 0.5]);
         assert_eq!((w.len, w.k[0], w.lam[0]), (1, 0, 2.0));
         // A zero multiplier (r on the row's normal line through the optimum) is kept.
-        let p = problem::<2>(
-            [3.0, 1.0],
-            &[([2.0, 0.0], 2.0), ([0.0, 1.0], 1.0)],
-            -10.0,
-            10.0,
-        );
-        let mut w = Working::new();
-        assert!(w.add(&p, 0, 0.0, false) && w.add(&p, 1, 0.0, false));
-        polish(&p, &mut w, &mut u);
+        let (_, w) = polished([3.0, 1.0]);
         assert_eq!((w.len, w.lam[0], w.lam[1]), (2, 2.0, 0.0));
     }
 
