@@ -1,15 +1,15 @@
-//! `AnyAgent`: the agent with its dimension (and human model) chosen at run time from the
-//! configuration: a facade over the planar and spatial agents, with flat `f64` slices in
+//! `AnyAgent`: the agent with its dimension and human model chosen at run time from the
+//! configuration (one table, `agent_types!`): a facade over the typed agents, with flat `f64` slices in
 //! and fixed-size arrays out, for the C ABI and the FMU (which know the dimension only from
 //! the configuration). No allocation per step.
 
 use crate::agent::{
-    HumanObservation, Observation, PlanarAgent, PlanarMlpAgent, SpatialAgent, StepOutput,
+    Agent, HumanObservation, Observation, PlanarAgent, PlanarCvAgent, PlanarMlpAgent, SpatialAgent,
+    SpatialCvAgent, StateHeader, StepOutput,
 };
-use crate::config::HumanModelKind;
-use crate::config::{Config, SafetyConfig, Strategy};
+use crate::config::{Config, HumanModelKind, SafetyConfig, Strategy};
 use crate::error::{Error, Result};
-use crate::nn::{MlpWeights, LAST_HIDDEN};
+use crate::nn::MlpWeights;
 pub use crate::output::{FlatHuman, FlatOutput, MAX_POS, MAX_STATE};
 use nalgebra::{DMatrix, SMatrix, SVector};
 
@@ -26,27 +26,112 @@ pub struct FlatInput<'a> {
     pub external_reference: Option<&'a [f64]>,
 }
 
-/// A planar or spatial agent, chosen by `config.dim`.
-#[derive(Clone, Debug)]
-pub enum AnyAgent {
-    /// dim = 2.
-    Planar(Box<PlanarAgent>),
-    /// dim = 2 with the network human model.
-    PlanarMlp(Box<PlanarMlpAgent>),
-    /// dim = 3.
-    Spatial(Box<SpatialAgent>),
-}
+/// The agent types, one row each: the `AnyAgent` variant and its typed agent, then the human
+/// model and the dimension it serves. Everything that must choose a type is generated from
+/// here: the variants, construction from a configuration, restore from bytes, theta's shape
+/// and `with_agent!`; a human model without a row does not compile (`_every_model_has_a_row`),
+/// and two rows whose saved states could not be told apart do not either.
+macro_rules! agent_types {
+    ($d:tt $( $(#[$doc:meta])* $variant:ident($agent:ty) = $model:ident, $dim:literal; )+) => {
+        /// A typed agent chosen at run time by `config.model` and `config.dim`.
+        #[derive(Clone, Debug)]
+        pub enum AnyAgent {
+            $( $(#[$doc])* $variant(Box<$agent>), )+
+        }
 
-/// Calls `$body` with `$a` bound to the concrete agent.
-macro_rules! with_agent {
-    ($self:expr, $a:ident => $body:expr) => {
-        match $self {
-            AnyAgent::Planar($a) => $body,
-            AnyAgent::PlanarMlp($a) => $body,
-            AnyAgent::Spatial($a) => $body,
+        /// Calls `$body` with `$a` bound to the concrete (boxed) agent of an `AnyAgent`.
+        macro_rules! with_agent {
+            ($d any:expr, $d a:ident => $d body:expr) => {
+                match $d any {
+                    $( AnyAgent::$variant($d a) => $d body, )+
+                }
+            };
+        }
+
+        #[allow(unreachable_patterns, dead_code)]
+        fn _every_model_has_a_row(m: HumanModelKind) {
+            match m {
+                $( HumanModelKind::$model => {} )+
+            }
+        }
+
+        // Each row's agent has the row's dimension, and no two rows share the (D, P) that a
+        // saved state's header records.
+        const _: () = {
+            $( assert!(<$agent>::DIM == $dim, "an agent row names another dimension"); )+
+            let rows: &[(usize, usize)] = &[$( ($dim, <$agent>::FEATURES) ),+];
+            let mut i = 0;
+            while i < rows.len() {
+                let mut j = i + 1;
+                while j < rows.len() {
+                    assert!(
+                        rows[i].0 != rows[j].0 || rows[i].1 != rows[j].1,
+                        "two agent types share a state header"
+                    );
+                    j += 1;
+                }
+                i += 1;
+            }
+        };
+
+        impl AnyAgent {
+            /// The agent of `config.model` and `config.dim`; a network model with `weights`
+            /// (or, without, the built-in ones).
+            fn build(config: Config, weights: Option<&MlpWeights>) -> Result<Self> {
+                config.validate()?;
+                $(
+                    if config.model == HumanModelKind::$model && config.dim == $dim {
+                        let agent = match weights {
+                            Some(w) => <$agent>::with_network(config, w)?,
+                            None => <$agent>::new(config)?,
+                        };
+                        return Ok(AnyAgent::$variant(Box::new(agent)));
+                    }
+                )+
+                Err(Error::config(
+                    "model",
+                    format!("the {} model has no {}-dimensional agent", config.model, config.dim),
+                ))
+            }
+
+            /// Restores from `to_bytes` output of any agent type (chosen by the header's D and P).
+            pub fn from_bytes(bytes: &[u8]) -> Result<Self> {
+                let h = StateHeader::peek(bytes)?;
+                $(
+                    if h.dim == $dim && h.features == <$agent>::FEATURES {
+                        return Ok(AnyAgent::$variant(Box::new(<$agent>::from_bytes(bytes)?)));
+                    }
+                )+
+                Err(Error::State(format!(
+                    "no agent with dimension {} and {} features per human",
+                    h.dim, h.features
+                )))
+            }
+
+            /// (rows N, columns P) of theta.
+            pub fn theta_shape(&self) -> (usize, usize) {
+                match self {
+                    $( AnyAgent::$variant(_) => (<$agent>::STATES, <$agent>::FEATURES), )+
+                }
+            }
         }
     };
 }
+
+agent_types! {$
+    /// dim = 2, the linear (analytic-feature) model.
+    Planar(PlanarAgent) = Linear, 2;
+    /// dim = 2 with the network human model.
+    PlanarMlp(PlanarMlpAgent) = Mlp, 2;
+    /// dim = 3, the linear model.
+    Spatial(SpatialAgent) = Linear, 3;
+    /// dim = 2, the constant-velocity model.
+    PlanarCv(PlanarCvAgent) = ConstantVelocity, 2;
+    /// dim = 3, the constant-velocity model.
+    SpatialCv(SpatialCvAgent) = ConstantVelocity, 3;
+}
+
+pub(crate) use with_agent;
 
 fn check_len(what: &str, got: usize, want: usize) -> Result<()> {
     if got == want {
@@ -63,7 +148,7 @@ fn check_len(what: &str, got: usize, want: usize) -> Result<()> {
 /// humans, then `Agent::step`. Shared by `AnyAgent::step` and the C ABI. No allocation.
 #[inline(always)]
 pub fn step_flat<const D: usize, const N: usize, const P: usize>(
-    agent: &mut crate::agent::Agent<D, N, P>,
+    agent: &mut Agent<D, N, P>,
     input: &FlatInput<'_>,
 ) -> Result<StepOutput<D, N>> {
     let humans = agent.config().humans;
@@ -102,8 +187,17 @@ pub fn step_flat<const D: usize, const N: usize, const P: usize>(
     agent.step(&obs)
 }
 
+/// Sets theta of human `i` of a typed agent from row-major N x P values (length checked).
+fn set_theta_rows<const D: usize, const N: usize, const P: usize>(
+    agent: &mut Agent<D, N, P>,
+    i: usize,
+    values: &[f64],
+) -> Result<()> {
+    agent.set_theta(i, &SMatrix::<f64, N, P>::from_row_slice(values))
+}
+
 fn step_generic<const D: usize, const N: usize, const P: usize>(
-    agent: &mut crate::agent::Agent<D, N, P>,
+    agent: &mut Agent<D, N, P>,
     input: &FlatInput<'_>,
 ) -> Result<FlatOutput> {
     let o = step_flat(agent, input)?;
@@ -111,23 +205,15 @@ fn step_generic<const D: usize, const N: usize, const P: usize>(
 }
 
 impl AnyAgent {
-    /// An agent of dimension `config.dim`.
+    /// The agent `config` describes (`config.model`, `config.dim`); the network model takes the
+    /// built-in weights (a `network.weights` file is read by `files::agent_for`).
     pub fn new(config: Config) -> Result<Self> {
-        config.validate()?;
-        Ok(match config.dim {
-            2 if config.model == HumanModelKind::Mlp => {
-                AnyAgent::PlanarMlp(Box::new(PlanarMlpAgent::new(config)?))
-            }
-            2 => AnyAgent::Planar(Box::new(PlanarAgent::new(config)?)),
-            _ => AnyAgent::Spatial(Box::new(SpatialAgent::new(config)?)),
-        })
+        Self::build(config, None)
     }
 
-    /// A network-model agent (`config.model = "mlp"`, planar) with these weights.
+    /// A network-model agent (`config.model = "mlp"`) with these weights.
     pub fn with_network(config: Config, weights: &MlpWeights) -> Result<Self> {
-        Ok(AnyAgent::PlanarMlp(Box::new(PlanarMlpAgent::with_network(
-            config, weights,
-        )?)))
+        Self::build(config, Some(weights))
     }
 
     /// Position dimension D.
@@ -142,11 +228,7 @@ impl AnyAgent {
 
     /// One step from flat inputs. On error nothing has changed.
     pub fn step(&mut self, input: &FlatInput<'_>) -> Result<FlatOutput> {
-        match self {
-            AnyAgent::Planar(a) => step_generic(a.as_mut(), input),
-            AnyAgent::PlanarMlp(a) => step_generic(a.as_mut(), input),
-            AnyAgent::Spatial(a) => step_generic(a.as_mut(), input),
-        }
+        with_agent!(self, a => step_generic(a.as_mut(), input))
     }
 
     /// The latest report of person `i` (after a step), flat.
@@ -194,32 +276,6 @@ impl AnyAgent {
         with_agent!(self, a => a.to_bytes())
     }
 
-    /// Restores from `to_bytes` output of either dimension.
-    pub fn from_bytes(bytes: &[u8]) -> Result<Self> {
-        let h = crate::agent::StateHeader::peek(bytes)?;
-        match (h.dim, h.features) {
-            (2, 8) => Ok(AnyAgent::Planar(Box::new(PlanarAgent::from_bytes(bytes)?))),
-            (2, p) if p == LAST_HIDDEN + 1 => Ok(AnyAgent::PlanarMlp(Box::new(
-                PlanarMlpAgent::from_bytes(bytes)?,
-            ))),
-            (3, _) => Ok(AnyAgent::Spatial(Box::new(SpatialAgent::from_bytes(
-                bytes,
-            )?))),
-            (d, p) => Err(Error::State(format!(
-                "no agent with dimension {d} and {p} features per human"
-            ))),
-        }
-    }
-
-    /// (rows N, columns P) of theta.
-    pub fn theta_shape(&self) -> (usize, usize) {
-        match self {
-            AnyAgent::Planar(_) => (4, 8),
-            AnyAgent::PlanarMlp(_) => (4, LAST_HIDDEN + 1),
-            AnyAgent::Spatial(_) => (6, 12),
-        }
-    }
-
     /// theta of human `i`, row-major N x P (row k is theta block k).
     pub fn theta(&self, i: usize) -> Result<Vec<f64>> {
         with_agent!(self, a => {
@@ -243,14 +299,7 @@ impl AnyAgent {
                 format!("must be finite and within +-{limit:e}, got {}", values[bad]),
             ));
         }
-        match self {
-            AnyAgent::Planar(a) => a.set_theta(i, &SMatrix::<f64, 4, 8>::from_row_slice(values)),
-            AnyAgent::PlanarMlp(a) => a.set_theta(
-                i,
-                &SMatrix::<f64, 4, { LAST_HIDDEN + 1 }>::from_row_slice(values),
-            ),
-            AnyAgent::Spatial(a) => a.set_theta(i, &SMatrix::<f64, 6, 12>::from_row_slice(values)),
-        }
+        with_agent!(self, a => set_theta_rows(a.as_mut(), i, values))
     }
 
     /// Sigma_theta of human `i`, row-major (N P) x (N P).

@@ -19,7 +19,7 @@
 //! of other builds; docs/robustness.md).
 
 /// What the cost of a step depends on (the configuration's settings; this module reads no
-/// configuration, so that the configuration can ask it).
+/// configuration, only its codes, so that the configuration can ask it).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct StepShape {
     /// People guarded.
@@ -32,9 +32,11 @@ pub struct StepShape {
     pub samples: usize,
     /// Pattern-search rounds.
     pub refine: usize,
-    /// The network human model (else the linear one).
-    pub network: bool,
+    /// The human model.
+    pub model: HumanModelKind,
 }
+
+use crate::config::codes::HumanModelKind;
 
 /// The largest predicted worst-case step a configuration may have (ns): 4 of the 10 ms bound,
 /// the rest a margin for a loaded or slower machine.
@@ -57,10 +59,13 @@ pub const REACHABLE_3D_PER_PERSON_NS: f64 = 2.0e5;
 impl StepShape {
     /// Cost of one objective evaluation for one person (ns), by model and dimension.
     pub fn per_evaluation_ns(&self) -> f64 {
-        match (self.network, self.dim) {
-            (false, 2) => 350.0,
-            (false, _) => 900.0,
-            (true, _) => 12_000.0,
+        match (self.model, self.dim) {
+            // P = D features: far fewer products than the linear model's P = 4D.
+            (HumanModelKind::ConstantVelocity, 2) => 150.0,
+            (HumanModelKind::ConstantVelocity, _) => 300.0,
+            (HumanModelKind::Linear, 2) => 350.0,
+            (HumanModelKind::Linear, _) => 900.0,
+            (HumanModelKind::Mlp, _) => 12_000.0,
         }
     }
 
@@ -73,7 +78,11 @@ impl StepShape {
     pub fn predicted_ns(&self) -> f64 {
         let per_eval = self.per_evaluation_ns();
         // The network also runs once per person for the observed step.
-        let forward = if self.network { per_eval } else { 0.0 };
+        let forward = if self.model == HumanModelKind::Mlp {
+            per_eval
+        } else {
+            0.0
+        };
         let evals = self.candidates() as f64;
         let people = self.humans as f64;
         let reachable = if self.dim == 3 && self.humans >= 2 {
@@ -98,7 +107,7 @@ impl StepShape {
             self.humans,
             self.candidates(),
             self.per_evaluation_ns(),
-            if self.network { "network" } else { "linear" },
+            self.model.name(),
             self.dim,
             STEP_BUDGET_NS / 1e6
         ))

@@ -81,7 +81,7 @@ fn the_predicted_cost_grows_with_every_setting() {
     more.dim = 3;
     assert!(more.predicted_ns() > p);
     let mut more = base;
-    more.network = true;
+    more.model = HumanModelKind::Mlp;
     assert!(more.predicted_ns() > p);
 }
 

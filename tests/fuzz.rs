@@ -418,6 +418,40 @@ impl Abi {
         s
     }
 
+    /// Every state an agent saves restores, into a new agent and into the agent itself, and
+    /// saves again to the same bytes (a checkpoint that cannot be read back is lost data).
+    fn saves_restore(agent: *mut SafeHriAgent) {
+        if agent.is_null() {
+            return;
+        }
+        let mut len = 0;
+        let s = unsafe { safehri_agent_save(agent, ptr::null_mut(), 0, &mut len) };
+        assert_eq!(s, SAFEHRI_STATUS_BUFFER_TOO_SMALL);
+        let mut buf = vec![0u8; len];
+        let s = unsafe { safehri_agent_save(agent, buf.as_mut_ptr(), len, &mut len) };
+        assert_eq!(s, SAFEHRI_STATUS_OK);
+        let mut copy = ptr::null_mut();
+        let s = unsafe { safehri_agent_new_from_state(buf.as_ptr(), len, &mut copy) };
+        assert_eq!(
+            s,
+            SAFEHRI_STATUS_OK,
+            "an own save was refused: {:?}",
+            unsafe { std::ffi::CStr::from_ptr(safehri_last_error()) }
+        );
+        let mut again = vec![0u8; len];
+        let mut len2 = 0;
+        assert_eq!(
+            unsafe { safehri_agent_save(copy, again.as_mut_ptr(), len, &mut len2) },
+            SAFEHRI_STATUS_OK
+        );
+        assert_eq!(again[..len2], buf[..], "a restored agent saves other bytes");
+        unsafe { safehri_agent_free(copy) };
+        assert_eq!(
+            unsafe { safehri_agent_restore(agent, buf.as_ptr(), len) },
+            SAFEHRI_STATUS_OK
+        );
+    }
+
     fn op(&mut self) {
         let which = self.rng.random_range(0..16);
         let s = unsafe {
@@ -474,7 +508,9 @@ impl Abi {
                 5..=7 => {
                     let a = self.pick_agent();
                     let damaged = self.rng.random_range(0..3) == 0;
-                    self.step(a, damaged)
+                    let s = self.step(a, damaged);
+                    Self::saves_restore(a);
+                    s
                 }
                 8 => {
                     let a = self.pick_agent();

@@ -9,14 +9,14 @@ const SRC: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/src");
 
 /// The core: the math and the agent over it.
 const CORE: [&str; 14] = [
-    "agent.rs",
+    "agent",
     "any_agent.rs",
     "budget.rs",
-    "config.rs",
+    "config",
     "dynamics.rs",
     "error.rs",
     "estimate",
-    "explore.rs",
+    "explore",
     "finite.rs",
     "gaussian.rs",
     "human",

@@ -208,3 +208,70 @@ fn inconsistent_counters_and_old_versions_are_refused_clearly() {
     let e = AnyAgent::from_bytes(&forged).unwrap_err().to_string();
     assert!(e.contains("65 interventions in 4 steps"), "{e}");
 }
+
+/// Every state an agent saves restores: over a long run of every agent type, the agent is
+/// saved and replaced by its restored copy after every one of the first 500 steps and every
+/// 25th after (the restore's checks take far longer than a step), and ends bit-identical to a
+/// twin that was never restored.
+#[test]
+fn every_saved_state_restores_over_a_long_run_of_every_agent_type() {
+    for &model in HumanModelKind::ALL {
+        for dim in [2, 3] {
+            let mut c = Config {
+                model,
+                dim,
+                humans: 2,
+                ..Config::default()
+            };
+            c.explore.strategy = Strategy::RiskSeeking;
+            let Ok(mut restored) = AnyAgent::new(c.clone()) else {
+                // The network model is planar only.
+                assert!(model == HumanModelKind::Mlp && dim == 3);
+                continue;
+            };
+            let mut twin = restored.clone();
+            let steps = if model == HumanModelKind::Mlp {
+                1_000
+            } else {
+                10_000
+            };
+            for k in 0..steps {
+                let a = step(&mut restored, k).unwrap();
+                let b = step(&mut twin, k).unwrap();
+                assert_eq!(
+                    format!("{a:?}"),
+                    format!("{b:?}"),
+                    "{model:?} {dim}D step {k}"
+                );
+                if k >= 500 && k % 25 != 0 {
+                    continue;
+                }
+                let bytes = restored.to_bytes();
+                restored = AnyAgent::from_bytes(&bytes).unwrap_or_else(|e| {
+                    panic!("{model:?} {dim}D: the save after step {k} was refused: {e}")
+                });
+            }
+            assert_eq!(restored.to_bytes(), twin.to_bytes(), "{model:?} {dim}D");
+        }
+    }
+}
+
+/// A prior that no step could continue from is refused when the agent is built, naming the
+/// setting: the same rule that a restore applies (theta within +-THETA_LIMIT).
+#[test]
+fn a_prior_beyond_the_limits_is_refused_at_construction() {
+    let mut c = Config::default();
+    c.estimator.initial = safehri::config::InitialGuess::Scaled(1e9);
+    assert!(c.validate().is_ok(), "each field alone is in range");
+    match AnyAgent::new(c.clone()) {
+        Err(Error::InvalidConfig { field, reason }) => {
+            assert_eq!(field, "estimator.initial");
+            assert!(reason.contains("theta beyond"), "{reason}");
+        }
+        other => panic!("expected an invalid config, got {other:?}"),
+    }
+    // At a scale whose prior stays within the limit the agent builds and its save restores.
+    c.estimator.initial = safehri::config::InitialGuess::Scaled(2.0);
+    let a = stepped(c);
+    assert!(AnyAgent::from_bytes(&a.to_bytes()).is_ok());
+}

@@ -10,7 +10,6 @@ use crate::parameters::{human_model_code, strategy_name, Params};
 use crate::state_machine::Mode;
 use crate::types::*;
 use crate::variables::*;
-use safehri::agent::PlanarMlpAgent;
 use safehri::any_agent::AnyAgent;
 use safehri::config::HumanModelKind;
 use safehri::estimate::network::default_weights;
@@ -158,15 +157,16 @@ impl Instance {
     pub fn exit_initialization(&mut self) -> Result<(), String> {
         let config = self.model.params.config.clone();
         let model = human_model_code(config.model);
-        let agent = match config.model {
-            HumanModelKind::Linear => AnyAgent::new(config).map_err(|e| e.to_string()),
-            HumanModelKind::Mlp => {
-                let weights = self.network_weights()?;
-                PlanarMlpAgent::with_network(config, &weights)
-                    .map(|a| AnyAgent::PlanarMlp(Box::new(a)))
-                    .map_err(|e| e.to_string())
-            }
+        // The network model's weights come from the FMU's resources (or are built in).
+        let weights = match config.model {
+            HumanModelKind::Mlp => Some(self.network_weights()?),
+            HumanModelKind::Linear | HumanModelKind::ConstantVelocity => None,
+        };
+        let agent = match &weights {
+            Some(w) => AnyAgent::with_network(config, w),
+            None => AnyAgent::new(config),
         }
+        .map_err(|e| e.to_string())
         .map_err(|e| format!("human_model = {model}: {e}"))?;
         let p = &self.model.params;
         self.model.agent = Some(agent);

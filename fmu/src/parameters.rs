@@ -184,7 +184,13 @@ impl Param {
                     Uncertainty::from_code(i).ok_or(format!("must be 0, 1 or 2, got {i}"))?
             }
             (Param::HumanModel, Value::Integer(i)) => {
-                c.model = HumanModelKind::from_code(i).ok_or(format!("must be 0 or 1, got {i}"))?
+                c.model = HumanModelKind::from_code(i).ok_or_else(|| {
+                    let codes: Vec<String> = HumanModelKind::ALL
+                        .iter()
+                        .map(|m| m.code().to_string())
+                        .collect();
+                    format!("must be one of {}, got {i}", codes.join(", "))
+                })?
             }
             (Param::Seed, Value::Integer(i)) => {
                 c.seed = u64::try_from(i).map_err(|_| format!("must be >= 0, got {i}"))?;
@@ -309,7 +315,10 @@ mod tests {
         assert!(Param::Forgetting.set(&mut p, Value::Real(1.5)).is_err());
         assert!(Param::Strategy.set(&mut p, Value::Integer(4)).is_err());
         assert!(Param::Seed.set(&mut p, Value::Integer(-1)).is_err());
-        assert!(Param::HumanModel.set(&mut p, Value::Integer(2)).is_err());
+        let e = Param::HumanModel
+            .set(&mut p, Value::Integer(3))
+            .unwrap_err();
+        assert!(e.contains("0, 1, 2"), "{e}");
         assert!(Param::DMin.set(&mut p, Value::Integer(2)).is_err());
         assert_eq!(p, Params::default());
         Param::Strategy.set(&mut p, Value::Integer(3)).unwrap();

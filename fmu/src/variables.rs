@@ -12,6 +12,7 @@
 
 use crate::parameters::{Param, Params};
 use safehri::agent::INPUT_LIMIT;
+use safehri::config::HumanModelKind;
 use safehri::output::{self, Shape, Unit, HUMAN_CHANNELS, STEP_CHANNELS};
 use std::sync::LazyLock;
 
@@ -223,6 +224,11 @@ impl OutputLayout {
 /// The output layout.
 pub static LAYOUT: LazyLock<OutputLayout> = LazyLock::new(OutputLayout::new);
 
+/// The largest integer code of a settings enum (the upper bound of its parameter).
+fn max_code<T: Copy>(all: &[T], code: fn(T) -> i32) -> f64 {
+    all.iter().map(|v| code(*v)).max().unwrap_or(0) as f64
+}
+
 fn param(
     name: &str,
     description: &str,
@@ -319,7 +325,7 @@ fn build() -> Vec<Var> {
     let mut v = vec![
         param("strategy", "Reference strategy: 0 risk_neutral, 1 risk_seeking, 2 risk_averse, 3 external (use the input u_ref)", Integer, Fixed, None, (Some(0.0), Some(3.0)), Param::Strategy),
         param("uncertainty", "Estimated blocks of theta: 0 intrinsic, 1 interactive, 2 full", Integer, Fixed, None, (Some(0.0), Some(2.0)), Param::Uncertainty),
-        param("human_model", "Human model: 0 linear (RLS-PA); 1 neural network with last-layer adaptation (needs uncertainty = 2)", Integer, Fixed, None, (Some(0.0), Some(1.0)), Param::HumanModel),
+        param("human_model", "Human model: 0 linear (RLS-PA); 1 neural network with last-layer adaptation (needs uncertainty = 2); 2 constant velocity", Integer, Fixed, None, (Some(0.0), Some(max_code(HumanModelKind::ALL, HumanModelKind::code))), Param::HumanModel),
         param("seed", "Seed of every random draw of the agent", Integer, Fixed, None, (Some(0.0), None), Param::Seed),
         param("safety_enabled", "The safety monitor filters the reference (phi is reported either way)", Boolean, Tunable, None, (None, None), Param::SafetyEnabled),
         param("dt", "Control period t_s: the agent steps every dt (fmi2DoStep's h must divide dt)", Real, Fixed, Some("s"), VALIDATED, Param::Dt),

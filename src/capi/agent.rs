@@ -380,11 +380,8 @@ pub unsafe extern "C" fn safehri_agent_step(
             panic!("test hook: forced panic inside safehri_agent_step");
         }
         let out = &mut *out;
-        let last = match &mut a.agent {
-            AnyAgent::Planar(p) => step_into(p.as_mut(), &input, out),
-            AnyAgent::PlanarMlp(p) => step_into(p.as_mut(), &input, out),
-            AnyAgent::Spatial(p) => step_into(p.as_mut(), &input, out),
-        }?;
+        let last =
+            crate::any_agent::with_agent!(&mut a.agent, p => step_into(p.as_mut(), &input, out))?;
         a.last = last;
         Ok(())
     })
@@ -719,11 +716,7 @@ mod tests {
                 let mut want = SafeHriOutput::zeroed();
                 want.fill(&flat, &any.human(0).unwrap());
                 let mut got = SafeHriOutput::zeroed();
-                match &mut ours {
-                    AnyAgent::Planar(p) => step_into(p.as_mut(), &input, &mut got),
-                    AnyAgent::PlanarMlp(p) => step_into(p.as_mut(), &input, &mut got),
-                    AnyAgent::Spatial(p) => step_into(p.as_mut(), &input, &mut got),
-                }
+                crate::any_agent::with_agent!(&mut ours, p => step_into(p.as_mut(), &input, &mut got))
                 .unwrap();
                 assert_eq!(
                     bits(&got),
@@ -745,11 +738,7 @@ mod tests {
             };
             let want = Failure::from(any.step(&short).unwrap_err()).message;
             let mut got = SafeHriOutput::zeroed();
-            let err = match &mut ours {
-                AnyAgent::Planar(p) => step_into(p.as_mut(), &short, &mut got),
-                AnyAgent::PlanarMlp(p) => step_into(p.as_mut(), &short, &mut got),
-                AnyAgent::Spatial(p) => step_into(p.as_mut(), &short, &mut got),
-            }
+            let err = crate::any_agent::with_agent!(&mut ours, p => step_into(p.as_mut(), &short, &mut got))
             .unwrap_err();
             assert_eq!(err.message, want);
             assert_eq!(err.status, SAFEHRI_STATUS_INVALID_INPUT);

@@ -11,10 +11,12 @@
 #![allow(clippy::op_ref)]
 
 use crate::config::{
-    CovNorm, EstimatorConfig, HumanParams, InitialGuess, NetworkConfig, Uncertainty,
+    Config, CovNorm, EstimatorConfig, HumanModelKind, HumanParams, InitialGuess, NetworkConfig,
+    Uncertainty,
 };
 use crate::error::{Error, Result};
 use crate::estimate::rls::{update_theta, Covariance, RlsParams};
+use crate::human::constant_velocity::{constant_velocity_theta, velocity_features};
 use crate::human::features::{feature_vector, FeatureLayout};
 use crate::human::nominal::nominal_theta;
 use crate::nn::{History, Mlp, MlpScratch, MlpWeights, LAST_HIDDEN};
@@ -28,6 +30,8 @@ pub enum FeatureMap {
     Analytic,
     /// varphi = [last hidden layer of the network; 1] (P = LAST_HIDDEN + 1).
     Network(Box<NetworkFeatures>),
+    /// varphi = v_H (P = D): the constant-velocity person.
+    ConstantVelocity,
 }
 
 /// The frozen part of a network human model: all layers but the last, its input window, and
@@ -164,6 +168,75 @@ impl<const D: usize, const N: usize, const P: usize> HumanModel<D, N, P> {
         })
     }
 
+    /// The constant-velocity model: theta starts at x_H(k+1) = x_H(k) + [dt v_H; 0] scaled by
+    /// `est.initial` on the estimated features (all of them unless `uncertainty` is
+    /// `interactive`: this model has no robot term, so then it is the fixed guess).
+    pub fn constant_velocity(est: &EstimatorConfig, dt: f64) -> Result<Self> {
+        let () = Self::SHAPE_OK;
+        if P != D {
+            return Err(Error::config(
+                "model",
+                format!("the constant-velocity features have {D} entries, this agent has {P}"),
+            ));
+        }
+        let mask = match est.uncertainty {
+            Uncertainty::Interactive => SVector::<f64, P>::zeros(),
+            Uncertainty::Intrinsic | Uncertainty::Full => SVector::<f64, P>::from_element(1.0),
+        };
+        let initial_scale = match est.initial {
+            InitialGuess::Hold => 0.0,
+            InitialGuess::Scaled(s) => s,
+        };
+        let theta = SMatrix::<f64, N, P>::from_fn(|i, j| {
+            let nominal = constant_velocity_theta::<D, N, P>(dt)[(i, j)];
+            if mask[j] != 0.0 {
+                nominal * initial_scale
+            } else {
+                nominal
+            }
+        });
+        Ok(HumanModel {
+            theta,
+            cov: Covariance::initial(&mask, est.f0, est.sigma0),
+            params: recursion::<N, P>(est, &mask, est.f0, est.sigma0, 1.0),
+            mask,
+            features: FeatureMap::ConstantVelocity,
+            out_mean: SVector::zeros(),
+            out_scale: 1.0,
+        })
+    }
+
+    /// The prior model `config` gives a person: one arm per human model (a network model needs
+    /// its `weights`; the others take none).
+    pub fn prior(config: &Config, weights: Option<&MlpWeights>) -> Result<Self> {
+        let (est, dt) = (&config.estimator, config.dt);
+        match config.model {
+            HumanModelKind::Linear => Self::new(est, &config.human, dt),
+            HumanModelKind::ConstantVelocity => Self::constant_velocity(est, dt),
+            HumanModelKind::Mlp => match weights {
+                Some(w) => Self::network(w, est, &config.network),
+                None => Err(Error::Weights(
+                    "the network model needs weights (Agent::with_network)".into(),
+                )),
+            },
+        }
+    }
+
+    /// What a restored prior `self` of `config` is checked against, and whether it must equal
+    /// it: the prior the configuration builds, or for the network model its own network (which
+    /// the state carries) with the configuration's settings.
+    pub fn restore_reference(&self, config: &Config) -> std::result::Result<(Self, bool), String> {
+        match config.model {
+            HumanModelKind::Linear | HumanModelKind::ConstantVelocity => {
+                Ok((Self::prior(config, None).map_err(|e| e.to_string())?, true))
+            }
+            HumanModelKind::Mlp => Ok((
+                self.network_reference(&config.estimator, &config.network),
+                false,
+            )),
+        }
+    }
+
     /// A network model (paper Section VIII): the frozen layers of `weights` give varphi, and
     /// theta starts at its trained last layer (in the normalized output space, so that
     /// F(0) = prior.f0 I and Sigma_theta(0) = prior.sigma0 I are on the scale the network was
@@ -224,6 +297,7 @@ impl<const D: usize, const N: usize, const P: usize> HumanModel<D, N, P> {
     ) -> SVector<f64, P> {
         match &mut self.features {
             FeatureMap::Analytic => feature_vector::<D, N, P>(x_h, x_r, goal),
+            FeatureMap::ConstantVelocity => velocity_features::<D, N, P>(x_h),
             FeatureMap::Network(net) => {
                 net.history
                     .push(x_h.as_slice(), x_r.as_slice(), goal.as_slice());
@@ -242,6 +316,7 @@ impl<const D: usize, const N: usize, const P: usize> HumanModel<D, N, P> {
     ) -> SVector<f64, P> {
         match &mut self.features {
             FeatureMap::Analytic => feature_vector::<D, N, P>(x_h, x_r, goal),
+            FeatureMap::ConstantVelocity => velocity_features::<D, N, P>(x_h),
             FeatureMap::Network(net) => net.regressor(|h, input| {
                 h.write_input_with_last(x_h.as_slice(), x_r.as_slice(), goal.as_slice(), input)
             }),
@@ -300,6 +375,7 @@ impl<const D: usize, const N: usize, const P: usize> HumanModel<D, N, P> {
                 let limit = crate::human::features::feature_limit(input_limit);
                 phi.iter().all(|v| v.is_finite() && v.abs() <= limit)
             }
+            FeatureMap::ConstantVelocity => *phi == velocity_features::<D, N, P>(x),
             // An empty window records no regressor (and has none to recompute).
             FeatureMap::Network(net) => {
                 !net.history.is_empty() && {
@@ -325,16 +401,21 @@ impl<const D: usize, const N: usize, const P: usize> HumanModel<D, N, P> {
         m
     }
 
-    /// Checks a restored model against the model its configuration builds (`fresh`: the
-    /// same settings, mask and feature source; for the network model the same network), and
-    /// its values against the limits a step needs: theta within `theta_limit`, the learning
-    /// gain and Sigma_theta symmetric positive semi-definite, zero on known features.
+    /// Checks a restored model: its settings against `fresh` (`check_settings`) and its
+    /// values against the limits (`check_values`).
     pub fn check_restored(
         &self,
         fresh: &Self,
         theta_limit: f64,
         sigma_limit: f64,
     ) -> std::result::Result<(), String> {
+        self.check_settings(fresh)?;
+        self.check_values(theta_limit, sigma_limit)
+    }
+
+    /// Checks a restored model against the model its configuration builds (`fresh`): the
+    /// same settings, mask and feature source, and for the network model the same network.
+    pub fn check_settings(&self, fresh: &Self) -> std::result::Result<(), String> {
         if self.params != fresh.params || self.mask != fresh.mask {
             return Err("model settings disagree with its configuration".into());
         }
@@ -343,6 +424,7 @@ impl<const D: usize, const N: usize, const P: usize> HumanModel<D, N, P> {
         }
         match (&self.features, &fresh.features) {
             (FeatureMap::Analytic, FeatureMap::Analytic) => {}
+            (FeatureMap::ConstantVelocity, FeatureMap::ConstantVelocity) => {}
             (FeatureMap::Network(a), FeatureMap::Network(b)) => {
                 if a.mlp != b.mlp {
                     return Err("network differs from the agent's".into());
@@ -356,6 +438,18 @@ impl<const D: usize, const N: usize, const P: usize> HumanModel<D, N, P> {
             }
             _ => return Err("feature source disagrees with its configuration".into()),
         }
+        Ok(())
+    }
+
+    /// Checks the model's values against the limits a step needs: theta and E[theta_tilde]
+    /// within `theta_limit`, Sigma_theta's blocks within `sigma_limit`, the learning gain and
+    /// Sigma_theta symmetric positive semi-definite, zero on known features (allocates: for
+    /// construction and restores, not for steps).
+    pub fn check_values(
+        &self,
+        theta_limit: f64,
+        sigma_limit: f64,
+    ) -> std::result::Result<(), String> {
         if !self.is_finite() {
             return Err("non-finite theta or statistics".into());
         }
@@ -399,6 +493,29 @@ impl<const D: usize, const N: usize, const P: usize> HumanModel<D, N, P> {
         Ok(())
     }
 
+    /// Projects the model onto the limits of `check_values` after a step (no allocation):
+    /// theta and E[theta_tilde] clamped entry by entry to +-`theta_limit` (the parameter
+    /// projection of adaptive control onto a box that holds every model of interest), and
+    /// Sigma_theta's blocks scaled by one factor back to `sigma_limit` (a positive factor keeps
+    /// it positive semi-definite and in its structured form). Returns whether anything moved.
+    pub fn project_onto_limits(&mut self, theta_limit: f64, sigma_limit: f64) -> bool {
+        let mut moved = false;
+        for v in self.theta.iter_mut().chain(self.cov.e.iter_mut()) {
+            if v.abs() > theta_limit {
+                *v = v.clamp(-theta_limit, theta_limit);
+                moved = true;
+            }
+        }
+        let largest = self.cov.a.amax().max(self.cov.b.amax());
+        if largest > sigma_limit {
+            let k = sigma_limit / largest;
+            self.cov.a *= k;
+            self.cov.b *= k;
+            moved = true;
+        }
+        moved
+    }
+
     /// Whether theta and every statistic of the recursion are finite.
     pub fn is_finite(&self) -> bool {
         crate::finite::all_finite(self.theta.as_slice()) && self.cov.is_finite()
@@ -411,7 +528,7 @@ impl<const D: usize, const N: usize, const P: usize> HumanModel<D, N, P> {
             theta: self.theta,
             cov: self.cov.clone(),
             history: match &self.features {
-                FeatureMap::Analytic => None,
+                FeatureMap::Analytic | FeatureMap::ConstantVelocity => None,
                 FeatureMap::Network(net) => Some(net.history.clone()),
             },
         }

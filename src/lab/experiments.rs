@@ -602,10 +602,7 @@ pub fn summarize(s: &ExperimentSettings, r: &RunResult, study: &str) -> RunSumma
             .iter()
             .map(|l| l.distance.iter().copied().fold(f64::INFINITY, f64::min))
             .collect(),
-        model: match r.spec.model {
-            HumanModelKind::Linear => "linear".into(),
-            HumanModelKind::Mlp => "mlp".into(),
-        },
+        model: r.spec.model.name().into(),
         uncertainty: r.spec.uncertainty,
         strategy: r.spec.strategy,
         safety: r.spec.safety,

@@ -3,6 +3,7 @@
 //! safety campaigns report.
 
 use crate::agent::{Agent, HumanObservation, Observation, StepOutput};
+use crate::any_agent::{with_agent, AnyAgent};
 use crate::config::HumanParams;
 use crate::dynamics::DoubleIntegrator;
 use crate::error::Result;
@@ -384,34 +385,17 @@ pub fn run_episode(
     episode: u64,
     progress: &(dyn Fn(usize) + Sync),
 ) -> Result<RunReport> {
-    use crate::config::HumanModelKind;
-    config.validate()?;
-    fn one<const D: usize, const N: usize, const P: usize>(
-        config: &crate::config::Config,
-        settings: &RunSettings,
-        seed: u64,
-        episode: u64,
-        progress: &(dyn Fn(usize) + Sync),
-    ) -> Result<RunReport> {
-        let mut rng = episode_rng(seed, episode);
-        let mut c = config.clone();
-        c.seed = rng.random();
-        let mut agent = Agent::<D, N, P>::new(c)?;
-        let mut last = 0;
-        let report = run(&mut agent, settings, &mut rng, &mut |done| {
-            progress(done - last);
-            last = done;
-        })?;
-        progress(report.steps - last);
-        Ok(report)
-    }
-    match (config.dim, config.model) {
-        (2, HumanModelKind::Linear) => one::<2, 4, 8>(config, settings, seed, episode, progress),
-        (2, HumanModelKind::Mlp) => {
-            one::<2, 4, { crate::nn::LAST_HIDDEN + 1 }>(config, settings, seed, episode, progress)
-        }
-        _ => one::<3, 6, 12>(config, settings, seed, episode, progress),
-    }
+    let mut rng = episode_rng(seed, episode);
+    let mut c = config.clone();
+    c.seed = rng.random();
+    let mut agent = AnyAgent::new(c)?;
+    let mut last = 0;
+    let report = with_agent!(&mut agent, a => run(a.as_mut(), settings, &mut rng, &mut |done| {
+        progress(done - last);
+        last = done;
+    }))?;
+    progress(report.steps - last);
+    Ok(report)
 }
 
 /// Runs `episodes` runs of `config` (any dimension and human model) on `threads` threads;

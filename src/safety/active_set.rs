@@ -93,6 +93,9 @@ use std::fmt;
 /// Most rows with a finite s that [`project`] accepts (two halfspaces per person, 32 people).
 pub const MAX_ROWS: usize = 64;
 
+// Every person of the largest crowd an agent takes has two rows (the 3-sigma and the backstop).
+const _: () = assert!(2 * crate::config::MAX_HUMANS <= MAX_ROWS);
+
 /// Relative tolerance on violations (see the module doc).
 const TOL: f64 = 1e-12;
 /// Part of a unit normal off the span of the working normals below which it is dependent.

@@ -47,6 +47,22 @@ pub struct SafetyEval<const N: usize> {
     pub grad_human: SVector<f64, N>,
 }
 
+impl<const N: usize> SafetyEval<N> {
+    /// The evaluation of nobody: phi = -inf at an infinite distance (what a person's report
+    /// holds before the first step, and the scratch a step overwrites).
+    pub fn none() -> Self {
+        SafetyEval {
+            phi: f64::NEG_INFINITY,
+            d: f64::INFINITY,
+            d_dot: 0.0,
+            lambda_sea: 0.0,
+            rho: 0.0,
+            grad_robot: SVector::zeros(),
+            grad_human: SVector::zeros(),
+        }
+    }
+}
+
 /// One safety constraint L u <= S (S = +inf when phi < 0: no constraint).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Halfspace<const D: usize> {
@@ -54,6 +70,16 @@ pub struct Halfspace<const D: usize> {
     pub l: SVector<f64, D>,
     /// S.
     pub s: f64,
+}
+
+impl<const D: usize> Halfspace<D> {
+    /// The constraint every control satisfies: 0 u <= +inf.
+    pub fn unconstrained() -> Self {
+        Halfspace {
+            l: SVector::zeros(),
+            s: f64::INFINITY,
+        }
+    }
 }
 
 /// Evaluates phi, its gradients and lambda_SEA for robot state `x_r`, human state `x_h` and

@@ -3,6 +3,7 @@
 //! the halfspaces and the control box (the closed form for one halfspace, the exact active-set
 //! method of `active_set` for several).
 
+use crate::config::Config;
 use crate::dynamics::{control_box, DoubleIntegrator};
 use crate::safety::active_set;
 use crate::safety::backstop::{self, BackstopParams};
@@ -25,6 +26,19 @@ pub struct HumanBelief<const N: usize> {
     pub residual: SMatrix<f64, N, N>,
     /// W = w I, the process noise the model assumes.
     pub w: f64,
+}
+
+impl<const N: usize> HumanBelief<N> {
+    /// A belief of all zeros (the scratch a step overwrites).
+    pub fn none() -> Self {
+        HumanBelief {
+            state: SVector::zeros(),
+            predicted: SVector::zeros(),
+            covariance: SMatrix::zeros(),
+            residual: SMatrix::zeros(),
+            w: 0.0,
+        }
+    }
 }
 
 /// What the monitor did this step.
@@ -72,6 +86,32 @@ pub struct SafetyMonitor<const D: usize, const N: usize> {
 const ACTED_TOL: f64 = 1e-9;
 
 impl<const D: usize, const N: usize> SafetyMonitor<D, N> {
+    /// The monitor `c` configures: its index parameters, the robot's limits and dynamics, the
+    /// backstop when on (which assumes people no faster than `human.v_max`).
+    pub fn from_config(c: &Config) -> Self {
+        SafetyMonitor {
+            params: IndexParams {
+                d_min: c.safety.d_min,
+                eta: c.safety.eta,
+                lambda0: c.safety.lambda0,
+                k_phi: c.safety.k_phi,
+                sigma_bound: c.safety.sigma_bound,
+                dt: c.dt,
+                discrete_guard: c.safety.discrete_guard,
+            },
+            enabled: c.safety.enabled,
+            robot: DoubleIntegrator::new(c.dt),
+            u_max: c.robot.u_max,
+            v_max: c.robot.v_max,
+            backstop: c.safety.backstop.then_some(BackstopParams {
+                d_min: c.safety.d_min,
+                v_human: c.human.v_max,
+                accel: c.safety.backstop_accel,
+                dt: c.dt,
+            }),
+        }
+    }
+
     /// The control box of this step at robot state `x_r`.
     pub fn control_box(&self, x_r: &SVector<f64, N>) -> (SVector<f64, D>, SVector<f64, D>) {
         control_box::<D, N>(x_r, self.robot.dt, self.u_max, self.v_max)

@@ -1,5 +1,6 @@
 //! Reference controls (paper Section VI): risk-neutral feedback, and the risk-seeking /
-//! risk-averse optimizers of J(u) = ||Sigma_theta(k+2)|| over the control box.
+//! risk-averse optimizers of an objective J(u) over the control box (`objective`: the
+//! paper's J(u) = ||Sigma_theta(k+2)|| and the information gain).
 //!
 //! The optimizer is a bounded, deterministic search: the risk-neutral reference (the anchor),
 //! a grid of `grid`^D points, `samples` seeded random points, then `refine` rounds of pattern
@@ -17,6 +18,8 @@
 //! abandoning it, and the region shrinks to u_n as the robot settles at the goal. Why this
 //! over a weighted objective: J's scale changes by orders of magnitude over a run, so a fixed
 //! weight would be either ignored or dominant; a relative trust region has one meaning.
+
+pub mod objective;
 
 use crate::config::ExploreConfig;
 use nalgebra::SVector;

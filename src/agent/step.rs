@@ -1,0 +1,254 @@
+//! One control period (paper Sections III to VI): adapt each human model, predict, choose
+//! the reference, filter it through the monitor; inputs are checked first and the result by
+//! the quarantine, so a failed step changes nothing.
+
+use super::validity::{keep_within, INPUT_LIMIT};
+use super::{Agent, Observation, StepOutput};
+use crate::config::Strategy;
+use crate::dynamics::DoubleIntegrator;
+use crate::error::{Error, Result};
+use crate::estimate::plausible::bound_prediction_covariance;
+use crate::estimate::NextStep;
+use crate::explore::objective::{ObjectiveEvaluator, PersonAhead};
+use crate::explore::{optimize, risk_neutral};
+use crate::safety::monitor::HumanBelief;
+use crate::safety::reachable::reachable_set_size;
+use nalgebra::SVector;
+
+/// Checks every entry is finite and within +-INPUT_LIMIT; `what` names the input (built only on
+/// error: no allocation).
+fn check_finite<const R: usize>(what: impl Fn() -> String, v: &SVector<f64, R>) -> Result<()> {
+    for (i, x) in v.iter().enumerate() {
+        if !x.is_finite() {
+            return Err(Error::input(
+                format!("{}[{i}]", what()),
+                format!("must be finite, got {x}"),
+            ));
+        }
+        if x.abs() > INPUT_LIMIT {
+            return Err(Error::input(
+                format!("{}[{i}]", what()),
+                format!("must be within +-{INPUT_LIMIT:e}, got {x}"),
+            ));
+        }
+    }
+    Ok(())
+}
+
+impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
+    fn validate(&self, obs: &Observation<'_, D, N>) -> Result<()> {
+        check_finite(|| "robot".into(), &obs.robot)?;
+        check_finite(|| "robot_goal".into(), &obs.robot_goal)?;
+        if obs.humans.len() != self.tracks.len() {
+            return Err(Error::input(
+                "humans",
+                format!(
+                    "expected {} humans, got {}",
+                    self.tracks.len(),
+                    obs.humans.len()
+                ),
+            ));
+        }
+        for (i, h) in obs.humans.iter().enumerate() {
+            check_finite(|| format!("human[{i}].state"), &h.state)?;
+            check_finite(|| format!("human[{i}].goal"), &h.goal)?;
+        }
+        match (self.config.explore.strategy, obs.external_reference) {
+            (Strategy::External, None) => Err(Error::input(
+                "u_ref",
+                "the external strategy needs a reference every step",
+            )),
+            (Strategy::External, Some(r)) => check_finite(|| "u_ref".into(), &r),
+            _ => Ok(()),
+        }
+    }
+
+    /// One control period: observe, adapt, predict, choose the reference, filter. On error
+    /// nothing has changed: bad inputs are refused before anything runs, and a step that
+    /// produced a non-finite value anywhere (`Error::Numerical`) is undone, so an `Ok` step
+    /// has finite outputs (except the documented sentinels: the objectives are NaN when not
+    /// exploring, `backstop_phi` is -inf when the backstop is off).
+    pub fn step(&mut self, obs: &Observation<'_, D, N>) -> Result<StepOutput<D, N>> {
+        self.validate(obs)?;
+        for (track, b) in self.tracks.iter().zip(self.scratch.backups.iter_mut()) {
+            track.save_into(b);
+        }
+        let rng = self.rng.clone();
+        let out = self.advance(obs);
+        match self.non_finite(&out) {
+            None => {
+                // Saturating: a restored counter may sit at the top of its range.
+                self.steps = self.steps.saturating_add(1);
+                if out.intervention {
+                    self.interventions = self.interventions.saturating_add(1);
+                }
+                Ok(StepOutput {
+                    interventions: self.interventions,
+                    steps: self.steps,
+                    ..out
+                })
+            }
+            Some(what) => {
+                for (track, b) in self.tracks.iter_mut().zip(&self.scratch.backups) {
+                    track.restore(b);
+                }
+                self.rng = rng;
+                Err(Error::Numerical(format!(
+                    "the step produced a non-finite {what}; the agent is as before the step \
+                     (settings or parameters beyond what the model can represent)"
+                )))
+            }
+        }
+    }
+
+    /// The step's computation; `step` checks it and counts it.
+    pub(super) fn advance(&mut self, obs: &Observation<'_, D, N>) -> StepOutput<D, N> {
+        let cfg = &self.config;
+        let norm = cfg.explore.norm;
+        let robot = DoubleIntegrator::<D, N>::new(cfg.dt);
+        // 1-2: adapt with (varphi(k-1), x_H(k-1) -> x_H(k)), then predict.
+        let est = &cfg.estimator;
+        for (k, (track, h)) in self.tracks.iter_mut().zip(obs.humans).enumerate() {
+            let mut error = 0.0;
+            if let Some((phi_prev, x_prev)) = track.previous {
+                let residual = track.model.update(&phi_prev, &x_prev, &h.state);
+                keep_within(&mut track.model);
+                error = residual.norm();
+                if est.residual_window > 0.0 {
+                    track.residual.update(&residual, est.residual_window);
+                }
+            }
+            let phi = track.model.regressor(&h.state, &obs.robot, &h.goal);
+            let predicted = track.model.predict(&h.state, &phi);
+            let mut covariance = track.model.prediction_covariance(&phi);
+            if est.bound_prediction {
+                covariance = bound_prediction_covariance(
+                    &covariance,
+                    &h.state,
+                    &predicted,
+                    cfg.dt,
+                    cfg.human.a_max,
+                );
+            }
+            let residual = track.residual.covariance();
+            track.report.prediction_error = error;
+            track.report.predicted = predicted;
+            track.report.covariance = covariance;
+            track.report.residual_covariance = residual;
+            track.report.theta_uncertainty = track.model.theta_uncertainty(norm);
+            track.previous = Some((phi, h.state));
+            self.scratch.features[k] = phi;
+            self.scratch.beliefs[k] = HumanBelief {
+                state: h.state,
+                predicted,
+                covariance,
+                residual,
+                w: est.w_var,
+            };
+        }
+        // 3: reference.
+        let monitor = self.monitor();
+        let (lo, hi) = monitor.control_box(&obs.robot);
+        let neutral =
+            risk_neutral::<D, N>(&obs.robot, &obs.robot_goal, cfg.robot.k_p, cfg.robot.k_v);
+        let strategy = cfg.explore.strategy;
+        let (reference, objective, objective_neutral) = match strategy {
+            Strategy::RiskNeutral => (neutral, f64::NAN, f64::NAN),
+            Strategy::External => (
+                obs.external_reference.unwrap_or(neutral),
+                f64::NAN,
+                f64::NAN,
+            ),
+            Strategy::RiskSeeking | Strategy::RiskAverse => {
+                // Sigma_theta(k+1) does not depend on u(k); Sigma_theta(k+2) does, through
+                // varphi(k+1) at the predicted human state and the robot state u(k) leads to.
+                for (k, track) in self.tracks.iter().enumerate() {
+                    self.scratch.next_cov[k] =
+                        NextStep::new(track.model.covariance_after(&self.scratch.features[k]));
+                }
+                let evaluator = ObjectiveEvaluator {
+                    kind: cfg.explore.objective,
+                    norm,
+                    robot,
+                    x_r: obs.robot,
+                };
+                let tracks = &mut self.tracks;
+                let scratch = &self.scratch;
+                let objective = |u: &SVector<f64, D>| {
+                    let x_r_next = evaluator.robot_next(u);
+                    let mut j = 0.0;
+                    for (k, (track, h)) in tracks.iter_mut().zip(obs.humans).enumerate() {
+                        j += evaluator.person(
+                            &x_r_next,
+                            PersonAhead {
+                                model: &mut track.model,
+                                next: &scratch.next_cov[k],
+                                predicted: &scratch.beliefs[k].predicted,
+                                goal: &h.goal,
+                            },
+                        );
+                    }
+                    j
+                };
+                let maximize = strategy == Strategy::RiskSeeking;
+                let radius = if cfg.explore.goal_aware {
+                    let clamped = SVector::<f64, D>::from_fn(|i, _| neutral[i].clamp(lo[i], hi[i]));
+                    cfg.explore.trust * clamped.norm()
+                } else {
+                    f64::INFINITY
+                };
+                let e = optimize(
+                    &cfg.explore,
+                    &mut self.rng,
+                    maximize,
+                    &lo,
+                    &hi,
+                    &neutral,
+                    radius,
+                    objective,
+                );
+                (e.u, e.objective, e.objective_anchor)
+            }
+        };
+        // 4: safety.
+        let n = self.tracks.len();
+        let report = monitor.filter(
+            &reference,
+            &obs.robot,
+            &self.scratch.beliefs[..n],
+            &mut self.scratch.evals[..n],
+            &mut self.scratch.halfspaces[..n * monitor.rows_per_human()],
+        );
+        for (track, e) in self.tracks.iter_mut().zip(&self.scratch.evals) {
+            track.report.phi = e.phi;
+            track.report.distance = e.d;
+            track.report.lambda_sea = e.lambda_sea;
+        }
+        let reachable = reachable_set_size(
+            self.volume_factor,
+            cfg.robot.u_max,
+            &self.scratch.halfspaces[..n],
+        );
+        let h0 = &self.tracks[0].report;
+        StepOutput {
+            u: report.u,
+            reference,
+            phi: report.phi,
+            distance: report.distance,
+            lambda_sea: report.lambda_sea,
+            intervention: report.intervention,
+            infeasible: report.infeasible,
+            // Counted by `step` once the result is known to be finite.
+            interventions: self.interventions,
+            steps: self.steps,
+            predicted: h0.predicted,
+            covariance: h0.covariance,
+            prediction_error: h0.prediction_error,
+            theta_uncertainty: h0.theta_uncertainty,
+            reachable_set: reachable,
+            objective,
+            objective_neutral,
+            backstop_phi: report.backstop_phi,
+        }
+    }
+}
