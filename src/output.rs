@@ -3,7 +3,7 @@
 //! the FMU's output variables and the Python package's dictionaries are translations of this
 //! table (each checked against it by a test), never definitions of their own.
 //!
-//! Adding an output: a field of `StepOutput` or `HumanReport` (src/agent.rs) that the agent
+//! Adding an output: a field of `StepOutput` or `HumanReport` (src/agent/mod.rs) that the agent
 //! fills, the field here with its `from_step` / `from_report` line, and its channel row. The
 //! FMU and Python pick it up from the table; C reads it with `safehri_output_value`.
 

@@ -451,3 +451,57 @@ fn the_scaled_initial_guess_is_the_nominal_model_times_the_scale() {
         "{p0}"
     );
 }
+
+/// The constant-velocity model: under interactive uncertainty (nothing it can learn) it
+/// predicts the last velocity carried forward, exactly; under full uncertainty it learns a
+/// person who slows down by 10% a period, which the fixed guess keeps missing.
+#[test]
+fn the_constant_velocity_model_carries_the_velocity_and_learns_a_slowing_person() {
+    use safehri::agent::PlanarCvAgent;
+    use safehri::config::HumanModelKind;
+    let config = |u| {
+        let mut c = Config {
+            model: HumanModelKind::ConstantVelocity,
+            ..Config::default()
+        };
+        c.estimator.uncertainty = u;
+        c.estimator.initial = InitialGuess::Scaled(1.0);
+        c
+    };
+    let mut fixed = PlanarCvAgent::new(config(Uncertainty::Interactive)).unwrap();
+    let mut learning = PlanarCvAgent::new(config(Uncertainty::Full)).unwrap();
+    let dt = fixed.config().dt;
+    let robot = Vector4::new(-20.0, -20.0, 0.0, 0.0);
+    // The person: p(k+1) = p + dt v, v(k+1) = 0.9 v, restarted at 1.5 m/s every 40 periods.
+    let mut x = Vector4::new(0.0, 0.0, 1.5, -0.5);
+    let (mut fixed_err, mut learned_err) = (0.0, 0.0);
+    for k in 0..400 {
+        if k % 40 == 0 {
+            x = Vector4::new(0.0, 0.0, 1.5, -0.5);
+        }
+        let humans = [HumanObservation {
+            state: x,
+            goal: Vector2::new(100.0, 100.0),
+        }];
+        let obs = Observation {
+            robot,
+            robot_goal: Vector2::zeros(),
+            humans: &humans,
+            external_reference: None,
+        };
+        fixed.step(&obs).unwrap();
+        learning.step(&obs).unwrap();
+        let carried = Vector4::new(x[0] + dt * x[2], x[1] + dt * x[3], x[2], x[3]);
+        assert_eq!(fixed.human(0).unwrap().predicted, carried, "step {k}");
+        let next = Vector4::new(x[0] + dt * x[2], x[1] + dt * x[3], 0.9 * x[2], 0.9 * x[3]);
+        if k >= 300 && k % 40 != 39 {
+            fixed_err += (fixed.human(0).unwrap().predicted - next).norm();
+            learned_err += (learning.human(0).unwrap().predicted - next).norm();
+        }
+        x = next;
+    }
+    assert!(
+        learned_err < 0.1 * fixed_err,
+        "learned {learned_err} vs fixed {fixed_err}"
+    );
+}
