@@ -52,11 +52,17 @@ const ELLIPSE: &str = "ellipse cx cy rx ry";
 /// with a non-finite coordinate break the line. Empty labels stay out of the legend.
 #[derive(Clone, Debug, Default)]
 pub struct Series {
+    /// Legend text (empty: not in the legend).
     pub label: String,
+    /// Abscissae.
     pub x: Vec<f64>,
+    /// Ordinates.
     pub y: Vec<f64>,
+    /// Half-width of a shaded band around y (for example a confidence interval), per point.
     pub band: Option<Vec<f64>>,
+    /// Index into the palette.
     pub color: usize,
+    /// Drawn dashed.
     pub dashed: bool,
 }
 
@@ -65,10 +71,15 @@ pub struct Series {
 /// With `log_y`, values y <= 0 are skipped and a band edge y - e <= 0 is drawn at y.
 #[derive(Clone, Debug, Default)]
 pub struct Panel {
+    /// Title above the panel.
     pub title: String,
+    /// Label of the x axis (with its unit).
     pub x_label: String,
+    /// Label of the y axis (with its unit).
     pub y_label: String,
+    /// The lines.
     pub series: Vec<Series>,
+    /// Logarithmic y axis.
     pub log_y: bool,
 }
 
@@ -77,9 +88,13 @@ pub struct Panel {
 /// The start is a hollow circle, the end a filled dot; non-finite points break the path.
 #[derive(Clone, Debug, Default)]
 pub struct Path {
+    /// Legend text (empty: not in the legend).
     pub label: String,
+    /// The points (x, y), in order.
     pub points: Vec<[f64; 2]>,
+    /// Index into the palette.
     pub color: usize,
+    /// Drawn dashed.
     pub dashed: bool,
 }
 
@@ -88,10 +103,14 @@ pub struct Path {
 /// `bounds` is the region to show; one axis is widened to keep the scales equal.
 #[derive(Clone, Debug, Default)]
 pub struct PathPanel {
+    /// Title above the panel.
     pub title: String,
+    /// The trajectories.
     pub paths: Vec<Path>,
+    /// Circles (centre, radius).
     pub circles: Vec<([f64; 2], f64)>,
-    pub bounds: Option<[f64; 4]>, // xmin, xmax, ymin, ymax; None = fit data
+    /// The region shown: [xmin, xmax, ymin, ymax] (None: fit the data).
+    pub bounds: Option<[f64; 4]>,
 }
 
 /// A heat map on a regular grid: values[row][col], row 0 at y_range.0 (bottom); with a colour bar and an optional circle.
@@ -99,20 +118,30 @@ pub struct PathPanel {
 /// Ranges are `(min, max)` edges of the whole grid; non-finite values leave their cell blank.
 #[derive(Clone, Debug, Default)]
 pub struct Heatmap {
+    /// Title above the panel.
     pub title: String,
+    /// (min, max) edges of the grid along x.
     pub x_range: (f64, f64),
+    /// (min, max) edges of the grid along y.
     pub y_range: (f64, f64),
+    /// values[row][col], row 0 at the bottom.
     pub values: Vec<Vec<f64>>,
+    /// A circle (centre, radius) drawn over the map.
     pub circle: Option<([f64; 2], f64)>,
+    /// Label of the colour bar (with its unit).
     pub colorbar_label: String,
 }
 
 /// An item in a figure grid.
 #[derive(Clone, Debug)]
 pub enum Cell {
+    /// A panel of lines.
     Lines(Panel),
+    /// A panel of trajectories.
     Paths(PathPanel),
+    /// A heat map.
     Heat(Heatmap),
+    /// Nothing (a gap in the grid).
     Empty,
 }
 
