@@ -1,6 +1,9 @@
 //! `safehri`: reproduce the paper's experiments, run long co-simulations against the people of
 //! the suite, benchmark the step, train the network model, print the default config.
 
+#[cfg(feature = "capi")]
+mod capi_bench;
+
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use safehri::config::{HumanModelKind, Strategy, Uncertainty};
@@ -344,7 +347,7 @@ fn run_bench(a: BenchArgs) -> Result<(), String> {
     #[cfg(feature = "capi")]
     let capi = {
         let n = a.steps.max(100);
-        let ns = safehri::lab::bench::step_ns_capi(n);
+        let ns = capi_bench::step_ns_capi(n);
         println!(
             "step {:<13} median {ns:>10.0} ns  ({n} steps, risk_neutral)",
             "via C ABI"
