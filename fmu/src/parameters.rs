@@ -4,8 +4,11 @@
 //! choice is `Config::model`. The `config` String parameter is a TOML text applied first;
 //! every parameter set explicitly (before or after it) wins over the text.
 
-use crate::variables::{Value, FMU_MAX_HUMANS};
+use crate::types::Value;
 use safehri::config::{Config, HumanModelKind, Strategy, Uncertainty};
+
+/// Person slots of the FMU (the `humans` parameter is 1 to this).
+pub const FMU_MAX_HUMANS: usize = 8;
 
 /// A parameter and the configuration field it maps to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -1,5 +1,7 @@
 //! The C types of fmi2TypesPlatform.h and fmi2FunctionTypes.h (FMI 2.0), for the platform
-//! "default": fmi2Real = double, fmi2Integer = fmi2Boolean = int, fmi2ValueReference = unsigned.
+//! "default": fmi2Real = double, fmi2Integer = fmi2Boolean = int, fmi2ValueReference = unsigned;
+//! and the base types as Rust values (`Kind`, `Value`), below the variables and the parameters
+//! that both use them.
 
 use std::ffi::{c_char, c_int, c_uint, c_void};
 
@@ -75,4 +77,51 @@ pub struct Fmi2CallbackFunctions {
     pub step_finished: Option<unsafe extern "C" fn(Fmi2ComponentEnvironment, Fmi2Status)>,
     /// Passed back to the logger.
     pub component_environment: Fmi2ComponentEnvironment,
+}
+
+/// FMI base type of a variable.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kind {
+    /// fmi2Real.
+    Real,
+    /// fmi2Integer.
+    Integer,
+    /// fmi2Boolean.
+    Boolean,
+    /// fmi2String.
+    String,
+}
+
+impl Kind {
+    /// The type's name in the model description.
+    pub fn name(self) -> &'static str {
+        match self {
+            Kind::Real => "Real",
+            Kind::Integer => "Integer",
+            Kind::Boolean => "Boolean",
+            Kind::String => "String",
+        }
+    }
+}
+
+/// A typed value.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Value {
+    /// fmi2Real.
+    Real(f64),
+    /// fmi2Integer.
+    Integer(i32),
+    /// fmi2Boolean.
+    Boolean(bool),
+}
+
+impl Value {
+    /// The value's type.
+    pub fn kind(self) -> Kind {
+        match self {
+            Value::Real(_) => Kind::Real,
+            Value::Integer(_) => Kind::Integer,
+            Value::Boolean(_) => Kind::Boolean,
+        }
+    }
 }

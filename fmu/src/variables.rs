@@ -10,44 +10,19 @@
 //! `prediction_error` and `theta_uncertainty` are person 1's, `safety_active` is
 //! `intervention`. Inputs of person slots beyond `humans` are ignored and their outputs are 0.
 
+pub use crate::parameters::FMU_MAX_HUMANS;
 use crate::parameters::{Param, Params};
+pub use crate::types::{Kind, Value};
 use safehri::agent::INPUT_LIMIT;
 use safehri::output::{self, Shape, Unit, HUMAN_CHANNELS, STEP_CHANNELS};
 use std::sync::LazyLock;
 
-/// Person slots of the FMU (the `humans` parameter is 1 to this).
-pub const FMU_MAX_HUMANS: usize = 8;
-
-/// FMI base type of a variable.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Kind {
-    /// fmi2Real.
-    Real,
-    /// fmi2Integer.
-    Integer,
-    /// fmi2Boolean.
-    Boolean,
-    /// fmi2String.
-    String,
-}
-
-impl Kind {
-    /// The type's name in the model description.
-    pub fn name(self) -> &'static str {
-        match self {
-            Kind::Real => "Real",
-            Kind::Integer => "Integer",
-            Kind::Boolean => "Boolean",
-            Kind::String => "String",
-        }
-    }
-
-    fn of(k: output::Kind) -> Kind {
-        match k {
-            output::Kind::Real => Kind::Real,
-            output::Kind::Integer => Kind::Integer,
-            output::Kind::Boolean => Kind::Boolean,
-        }
+/// The FMI type of an output channel of the contract.
+fn kind_of(k: output::Kind) -> Kind {
+    match k {
+        output::Kind::Real => Kind::Real,
+        output::Kind::Integer => Kind::Integer,
+        output::Kind::Boolean => Kind::Boolean,
     }
 }
 
@@ -114,28 +89,6 @@ pub struct Var {
     pub start: Option<f64>,
     /// Storage.
     pub slot: Slot,
-}
-
-/// A typed value.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Value {
-    /// fmi2Real.
-    Real(f64),
-    /// fmi2Integer.
-    Integer(i32),
-    /// fmi2Boolean.
-    Boolean(bool),
-}
-
-impl Value {
-    /// The value's type.
-    pub fn kind(self) -> Kind {
-        match self {
-            Value::Real(_) => Kind::Real,
-            Value::Integer(_) => Kind::Integer,
-            Value::Boolean(_) => Kind::Boolean,
-        }
-    }
 }
 
 /// Inputs robot.x, robot.y, robot.vx, robot.vy.
@@ -480,7 +433,7 @@ fn build() -> Vec<Var> {
                 v.push(output(
                     name,
                     c.description.into(),
-                    Kind::of(c.kind),
+                    kind_of(c.kind),
                     unit_of(c.unit, c.shape, k),
                     at + k,
                 ));
@@ -496,7 +449,7 @@ fn build() -> Vec<Var> {
                 v.push(output(
                     format!("{}[{}]{}", c.name, p + 1, c.shape.suffix(k, DIM)),
                     format!("{} (person {})", c.description, p + 1),
-                    Kind::of(c.kind),
+                    kind_of(c.kind),
                     unit_of(c.unit, c.shape, k),
                     layout.human_at(c.name, p, k),
                 ));
