@@ -1,14 +1,17 @@
-//! The layers the folders show, checked on the sources: the core (math and agent) never
-//! reaches the lab, the front ends, files, threads or plotting; and no two modules import each
-//! other, directly or through others.
+//! The layers the folders show, checked on the sources of every crate: the core (math and
+//! agent) never reaches the lab, the front ends, files, threads or plotting; the math has no
+//! `unsafe`; the lab never reaches the C ABI; the FMU never reaches the C ABI or the lab; and
+//! within each crate no two modules import each other, directly or through others.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
 const SRC: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/src");
+const FMU_SRC: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/fmu/src");
+const PYTHON_SRC: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/python/src");
 
 /// The core: the math and the agent over it.
-const CORE: [&str; 14] = [
+const CORE: [&str; 15] = [
     "agent.rs",
     "any_agent.rs",
     "budget.rs",
@@ -21,8 +24,22 @@ const CORE: [&str; 14] = [
     "gaussian.rs",
     "human",
     "nn",
+    "output.rs",
     "safety",
     "lib.rs",
+];
+
+/// The math: pure functions of numbers, with no reason for `unsafe`.
+const MATH: [&str; 9] = [
+    "estimate",
+    "safety",
+    "explore.rs",
+    "dynamics.rs",
+    "human",
+    "nn",
+    "budget.rs",
+    "finite.rs",
+    "gaussian.rs",
 ];
 
 /// What core code must not mention (lib.rs declares the other layers, nothing more).
@@ -36,6 +53,35 @@ const FORBIDDEN: [&str; 8] = [
     "std::process",
     "svg",
 ];
+
+/// The .rs files of `entries` (files or folders) under `root`.
+fn files_of(root: &str, entries: &[&str]) -> Vec<PathBuf> {
+    let mut files = Vec::new();
+    for entry in entries {
+        let p = Path::new(root).join(entry);
+        if p.is_dir() {
+            rust_files(&p, &mut files);
+        } else {
+            assert!(p.is_file(), "{} does not exist", p.display());
+            files.push(p);
+        }
+    }
+    files
+}
+
+/// Every "`file` mentions `word`" for the `words` that the code of `files` contains.
+fn mentions(files: &[PathBuf], words: &[&str]) -> Vec<String> {
+    let mut bad = Vec::new();
+    for f in files {
+        let text = code(f);
+        for word in words {
+            if text.contains(word) {
+                bad.push(format!("{} mentions {word}", f.display()));
+            }
+        }
+    }
+    bad
+}
 
 fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
     for entry in std::fs::read_dir(dir).unwrap() {
@@ -63,15 +109,7 @@ fn code(path: &Path) -> String {
 
 #[test]
 fn the_core_reaches_no_lab_front_end_file_thread_or_plot() {
-    let mut files = Vec::new();
-    for entry in CORE {
-        let p = Path::new(SRC).join(entry);
-        if p.is_dir() {
-            rust_files(&p, &mut files);
-        } else {
-            files.push(p);
-        }
-    }
+    let files = files_of(SRC, &CORE);
     assert!(files.len() > 20, "{} core files", files.len());
     let mut bad = Vec::new();
     for f in &files {
@@ -86,22 +124,70 @@ fn the_core_reaches_no_lab_front_end_file_thread_or_plot() {
     assert!(bad.is_empty(), "{bad:#?}");
 }
 
-/// The module (as a path under src/, without .rs or /mod.rs) that file `f` is.
-fn module_of(f: &Path) -> String {
-    let rel = f.strip_prefix(SRC).unwrap().with_extension("");
+#[test]
+fn the_math_has_no_unsafe_code() {
+    let files = files_of(SRC, &MATH);
+    assert!(files.len() > 15, "{} math files", files.len());
+    let bad = mentions(&files, &["unsafe"]);
+    assert!(bad.is_empty(), "{bad:#?}");
+}
+
+#[test]
+fn the_lab_never_reaches_the_c_abi() {
+    let files = files_of(SRC, &["lab"]);
+    assert!(files.len() > 10, "{} lab files", files.len());
+    let bad = mentions(&files, &["crate::capi"]);
+    assert!(bad.is_empty(), "{bad:#?}");
+}
+
+#[test]
+fn the_fmu_never_reaches_the_c_abi_or_the_lab() {
+    let files = files_of(FMU_SRC, &[""]);
+    assert!(files.len() > 15, "{} FMU files", files.len());
+    let bad = mentions(&files, &["safehri::capi", "safehri::lab"]);
+    assert!(bad.is_empty(), "{bad:#?}");
+}
+
+#[test]
+fn python_never_reaches_the_c_abi() {
+    let files = files_of(PYTHON_SRC, &[""]);
+    assert!(files.len() >= 5, "{} Python files", files.len());
+    let bad = mentions(&files, &["safehri::capi"]);
+    assert!(bad.is_empty(), "{bad:#?}");
+}
+
+/// The module (as a path under `root`, without .rs or /mod.rs) that file `f` is.
+fn module_of(root: &str, f: &Path) -> String {
+    let rel = f.strip_prefix(root).unwrap().with_extension("");
     let s = rel.to_string_lossy().replace('\\', "/");
     s.strip_suffix("/mod").unwrap_or(&s).to_string()
 }
 
 #[test]
 fn no_two_modules_import_each_other() {
+    no_cycle_in(SRC, 20);
+}
+
+#[test]
+fn no_two_modules_of_the_fmu_import_each_other() {
+    no_cycle_in(FMU_SRC, 10);
+}
+
+#[test]
+fn no_two_modules_of_python_import_each_other() {
+    no_cycle_in(PYTHON_SRC, 2);
+}
+
+/// Fails on a cycle of `crate::` imports among the modules of the crate at `root`, which has
+/// more than `min_edges` modules with imports (so that a parse that sees none fails).
+fn no_cycle_in(root: &str, min_edges: usize) {
     let mut files = Vec::new();
-    rust_files(Path::new(SRC), &mut files);
-    let modules: BTreeSet<String> = files.iter().map(|f| module_of(f)).collect();
+    rust_files(Path::new(root), &mut files);
+    let modules: BTreeSet<String> = files.iter().map(|f| module_of(root, f)).collect();
     // Edges: `crate::a::b::...` in module m names the longest module a/b that exists.
     let mut edges: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
     for f in &files {
-        let m = module_of(f);
+        let m = module_of(root, f);
         let text = code(f);
         for (i, _) in text.match_indices("crate::") {
             let path: String = text[i + 7..]
@@ -121,7 +207,11 @@ fn no_two_modules_import_each_other() {
             }
         }
     }
-    assert!(edges.len() > 20, "{} modules with imports", edges.len());
+    assert!(
+        edges.len() > min_edges,
+        "{root}: {} modules with imports",
+        edges.len()
+    );
     // Depth-first search for a cycle.
     fn visit(
         m: &str,
