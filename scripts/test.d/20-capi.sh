@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # C ABI and C++ demo, tested as installed: `cargo xtask install` into a temporary prefix, then
 # the installed library has its SONAME and symlinks, the headers compile warning-free as C99
-# and C++17, libsafehri.so exports exactly the functions the header declares, the C tests
+# and C++17, libsafehri.so exports exactly the functions the header declares and neither it
+# nor libsafehri.a carries the lab or clarabel, the C tests
 # (every error path, save/restore, threads) pass against the shared and the static library
 # and under valgrind, `pkg-config --cflags --libs safehri` builds a C program (and
 # `--static` a static one), and the C++ demo builds with CMake's find_package(safehri), runs,
@@ -77,6 +78,21 @@ echo "   $(wc -l < "$OUT/declared.txt") functions, all safehri_-prefixed"
 nm --defined-only "$LIB/libsafehri.a" 2>/dev/null | awk '$2 == "T" {print $3}' | grep '^safehri_' \
   | sort -u > "$OUT/static.txt"
 diff -u "$OUT/declared.txt" "$OUT/static.txt"
+
+echo "-- the installed library is the C ABI alone: no lab, no reference QP"
+# Built with --no-default-features --features capi (xtask/src/install.rs); the lab and
+# clarabel are for the command line, the tests and the benches.
+LAYERS='(^|[^A-Za-z_])lab::|experiments|long_run|svg|clarabel'
+nm -D -C "$LIB/libsafehri.so" | grep -E "$LAYERS" > "$OUT/foreign-so.txt" || true
+nm -C "$LIB/libsafehri.a" 2>/dev/null | grep -E "$LAYERS" > "$OUT/foreign-a.txt" || true
+for f in "$OUT/foreign-so.txt" "$OUT/foreign-a.txt"; do
+  if [ -s "$f" ]; then
+    echo "the installed library carries lab or clarabel symbols ($(wc -l < "$f") in $(basename "$f")):" >&2
+    head -n 20 "$f" >&2
+    exit 1
+  fi
+done
+echo "   no lab, experiments, long_run, svg or clarabel symbols in libsafehri.so or libsafehri.a"
 
 echo "-- pkg-config --cflags --libs safehri"
 export PKG_CONFIG_PATH=$LIB/pkgconfig

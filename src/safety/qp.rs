@@ -5,9 +5,16 @@
 //! and the box cannot all hold, the control that violates the safety constraints least (for
 //! several constraints: the smallest worst-case violation of the normalised rows, then the
 //! point of that set nearest u_ref), flagged as infeasible.
+//!
+//! The clarabel layer is the reference that the tests and benches check the active-set
+//! method against; the agent never calls it, so it is built only with the `reference-qp`
+//! feature (what a simulator links has no clarabel).
 
+#[cfg(feature = "reference-qp")]
 use crate::error::{Error, Result};
+#[cfg(feature = "reference-qp")]
 use clarabel::algebra::CscMatrix;
+#[cfg(feature = "reference-qp")]
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus};
 use nalgebra::SVector;
 
@@ -20,6 +27,7 @@ pub struct Projection<const D: usize> {
     pub feasible: bool,
 }
 
+#[cfg(feature = "reference-qp")]
 fn clamp<const D: usize>(
     r: &SVector<f64, D>,
     lo: &SVector<f64, D>,
@@ -95,6 +103,7 @@ pub fn project_halfspace_box<const D: usize>(
 }
 
 /// Settings for the general QP layer.
+#[cfg(feature = "reference-qp")]
 #[derive(Clone, Debug, PartialEq)]
 pub struct QpSettings {
     /// clarabel's absolute and relative gap and feasibility tolerances.
@@ -103,6 +112,7 @@ pub struct QpSettings {
     pub max_iter: u32,
 }
 
+#[cfg(feature = "reference-qp")]
 impl Default for QpSettings {
     fn default() -> Self {
         QpSettings {
@@ -112,6 +122,7 @@ impl Default for QpSettings {
     }
 }
 
+#[cfg(feature = "reference-qp")]
 fn clarabel_settings(s: &QpSettings) -> DefaultSettings<f64> {
     DefaultSettings {
         verbose: false,
@@ -125,6 +136,7 @@ fn clarabel_settings(s: &QpSettings) -> DefaultSettings<f64> {
 }
 
 /// Dense column-major (m x n) to CSC, dropping nothing (small problems).
+#[cfg(feature = "reference-qp")]
 fn csc(m: usize, n: usize, dense: &[f64]) -> CscMatrix<f64> {
     let mut colptr = Vec::with_capacity(n + 1);
     let mut rowval = Vec::new();
@@ -144,6 +156,7 @@ fn csc(m: usize, n: usize, dense: &[f64]) -> CscMatrix<f64> {
 }
 
 /// Runs clarabel on min 1/2 x'Px + q'x s.t. A x <= b (all rows nonnegative-cone slacks).
+#[cfg(feature = "reference-qp")]
 fn clarabel_solve(
     n: usize,
     p_diag: &[f64],
@@ -166,6 +179,7 @@ fn clarabel_solve(
     Ok((solver.solution.status, solver.solution.x.clone()))
 }
 
+#[cfg(feature = "reference-qp")]
 fn max_violation<const D: usize>(u: &SVector<f64, D>, rows: &[(SVector<f64, D>, f64)]) -> f64 {
     rows.iter()
         .map(|(a, b)| a.dot(u) - b)
@@ -174,6 +188,7 @@ fn max_violation<const D: usize>(u: &SVector<f64, D>, rows: &[(SVector<f64, D>, 
 
 /// General projection with clarabel for several halfspaces (rows with infinite S are
 /// skipped). The status of every solve is checked; a non-solved answer is never used unchecked.
+#[cfg(feature = "reference-qp")]
 pub fn project_general<const D: usize>(
     r: &SVector<f64, D>,
     halfspaces: &[(SVector<f64, D>, f64)],
@@ -327,6 +342,7 @@ mod tests {
     }
 
     /// The closed form against clarabel and a brute-force grid, on random instances.
+    #[cfg(feature = "reference-qp")]
     #[test]
     fn closed_form_agrees_with_clarabel_and_brute_force() {
         let mut seed = 42u64;
@@ -391,6 +407,7 @@ mod tests {
         );
     }
 
+    #[cfg(feature = "reference-qp")]
     #[test]
     fn general_several_halfspaces_feasible_and_infeasible() {
         let lo = Vector2::new(-1.0, -1.0);
@@ -438,6 +455,7 @@ mod tests {
 
     /// QpSettings reach clarabel as they say; clarabel is quiet (a co-simulation plugin must
     /// not print) and runs without presolve, as configured.
+    #[cfg(feature = "reference-qp")]
     #[test]
     fn the_settings_reach_clarabel() {
         let s = QpSettings {
@@ -455,6 +473,7 @@ mod tests {
 
     /// Where clamp(r) already satisfies the rows (or there are none) it is the answer, exactly,
     /// without a solve; a zero row with S >= 0 is skipped and one with S < 0 can never hold.
+    #[cfg(feature = "reference-qp")]
     #[test]
     fn general_feasible_clamp_exactly_and_zero_rows() {
         let lo = Vector2::new(-1.0, -1.0);
@@ -483,6 +502,7 @@ mod tests {
 
     /// In three dimensions (2 D = 6 box rows, not 2 + D), by hand: one binding row, and two
     /// contradictory rows whose least violation is at u_x = 0.
+    #[cfg(feature = "reference-qp")]
     #[test]
     fn general_in_three_dimensions_by_hand() {
         use nalgebra::Vector3;
@@ -513,6 +533,7 @@ mod tests {
     /// clarabel stopped before its first iteration (max_iter 0) returns an unchecked start:
     /// it is used only where it satisfies the rows and the box, otherwise the call fails
     /// with the status; no point outside the set is ever returned as feasible.
+    #[cfg(feature = "reference-qp")]
     #[test]
     fn general_uses_an_early_stop_only_at_a_checked_point() {
         let lo = Vector2::new(-1.0, -1.0);

@@ -142,13 +142,19 @@ pub fn install(args: &[String]) -> Result<PathBuf, String> {
     };
     let (root, target) = workspace()?;
     let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
-    eprintln!("xtask: cargo build --release --lib -p safehri");
+    // The C ABI alone: no lab, no command line, no reference QP (what a simulator links).
+    eprintln!(
+        "xtask: cargo build --release --lib -p safehri --no-default-features --features capi"
+    );
     run(Command::new(&cargo).current_dir(&root).args([
         "build",
         "--release",
         "--lib",
         "--package",
         "safehri",
+        "--no-default-features",
+        "--features",
+        "capi",
     ]))?;
     let release = target.join("release");
     let lib = prefix.join("lib");
