@@ -1,13 +1,11 @@
 //! The core's errors as the exceptions of `safehri.errors` (defined in Python, so that
-//! `ConfigError` can be both a `safehri.Error` and a `ValueError`).
+//! `ConfigError` can be both a `safehri.Error` and a `ValueError`). Which class an error
+//! raises is the core's status table (`safehri::Error::python_exception`), not a list here.
 
 use pyo3::prelude::*;
 
 pyo3::import_exception!(safehri.errors, ConfigError);
 pyo3::import_exception!(safehri.errors, InputError);
-pyo3::import_exception!(safehri.errors, StateError);
-pyo3::import_exception!(safehri.errors, SolverError);
-pyo3::import_exception!(safehri.errors, NumericalError);
 
 /// A `ConfigError` naming `field` (None: not one field's fault, e.g. a syntax error).
 pub fn config_error(message: String, field: Option<String>) -> PyErr {
@@ -45,17 +43,28 @@ fn python_input_name(core: &str) -> String {
     }
 }
 
-/// The exception for a core error.
+/// The exception for a core error: the class of `safehri.errors` that the core's status table
+/// names for it, given the field at fault (as the caller spelled it) when there is one.
 pub fn to_py(e: safehri::Error) -> PyErr {
     use safehri::Error as E;
-    let message = e.to_string();
-    match e {
-        E::InvalidConfig { field, .. } => config_error(message, Some(field)),
-        E::Parse(_) => config_error(message, None),
-        E::Weights(_) => config_error(message, Some("network.weights".into())),
-        E::InvalidInput { what, reason } => input_error(&python_input_name(&what), &reason),
-        E::State(_) => StateError::new_err(message),
-        E::Solver(_) => SolverError::new_err(message),
-        E::Numerical(_) => NumericalError::new_err(message),
-    }
+    let (message, field) = match &e {
+        E::InvalidInput { what, reason } => {
+            let name = python_input_name(what);
+            (format!("invalid input `{name}`: {reason}"), Some(name))
+        }
+        E::InvalidConfig { field, .. } => (e.to_string(), Some(field.clone())),
+        E::Weights(_) => (e.to_string(), Some("network.weights".to_string())),
+        _ => (e.to_string(), None),
+    };
+    Python::attach(|py| {
+        let class = py
+            .import("safehri.errors")?
+            .getattr(e.python_exception())?;
+        let exception = match field {
+            Some(field) => class.call1((message, field))?,
+            None => class.call1((message,))?,
+        };
+        Ok::<_, PyErr>(PyErr::from_value(exception))
+    })
+    .unwrap_or_else(|failed| failed)
 }

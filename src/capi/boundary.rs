@@ -49,57 +49,41 @@ pub enum SafeHriStatus {
 
 use SafeHriStatus::*;
 
-impl SafeHriStatus {
-    /// Every status, for `safehri_status_name` and the tests.
-    pub(crate) const ALL: [SafeHriStatus; 13] = [
-        SAFEHRI_STATUS_OK,
-        SAFEHRI_STATUS_INVALID_CONFIG,
-        SAFEHRI_STATUS_INVALID_INPUT,
-        SAFEHRI_STATUS_PARSE,
-        SAFEHRI_STATUS_STATE,
-        SAFEHRI_STATUS_SOLVER,
-        SAFEHRI_STATUS_WEIGHTS,
-        SAFEHRI_STATUS_NUMERICAL,
-        SAFEHRI_STATUS_NULL_POINTER,
-        SAFEHRI_STATUS_BUFFER_TOO_SMALL,
-        SAFEHRI_STATUS_WRONG_ORDER,
-        SAFEHRI_STATUS_INVALID_ARGUMENT,
-        SAFEHRI_STATUS_PANIC,
-    ];
+/// `SafeHriStatus`'s lists, generated from the rows of `crate::error::status_table!`, and the
+/// checks that the literal enum above is those rows: a row naming no variant, a variant with
+/// no row, an `Error` variant with no row, or a code that is not the variant's value does not
+/// compile (the meanings are checked against the doc comments by a test).
+macro_rules! status_impls {
+    ($($code:literal $c_name:ident $(($variant:ident => $py:ident))?: $meaning:literal;)+) => {
+        const _: () = {
+            $(assert!(
+                SafeHriStatus::$c_name as i32 == $code,
+                concat!(stringify!($c_name), " is not ", stringify!($code))
+            );)+
+        };
 
-    /// The C name of this status, NUL-terminated.
-    pub(crate) fn name(self) -> &'static str {
-        match self {
-            SAFEHRI_STATUS_OK => "SAFEHRI_STATUS_OK\0",
-            SAFEHRI_STATUS_INVALID_CONFIG => "SAFEHRI_STATUS_INVALID_CONFIG\0",
-            SAFEHRI_STATUS_INVALID_INPUT => "SAFEHRI_STATUS_INVALID_INPUT\0",
-            SAFEHRI_STATUS_PARSE => "SAFEHRI_STATUS_PARSE\0",
-            SAFEHRI_STATUS_STATE => "SAFEHRI_STATUS_STATE\0",
-            SAFEHRI_STATUS_SOLVER => "SAFEHRI_STATUS_SOLVER\0",
-            SAFEHRI_STATUS_WEIGHTS => "SAFEHRI_STATUS_WEIGHTS\0",
-            SAFEHRI_STATUS_NUMERICAL => "SAFEHRI_STATUS_NUMERICAL\0",
-            SAFEHRI_STATUS_NULL_POINTER => "SAFEHRI_STATUS_NULL_POINTER\0",
-            SAFEHRI_STATUS_BUFFER_TOO_SMALL => "SAFEHRI_STATUS_BUFFER_TOO_SMALL\0",
-            SAFEHRI_STATUS_WRONG_ORDER => "SAFEHRI_STATUS_WRONG_ORDER\0",
-            SAFEHRI_STATUS_INVALID_ARGUMENT => "SAFEHRI_STATUS_INVALID_ARGUMENT\0",
-            SAFEHRI_STATUS_PANIC => "SAFEHRI_STATUS_PANIC\0",
-        }
-    }
-}
+        impl SafeHriStatus {
+            /// Every status, in code order, for `safehri_status_name` and the tests.
+            pub(crate) const ALL: [SafeHriStatus; [$($code),+].len()] = [$($c_name),+];
 
-impl From<&Error> for SafeHriStatus {
-    fn from(e: &Error) -> Self {
-        match e {
-            Error::InvalidConfig { .. } => SAFEHRI_STATUS_INVALID_CONFIG,
-            Error::InvalidInput { .. } => SAFEHRI_STATUS_INVALID_INPUT,
-            Error::Parse(_) => SAFEHRI_STATUS_PARSE,
-            Error::State(_) => SAFEHRI_STATUS_STATE,
-            Error::Solver(_) => SAFEHRI_STATUS_SOLVER,
-            Error::Weights(_) => SAFEHRI_STATUS_WEIGHTS,
-            Error::Numerical(_) => SAFEHRI_STATUS_NUMERICAL,
+            /// The C name of this status, NUL-terminated.
+            pub(crate) fn name(self) -> &'static str {
+                match self {
+                    $($c_name => concat!(stringify!($c_name), "\0"),)+
+                }
+            }
         }
-    }
+
+        impl From<&Error> for SafeHriStatus {
+            fn from(e: &Error) -> Self {
+                match e {
+                    $($(Error::$variant { .. } => $c_name,)?)+
+                }
+            }
+        }
+    };
 }
+crate::error::status_table!(status_impls);
 
 /// A failed call: its status and the message for `safehri_last_error`.
 #[derive(Debug)]
@@ -329,4 +313,40 @@ pub(crate) unsafe fn put<T>(p: *mut T, what: &str, value: T) -> CResult {
     }
     p.write(value);
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::error::STATUS_TABLE;
+
+    /// The literal enum (kept for cbindgen) says what the table says: each value's doc comment
+    /// is its row's meaning, and its value its row's code.
+    #[test]
+    fn the_c_enum_is_the_status_table() {
+        let source = include_str!("boundary.rs");
+        let start = source.find("pub enum SafeHriStatus {").unwrap();
+        let body = &source[start..start + source[start..].find("\n}").unwrap()];
+        let mut doc = Vec::new();
+        let mut seen = Vec::new();
+        for line in body.lines().skip(1).map(str::trim) {
+            if let Some(text) = line.strip_prefix("///") {
+                doc.push(text.trim());
+                continue;
+            }
+            let (name, value) = line.trim_end_matches(',').split_once(" = ").unwrap();
+            let row = STATUS_TABLE
+                .iter()
+                .find(|r| r.c_name == name)
+                .unwrap_or_else(|| panic!("{name} has no row"));
+            assert_eq!(value.parse::<i32>().unwrap(), row.code, "{name}");
+            assert_eq!(doc.join(" "), row.meaning, "{name}");
+            doc.clear();
+            seen.push(row.code);
+        }
+        let all: Vec<i32> = STATUS_TABLE.iter().map(|r| r.code).collect();
+        assert_eq!(seen, all);
+        let values: Vec<i32> = SafeHriStatus::ALL.iter().map(|s| *s as i32).collect();
+        assert_eq!(values, all);
+    }
 }
