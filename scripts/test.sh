@@ -5,7 +5,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 export CARGO_TERM_COLOR="${CARGO_TERM_COLOR:-never}"
 echo "== cargo test (release: the 10^6-step soak and the safety sweep run in seconds)"
-cargo test --release --workspace
+# test-hooks: the C ABI's forced-panic hook (tests/capi.rs); nothing installed has it.
+cargo test --release --workspace --features safehri/test-hooks
 for part in scripts/test.d/*.sh; do
   [ -e "$part" ] || continue
   echo "== $part"

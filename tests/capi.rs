@@ -91,6 +91,8 @@ fn zero_output() -> SafeHriOutput {
     unsafe { std::mem::zeroed() }
 }
 
+/// Needs the `test-hooks` feature (scripts/test.sh turns it on).
+#[cfg(feature = "test-hooks")]
 #[test]
 fn a_forced_panic_is_caught_poisons_the_agent_and_reset_or_restore_heal_it() {
     use SafeHriStatus::*;

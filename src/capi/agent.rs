@@ -7,8 +7,7 @@ use super::boundary::{
 use super::config::SafeHriConfig;
 use super::SafeHriStatus::{self, *};
 use super::{SAFEHRI_ALL_HUMANS, SAFEHRI_COVARIANCE_LEN, SAFEHRI_MAX_POS, SAFEHRI_MAX_STATE};
-use crate::agent::Agent;
-use crate::any_agent::{step_flat, AnyAgent, FlatHuman, FlatInput, FlatOutput};
+use crate::any_agent::{AnyAgent, FlatHuman, FlatInput, FlatOutput};
 use crate::config::Strategy;
 use std::ffi::c_char;
 
@@ -22,6 +21,7 @@ pub struct SafeHriAgent {
     /// Set when a panic was caught inside a call on this agent.
     pub(crate) poisoned: bool,
     /// Test hook: the next step panics inside the boundary (see `debug_arm_panic`).
+    #[cfg(feature = "test-hooks")]
     pub(crate) panic_armed: bool,
 }
 
@@ -31,6 +31,7 @@ impl SafeHriAgent {
             agent,
             last: FlatOutput::default(),
             poisoned: false,
+            #[cfg(feature = "test-hooks")]
             panic_armed: false,
         }
     }
@@ -375,37 +376,17 @@ pub unsafe extern "C" fn safehri_agent_step(
             humans: get_slice(obs.humans, obs.humans_len, "obs.humans")?,
             external_reference,
         };
+        #[cfg(feature = "test-hooks")]
         if a.panic_armed {
             a.panic_armed = false;
             panic!("test hook: forced panic inside safehri_agent_step");
         }
-        let out = &mut *out;
-        let last = match &mut a.agent {
-            AnyAgent::Planar(p) => step_into(p.as_mut(), &input, out),
-            AnyAgent::PlanarMlp(p) => step_into(p.as_mut(), &input, out),
-            AnyAgent::Spatial(p) => step_into(p.as_mut(), &input, out),
-        }?;
-        a.last = last;
+        // On error `a.last` and `*out` are untouched.
+        a.last = a.agent.step(&input)?;
+        let first = a.agent.human(0).unwrap_or_default();
+        (*out).fill(&a.last, &first);
         Ok(())
     })
-}
-
-/// One step of a typed agent from flat inputs (`any_agent::step_flat`, as `AnyAgent::step`),
-/// its output written into `out` through the contract's flat form. On error `out` is untouched.
-#[inline(always)]
-fn step_into<const D: usize, const N: usize, const P: usize>(
-    agent: &mut Agent<D, N, P>,
-    input: &FlatInput<'_>,
-    out: &mut SafeHriOutput,
-) -> Result<FlatOutput, Failure> {
-    let o = step_flat(agent, input)?;
-    let flat = FlatOutput::from_step(&o, agent.humans());
-    let first = agent
-        .human(0)
-        .map(FlatHuman::from_report)
-        .unwrap_or_default();
-    out.fill(&flat, &first);
-    Ok(flat)
 }
 
 /// Restarts person `index`'s model from the prior (as at creation), for example when another
@@ -580,11 +561,12 @@ pub unsafe extern "C" fn safehri_agent_config(
     })
 }
 
-/// Test hook (Rust only, not exported): makes the next `safehri_agent_step` on `agent` panic
+/// Test hook (Rust only, not exported, `test-hooks` feature only): makes the next `safehri_agent_step` on `agent` panic
 /// inside the panic boundary, to exercise `SAFEHRI_STATUS_PANIC`.
 ///
 /// # Safety
 /// `agent` is a live agent not used by another thread.
+#[cfg(feature = "test-hooks")]
 #[doc(hidden)]
 pub unsafe fn debug_arm_panic(agent: *mut SafeHriAgent) {
     if let Some(a) = agent.as_mut() {
@@ -677,15 +659,12 @@ mod tests {
         }
     }
 
-    /// `step_into` is `AnyAgent::step` without the intermediate: same outputs, same errors.
+    /// The C step is `AnyAgent::step` with its output filled in: byte for byte, in 3-D and
+    /// with several people (tests/capi.rs compares the planar one-person step with the typed
+    /// agent), and a refused input leaves `*out` as it was.
     #[test]
-    fn step_into_matches_any_agent_step() {
-        for (dim, humans, strategy) in [
-            (2, 1, Strategy::RiskNeutral),
-            (2, 3, Strategy::RiskSeeking),
-            (3, 1, Strategy::RiskAverse),
-            (3, 2, Strategy::External),
-        ] {
+    fn the_c_step_is_any_agent_step() {
+        for (dim, humans, strategy) in [(2, 3, Strategy::RiskSeeking), (3, 2, Strategy::External)] {
             let mut c = crate::Config {
                 dim,
                 humans,
@@ -693,66 +672,52 @@ mod tests {
             };
             c.explore.strategy = strategy;
             let mut any = AnyAgent::new(c.clone()).unwrap();
-            let mut ours = AnyAgent::new(c).unwrap();
-            let n = 2 * dim;
-            let mut robot = vec![0.0; n];
+            let handle = Box::into_raw(Box::new(SafeHriAgent::new(AnyAgent::new(c).unwrap())));
+            let mut robot = vec![0.0; 2 * dim];
             robot[0] = -4.0;
             let goal = vec![4.0; dim];
-            let mut people = Vec::new();
-            for h in 0..humans {
-                let mut x = vec![0.0; 3 * dim];
-                x[0] = 1.0 + h as f64;
-                x[1] = -3.0;
-                x[dim + 1] = 0.8;
-                x[2 * dim + 1] = 5.0;
-                people.extend(x);
-            }
+            let people: Vec<f64> = (0..humans * 3 * dim)
+                .map(|k| [1.0, -3.0, 0.0, 0.8, 0.0, 5.0][k % 6] + (k / (3 * dim)) as f64)
+                .collect();
             let reference = vec![0.5; dim];
-            for k in 0..30 {
-                let input = FlatInput {
-                    robot: &robot,
-                    robot_goal: &goal,
-                    humans: &people,
-                    external_reference: (strategy == Strategy::External).then_some(&reference[..]),
-                };
-                let flat = any.step(&input).unwrap();
+            let obs = |robot: &[f64], robot_len: usize| SafeHriObservation {
+                robot: robot.as_ptr(),
+                robot_len,
+                robot_goal: goal.as_ptr(),
+                robot_goal_len: dim,
+                humans: people.as_ptr(),
+                humans_len: people.len(),
+                external_reference: reference.as_ptr(),
+                external_reference_len: dim,
+            };
+            let mut got = SafeHriOutput::zeroed();
+            for k in 0..20 {
+                let flat = any
+                    .step(&FlatInput {
+                        robot: &robot,
+                        robot_goal: &goal,
+                        humans: &people,
+                        external_reference: Some(&reference),
+                    })
+                    .unwrap();
                 let mut want = SafeHriOutput::zeroed();
                 want.fill(&flat, &any.human(0).unwrap());
-                let mut got = SafeHriOutput::zeroed();
-                match &mut ours {
-                    AnyAgent::Planar(p) => step_into(p.as_mut(), &input, &mut got),
-                    AnyAgent::PlanarMlp(p) => step_into(p.as_mut(), &input, &mut got),
-                    AnyAgent::Spatial(p) => step_into(p.as_mut(), &input, &mut got),
-                }
-                .unwrap();
-                assert_eq!(
-                    bits(&got),
-                    bits(&want),
-                    "dim {dim}, humans {humans}, step {k}"
-                );
+                // SAFETY: the handle is live and every pointer valid for the call.
+                let status = unsafe { safehri_agent_step(handle, &obs(&robot, 2 * dim), &mut got) };
+                assert_eq!(status, SAFEHRI_STATUS_OK);
+                assert_eq!(bits(&got), bits(&want), "dim {dim}, step {k}");
                 for i in 0..dim {
                     robot[i] += 0.1 * robot[dim + i];
                     robot[dim + i] += 0.1 * got.u[i];
                 }
-                people[1] += 0.08;
             }
-            // The same errors, word for word.
-            let short = FlatInput {
-                robot: &robot[..1],
-                robot_goal: &goal,
-                humans: &people,
-                external_reference: None,
-            };
-            let want = Failure::from(any.step(&short).unwrap_err()).message;
-            let mut got = SafeHriOutput::zeroed();
-            let err = match &mut ours {
-                AnyAgent::Planar(p) => step_into(p.as_mut(), &short, &mut got),
-                AnyAgent::PlanarMlp(p) => step_into(p.as_mut(), &short, &mut got),
-                AnyAgent::Spatial(p) => step_into(p.as_mut(), &short, &mut got),
-            }
-            .unwrap_err();
-            assert_eq!(err.message, want);
-            assert_eq!(err.status, SAFEHRI_STATUS_INVALID_INPUT);
+            let before = bits(&got);
+            // SAFETY: as above, with a robot array shorter than its dimension needs.
+            let status = unsafe { safehri_agent_step(handle, &obs(&robot, 1), &mut got) };
+            assert_eq!(status, SAFEHRI_STATUS_INVALID_INPUT);
+            assert_eq!(bits(&got), before);
+            // SAFETY: the handle is live and not used afterwards.
+            unsafe { safehri_agent_free(handle) };
         }
     }
 
