@@ -36,6 +36,8 @@ pub mod lab;
 pub mod nn;
 pub mod output;
 pub mod safety;
+#[cfg(test)]
+mod test_support;
 
 pub use agent::{
     Agent, HumanObservation, HumanReport, Observation, PlanarAgent, SpatialAgent, StepOutput,

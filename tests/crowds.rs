@@ -9,40 +9,9 @@ use safehri::agent::{HumanObservation, Observation, PlanarAgent};
 use safehri::config::{Config, Strategy};
 use safehri::dynamics::DoubleIntegrator;
 use safehri::lab::people::{Person, PersonKind};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 
-struct Counting;
-
-// Per thread: the other tests of this file step their own agents on other threads at the
-// same time, and their allocations are not this step's.
-thread_local! {
-    static COUNTING: Cell<bool> = const { Cell::new(false) };
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
-
-fn count_one() {
-    if COUNTING.try_with(|c| c.get()).unwrap_or(false) {
-        let _ = ALLOCATIONS.try_with(|a| a.set(a.get() + 1));
-    }
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        count_one();
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        count_one();
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+mod common;
+use common::allocations;
 
 /// A crowd of `n` people of `kind` crossing the robot's way to its goal; returns the smallest
 /// distance to anyone over the episode and, when `count` is set, the allocations of the steps.
@@ -82,7 +51,7 @@ fn crowd(
     let mut x_r = Vector4::new(-9.0, 0.0, 0.0, 0.0);
     let goal_r = Vector2::new(9.0, 0.0);
     let mut smallest = f64::INFINITY;
-    let mut allocations = 0;
+    let mut allocations_of_steps = 0;
     for _ in 0..200 {
         for i in 0..n {
             obs[i] = HumanObservation {
@@ -96,11 +65,13 @@ fn crowd(
             humans: &obs,
             external_reference: None,
         };
-        ALLOCATIONS.with(|a| a.set(0));
-        COUNTING.with(|c| c.set(count));
+        // Per thread: the other tests of this file step their own agents on other threads at
+        // the same time, and their allocations are not this step's.
+        let before = allocations();
         let out = agent.step(&o).unwrap();
-        COUNTING.with(|c| c.set(false));
-        allocations += ALLOCATIONS.with(|a| a.get());
+        if count {
+            allocations_of_steps += allocations() - before;
+        }
         for i in 0..n {
             states[i] = people[i].step(&states[i], &x_r, &goals[i], &mut rng).1;
         }
@@ -110,7 +81,7 @@ fn crowd(
                 smallest.min((Vector2::new(s[0], s[1]) - Vector2::new(x_r[0], x_r[1])).norm());
         }
     }
-    (smallest, allocations)
+    (smallest, allocations_of_steps)
 }
 
 #[test]

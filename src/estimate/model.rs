@@ -460,6 +460,7 @@ pub struct ModelBackup<const N: usize, const P: usize> {
 mod tests {
     use super::*;
     use crate::human::nominal_theta;
+    use crate::test_support::lcg;
     use nalgebra::{Vector2, Vector4};
 
     #[test]
@@ -534,13 +535,6 @@ mod tests {
             &NetworkConfig::default(),
         )
         .unwrap()
-    }
-
-    fn lcg(state: &mut u64) -> f64 {
-        *state = state
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((*state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
     }
 
     /// A planar model with every statistic away from its initial value: the output scaling

@@ -514,6 +514,7 @@ pub fn update_theta<const N: usize, const P: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::test_support::lcg;
     use nalgebra::{DMatrix, DVector};
 
     /// The paper's recursion with forgetting `lambda`; the anti-windup bound is the default
@@ -528,13 +529,6 @@ mod tests {
             f_trace_max: P as f64,
             rows,
         }
-    }
-
-    fn lcg(state: &mut u64) -> f64 {
-        *state = state
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((*state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
     }
 
     /// The structured recursion equals the paper's equations written with full matrices.

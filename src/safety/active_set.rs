@@ -781,13 +781,7 @@ pub fn project<const D: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn lcg(state: &mut u64) -> f64 {
-        *state = state
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((*state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-    }
+    use crate::test_support::lcg;
 
     /// Random, deliberately ill-conditioned problems: rows tilted from one another by 1e-3 to
     /// 1e-15, slabs of width 0 and +-1e-6, thin and pinned axes.

@@ -149,11 +149,12 @@ pub fn constraint<const D: usize, const N: usize>(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use nalgebra::{Matrix4, Vector2, Vector4};
 
-    fn params() -> IndexParams {
+    /// The parameters of the hand-computed cases here and in the monitor's tests.
+    pub(crate) fn params() -> IndexParams {
         IndexParams {
             d_min: 2.0,
             eta: 1.0,

@@ -182,15 +182,7 @@ mod tests {
 
     fn monitor() -> SafetyMonitor<2, 4> {
         SafetyMonitor {
-            params: IndexParams {
-                d_min: 2.0,
-                eta: 1.0,
-                lambda0: 1.0,
-                k_phi: 2.0,
-                sigma_bound: 3.0,
-                dt: 0.1,
-                discrete_guard: false,
-            },
+            params: crate::safety::index::tests::params(),
             enabled: true,
             robot: DoubleIntegrator::new(0.1),
             u_max: 10.0,

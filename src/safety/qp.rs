@@ -295,14 +295,9 @@ pub fn project_general<const D: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    #[cfg(feature = "reference-qp")]
+    use crate::test_support::lcg;
     use nalgebra::Vector2;
-
-    fn lcg(state: &mut u64) -> f64 {
-        *state = state
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((*state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-    }
 
     fn objective(u: &Vector2<f64>, r: &Vector2<f64>) -> f64 {
         0.5 * (u - r).norm_squared()

@@ -177,14 +177,8 @@ pub fn reachable_set_size<const D: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::test_support::lcg;
     use nalgebra::{Vector2, Vector3};
-
-    fn lcg(state: &mut u64) -> f64 {
-        *state = state
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((*state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-    }
 
     fn monte_carlo<const D: usize>(
         u_max: f64,
