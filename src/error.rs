@@ -13,6 +13,7 @@ use std::fmt;
 ///
 /// Called with the name of a macro that takes the rows
 /// `code NAME (Variant => PythonException)?: "meaning";`.
+#[rustfmt::skip] // keeps the meanings' continuation lines indented
 macro_rules! status_table {
     ($then:ident) => {
         $then! {

@@ -16,6 +16,7 @@ fn last_error() -> String {
         .to_string()
 }
 
+#[cfg(feature = "test-hooks")]
 fn new_agent() -> *mut SafeHriAgent {
     let mut cfg = ptr::null_mut();
     let mut agent = ptr::null_mut();
