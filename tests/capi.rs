@@ -16,6 +16,7 @@ fn last_error() -> String {
         .to_string()
 }
 
+#[cfg(feature = "test-hooks")]
 fn new_agent() -> *mut SafeHriAgent {
     let mut cfg = ptr::null_mut();
     let mut agent = ptr::null_mut();
@@ -91,6 +92,8 @@ fn zero_output() -> SafeHriOutput {
     unsafe { std::mem::zeroed() }
 }
 
+/// Needs the `test-hooks` feature (scripts/test.sh turns it on).
+#[cfg(feature = "test-hooks")]
 #[test]
 fn a_forced_panic_is_caught_poisons_the_agent_and_reset_or_restore_heal_it() {
     use SafeHriStatus::*;
