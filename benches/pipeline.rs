@@ -1,6 +1,9 @@
 //! Criterion benchmarks of the pieces of one step: the estimator update, the exploration
 //! objective, the safety monitor (closed form and clarabel), and whole agent steps.
 
+// criterion_main! generates the undocumented `main` of this bench binary.
+#![allow(missing_docs)]
+
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use nalgebra::{Matrix4, Vector2, Vector4};
 use safehri::agent::{HumanObservation, Observation, PlanarAgent};

@@ -3,6 +3,9 @@
 //! rows with no common point (least-violation phases), and at m = 32 the degenerate worst
 //! case of all rows tight at the least violation; clarabel for reference.
 
+// criterion_main! generates the undocumented `main` of this bench binary.
+#![allow(missing_docs)]
+
 use criterion::{black_box, criterion_group, criterion_main, BenchmarkId, Criterion};
 use nalgebra::SVector;
 use safehri::safety::active_set::project;

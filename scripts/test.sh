@@ -7,6 +7,8 @@ export CARGO_TERM_COLOR="${CARGO_TERM_COLOR:-never}"
 echo "== cargo test (release: the 10^6-step soak and the safety sweep run in seconds)"
 # test-hooks: the C ABI's forced-panic hook (tests/capi.rs); nothing installed has it.
 cargo test --release --workspace --features safehri/test-hooks
+echo "== cargo doc (rustdoc warnings are errors: every link resolves)"
+RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --workspace --quiet
 for part in scripts/test.d/*.sh; do
   [ -e "$part" ] || continue
   echo "== $part"

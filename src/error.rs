@@ -116,9 +116,19 @@ status_table!(error_impls);
 #[derive(Debug, Clone, PartialEq)]
 pub enum Error {
     /// A configuration value is out of range or malformed; `field` names it (dotted path).
-    InvalidConfig { field: String, reason: String },
+    InvalidConfig {
+        /// The setting, as a dotted path (`safety.d_min`).
+        field: String,
+        /// What is wrong with its value.
+        reason: String,
+    },
     /// A per-step input is not finite or has the wrong length; `what` names it.
-    InvalidInput { what: String, reason: String },
+    InvalidInput {
+        /// The input (`robot`, `human[1].state[2]`).
+        what: String,
+        /// What is wrong with it.
+        reason: String,
+    },
     /// Config text (TOML/JSON) could not be parsed.
     Parse(String),
     /// Saved state bytes are truncated, of another version or of another configuration.

@@ -188,7 +188,7 @@ impl Shape {
         }
     }
 
-    /// Suffix of value `k` ("" for a scalar, ".x", ".vy", "[2,3]"), for an agent of `dim`.
+    /// Suffix of value `k` ("" for a scalar, ".x", ".vy", `"[2,3]"`), for an agent of `dim`.
     pub fn suffix(self, k: usize, dim: usize) -> String {
         const AXES: [&str; 3] = ["x", "y", "z"];
         match self {

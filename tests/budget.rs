@@ -1,4 +1,4 @@
-//! Issue 13, item 5: the compute budget. No timed assertions (the bench measures, `safehri
+//! The compute budget. No timed assertions (the bench measures, `safehri
 //! bench` prints the worst case of the largest allowed configuration): the formula refuses
 //! the configuration the issue timed at 50-170 ms and accepts the defaults.
 
@@ -102,6 +102,8 @@ fn calibrate() {
         (HumanModelKind::Linear, 2, 16, 2, 0),
         (HumanModelKind::Mlp, 2, 1, 5, 64),
         (HumanModelKind::Mlp, 2, 4, 2, 0),
+        (HumanModelKind::ConstantVelocity, 2, 4, 11, 256),
+        (HumanModelKind::ConstantVelocity, 3, 4, 7, 256),
     ] {
         let mut c = Config {
             model,

@@ -1,4 +1,4 @@
-//! Issue 13 at the C ABI: values beyond the limits are refused and change nothing, corrupted
+//! At the C ABI: values beyond the limits are refused and change nothing, corrupted
 //! state bytes are refused, non-UTF-8 names are invalid arguments (as the header says).
 
 use safehri::capi::*;

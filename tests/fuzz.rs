@@ -1,4 +1,4 @@
-//! Seeded fuzzing in the suite (issue 13, item 7): config text (random and mutated TOML and
+//! Seeded fuzzing in the suite: config text (random and mutated TOML and
 //! JSON), saved-state decoding (random and mutated bytes) and random C ABI call sequences
 //! (NULLs, NaN and infinities, wrong sizes). Asserted: nothing panics (or, across the ABI,
 //! reports SAFEHRI_STATUS_PANIC), every OK step has finite outputs, and after any error the

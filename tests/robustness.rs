@@ -1,4 +1,4 @@
-//! Issue 13: every step that returns Ok has finite outputs, whatever a caller configures or
+//! Every step that returns Ok has finite outputs, whatever a caller configures or
 //! sets within the documented limits; what is beyond them is refused up front.
 
 use safehri::any_agent::{AnyAgent, FlatInput, FlatOutput};
@@ -120,7 +120,7 @@ fn run_scene(agent: &mut AnyAgent, steps: usize) -> Result<(), String> {
     Ok(())
 }
 
-/// Issue 13, item 2: every numeric field at edge values (0, subnormal, tiny, huge, infinite,
+/// Every numeric field at edge values (0, subnormal, tiny, huge, infinite,
 /// negative) is refused by validation or gives finite Ok steps under every strategy. Without
 /// the lower bound on settings that must be > 0, `safety.backstop_accel = 1e-320` validated
 /// and stepped to an infinite backstop index (before the net: with status Ok).

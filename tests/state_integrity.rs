@@ -1,4 +1,4 @@
-//! Issue 13, item 3: saved agent state carries a CRC-32 and is checked for consistency on
+//! Saved agent state carries a CRC-32 and is checked for consistency on
 //! restore. Every single-bit flip of a saved state is refused, or (never, with the checksum)
 //! restores an agent whose next step is Ok and finite; a failed restore changes nothing.
 

@@ -407,7 +407,7 @@ mod tests {
     /// The net under the limits: a model driven beyond what f64 holds (here by writing theta
     /// directly, which the setters refuse) makes the step an `Error::Numerical` and leaves
     /// every byte of the agent as it was; without the net the same step returned Ok with an
-    /// infinite prediction error (issue 13).
+    /// infinite prediction error.
     #[test]
     fn a_non_finite_step_is_an_error_and_changes_nothing() {
         for strategy in [Strategy::RiskNeutral, Strategy::RiskSeeking] {

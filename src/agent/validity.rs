@@ -12,7 +12,7 @@ use crate::estimate::HumanModel;
 /// small enough that every intermediate result stays finite.
 pub const INPUT_LIMIT: f64 = 1e6;
 
-/// Largest magnitude of an entry of theta (and of its bias estimate E[theta_tilde]) that a
+/// Largest magnitude of an entry of theta (and of its bias estimate E\[theta_tilde\]) that a
 /// caller may set, a prior may start at, a step may reach and a restored state may hold: with
 /// inputs within INPUT_LIMIT a feature is at most about 2e12 (the 1/d^2 block, d^2 clamped at
 /// 1e-6), so predictions stay below 1e20 and their squares far from overflow.

@@ -116,7 +116,7 @@ pub enum Drift {
     /// parameter's variance capped at `sigma_cap` times its prior: Sigma_theta stays bounded
     /// over any horizon whatever the excitation (docs/design.md, "Bounded uncertainty").
     Bounded,
-    /// The paper's deterministic drift d_theta (eq. msee_theta exactly): E[theta_tilde] grows
+    /// The paper's deterministic drift d_theta (eq. msee_theta exactly): E\[theta_tilde\] grows
     /// by d_theta every step, so Sigma_theta grows quadratically in unexcited directions.
     Paper,
 }

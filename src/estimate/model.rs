@@ -335,7 +335,7 @@ impl<const D: usize, const N: usize, const P: usize> HumanModel<D, N, P> {
         (SMatrix::<f64, N, N>::from_element(b) + SMatrix::<f64, N, N>::identity() * a) * s2
     }
 
-    /// Adapts theta and propagates F, E[theta_tilde], Sigma_theta with the regressor of the
+    /// Adapts theta and propagates F, E\[theta_tilde\], Sigma_theta with the regressor of the
     /// previous step and the state it led to; returns the prediction error x_tilde(k+1|k).
     pub fn update(
         &mut self,
@@ -441,7 +441,7 @@ impl<const D: usize, const N: usize, const P: usize> HumanModel<D, N, P> {
         Ok(())
     }
 
-    /// Checks the model's values against the limits a step needs: theta and E[theta_tilde]
+    /// Checks the model's values against the limits a step needs: theta and E\[theta_tilde\]
     /// within `theta_limit`, Sigma_theta's blocks within `sigma_limit`, the learning gain and
     /// Sigma_theta symmetric positive semi-definite, zero on known features (allocates: for
     /// construction and restores, not for steps).
@@ -494,7 +494,7 @@ impl<const D: usize, const N: usize, const P: usize> HumanModel<D, N, P> {
     }
 
     /// Projects the model onto the limits of `check_values` after a step (no allocation):
-    /// theta and E[theta_tilde] clamped entry by entry to +-`theta_limit` (the parameter
+    /// theta and E\[theta_tilde\] clamped entry by entry to +-`theta_limit` (the parameter
     /// projection of adaptive control onto a box that holds every model of interest), and
     /// Sigma_theta's blocks scaled by one factor back to `sigma_limit` (a positive factor keeps
     /// it positive semi-definite and in its structured form). Returns whether anything moved.

@@ -1,10 +1,10 @@
 //! RLS-PA with forgetting (eq. learning_gain and the theta update) and the propagation of
-//! E[theta_tilde] and Sigma_theta (eq. msee_theta), for x(k+1) = Phi(k) theta with
+//! E\[theta_tilde\] and Sigma_theta (eq. msee_theta), for x(k+1) = Phi(k) theta with
 //! Phi = I_N (x) varphi^T (eq. Phi).
 //!
 //! Two drift models (`Drift`): the paper's deterministic drift d_theta, whose bias terms make
 //! Sigma_theta grow quadratically in directions the data does not excite, and the bounded
-//! default: a zero-mean drift of variance q = d_theta^2 per step and parameter (E[theta_tilde]
+//! default: a zero-mean drift of variance q = d_theta^2 per step and parameter (E\[theta_tilde\]
 //! stays zero) with every parameter's variance capped at `cap` by the congruence
 //! Sigma <- S Sigma S, S = diag(min(1, sqrt(cap_i / Sigma_ii))), which keeps Sigma_theta
 //! symmetric PSD and bounds every entry by the cap (|Sigma_ij| <= sqrt(Sigma_ii Sigma_jj)).
@@ -12,7 +12,7 @@
 //!
 //! Structure used for speed: with F(0) = I_N (x) F_p, Sigma_theta(0) = I_N (x) A,
 //! W = w I and a uniform d_theta, the recursion keeps
-//!   F = I_N (x) f,  Sigma_theta = I_N (x) A + 1 1^T (x) B,  E[theta_tilde] = 1_N (x) e,
+//!   F = I_N (x) f,  Sigma_theta = I_N (x) A + 1 1^T (x) B,  E\[theta_tilde\] = 1_N (x) e,
 //! exactly (every term of eq. msee_theta maps this form to itself), so a step costs O(P^2)
 //! with P the number of features, whatever the number N of predicted states.
 //! Derivation: Phi^T Phi = I (x) varphi varphi^T; F(k+1) Phi^T Phi = I (x) g varphi^T with
@@ -55,7 +55,7 @@ pub struct Covariance<const P: usize> {
     pub a: SMatrix<f64, P, P>,
     /// See `a`.
     pub b: SMatrix<f64, P, P>,
-    /// E[theta_tilde] = 1_N (x) e.
+    /// E\[theta_tilde\] = 1_N (x) e.
     pub e: SVector<f64, P>,
 }
 
@@ -117,7 +117,7 @@ impl<const P: usize> Covariance<P> {
         (phi.dot(&(&self.a * phi)) + w, phi.dot(&(&self.b * phi)))
     }
 
-    /// One step of eqs. learning_gain, E[theta_tilde] and msee_theta with regressor varphi
+    /// One step of eqs. learning_gain, E\[theta_tilde\] and msee_theta with regressor varphi
     /// (bounded drift: the zero-mean variant and the cap, see the module doc). Returns the
     /// new statistics and g = f(k+1) varphi (the theta update's gain).
     pub fn propagate(

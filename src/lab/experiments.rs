@@ -246,7 +246,7 @@ pub struct InfluenceMap {
     pub gamma: f64,
     /// Half-width of the square around the person (m).
     pub extent: f64,
-    /// values[row][col], row 0 at y = -extent.
+    /// `values[row][col]`, row 0 at y = -extent.
     pub values: Vec<Vec<f64>>,
 }
 

@@ -113,7 +113,7 @@ pub struct PathPanel {
     pub bounds: Option<[f64; 4]>,
 }
 
-/// A heat map on a regular grid: values[row][col], row 0 at y_range.0 (bottom); with a colour bar and an optional circle.
+/// A heat map on a regular grid: `values[row][col]`, row 0 at y_range.0 (bottom); with a colour bar and an optional circle.
 ///
 /// Ranges are `(min, max)` edges of the whole grid; non-finite values leave their cell blank.
 #[derive(Clone, Debug, Default)]
@@ -124,7 +124,7 @@ pub struct Heatmap {
     pub x_range: (f64, f64),
     /// (min, max) edges of the grid along y.
     pub y_range: (f64, f64),
-    /// values[row][col], row 0 at the bottom.
+    /// `values[row][col]`, row 0 at the bottom.
     pub values: Vec<Vec<f64>>,
     /// A circle (centre, radius) drawn over the map.
     pub circle: Option<([f64; 2], f64)>,

@@ -10,7 +10,7 @@
 //! ```
 //!
 //! [`MlpWeights::from_json`] checks, in this order, that the text is JSON, the format tag,
-//! the version, the fields, dim == 2, widths[2] == 32, each layer's shape against the
+//! the version, the fields, dim == 2, `widths[2] == 32`, each layer's shape against the
 //! architecture, then that every value is finite; every failure is an [`Error::Weights`]
 //! naming what is wrong. Floats round-trip exactly (serde_json `float_roundtrip`).
 

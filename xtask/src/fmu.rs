@@ -1,6 +1,6 @@
 //! `cargo xtask fmu [--portable | --native]`: builds the FMU crate in release and packs
 //! `target/fmu/SafeHri.fmu`: modelDescription.xml (generated from the Rust defaults by the
-//! crate's own `safehri-fmu-md`), binaries/<platform>/SafeHri.<ext>, documentation/ (the
+//! crate's own `safehri-fmu-md`), `binaries/<platform>/SafeHri.<ext>`, `documentation/` (the
 //! variable table and the licenses) and resources/. Paths inside the archive use forward
 //! slashes only.
 //!
