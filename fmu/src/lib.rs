@@ -12,6 +12,11 @@
 //! `fmi2*` entry points and the panic boundary). No math here.
 //! `cargo xtask fmu` builds the cdylib and packs `target/fmu/SafeHri.fmu`.
 
+// Every unsafe block (the C boundary in `ffi`, the importer's logger, the tests calling the
+// entry points) says why it holds. In the source rather than in Cargo.toml: `[lints]` there is
+// `workspace = true`, which takes no other keys.
+#![warn(clippy::undocumented_unsafe_blocks)]
+
 pub mod documentation;
 pub mod ffi;
 pub mod instance;

@@ -57,9 +57,7 @@ pub fn to_py(e: safehri::Error) -> PyErr {
         _ => (e.to_string(), None),
     };
     Python::attach(|py| {
-        let class = py
-            .import("safehri.errors")?
-            .getattr(e.python_exception())?;
+        let class = py.import("safehri.errors")?.getattr(e.python_exception())?;
         let exception = match field {
             Some(field) => class.call1((message, field))?,
             None => class.call1((message,))?,

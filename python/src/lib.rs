@@ -3,6 +3,14 @@
 //! (`safehri::output`: FlatOutput, FlatHuman and their channel tables) into Python values.
 //! No math and no channel names of its own: every output is read through the tables.
 
+// Its own workspace, so the root's workspace lints are repeated here (plus the FFI rule: every
+// unsafe block says why it holds).
+#![warn(
+    clippy::undocumented_unsafe_blocks,
+    unsafe_op_in_unsafe_fn,
+    missing_docs
+)]
+
 mod agent;
 mod campaign;
 mod config;

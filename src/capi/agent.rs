@@ -54,6 +54,8 @@ where
 {
     guard_with(
         func,
+        // SAFETY: `agent` is NULL or a live agent not used by another thread (the contract);
+        // `get_mut` refuses NULL and misaligned.
         || unsafe {
             let a = get_mut(agent, "agent")?;
             if a.poisoned && !allow_poisoned {
@@ -65,6 +67,8 @@ where
             }
             body(a)
         },
+        // SAFETY: as above; the panicking body's borrow of the agent has ended (the panic
+        // unwound out of it).
         || unsafe {
             if let Some(a) = agent.as_mut() {
                 a.poisoned = true;
@@ -86,6 +90,8 @@ pub(crate) unsafe fn with_agent_ref<F>(
 where
     F: FnOnce(&SafeHriAgent) -> CResult,
 {
+    // SAFETY: `agent` is NULL or a live agent not written by another thread (the contract);
+    // `get_ref` refuses NULL and misaligned.
     guard(func, || unsafe {
         let a = get_ref(agent, "agent")?;
         if a.poisoned {
@@ -285,6 +291,8 @@ pub unsafe extern "C" fn safehri_agent_new(
     config: *const SafeHriConfig,
     out: *mut *mut SafeHriAgent,
 ) -> SafeHriStatus {
+    // SAFETY: the caller's contract: `config` is NULL or a live config; `out` is NULL or valid for
+    // writes of a pointer.
     guard("safehri_agent_new", || unsafe {
         put(out, "out", std::ptr::null_mut())?;
         let config = get_ref(config, "config")?;
@@ -300,6 +308,8 @@ pub unsafe extern "C" fn safehri_agent_new(
 /// `agent` is NULL or a pointer from safehri that has not been freed yet.
 #[no_mangle]
 pub unsafe extern "C" fn safehri_agent_free(agent: *mut SafeHriAgent) {
+    // SAFETY: the caller's contract: `agent` is NULL or a pointer from safehri that has not been
+    // freed yet.
     guard_void("safehri_agent_free", || unsafe {
         if !agent.is_null() {
             drop(Box::from_raw(agent));
@@ -316,9 +326,13 @@ pub unsafe extern "C" fn safehri_agent_dims(
     agent: *const SafeHriAgent,
     out: *mut SafeHriDims,
 ) -> SafeHriStatus {
-    with_agent_ref("safehri_agent_dims", agent, |a| unsafe {
-        put(out, "out", dims(&a.agent))
-    })
+    // SAFETY: the caller's contract: `agent` is NULL or a live agent; `out` is NULL or valid for
+    // writes.
+    unsafe {
+        with_agent_ref("safehri_agent_dims", agent, |a| {
+            put(out, "out", dims(&a.agent))
+        })
+    }
 }
 
 pub(crate) fn dims(a: &AnyAgent) -> SafeHriDims {
@@ -351,42 +365,47 @@ pub unsafe extern "C" fn safehri_agent_step(
     obs: *const SafeHriObservation,
     out: *mut SafeHriOutput,
 ) -> SafeHriStatus {
-    with_agent("safehri_agent_step", agent, false, |a| unsafe {
-        let obs = get_ref(obs, "obs")?;
-        // Checked before stepping so that a bad `out` changes nothing.
-        check_ptr(out, "out")?;
-        let external_reference = if obs.external_reference.is_null() {
-            if obs.external_reference_len != 0 {
-                return Err(Failure::new(
-                    SAFEHRI_STATUS_NULL_POINTER,
-                    "`obs.external_reference` is NULL but its length is not 0",
-                ));
+    // SAFETY: the caller's contract: `agent` is NULL or a live agent not used by another thread;
+    // `obs` is NULL or points to an observation whose non-NULL arrays hold their stated lengths;
+    // `out` is NULL or valid for writes.
+    unsafe {
+        with_agent("safehri_agent_step", agent, false, |a| {
+            let obs = get_ref(obs, "obs")?;
+            // Checked before stepping so that a bad `out` changes nothing.
+            check_ptr(out, "out")?;
+            let external_reference = if obs.external_reference.is_null() {
+                if obs.external_reference_len != 0 {
+                    return Err(Failure::new(
+                        SAFEHRI_STATUS_NULL_POINTER,
+                        "`obs.external_reference` is NULL but its length is not 0",
+                    ));
+                }
+                None
+            } else {
+                Some(get_slice(
+                    obs.external_reference,
+                    obs.external_reference_len,
+                    "obs.external_reference",
+                )?)
+            };
+            let input = FlatInput {
+                robot: get_slice(obs.robot, obs.robot_len, "obs.robot")?,
+                robot_goal: get_slice(obs.robot_goal, obs.robot_goal_len, "obs.robot_goal")?,
+                humans: get_slice(obs.humans, obs.humans_len, "obs.humans")?,
+                external_reference,
+            };
+            #[cfg(feature = "test-hooks")]
+            if a.panic_armed {
+                a.panic_armed = false;
+                panic!("test hook: forced panic inside safehri_agent_step");
             }
-            None
-        } else {
-            Some(get_slice(
-                obs.external_reference,
-                obs.external_reference_len,
-                "obs.external_reference",
-            )?)
-        };
-        let input = FlatInput {
-            robot: get_slice(obs.robot, obs.robot_len, "obs.robot")?,
-            robot_goal: get_slice(obs.robot_goal, obs.robot_goal_len, "obs.robot_goal")?,
-            humans: get_slice(obs.humans, obs.humans_len, "obs.humans")?,
-            external_reference,
-        };
-        #[cfg(feature = "test-hooks")]
-        if a.panic_armed {
-            a.panic_armed = false;
-            panic!("test hook: forced panic inside safehri_agent_step");
-        }
-        // On error `a.last` and `*out` are untouched.
-        a.last = a.agent.step(&input)?;
-        let first = a.agent.human(0).unwrap_or_default();
-        (*out).fill(&a.last, &first);
-        Ok(())
-    })
+            // On error `a.last` and `*out` are untouched.
+            a.last = a.agent.step(&input)?;
+            let first = a.agent.human(0).unwrap_or_default();
+            (*out).fill(&a.last, &first);
+            Ok(())
+        })
+    }
 }
 
 /// Restarts person `index`'s model from the prior (as at creation), for example when another
@@ -400,10 +419,13 @@ pub unsafe extern "C" fn safehri_agent_reset_human(
     agent: *mut SafeHriAgent,
     index: u32,
 ) -> SafeHriStatus {
-    with_agent("safehri_agent_reset_human", agent, false, |a| {
-        a.agent.reset_human(index as usize)?;
-        Ok(())
-    })
+    // SAFETY: the caller's contract: `agent` is NULL or a live agent not used by another thread.
+    unsafe {
+        with_agent("safehri_agent_reset_human", agent, false, |a| {
+            a.agent.reset_human(index as usize)?;
+            Ok(())
+        })
+    }
 }
 
 /// Writes the latest step's outputs for person `index` (0-based, below `SafeHriDims.humans`)
@@ -418,20 +440,24 @@ pub unsafe extern "C" fn safehri_agent_human_output(
     index: u32,
     out: *mut SafeHriHumanOutput,
 ) -> SafeHriStatus {
-    with_agent_ref("safehri_agent_human_output", agent, |a| unsafe {
-        check_ptr(out, "out")?;
-        let h = a.agent.human(index as usize).ok_or_else(|| {
-            Failure::new(
-                SAFEHRI_STATUS_INVALID_ARGUMENT,
-                format!(
-                    "person {index} out of range (the agent guards {})",
-                    a.agent.humans()
-                ),
-            )
-        })?;
-        *out = SafeHriHumanOutput::from(&h);
-        Ok(())
-    })
+    // SAFETY: the caller's contract: `agent` is NULL or a live agent; `out` is NULL or valid for
+    // writes.
+    unsafe {
+        with_agent_ref("safehri_agent_human_output", agent, |a| {
+            check_ptr(out, "out")?;
+            let h = a.agent.human(index as usize).ok_or_else(|| {
+                Failure::new(
+                    SAFEHRI_STATUS_INVALID_ARGUMENT,
+                    format!(
+                        "person {index} out of range (the agent guards {})",
+                        a.agent.humans()
+                    ),
+                )
+            })?;
+            *out = SafeHriHumanOutput::from(&h);
+            Ok(())
+        })
+    }
 }
 
 /// Reads value `index` of the output channel called `channel` (the names of
@@ -453,38 +479,43 @@ pub unsafe extern "C" fn safehri_output_value(
     index: u32,
     out: *mut f64,
 ) -> SafeHriStatus {
-    with_agent_ref("safehri_output_value", agent, |a| unsafe {
-        let name = get_name(channel, "channel")?;
-        check_ptr(out, "out")?;
-        let dim = a.agent.dim();
-        let bad = |what: String| Failure::new(SAFEHRI_STATUS_INVALID_ARGUMENT, what);
-        let per_human = crate::output::human_channel(name).filter(|_| human != SAFEHRI_ALL_HUMANS);
-        let value = if let Some(c) = per_human {
-            let h = a.agent.human(human as usize).ok_or_else(|| {
-                bad(format!(
-                    "person {human} out of range (the agent guards {})",
-                    a.agent.humans()
-                ))
-            })?;
-            let len = c.shape.len(dim);
-            if index as usize >= len {
-                return Err(bad(format!("`{name}` has {len} values, index {index}")));
-            }
-            (c.read)(&h, index as usize)
-        } else if let Some(c) = crate::output::step_channel(name) {
-            let len = c.shape.len(dim);
-            if index as usize >= len {
-                return Err(bad(format!("`{name}` has {len} values, index {index}")));
-            }
-            (c.read)(&a.last, index as usize)
-        } else {
-            return Err(bad(format!(
-                "no output channel `{name}` (see docs/outputs.md)"
-            )));
-        };
-        *out = value;
-        Ok(())
-    })
+    // SAFETY: the caller's contract: `agent` is NULL or a live agent; `channel` is NULL or a
+    // NUL-terminated string; `out` is NULL or valid for writes.
+    unsafe {
+        with_agent_ref("safehri_output_value", agent, |a| {
+            let name = get_name(channel, "channel")?;
+            check_ptr(out, "out")?;
+            let dim = a.agent.dim();
+            let bad = |what: String| Failure::new(SAFEHRI_STATUS_INVALID_ARGUMENT, what);
+            let per_human =
+                crate::output::human_channel(name).filter(|_| human != SAFEHRI_ALL_HUMANS);
+            let value = if let Some(c) = per_human {
+                let h = a.agent.human(human as usize).ok_or_else(|| {
+                    bad(format!(
+                        "person {human} out of range (the agent guards {})",
+                        a.agent.humans()
+                    ))
+                })?;
+                let len = c.shape.len(dim);
+                if index as usize >= len {
+                    return Err(bad(format!("`{name}` has {len} values, index {index}")));
+                }
+                (c.read)(&h, index as usize)
+            } else if let Some(c) = crate::output::step_channel(name) {
+                let len = c.shape.len(dim);
+                if index as usize >= len {
+                    return Err(bad(format!("`{name}` has {len} values, index {index}")));
+                }
+                (c.read)(&a.last, index as usize)
+            } else {
+                return Err(bad(format!(
+                    "no output channel `{name}` (see docs/outputs.md)"
+                )));
+            };
+            *out = value;
+            Ok(())
+        })
+    }
 }
 
 /// Returns the agent to the state right after its creation, with the configuration in force
@@ -494,13 +525,16 @@ pub unsafe extern "C" fn safehri_output_value(
 /// `agent` is NULL or a live agent not used by another thread.
 #[no_mangle]
 pub unsafe extern "C" fn safehri_agent_reset(agent: *mut SafeHriAgent) -> SafeHriStatus {
-    with_agent("safehri_agent_reset", agent, true, |a| {
-        // The agent's own reset (its template: no weights file is read again).
-        let mut fresh = a.agent.clone();
-        fresh.reset();
-        *a = SafeHriAgent::new(fresh);
-        Ok(())
-    })
+    // SAFETY: the caller's contract: `agent` is NULL or a live agent not used by another thread.
+    unsafe {
+        with_agent("safehri_agent_reset", agent, true, |a| {
+            // The agent's own reset (its template: no weights file is read again).
+            let mut fresh = a.agent.clone();
+            fresh.reset();
+            *a = SafeHriAgent::new(fresh);
+            Ok(())
+        })
+    }
 }
 
 /// Chooses the reference strategy (a `SafeHriStrategy` value) from the next step on.
@@ -513,16 +547,19 @@ pub unsafe extern "C" fn safehri_agent_set_strategy(
     agent: *mut SafeHriAgent,
     strategy: i32,
 ) -> SafeHriStatus {
-    with_agent("safehri_agent_set_strategy", agent, false, |a| {
-        let s = Strategy::from_code(strategy).ok_or_else(|| {
-            Failure::new(
-                SAFEHRI_STATUS_INVALID_ARGUMENT,
-                format!("{strategy} is not a SafeHriStrategy value (0 to 3)"),
-            )
-        })?;
-        a.agent.set_strategy(s);
-        Ok(())
-    })
+    // SAFETY: the caller's contract: `agent` is NULL or a live agent not used by another thread.
+    unsafe {
+        with_agent("safehri_agent_set_strategy", agent, false, |a| {
+            let s = Strategy::from_code(strategy).ok_or_else(|| {
+                Failure::new(
+                    SAFEHRI_STATUS_INVALID_ARGUMENT,
+                    format!("{strategy} is not a SafeHriStrategy value (0 to 3)"),
+                )
+            })?;
+            a.agent.set_strategy(s);
+            Ok(())
+        })
+    }
 }
 
 /// Turns the safety monitor on (`true`) or off from the next step on; phi and the distance are
@@ -535,10 +572,13 @@ pub unsafe extern "C" fn safehri_agent_set_safety_enabled(
     agent: *mut SafeHriAgent,
     enabled: bool,
 ) -> SafeHriStatus {
-    with_agent("safehri_agent_set_safety_enabled", agent, false, |a| {
-        a.agent.set_safety_enabled(enabled);
-        Ok(())
-    })
+    // SAFETY: the caller's contract: `agent` is NULL or a live agent not used by another thread.
+    unsafe {
+        with_agent("safehri_agent_set_safety_enabled", agent, false, |a| {
+            a.agent.set_safety_enabled(enabled);
+            Ok(())
+        })
+    }
 }
 
 /// Writes a copy of the configuration in force (strategy and safety switches included) to
@@ -551,14 +591,18 @@ pub unsafe extern "C" fn safehri_agent_config(
     agent: *const SafeHriAgent,
     out: *mut *mut SafeHriConfig,
 ) -> SafeHriStatus {
-    with_agent_ref("safehri_agent_config", agent, |a| unsafe {
-        put(out, "out", std::ptr::null_mut())?;
-        let c = Box::new(SafeHriConfig {
-            inner: a.agent.config().clone(),
-        });
-        *out = Box::into_raw(c);
-        Ok(())
-    })
+    // SAFETY: the caller's contract: `agent` is NULL or a live agent; `out` is NULL or valid for
+    // writes of a pointer.
+    unsafe {
+        with_agent_ref("safehri_agent_config", agent, |a| {
+            put(out, "out", std::ptr::null_mut())?;
+            let c = Box::new(SafeHriConfig {
+                inner: a.agent.config().clone(),
+            });
+            *out = Box::into_raw(c);
+            Ok(())
+        })
+    }
 }
 
 /// Test hook (Rust only, not exported, `test-hooks` feature only): makes the next `safehri_agent_step` on `agent` panic
@@ -569,7 +613,9 @@ pub unsafe extern "C" fn safehri_agent_config(
 #[cfg(feature = "test-hooks")]
 #[doc(hidden)]
 pub unsafe fn debug_arm_panic(agent: *mut SafeHriAgent) {
-    if let Some(a) = agent.as_mut() {
+    // SAFETY: `agent` is a live agent not used by another thread (the contract); `as_mut`
+    // handles NULL.
+    if let Some(a) = unsafe { agent.as_mut() } {
         a.panic_armed = true;
     }
 }

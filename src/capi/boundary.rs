@@ -203,7 +203,8 @@ pub(crate) unsafe fn get_ref<'a, T>(p: *const T, what: &str) -> CResult<&'a T> {
     if !p.is_aligned() {
         return Err(misaligned(what));
     }
-    Ok(&*p)
+    // SAFETY: `p` is non-NULL and aligned (checked above) and valid for reads (the contract).
+    Ok(unsafe { &*p })
 }
 
 /// `&mut *p`, or a NULL-pointer failure naming `what`.
@@ -218,7 +219,9 @@ pub(crate) unsafe fn get_mut<'a, T>(p: *mut T, what: &str) -> CResult<&'a mut T>
     if !p.is_aligned() {
         return Err(misaligned(what));
     }
-    Ok(&mut *p)
+    // SAFETY: `p` is non-NULL and aligned (checked above), valid for reads and writes and not
+    // aliased (the contract).
+    Ok(unsafe { &mut *p })
 }
 
 /// The slice `p[0..len]`, or a NULL-pointer failure (even for `len == 0`).
@@ -233,7 +236,9 @@ pub(crate) unsafe fn get_slice<'a, T>(p: *const T, len: usize, what: &str) -> CR
     if !p.is_aligned() {
         return Err(misaligned(what));
     }
-    Ok(std::slice::from_raw_parts(p, len))
+    // SAFETY: `p` is non-NULL and aligned (checked above) and valid for reads of `len` values
+    // (the contract).
+    Ok(unsafe { std::slice::from_raw_parts(p, len) })
 }
 
 /// The mutable slice `p[0..len]`, or a NULL-pointer failure (even for `len == 0`).
@@ -251,7 +256,9 @@ pub(crate) unsafe fn get_slice_mut<'a, T>(
     if !p.is_aligned() {
         return Err(misaligned(what));
     }
-    Ok(std::slice::from_raw_parts_mut(p, len))
+    // SAFETY: `p` is non-NULL and aligned (checked above), valid for writes of `len` values
+    // and not aliased (the contract).
+    Ok(unsafe { std::slice::from_raw_parts_mut(p, len) })
 }
 
 /// Reads a NUL-terminated UTF-8 string (not UTF-8: a parse failure).
@@ -262,7 +269,9 @@ pub(crate) unsafe fn get_str<'a>(p: *const c_char, what: &str) -> CResult<&'a st
     if p.is_null() {
         return Err(null(what));
     }
-    std::ffi::CStr::from_ptr(p).to_str().map_err(|e| {
+    // SAFETY: `p` is not NULL (checked above) and NUL-terminated (the contract).
+    let text = unsafe { std::ffi::CStr::from_ptr(p) };
+    text.to_str().map_err(|e| {
         Failure::new(
             SAFEHRI_STATUS_PARSE,
             format!("`{what}` is not valid UTF-8: {e}"),
@@ -279,7 +288,9 @@ pub(crate) unsafe fn get_name<'a>(p: *const c_char, what: &str) -> CResult<&'a s
     if p.is_null() {
         return Err(null(what));
     }
-    std::ffi::CStr::from_ptr(p).to_str().map_err(|e| {
+    // SAFETY: `p` is not NULL (checked above) and NUL-terminated (the contract).
+    let text = unsafe { std::ffi::CStr::from_ptr(p) };
+    text.to_str().map_err(|e| {
         Failure::new(
             SAFEHRI_STATUS_INVALID_ARGUMENT,
             format!("`{what}` is not valid UTF-8 (so it names nothing): {e}"),
@@ -311,7 +322,8 @@ pub(crate) unsafe fn put<T>(p: *mut T, what: &str, value: T) -> CResult {
     if !p.is_aligned() {
         return Err(misaligned(what));
     }
-    p.write(value);
+    // SAFETY: `p` is non-NULL and aligned (checked above) and valid for writes (the contract).
+    unsafe { p.write(value) };
     Ok(())
 }
 

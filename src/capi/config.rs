@@ -21,8 +21,12 @@ pub struct SafeHriConfig {
 /// # Safety
 /// `out` is NULL or valid for writes.
 unsafe fn emit(config: Config, out: *mut *mut SafeHriConfig) -> CResult {
-    put(out, "out", std::ptr::null_mut())?;
-    *out = Box::into_raw(Box::new(SafeHriConfig { inner: config }));
+    // SAFETY: `out` is NULL or valid for writes (the contract); `put` refuses NULL and
+    // misaligned, so after it `out` is writable.
+    unsafe {
+        put(out, "out", std::ptr::null_mut())?;
+        *out = Box::into_raw(Box::new(SafeHriConfig { inner: config }));
+    }
     Ok(())
 }
 
@@ -32,6 +36,7 @@ unsafe fn emit(config: Config, out: *mut *mut SafeHriConfig) -> CResult {
 /// `out` is NULL or valid for writes of a pointer.
 #[no_mangle]
 pub unsafe extern "C" fn safehri_config_new_default(out: *mut *mut SafeHriConfig) -> SafeHriStatus {
+    // SAFETY: the caller's contract: `out` is NULL or valid for writes of a pointer.
     guard("safehri_config_new_default", || unsafe {
         emit(Config::default(), out)
     })
@@ -48,6 +53,8 @@ pub unsafe extern "C" fn safehri_config_from_toml(
     text: *const c_char,
     out: *mut *mut SafeHriConfig,
 ) -> SafeHriStatus {
+    // SAFETY: the caller's contract: `text` is NULL or a NUL-terminated string; `out` is NULL or
+    // valid for writes of a pointer.
     guard("safehri_config_from_toml", || unsafe {
         put(out, "out", std::ptr::null_mut())?;
         let config = Config::from_toml(get_str(text, "text")?)?;
@@ -64,6 +71,8 @@ pub unsafe extern "C" fn safehri_config_from_json(
     text: *const c_char,
     out: *mut *mut SafeHriConfig,
 ) -> SafeHriStatus {
+    // SAFETY: the caller's contract: `text` is NULL or a NUL-terminated string; `out` is NULL or
+    // valid for writes of a pointer.
     guard("safehri_config_from_json", || unsafe {
         put(out, "out", std::ptr::null_mut())?;
         let config = Config::from_json(get_str(text, "text")?)?;
@@ -77,6 +86,8 @@ pub unsafe extern "C" fn safehri_config_from_json(
 /// `config` is NULL or a pointer from safehri that has not been freed yet.
 #[no_mangle]
 pub unsafe extern "C" fn safehri_config_free(config: *mut SafeHriConfig) {
+    // SAFETY: the caller's contract: `config` is NULL or a pointer from safehri that has not been
+    // freed yet.
     guard_void("safehri_config_free", || unsafe {
         if !config.is_null() {
             drop(Box::from_raw(config));
@@ -117,6 +128,8 @@ pub unsafe extern "C" fn safehri_config_get_number(
     path: *const c_char,
     out: *mut f64,
 ) -> SafeHriStatus {
+    // SAFETY: the caller's contract: `config` is NULL or a live config; `path` is NULL or a
+    // NUL-terminated string; `out` is NULL or valid for writes.
     guard("safehri_config_get_number", || unsafe {
         let config = get_ref(config, "config")?;
         let path = get_name(path, "path")?;
@@ -141,6 +154,8 @@ pub unsafe extern "C" fn safehri_config_set_number(
     path: *const c_char,
     value: f64,
 ) -> SafeHriStatus {
+    // SAFETY: the caller's contract: `config` is NULL or a live config not used by another thread;
+    // `path` is NULL or a NUL-terminated string.
     guard("safehri_config_set_number", || unsafe {
         let config = get_mut(config, "config")?;
         let path = get_name(path, "path")?;
@@ -185,15 +200,21 @@ pub unsafe extern "C" fn safehri_config_set_number(
 /// `buf` is NULL or valid for writes of `capacity` bytes; `len` is NULL or valid for writes.
 unsafe fn write_text(text: &str, buf: *mut c_char, capacity: usize, len: *mut usize) -> CResult {
     let needed = text.len() + 1;
-    put(len, "len", needed)?;
+    // SAFETY: `len` is NULL or valid for writes (the contract); `put` refuses NULL and
+    // misaligned.
+    unsafe { put(len, "len", needed) }?;
     if buf.is_null() || capacity < needed {
         return Err(Failure::new(
             SAFEHRI_STATUS_BUFFER_TOO_SMALL,
             format!("the text needs {needed} bytes (with its NUL), the buffer has {capacity}"),
         ));
     }
-    std::ptr::copy_nonoverlapping(text.as_ptr(), buf.cast::<u8>(), text.len());
-    *buf.add(text.len()) = 0;
+    // SAFETY: `buf` is not NULL and holds `capacity >= text.len() + 1` bytes (checked above,
+    // valid for writes by the contract); `text` is a distinct Rust string, so no overlap.
+    unsafe {
+        std::ptr::copy_nonoverlapping(text.as_ptr(), buf.cast::<u8>(), text.len());
+        *buf.add(text.len()) = 0;
+    }
     Ok(())
 }
 
@@ -211,6 +232,8 @@ pub unsafe extern "C" fn safehri_config_to_toml(
     capacity: usize,
     len: *mut usize,
 ) -> SafeHriStatus {
+    // SAFETY: the caller's contract: `config` is NULL or a live config; `buf` is NULL or valid for
+    // writes of `capacity` bytes; `len` is NULL or valid for writes.
     guard("safehri_config_to_toml", || unsafe {
         let config = get_ref(config, "config")?;
         write_text(&config.inner.to_toml(), buf, capacity, len)
@@ -228,6 +251,7 @@ pub unsafe extern "C" fn safehri_config_to_json(
     capacity: usize,
     len: *mut usize,
 ) -> SafeHriStatus {
+    // SAFETY: the caller's contract, as `safehri_config_to_toml`'s
     guard("safehri_config_to_json", || unsafe {
         let config = get_ref(config, "config")?;
         let text = serde_json::to_string(&config.inner)

@@ -15,6 +15,9 @@
 //! - changes are additive: existing functions, structs, fields and status values never
 //!   change; `SAFEHRI_ABI_VERSION` counts additions.
 
+// Every unsafe block of the C boundary says why it holds.
+#![warn(clippy::undocumented_unsafe_blocks)]
+
 mod agent;
 mod boundary;
 mod config;
@@ -140,9 +143,11 @@ mod tests {
             let name = s.name();
             assert!(name.ends_with('\0') && name.starts_with("SAFEHRI_STATUS_"));
             assert!(seen.insert(s as i32), "duplicate value {}", s as i32);
+            // SAFETY: safehri_status_name returns a static NUL-terminated string.
             let c = unsafe { std::ffi::CStr::from_ptr(safehri_status_name(s as i32)) };
             assert_eq!(c.to_str().unwrap(), name.trim_end_matches('\0'));
         }
+        // SAFETY: as above.
         let c = unsafe { std::ffi::CStr::from_ptr(safehri_status_name(42)) };
         assert_eq!(c.to_str().unwrap(), "SAFEHRI_STATUS_UNKNOWN");
     }

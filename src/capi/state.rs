@@ -20,7 +20,9 @@ unsafe fn write_values(values: &[f64], buf: *mut f64, len: usize, what: &str) ->
             ),
         ));
     }
-    let out = get_slice_mut(buf, len, what)?;
+    // SAFETY: `buf` is NULL or valid for writes of `len` doubles (the contract);
+    // `get_slice_mut` refuses NULL and misaligned.
+    let out = unsafe { get_slice_mut(buf, len, what) }?;
     out[..values.len()].copy_from_slice(values);
     Ok(())
 }
@@ -47,9 +49,13 @@ pub unsafe extern "C" fn safehri_agent_state_size(
     agent: *const SafeHriAgent,
     len: *mut usize,
 ) -> SafeHriStatus {
-    with_agent_ref("safehri_agent_state_size", agent, |a| unsafe {
-        put(len, "len", a.agent.to_bytes().len())
-    })
+    // SAFETY: the caller's contract: `agent` is NULL or a live agent; `len` is NULL or valid for
+    // writes.
+    unsafe {
+        with_agent_ref("safehri_agent_state_size", agent, |a| {
+            put(len, "len", a.agent.to_bytes().len())
+        })
+    }
 }
 
 /// Saves the whole state (configuration, models, covariances, random generator, counters)
@@ -67,21 +73,25 @@ pub unsafe extern "C" fn safehri_agent_save(
     capacity: usize,
     len: *mut usize,
 ) -> SafeHriStatus {
-    with_agent_ref("safehri_agent_save", agent, |a| unsafe {
-        let bytes = a.agent.to_bytes();
-        put(len, "len", bytes.len())?;
-        if buf.is_null() || capacity < bytes.len() {
-            return Err(Failure::new(
-                SAFEHRI_STATUS_BUFFER_TOO_SMALL,
-                format!(
-                    "the state needs {} bytes, the buffer has {capacity}",
-                    bytes.len()
-                ),
-            ));
-        }
-        get_slice_mut(buf, bytes.len(), "buf")?.copy_from_slice(&bytes);
-        Ok(())
-    })
+    // SAFETY: the caller's contract: `agent` is NULL or a live agent; `buf` is NULL or valid for
+    // writes of `capacity` bytes; `len` is NULL or valid for writes.
+    unsafe {
+        with_agent_ref("safehri_agent_save", agent, |a| {
+            let bytes = a.agent.to_bytes();
+            put(len, "len", bytes.len())?;
+            if buf.is_null() || capacity < bytes.len() {
+                return Err(Failure::new(
+                    SAFEHRI_STATUS_BUFFER_TOO_SMALL,
+                    format!(
+                        "the state needs {} bytes, the buffer has {capacity}",
+                        bytes.len()
+                    ),
+                ));
+            }
+            get_slice_mut(buf, bytes.len(), "buf")?.copy_from_slice(&bytes);
+            Ok(())
+        })
+    }
 }
 
 /// Replaces the agent's whole state with saved bytes (of either dimension: the agent takes the
@@ -97,11 +107,15 @@ pub unsafe extern "C" fn safehri_agent_restore(
     buf: *const u8,
     len: usize,
 ) -> SafeHriStatus {
-    with_agent("safehri_agent_restore", agent, true, |a| unsafe {
-        let restored = AnyAgent::from_bytes(get_slice(buf, len, "buf")?)?;
-        *a = SafeHriAgent::new(restored);
-        Ok(())
-    })
+    // SAFETY: the caller's contract: `agent` is NULL or a live agent not used by another thread;
+    // `buf` is NULL or valid for reads of `len` bytes.
+    unsafe {
+        with_agent("safehri_agent_restore", agent, true, |a| {
+            let restored = AnyAgent::from_bytes(get_slice(buf, len, "buf")?)?;
+            *a = SafeHriAgent::new(restored);
+            Ok(())
+        })
+    }
 }
 
 /// Creates an agent from saved bytes into `*out` (NULL on failure).
@@ -115,6 +129,8 @@ pub unsafe extern "C" fn safehri_agent_new_from_state(
     len: usize,
     out: *mut *mut SafeHriAgent,
 ) -> SafeHriStatus {
+    // SAFETY: the caller's contract: `buf` is NULL or valid for reads of `len` bytes; `out` is NULL
+    // or valid for writes of a pointer.
     guard("safehri_agent_new_from_state", || unsafe {
         put(out, "out", std::ptr::null_mut())?;
         let restored = AnyAgent::from_bytes(get_slice(buf, len, "buf")?)?;
@@ -135,10 +151,14 @@ pub unsafe extern "C" fn safehri_agent_get_theta(
     buf: *mut f64,
     len: usize,
 ) -> SafeHriStatus {
-    with_agent_ref("safehri_agent_get_theta", agent, |a| unsafe {
-        human_index(&a.agent, human)?;
-        write_values(&a.agent.theta(human)?, buf, len, "theta")
-    })
+    // SAFETY: the caller's contract: `agent` is NULL or a live agent; `buf` is NULL or valid for
+    // writes of `len` doubles.
+    unsafe {
+        with_agent_ref("safehri_agent_get_theta", agent, |a| {
+            human_index(&a.agent, human)?;
+            write_values(&a.agent.theta(human)?, buf, len, "theta")
+        })
+    }
 }
 
 /// Sets theta of human `human` from exactly `theta_rows * theta_cols` finite row-major
@@ -154,12 +174,16 @@ pub unsafe extern "C" fn safehri_agent_set_theta(
     values: *const f64,
     len: usize,
 ) -> SafeHriStatus {
-    with_agent("safehri_agent_set_theta", agent, false, |a| unsafe {
-        human_index(&a.agent, human)?;
-        let v = get_slice(values, len, "values")?;
-        a.agent.set_theta(human, v)?;
-        Ok(())
-    })
+    // SAFETY: the caller's contract: `agent` is NULL or a live agent not used by another thread;
+    // `values` is NULL or valid for reads of `len` doubles.
+    unsafe {
+        with_agent("safehri_agent_set_theta", agent, false, |a| {
+            human_index(&a.agent, human)?;
+            let v = get_slice(values, len, "values")?;
+            a.agent.set_theta(human, v)?;
+            Ok(())
+        })
+    }
 }
 
 /// Copies Sigma_theta of human `human` (row-major (N P) x (N P), theta ordered row by row;
@@ -174,10 +198,14 @@ pub unsafe extern "C" fn safehri_agent_get_sigma_theta(
     buf: *mut f64,
     len: usize,
 ) -> SafeHriStatus {
-    with_agent_ref("safehri_agent_get_sigma_theta", agent, |a| unsafe {
-        human_index(&a.agent, human)?;
-        write_values(&a.agent.sigma_theta(human)?, buf, len, "sigma_theta")
-    })
+    // SAFETY: the caller's contract: `agent` is NULL or a live agent; `buf` is NULL or valid for
+    // writes of `len` doubles.
+    unsafe {
+        with_agent_ref("safehri_agent_get_sigma_theta", agent, |a| {
+            human_index(&a.agent, human)?;
+            write_values(&a.agent.sigma_theta(human)?, buf, len, "sigma_theta")
+        })
+    }
 }
 
 /// Sets Sigma_theta of human `human` from exactly `sigma_theta_len` row-major values. They
@@ -195,10 +223,14 @@ pub unsafe extern "C" fn safehri_agent_set_sigma_theta(
     values: *const f64,
     len: usize,
 ) -> SafeHriStatus {
-    with_agent("safehri_agent_set_sigma_theta", agent, false, |a| unsafe {
-        human_index(&a.agent, human)?;
-        let v = get_slice(values, len, "values")?;
-        a.agent.set_sigma_theta(human, v)?;
-        Ok(())
-    })
+    // SAFETY: the caller's contract: `agent` is NULL or a live agent not used by another thread;
+    // `values` is NULL or valid for reads of `len` doubles.
+    unsafe {
+        with_agent("safehri_agent_set_sigma_theta", agent, false, |a| {
+            human_index(&a.agent, human)?;
+            let v = get_slice(values, len, "values")?;
+            a.agent.set_sigma_theta(human, v)?;
+            Ok(())
+        })
+    }
 }

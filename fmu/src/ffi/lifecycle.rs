@@ -30,18 +30,27 @@ pub unsafe extern "C" fn fmi2SetDebugLogging(
     n_categories: usize,
     categories: *const Fmi2String,
 ) -> Fmi2Status {
-    run(c, Call::SetDebugLogging, |inst| {
-        let raw = slice(categories, n_categories, "categories")?;
-        let mut names = Vec::with_capacity(raw.len());
-        for p in raw {
-            let s = opt_str(*p).ok_or("a category is NULL")?;
-            names.push(s.to_string_lossy().into_owned());
-        }
-        let refs: Vec<&str> = names.iter().map(String::as_str).collect();
-        Ok(inst.log.set_debug_logging(logging_on != 0, &refs))
-    })
+    // SAFETY: `c` is NULL or a live fmi2Component (the FMI 2.0 contract, see the `ffi` module's #
+    // Safety); `categories` holds `n_categories` strings, each NULL or NUL-terminated.
+    unsafe {
+        run(c, Call::SetDebugLogging, |inst| {
+            let raw = slice(categories, n_categories, "categories")?;
+            let mut names = Vec::with_capacity(raw.len());
+            for p in raw {
+                let s = opt_str(*p).ok_or("a category is NULL")?;
+                names.push(s.to_string_lossy().into_owned());
+            }
+            let refs: Vec<&str> = names.iter().map(String::as_str).collect();
+            Ok(inst.log.set_debug_logging(logging_on != 0, &refs))
+        })
+    }
 }
 
+/// The body of fmi2Instantiate.
+///
+/// # Safety
+/// The strings are NULL or NUL-terminated; `functions` is NULL or points to an
+/// fmi2CallbackFunctions struct.
 unsafe fn instantiate(
     instance_name: Fmi2String,
     fmu_type: c_int,
@@ -54,8 +63,11 @@ unsafe fn instantiate(
         return ptr::null_mut();
     }
     // Copies: the importer's struct and strings may be temporary.
-    let callbacks = *functions;
-    let name = opt_str(instance_name).map(|s| s.to_owned());
+    // SAFETY: `functions` is not NULL (checked above) and points to the importer's struct
+    // (the contract).
+    let callbacks = unsafe { *functions };
+    // SAFETY: `instance_name` is NULL or NUL-terminated (the contract).
+    let name = unsafe { opt_str(instance_name) }.map(|s| s.to_owned());
     let fail = |msg: &str| {
         let n = name.clone().unwrap_or_else(|| c"SafeHri".to_owned());
         log_with(
@@ -76,7 +88,8 @@ unsafe fn instantiate(
         ));
     }
     let expected = crate::model_description::guid();
-    let got = opt_str(fmu_guid).map(|s| s.to_string_lossy().into_owned());
+    // SAFETY: `fmu_guid` is NULL or NUL-terminated (the contract).
+    let got = unsafe { opt_str(fmu_guid) }.map(|s| s.to_string_lossy().into_owned());
     if got.as_deref() != Some(expected.as_str()) {
         return fail(&format!(
             "GUID mismatch: the importer passed {}, this binary is {expected} \
@@ -85,7 +98,8 @@ unsafe fn instantiate(
         ));
     }
     let mut warning = None;
-    let resources = match opt_str(resource_location) {
+    // SAFETY: `resource_location` is NULL or NUL-terminated (the contract).
+    let resources = match unsafe { opt_str(resource_location) } {
         None => None,
         Some(uri) => match crate::resource_uri::resource_path(&uri.to_string_lossy()) {
             Ok(p) => Some(p),
@@ -121,14 +135,18 @@ pub unsafe extern "C" fn fmi2Instantiate(
     logging_on: Fmi2Boolean,
 ) -> Fmi2Component {
     catch_unwind(|| {
-        instantiate(
-            instance_name,
-            fmu_type,
-            fmu_guid,
-            fmu_resource_location,
-            functions,
-            logging_on,
-        )
+        // SAFETY: the FMI 2.0 contract of fmi2Instantiate: the strings are NULL or
+        // NUL-terminated, `functions` NULL or the importer's callback struct.
+        unsafe {
+            instantiate(
+                instance_name,
+                fmu_type,
+                fmu_guid,
+                fmu_resource_location,
+                functions,
+                logging_on,
+            )
+        }
     })
     .unwrap_or(ptr::null_mut())
 }
@@ -136,12 +154,16 @@ pub unsafe extern "C" fn fmi2Instantiate(
 /// fmi2FreeInstance: NULL is a no-op.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2FreeInstance(c: Fmi2Component) {
-    let Some(inst) = instance(c) else {
+    // SAFETY: `c` is NULL or a live fmi2Component (the FMI 2.0 contract, see the `ffi`
+    // module's # Safety).
+    let Some(inst) = (unsafe { instance(c) }) else {
         return;
     };
     let _ = catch_unwind(AssertUnwindSafe(|| {
         inst.tag = 0;
-        drop(Box::from_raw(c as *mut Instance));
+        // SAFETY: `c` is a live instance (its tag was checked), allocated by fmi2Instantiate
+        // with Box::into_raw and not freed yet; `inst` is not used after this.
+        drop(unsafe { Box::from_raw(c as *mut Instance) });
     }));
 }
 
@@ -155,45 +177,65 @@ pub unsafe extern "C" fn fmi2SetupExperiment(
     stop_time_defined: Fmi2Boolean,
     stop_time: Fmi2Real,
 ) -> Fmi2Status {
-    run(c, Call::SetupExperiment, |inst| {
-        inst.setup_experiment(start_time, (stop_time_defined != 0).then_some(stop_time))?;
-        Ok(FMI2_OK)
-    })
+    // SAFETY: `c` is NULL or a live fmi2Component (the FMI 2.0 contract, see the `ffi` module's #
+    // Safety).
+    unsafe {
+        run(c, Call::SetupExperiment, |inst| {
+            inst.setup_experiment(start_time, (stop_time_defined != 0).then_some(stop_time))?;
+            Ok(FMI2_OK)
+        })
+    }
 }
 
 /// fmi2EnterInitializationMode.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2EnterInitializationMode(c: Fmi2Component) -> Fmi2Status {
-    run(c, Call::EnterInitializationMode, |inst| {
-        inst.enter_initialization();
-        Ok(FMI2_OK)
-    })
+    // SAFETY: `c` is NULL or a live fmi2Component (the FMI 2.0 contract, see the `ffi` module's #
+    // Safety).
+    unsafe {
+        run(c, Call::EnterInitializationMode, |inst| {
+            inst.enter_initialization();
+            Ok(FMI2_OK)
+        })
+    }
 }
 
 /// fmi2ExitInitializationMode: builds the agent (refuses human_model = 1 for now).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2ExitInitializationMode(c: Fmi2Component) -> Fmi2Status {
-    run(c, Call::ExitInitializationMode, |inst| {
-        inst.exit_initialization()?;
-        Ok(FMI2_OK)
-    })
+    // SAFETY: `c` is NULL or a live fmi2Component (the FMI 2.0 contract, see the `ffi` module's #
+    // Safety).
+    unsafe {
+        run(c, Call::ExitInitializationMode, |inst| {
+            inst.exit_initialization()?;
+            Ok(FMI2_OK)
+        })
+    }
 }
 
 /// fmi2Terminate.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2Terminate(c: Fmi2Component) -> Fmi2Status {
-    run(c, Call::Terminate, |inst| {
-        inst.terminate();
-        Ok(FMI2_OK)
-    })
+    // SAFETY: `c` is NULL or a live fmi2Component (the FMI 2.0 contract, see the `ffi` module's #
+    // Safety).
+    unsafe {
+        run(c, Call::Terminate, |inst| {
+            inst.terminate();
+            Ok(FMI2_OK)
+        })
+    }
 }
 
 /// fmi2Reset: back to "just instantiated" (parameters at their start values).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2Reset(c: Fmi2Component) -> Fmi2Status {
-    run(c, Call::Reset, |inst| {
-        inst.reset();
-        inst.log.event("fmi2Reset");
-        Ok(FMI2_OK)
-    })
+    // SAFETY: `c` is NULL or a live fmi2Component (the FMI 2.0 contract, see the `ffi` module's #
+    // Safety).
+    unsafe {
+        run(c, Call::Reset, |inst| {
+            inst.reset();
+            inst.log.event("fmi2Reset");
+            Ok(FMI2_OK)
+        })
+    }
 }

@@ -36,23 +36,35 @@ fn panic_text(p: &(dyn Any + Send)) -> String {
     }
 }
 
+/// The instance behind `c`, or None for NULL or a pointer that is not an instance of this FMU
+/// (its tag is checked).
+///
+/// # Safety
+/// `c` is NULL or an fmi2Component returned by fmi2Instantiate and not yet freed, not used by
+/// another thread during `'a`.
 pub(crate) unsafe fn instance<'a>(c: Fmi2Component) -> Option<&'a mut Instance> {
     let p = c as *mut Instance;
-    if p.is_null() || (*p).tag != INSTANCE_TAG {
+    // SAFETY: `p` is not NULL (checked first) and, by the contract, points to a live Instance.
+    if p.is_null() || unsafe { (*p).tag } != INSTANCE_TAG {
         None
     } else {
-        Some(&mut *p)
+        // SAFETY: as above, and the tag says it is one of ours; the caller gives exclusive use.
+        Some(unsafe { &mut *p })
     }
 }
 
 /// Runs `f` on the instance behind `c` if `call` is allowed in its state; logs and escalates
 /// errors and panics.
+///
+/// # Safety
+/// As [`instance`].
 pub(crate) unsafe fn run(
     c: Fmi2Component,
     call: Call,
     f: impl FnOnce(&mut Instance) -> Result<Fmi2Status, String>,
 ) -> Fmi2Status {
-    let Some(inst) = instance(c) else {
+    // SAFETY: forwarded from this function's contract.
+    let Some(inst) = (unsafe { instance(c) }) else {
         return FMI2_ERROR;
     };
     let result = catch_unwind(AssertUnwindSafe(|| {
@@ -81,16 +93,35 @@ pub(crate) unsafe fn run(
     status
 }
 
+fn misaligned(what: &str) -> String {
+    format!("{what} is not aligned for its type")
+}
+
+/// The array `p[0..n]` of an argument: empty for `n == 0` (whatever `p`), an error for NULL
+/// or a misaligned pointer.
+///
+/// # Safety
+/// `p` is NULL, misaligned, or valid for reads of `n` values of `T` for `'a`.
 pub(crate) unsafe fn slice<'a, T>(p: *const T, n: usize, what: &str) -> Result<&'a [T], String> {
     if n == 0 {
         Ok(&[])
     } else if p.is_null() {
         Err(format!("{what} is NULL but its length is {n}"))
+    } else if !p.is_aligned() {
+        Err(misaligned(what))
     } else {
-        Ok(std::slice::from_raw_parts(p, n))
+        // SAFETY: `p` is non-NULL and aligned (checked above) and valid for `n` reads (the
+        // contract).
+        Ok(unsafe { std::slice::from_raw_parts(p, n) })
     }
 }
 
+/// The mutable array `p[0..n]` of an argument: empty for `n == 0` (whatever `p`), an error
+/// for NULL or a misaligned pointer.
+///
+/// # Safety
+/// `p` is NULL, misaligned, or valid for reads and writes of `n` values of `T` for `'a`, and
+/// not aliased.
 pub(crate) unsafe fn slice_mut<'a, T>(
     p: *mut T,
     n: usize,
@@ -100,16 +131,28 @@ pub(crate) unsafe fn slice_mut<'a, T>(
         Ok(&mut [])
     } else if p.is_null() {
         Err(format!("{what} is NULL but its length is {n}"))
+    } else if !p.is_aligned() {
+        Err(misaligned(what))
     } else {
-        Ok(std::slice::from_raw_parts_mut(p, n))
+        // SAFETY: `p` is non-NULL and aligned (checked above), valid for `n` reads and writes
+        // and not aliased (the contract).
+        Ok(unsafe { std::slice::from_raw_parts_mut(p, n) })
     }
 }
 
+/// `&mut *p` of an output argument, or an error for NULL or a misaligned pointer.
+///
+/// # Safety
+/// `p` is NULL, misaligned, or valid for reads and writes of a `T` for `'a`, and not aliased.
 pub(crate) unsafe fn out_ptr<'a, T>(p: *mut T, what: &str) -> Result<&'a mut T, String> {
     if p.is_null() {
         Err(format!("{what} is NULL"))
+    } else if !p.is_aligned() {
+        Err(misaligned(what))
     } else {
-        Ok(&mut *p)
+        // SAFETY: `p` is non-NULL and aligned (checked above), valid and not aliased (the
+        // contract).
+        Ok(unsafe { &mut *p })
     }
 }
 
@@ -121,6 +164,7 @@ pub(crate) unsafe fn opt_str<'a>(p: *const c_char) -> Option<&'a CStr> {
     if p.is_null() {
         None
     } else {
-        Some(CStr::from_ptr(p))
+        // SAFETY: `p` is not NULL (checked above) and NUL-terminated (the contract).
+        Some(unsafe { CStr::from_ptr(p) })
     }
 }

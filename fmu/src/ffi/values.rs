@@ -6,6 +6,11 @@ use crate::state_machine::Call;
 use crate::types::*;
 use crate::variables::{Kind, Value};
 
+/// The body of the fmi2Get* of numbers: `value[i]` is `vr[i]` converted.
+///
+/// # Safety
+/// `c` is NULL or a live fmi2Component; `vr` and `value` are NULL, misaligned or hold `nvr`
+/// elements.
 unsafe fn get_values<T>(
     c: Fmi2Component,
     call: Call,
@@ -15,16 +20,25 @@ unsafe fn get_values<T>(
     value: *mut T,
     convert: impl Fn(Value) -> T,
 ) -> Fmi2Status {
-    run(c, call, |inst| {
-        let vrs = slice(vr, nvr, "vr")?;
-        let out = slice_mut(value, nvr, "value")?;
-        for (o, r) in out.iter_mut().zip(vrs) {
-            *o = convert(inst.get(*r, kind)?);
-        }
-        Ok(FMI2_OK)
-    })
+    // SAFETY: forwarded from this function's contract (`c` NULL or a live instance; `vr` and
+    // `value` NULL, misaligned or holding `nvr` elements: `slice`/`slice_mut` refuse NULL and
+    // misaligned).
+    unsafe {
+        run(c, call, |inst| {
+            let vrs = slice(vr, nvr, "vr")?;
+            let out = slice_mut(value, nvr, "value")?;
+            for (o, r) in out.iter_mut().zip(vrs) {
+                *o = convert(inst.get(*r, kind)?);
+            }
+            Ok(FMI2_OK)
+        })
+    }
 }
 
+/// The body of the fmi2Set* of numbers: all of `vr[i] = value[i]` or none.
+///
+/// # Safety
+/// As `get_values`.
 unsafe fn set_values<T: Copy>(
     c: Fmi2Component,
     call: Call,
@@ -33,17 +47,21 @@ unsafe fn set_values<T: Copy>(
     value: *const T,
     convert: impl Fn(T) -> Value,
 ) -> Fmi2Status {
-    run(c, call, |inst| {
-        let vrs = slice(vr, nvr, "vr")?;
-        let vals = slice(value, nvr, "value")?;
-        let pairs: Vec<(Fmi2ValueReference, Value)> = vrs
-            .iter()
-            .zip(vals)
-            .map(|(r, v)| (*r, convert(*v)))
-            .collect();
-        inst.set(&pairs)?;
-        Ok(FMI2_OK)
-    })
+    // SAFETY: forwarded from this function's contract (`c` NULL or a live instance; `vr` and
+    // `value` NULL, misaligned or holding `nvr` elements: `slice` refuses NULL and misaligned).
+    unsafe {
+        run(c, call, |inst| {
+            let vrs = slice(vr, nvr, "vr")?;
+            let vals = slice(value, nvr, "value")?;
+            let pairs: Vec<(Fmi2ValueReference, Value)> = vrs
+                .iter()
+                .zip(vals)
+                .map(|(r, v)| (*r, convert(*v)))
+                .collect();
+            inst.set(&pairs)?;
+            Ok(FMI2_OK)
+        })
+    }
 }
 
 /// fmi2GetReal.
@@ -54,10 +72,15 @@ pub unsafe extern "C" fn fmi2GetReal(
     nvr: usize,
     value: *mut Fmi2Real,
 ) -> Fmi2Status {
-    get_values(c, Call::GetReal, Kind::Real, vr, nvr, value, |v| match v {
-        Value::Real(x) => x,
-        _ => f64::NAN,
-    })
+    // SAFETY: `c` is NULL or a live fmi2Component (the FMI 2.0 contract, see the `ffi` module's #
+    // Safety); `vr` and `value` hold `nvr` elements (`get_values` refuses NULL and misaligned
+    // arrays).
+    unsafe {
+        get_values(c, Call::GetReal, Kind::Real, vr, nvr, value, |v| match v {
+            Value::Real(x) => x,
+            _ => f64::NAN,
+        })
+    }
 }
 
 /// fmi2GetInteger.
@@ -68,18 +91,23 @@ pub unsafe extern "C" fn fmi2GetInteger(
     nvr: usize,
     value: *mut Fmi2Integer,
 ) -> Fmi2Status {
-    get_values(
-        c,
-        Call::GetInteger,
-        Kind::Integer,
-        vr,
-        nvr,
-        value,
-        |v| match v {
-            Value::Integer(i) => i,
-            _ => 0,
-        },
-    )
+    // SAFETY: `c` is NULL or a live fmi2Component (the FMI 2.0 contract, see the `ffi` module's #
+    // Safety); `vr` and `value` hold `nvr` elements (`get_values` refuses NULL and misaligned
+    // arrays).
+    unsafe {
+        get_values(
+            c,
+            Call::GetInteger,
+            Kind::Integer,
+            vr,
+            nvr,
+            value,
+            |v| match v {
+                Value::Integer(i) => i,
+                _ => 0,
+            },
+        )
+    }
 }
 
 /// fmi2GetBoolean.
@@ -90,18 +118,23 @@ pub unsafe extern "C" fn fmi2GetBoolean(
     nvr: usize,
     value: *mut Fmi2Boolean,
 ) -> Fmi2Status {
-    get_values(
-        c,
-        Call::GetBoolean,
-        Kind::Boolean,
-        vr,
-        nvr,
-        value,
-        |v| match v {
-            Value::Boolean(b) => b as Fmi2Boolean,
-            _ => 0,
-        },
-    )
+    // SAFETY: `c` is NULL or a live fmi2Component (the FMI 2.0 contract, see the `ffi` module's #
+    // Safety); `vr` and `value` hold `nvr` elements (`get_values` refuses NULL and misaligned
+    // arrays).
+    unsafe {
+        get_values(
+            c,
+            Call::GetBoolean,
+            Kind::Boolean,
+            vr,
+            nvr,
+            value,
+            |v| match v {
+                Value::Boolean(b) => b as Fmi2Boolean,
+                _ => 0,
+            },
+        )
+    }
 }
 
 /// fmi2GetString: the `config` text. The returned pointers stay valid until the next call
@@ -113,23 +146,28 @@ pub unsafe extern "C" fn fmi2GetString(
     nvr: usize,
     value: *mut Fmi2String,
 ) -> Fmi2Status {
-    run(c, Call::GetString, |inst| {
-        let vrs = slice(vr, nvr, "vr")?;
-        let out = slice_mut(value, nvr, "value")?;
-        let mut texts = Vec::with_capacity(vrs.len());
-        for r in vrs {
-            let t = inst.get_text(*r)?;
-            texts.push(
-                std::ffi::CString::new(t)
-                    .map_err(|_| "the config text holds a NUL byte".to_string())?,
-            );
-        }
-        inst.strings = texts;
-        for (o, t) in out.iter_mut().zip(&inst.strings) {
-            *o = t.as_ptr();
-        }
-        Ok(FMI2_OK)
-    })
+    // SAFETY: `c` is NULL or a live fmi2Component (the FMI 2.0 contract, see the `ffi` module's #
+    // Safety); `vr` and `value` hold `nvr` elements (`slice`/`slice_mut` refuse NULL and misaligned
+    // arrays).
+    unsafe {
+        run(c, Call::GetString, |inst| {
+            let vrs = slice(vr, nvr, "vr")?;
+            let out = slice_mut(value, nvr, "value")?;
+            let mut texts = Vec::with_capacity(vrs.len());
+            for r in vrs {
+                let t = inst.get_text(*r)?;
+                texts.push(
+                    std::ffi::CString::new(t)
+                        .map_err(|_| "the config text holds a NUL byte".to_string())?,
+                );
+            }
+            inst.strings = texts;
+            for (o, t) in out.iter_mut().zip(&inst.strings) {
+                *o = t.as_ptr();
+            }
+            Ok(FMI2_OK)
+        })
+    }
 }
 
 /// fmi2SetReal: all values or none (NaN/Inf and out-of-range parameters are refused).
@@ -140,7 +178,10 @@ pub unsafe extern "C" fn fmi2SetReal(
     nvr: usize,
     value: *const Fmi2Real,
 ) -> Fmi2Status {
-    set_values(c, Call::SetReal, vr, nvr, value, Value::Real)
+    // SAFETY: `c` is NULL or a live fmi2Component (the FMI 2.0 contract, see the `ffi` module's #
+    // Safety); `vr` and `value` hold `nvr` elements (`set_values` refuses NULL and misaligned
+    // arrays).
+    unsafe { set_values(c, Call::SetReal, vr, nvr, value, Value::Real) }
 }
 
 /// fmi2SetInteger: all values or none.
@@ -151,7 +192,10 @@ pub unsafe extern "C" fn fmi2SetInteger(
     nvr: usize,
     value: *const Fmi2Integer,
 ) -> Fmi2Status {
-    set_values(c, Call::SetInteger, vr, nvr, value, Value::Integer)
+    // SAFETY: `c` is NULL or a live fmi2Component (the FMI 2.0 contract, see the `ffi` module's #
+    // Safety); `vr` and `value` hold `nvr` elements (`set_values` refuses NULL and misaligned
+    // arrays).
+    unsafe { set_values(c, Call::SetInteger, vr, nvr, value, Value::Integer) }
 }
 
 /// fmi2SetBoolean: all values or none.
@@ -162,9 +206,14 @@ pub unsafe extern "C" fn fmi2SetBoolean(
     nvr: usize,
     value: *const Fmi2Boolean,
 ) -> Fmi2Status {
-    set_values(c, Call::SetBoolean, vr, nvr, value, |b| {
-        Value::Boolean(b != 0)
-    })
+    // SAFETY: `c` is NULL or a live fmi2Component (the FMI 2.0 contract, see the `ffi` module's #
+    // Safety); `vr` and `value` hold `nvr` elements (`set_values` refuses NULL and misaligned
+    // arrays).
+    unsafe {
+        set_values(c, Call::SetBoolean, vr, nvr, value, |b| {
+            Value::Boolean(b != 0)
+        })
+    }
 }
 
 /// fmi2SetString: the `config` text (UTF-8 TOML), all values or none.
@@ -175,20 +224,24 @@ pub unsafe extern "C" fn fmi2SetString(
     nvr: usize,
     value: *const Fmi2String,
 ) -> Fmi2Status {
-    run(c, Call::SetString, |inst| {
-        let vrs = slice(vr, nvr, "vr")?;
-        let vals = slice(value, nvr, "value")?;
-        let mut pairs = Vec::with_capacity(vrs.len());
-        for (r, p) in vrs.iter().zip(vals) {
-            if p.is_null() {
-                return Err(format!("value reference {r}: the string is NULL"));
+    // SAFETY: `c` is NULL or a live fmi2Component (the FMI 2.0 contract, see the `ffi` module's #
+    // Safety); `vr` and `value` hold `nvr` elements, each string NULL (refused) or NUL-terminated.
+    unsafe {
+        run(c, Call::SetString, |inst| {
+            let vrs = slice(vr, nvr, "vr")?;
+            let vals = slice(value, nvr, "value")?;
+            let mut pairs = Vec::with_capacity(vrs.len());
+            for (r, p) in vrs.iter().zip(vals) {
+                if p.is_null() {
+                    return Err(format!("value reference {r}: the string is NULL"));
+                }
+                let text = std::ffi::CStr::from_ptr(*p)
+                    .to_str()
+                    .map_err(|_| format!("value reference {r}: the string is not UTF-8"))?;
+                pairs.push((*r, text.to_string()));
             }
-            let text = std::ffi::CStr::from_ptr(*p)
-                .to_str()
-                .map_err(|_| format!("value reference {r}: the string is not UTF-8"))?;
-            pairs.push((*r, text.to_string()));
-        }
-        inst.set_texts(&pairs)?;
-        Ok(FMI2_OK)
-    })
+            inst.set_texts(&pairs)?;
+            Ok(FMI2_OK)
+        })
+    }
 }

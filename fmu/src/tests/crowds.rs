@@ -12,13 +12,16 @@ fn set_text(c: Fmi2Component, text: &str) -> Fmi2Status {
     let r = vr("config");
     let t = std::ffi::CString::new(text).unwrap();
     let p = t.as_ptr();
+    // SAFETY: `c` is NULL or live; the pointers are NULL or live locals of the counts given.
     unsafe { fmi2SetString(c, &r, 1, &p) }
 }
 
 fn get_text(c: Fmi2Component) -> String {
     let r = vr("config");
     let mut p: Fmi2String = std::ptr::null();
+    // SAFETY: `c` is NULL or live; the pointers are NULL or live locals of the counts given.
     assert_eq!(unsafe { fmi2GetString(c, &r, 1, &mut p) }, FMI2_OK);
+    // SAFETY: the pointer comes from the FMU or the test and is a NUL-terminated string.
     unsafe { std::ffi::CStr::from_ptr(p) }
         .to_str()
         .unwrap()
@@ -84,6 +87,7 @@ fn three_people_in_one_instance_match_the_agent_person_by_person() {
             assert_eq!(set_int(c, "human_id[3]", 77), FMI2_OK);
             agent.reset_human(2).unwrap();
         }
+        // SAFETY: `c` is NULL or live; the pointers are NULL or live locals of the counts given.
         assert_eq!(unsafe { fmi2DoStep(c, k as f64 * 0.1, 0.1, 1) }, FMI2_OK);
         let want = agent
             .step(&FlatInput {
@@ -155,6 +159,7 @@ fn three_people_in_one_instance_match_the_agent_person_by_person() {
         smallest < 4.0,
         "the people come near the robot ({smallest})"
     );
+    // SAFETY: the instance is live and not used afterwards.
     unsafe { fmi2FreeInstance(c) };
 }
 
@@ -163,9 +168,11 @@ fn the_config_text_sets_anything_and_explicit_parameters_win() {
     let log = Log::default();
     let c = instantiate_with(Some(&log), "cfg", &crate::guid(), FMI2_CO_SIMULATION);
     let d = vr("d_min");
+    // SAFETY: `c` is NULL or live; the pointers are NULL or live locals of the counts given.
     assert_eq!(unsafe { fmi2SetReal(c, &d, 1, &2.5) }, FMI2_OK);
     let text = "humans = 2\n[safety]\nd_min = 4.0\nbackstop_accel = 4.0\n[explore]\nstrategy = \"risk_seeking\"\n";
     assert_eq!(set_text(c, text), FMI2_OK);
+    // SAFETY: `c` is NULL or live; the pointers are NULL or live locals of the counts given.
     unsafe {
         assert_eq!(fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0), FMI2_OK);
         assert_eq!(fmi2EnterInitializationMode(c), FMI2_OK);
@@ -175,6 +182,7 @@ fn the_config_text_sets_anything_and_explicit_parameters_win() {
     assert_eq!(get_int(c, "strategy"), 1);
     let (_, d_min) = get_reals(c, &["d_min"]);
     assert_eq!(d_min, [2.5], "the parameter set explicitly wins");
+    // SAFETY: `c` is NULL or live; the pointers are NULL or live locals of the counts given.
     assert_eq!(unsafe { fmi2ExitInitializationMode(c) }, FMI2_OK);
     let a = inst(c).model.agent.as_ref().unwrap();
     assert_eq!(a.config().safety.backstop_accel, 4.0);
@@ -182,6 +190,7 @@ fn the_config_text_sets_anything_and_explicit_parameters_win() {
     // The text is fixed after initialization; errors name the field.
     assert_eq!(set_text(c, "seed = 3"), FMI2_ERROR);
     assert!(log.last_error().contains("fixed"), "{}", log.last_error());
+    // SAFETY: the instance is live and not used afterwards.
     unsafe { fmi2FreeInstance(c) };
     let c = instantiate_with(Some(&log), "bad", &crate::guid(), FMI2_CO_SIMULATION);
     assert_eq!(set_text(c, "[safety]\nd_min = -2.0\n"), FMI2_ERROR);
@@ -190,6 +199,7 @@ fn the_config_text_sets_anything_and_explicit_parameters_win() {
         "{}",
         log.last_error()
     );
+    // SAFETY: the instance is live and not used afterwards.
     unsafe { fmi2FreeInstance(c) };
     let c = instantiate_with(Some(&log), "bad2", &crate::guid(), FMI2_CO_SIMULATION);
     assert_eq!(set_text(c, "humans = 9"), FMI2_ERROR);
@@ -198,5 +208,6 @@ fn the_config_text_sets_anything_and_explicit_parameters_win() {
         "{}",
         log.last_error()
     );
+    // SAFETY: the instance is live and not used afterwards.
     unsafe { fmi2FreeInstance(c) };
 }

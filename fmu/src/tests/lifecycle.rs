@@ -9,6 +9,7 @@ use std::ptr;
 
 #[test]
 fn version_and_platform() {
+    // SAFETY: `c` is NULL or live; the pointers are NULL or live locals of the counts given.
     unsafe {
         assert_eq!(CStr::from_ptr(fmi2GetVersion()).to_str().unwrap(), "2.0");
         assert_eq!(
@@ -22,6 +23,7 @@ fn version_and_platform() {
 fn null_logger_and_null_instance_are_tolerated() {
     let c = instantiate(None);
     assert!(!c.is_null());
+    // SAFETY: the strings are NUL-terminated locals (or NULL) and the callbacks a live local.
     unsafe {
         assert_eq!(fmi2DoStep(c, 0.0, 0.1, 1), FMI2_ERROR);
         assert_eq!(fmi2Reset(c), FMI2_OK);
@@ -57,6 +59,7 @@ fn wrong_guid_model_exchange_and_null_name_are_refused() {
     assert!(log.last_error().contains("Co-Simulation"));
     let cb = callbacks(Some(&log));
     let guid = CString::new(crate::guid()).unwrap();
+    // SAFETY: the strings are NUL-terminated locals (or NULL) and the callbacks a live local.
     let c = unsafe { fmi2Instantiate(ptr::null(), 1, guid.as_ptr(), ptr::null(), &cb, 0, 0) };
     assert!(c.is_null());
     assert!(log.last_error().contains("instanceName"));
@@ -69,6 +72,7 @@ fn resource_uri_is_decoded() {
         inst(c).resources.as_deref(),
         Some(std::path::Path::new("/tmp/safe hri/resources"))
     );
+    // SAFETY: the instance is live and not used afterwards.
     unsafe { fmi2FreeInstance(c) };
 }
 
@@ -78,6 +82,8 @@ fn after_an_error_only_reset_free_and_set_state_are_accepted() {
     let c = instantiate_with(Some(&log), "e", &crate::guid(), FMI2_CO_SIMULATION);
     initialize(c);
     let mut saved: Fmi2FmuState = ptr::null_mut();
+    // SAFETY: `c` is NULL or live; the pointers are NULL or live locals of the counts given.
+    // Nothing freed is used afterwards.
     unsafe {
         assert_eq!(fmi2GetFMUstate(c, &mut saved), FMI2_OK);
         // h does not divide dt.
@@ -116,6 +122,8 @@ fn after_an_error_only_reset_free_and_set_state_are_accepted() {
 fn setup_experiment_refuses_a_stop_time_before_the_start_time() {
     let log = Log::default();
     let c = instantiate_with(Some(&log), "stop", &crate::guid(), FMI2_CO_SIMULATION);
+    // SAFETY: `c` is NULL or live; the pointers are NULL or live locals of the counts given.
+    // Nothing freed is used afterwards.
     unsafe {
         assert_eq!(fmi2SetupExperiment(c, 0, 0.0, 1.0, 1, 0.5), FMI2_ERROR);
         assert!(

@@ -11,6 +11,7 @@ fn logger_gets_percent_s_the_importers_environment_and_a_copied_name() {
     let log = Log::default();
     let c = instantiate_with(Some(&log), "robot-1", &crate::guid(), FMI2_CO_SIMULATION);
     assert!(!c.is_null());
+    // SAFETY: `c` is NULL or live; the pointers are NULL or live locals of the counts given.
     unsafe {
         // Illegal: DoStep before initialization.
         assert_eq!(fmi2DoStep(c, 0.0, 0.1, 1), FMI2_ERROR);
@@ -22,6 +23,7 @@ fn logger_gets_percent_s_the_importers_environment_and_a_copied_name() {
     assert_eq!(e.format, "%s");
     assert_eq!(e.category, "logStatusError");
     assert!(e.message.contains("fmi2DoStep") && e.message.contains("instantiated"));
+    // SAFETY: the instance is live and not used afterwards.
     unsafe { fmi2FreeInstance(c) };
 }
 
@@ -38,18 +40,24 @@ fn debug_logging_categories_are_honoured_and_panics_are_caught() {
     };
     assert_eq!(events(), 0, "loggingOn = false: no events");
     let cats = [c"logEvents".as_ptr()];
+    // SAFETY: `c` is NULL or live; the pointers are NULL or live locals of the counts given.
     unsafe { assert_eq!(fmi2SetDebugLogging(c, 1, 1, cats.as_ptr()), FMI2_OK) };
     initialize(c);
     step(c, 0);
     assert!(events() >= 2, "initialization and the step are logged");
     let unknown = [c"logNothing".as_ptr()];
+    // SAFETY: `c` is NULL or live; the pointers are NULL or live locals of the counts given.
     unsafe { assert_eq!(fmi2SetDebugLogging(c, 1, 1, unknown.as_ptr()), FMI2_WARNING) };
     // Errors off: an error is returned but not logged.
     let cats = [c"logStatusError".as_ptr()];
+    // SAFETY: `c` is NULL or live; the pointers are NULL or live locals of the counts given.
     unsafe { assert_eq!(fmi2SetDebugLogging(c, 0, 1, cats.as_ptr()), FMI2_OK) };
     let n = log.errors().len();
+    // SAFETY: `c` is NULL or live; the pointers are NULL or live locals of the counts given.
     unsafe { assert_eq!(fmi2DoStep(c, 9.0, 0.1, 1), FMI2_ERROR) };
     assert_eq!(log.errors().len(), n);
+    // SAFETY: `c` is NULL or live; the pointers are NULL or live locals of the counts given.
+    // Nothing freed is used afterwards.
     unsafe {
         assert_eq!(fmi2Reset(c), FMI2_OK);
         assert_eq!(fmi2SetDebugLogging(c, 1, 0, ptr::null()), FMI2_OK);

@@ -44,8 +44,11 @@ impl Log {
     }
 }
 
+/// # Safety
+/// `p` points to a NUL-terminated string.
 unsafe fn text(p: *const c_char) -> String {
-    CStr::from_ptr(p).to_string_lossy().into_owned()
+    // SAFETY: the contract.
+    unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned()
 }
 
 /// A logger with the fixed part of the printf-style signature plus one argument: what
@@ -58,6 +61,8 @@ extern "C" fn test_logger(
     format: *const c_char,
     arg: *const c_char,
 ) {
+    // SAFETY: `env` is the `&Log` this test passed as componentEnvironment (it outlives the
+    // instance); the FMU passes NUL-terminated strings.
     unsafe {
         let log = &*(env as *const Log);
         log.0.borrow_mut().push(Entry {
@@ -81,6 +86,8 @@ pub(super) fn callbacks(log: Option<&Log>) -> Fmi2CallbackFunctions {
         *const c_char,
     );
     Fmi2CallbackFunctions {
+        // SAFETY: the two pointer types differ only in the C-variadic tail; the FMU calls the
+        // logger with exactly one argument after `format`, which the fixed signature takes.
         logger: log.map(|_| unsafe {
             std::mem::transmute::<Fixed, Fmi2CallbackLogger>(test_logger as Fixed)
         }),
@@ -115,6 +122,7 @@ pub(super) fn instantiate_at(
     let guid = CString::new(guid).unwrap();
     let uri = resources.map(|u| CString::new(u).unwrap());
     let cb = Box::new(callbacks(log));
+    // SAFETY: the strings are NUL-terminated locals (or NULL) and the callbacks a live local.
     let c = unsafe {
         fmi2Instantiate(
             name.as_ptr(),
@@ -177,12 +185,14 @@ pub(super) const REAL_OUTPUTS: [&str; 16] = [
 
 pub(super) fn set_reals(c: Fmi2Component, names: &[&str], values: &[f64]) -> Fmi2Status {
     let vrs: Vec<_> = names.iter().map(|n| vr(n)).collect();
+    // SAFETY: `c` is NULL or live; the pointers are NULL or live locals of the counts given.
     unsafe { fmi2SetReal(c, vrs.as_ptr(), vrs.len(), values.as_ptr()) }
 }
 
 pub(super) fn get_reals(c: Fmi2Component, names: &[&str]) -> (Fmi2Status, Vec<f64>) {
     let vrs: Vec<_> = names.iter().map(|n| vr(n)).collect();
     let mut out = vec![f64::NAN; vrs.len()];
+    // SAFETY: `c` is NULL or live; the pointers are NULL or live locals of the counts given.
     let s = unsafe { fmi2GetReal(c, vrs.as_ptr(), vrs.len(), out.as_mut_ptr()) };
     (s, out)
 }
@@ -190,16 +200,19 @@ pub(super) fn get_reals(c: Fmi2Component, names: &[&str]) -> (Fmi2Status, Vec<f6
 pub(super) fn get_int(c: Fmi2Component, name: &str) -> i32 {
     let r = vr(name);
     let mut v = -1;
+    // SAFETY: `c` is NULL or live; the pointers are NULL or live locals of the counts given.
     assert_eq!(unsafe { fmi2GetInteger(c, &r, 1, &mut v) }, FMI2_OK);
     v
 }
 
 pub(super) fn set_int(c: Fmi2Component, name: &str, v: i32) -> Fmi2Status {
     let r = vr(name);
+    // SAFETY: `c` is NULL or live; the pointers are NULL or live locals of the counts given.
     unsafe { fmi2SetInteger(c, &r, 1, &v) }
 }
 
 pub(super) fn initialize(c: Fmi2Component) {
+    // SAFETY: `c` is NULL or live; the pointers are NULL or live locals of the counts given.
     unsafe {
         assert_eq!(fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0), FMI2_OK);
         assert_eq!(fmi2EnterInitializationMode(c), FMI2_OK);
@@ -228,6 +241,7 @@ pub(super) fn scene(k: usize) -> [f64; 12] {
 
 pub(super) fn step(c: Fmi2Component, k: usize) -> Vec<f64> {
     assert_eq!(set_reals(c, &STATE_INPUTS, &scene(k)), FMI2_OK);
+    // SAFETY: `c` is NULL or live; the pointers are NULL or live locals of the counts given.
     assert_eq!(unsafe { fmi2DoStep(c, k as f64 * 0.1, 0.1, 1) }, FMI2_OK);
     let (s, out) = get_reals(c, &REAL_OUTPUTS);
     assert_eq!(s, FMI2_OK);
@@ -235,6 +249,8 @@ pub(super) fn step(c: Fmi2Component, k: usize) -> Vec<f64> {
 }
 
 pub(super) fn inst<'a>(c: Fmi2Component) -> &'a Instance {
+    // SAFETY: `c` is a live instance from fmi2Instantiate (a boxed Instance); the tests read it
+    // only between entry-point calls.
     unsafe { &*(c as *const Instance) }
 }
 
@@ -242,6 +258,7 @@ pub(super) fn inst<'a>(c: Fmi2Component) -> &'a Instance {
 pub(super) fn save(c: Fmi2Component) -> (Fmi2FmuState, Vec<u8>) {
     let mut s: Fmi2FmuState = ptr::null_mut();
     let mut bytes = Vec::new();
+    // SAFETY: `c` is NULL or live; the pointers are NULL or live locals of the counts given.
     unsafe {
         assert_eq!(fmi2GetFMUstate(c, &mut s), FMI2_OK);
         let mut size = 0usize;
@@ -258,6 +275,8 @@ pub(super) fn save(c: Fmi2Component) -> (Fmi2FmuState, Vec<u8>) {
 /// Restores serialized bytes into `c` (deserialize, set, free the state).
 pub(super) fn restore(c: Fmi2Component, bytes: &[u8]) -> Fmi2Status {
     let mut t: Fmi2FmuState = ptr::null_mut();
+    // SAFETY: `c` is NULL or live; the pointers are NULL or live locals of the counts given.
+    // Nothing freed is used afterwards.
     unsafe {
         let s = fmi2DeSerializeFMUstate(c, bytes.as_ptr() as *const Fmi2Byte, bytes.len(), &mut t);
         if s != FMI2_OK {

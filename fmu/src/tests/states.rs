@@ -14,6 +14,7 @@ fn state_get_set_and_serialize_continue_bit_identically() {
     run_steps(a, 0, 5);
     let mut s: Fmi2FmuState = ptr::null_mut();
     let mut bytes = Vec::new();
+    // SAFETY: `c` is NULL or live; the pointers are NULL or live locals of the counts given.
     unsafe {
         assert_eq!(fmi2GetFMUstate(a, &mut s), FMI2_OK);
         let mut size = 0usize;
@@ -26,11 +27,13 @@ fn state_get_set_and_serialize_continue_bit_identically() {
     }
     let reference = run_steps(a, 5, 10);
     // The in-memory state, in the same instance.
+    // SAFETY: `c` is NULL or live; the pointers are NULL or live locals of the counts given.
     unsafe { assert_eq!(fmi2SetFMUstate(a, s), FMI2_OK) };
     assert_eq!(run_steps(a, 5, 10), reference);
     // The serialized bytes, in a fresh instance (mode and time come with them).
     let b = instantiate(None);
     let mut t: Fmi2FmuState = ptr::null_mut();
+    // SAFETY: `c` is NULL or live; the pointers are NULL or live locals of the counts given.
     unsafe {
         assert_eq!(
             fmi2DeSerializeFMUstate(b, bytes.as_ptr() as *const Fmi2Byte, bytes.len(), &mut t),
@@ -46,6 +49,8 @@ fn state_get_set_and_serialize_continue_bit_identically() {
     let mut broken = bytes.clone();
     broken[4] = 99;
     let mut u: Fmi2FmuState = ptr::null_mut();
+    // SAFETY: `c` is NULL or live; the pointers are NULL or live locals of the counts given.
+    // Nothing freed is used afterwards.
     unsafe {
         assert_eq!(
             fmi2DeSerializeFMUstate(b, broken.as_ptr() as *const Fmi2Byte, broken.len(), &mut u),
@@ -121,6 +126,7 @@ fn network_model_state_round_trips_into_the_same_and_a_second_instance() {
     assert!(!bytes.windows(16).any(|w| w == b"mlp_weights.json"));
     let reference = run_steps(a, 5, 10);
     // Restored into the same instance, from the in-memory state and from the bytes.
+    // SAFETY: `c` is NULL or live; the pointers are NULL or live locals of the counts given.
     unsafe { assert_eq!(fmi2SetFMUstate(a, s), FMI2_OK) };
     assert_eq!(run_steps(a, 5, 10), reference);
     assert_eq!(restore(a, &bytes), FMI2_OK, "{:?}", log.errors());
@@ -132,6 +138,8 @@ fn network_model_state_round_trips_into_the_same_and_a_second_instance() {
     assert_eq!(get_int(b, "strategy"), 1);
     assert_eq!(run_steps(b, 5, 10), reference);
     assert!(log.errors().is_empty(), "{:?}", log.errors());
+    // SAFETY: `c` is NULL or live; the pointers are NULL or live locals of the counts given.
+    // Nothing freed is used afterwards.
     unsafe {
         assert_eq!(fmi2FreeFMUstate(a, &mut s), FMI2_OK);
         fmi2FreeInstance(a);
@@ -156,6 +164,7 @@ fn network_weights_are_read_from_the_resources() {
         Some(&uri),
     );
     assert_eq!(set_int(c, "human_model", 1), FMI2_OK);
+    // SAFETY: `c` is NULL or live; the pointers are NULL or live locals of the counts given.
     unsafe {
         assert_eq!(fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0), FMI2_OK);
         assert_eq!(fmi2EnterInitializationMode(c), FMI2_OK);
@@ -166,10 +175,11 @@ fn network_weights_are_read_from_the_resources() {
         msg.contains("resources/mlp_weights.json") && msg.contains("truncated"),
         "{msg}"
     );
+    // SAFETY: the instance is live and not used afterwards.
     unsafe { fmi2FreeInstance(c) };
 }
 
-/// Issue 13: every single-bit flip of a serialized FMU state (one person, two people, the
+/// Every single-bit flip of a serialized FMU state (one person, two people, the
 /// network model) is refused by the closing CRC-32, and a refused state leaves the instance
 /// as it was. Re-checksummed (what the checksum alone would not catch), some flips decode:
 /// those restore an instance whose next step is OK with finite outputs, or refuse cleanly.
@@ -230,6 +240,7 @@ fn every_bit_flip_of_a_serialized_state_is_refused() {
             snapshot(a) == before,
             "{name}: a refused state changed the instance"
         );
+        // SAFETY: `c` is NULL or live; the pointers are NULL or live locals of the counts given.
         let back = |c| unsafe { fmi2SetFMUstate(c, s) };
         assert_eq!(back(a), FMI2_OK, "{name}: recovers from the refusal");
         // Without the checksum's protection (re-checksummed flips past the header).
@@ -250,6 +261,8 @@ fn every_bit_flip_of_a_serialized_state_is_refused() {
             // The next step is OK and finite, or an error that leaves the instance usable.
             let _ = set_reals(a, &STATE_INPUTS, &scene(4));
             let t = inst(a).model.time;
+            // SAFETY: `c` is NULL or live; the pointers are NULL or live locals of the counts
+            // given.
             if unsafe { fmi2DoStep(a, t, 0.1, 1) } == FMI2_OK {
                 let (st, out) = get_reals(a, &REAL_OUTPUTS);
                 assert_eq!(st, FMI2_OK);
@@ -266,6 +279,8 @@ fn every_bit_flip_of_a_serialized_state_is_refused() {
             assert_eq!(back(a), FMI2_OK, "{name}: {:?}", log.errors());
         }
         assert!(accepted > 0, "{name}: re-checksummed, some flips decode");
+        // SAFETY: `c` is NULL or live; the pointers are NULL or live locals of the counts given.
+        // Nothing freed is used afterwards.
         unsafe {
             assert_eq!(fmi2FreeFMUstate(a, &mut s), FMI2_OK);
             fmi2FreeInstance(a);
@@ -292,6 +307,7 @@ fn a_weights_resource_that_is_not_a_regular_file_is_refused_quickly() {
     );
     assert_eq!(set_int(c, "human_model", 1), FMI2_OK);
     let start = std::time::Instant::now();
+    // SAFETY: `c` is NULL or live; the pointers are NULL or live locals of the counts given.
     unsafe {
         assert_eq!(fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0), FMI2_OK);
         assert_eq!(fmi2EnterInitializationMode(c), FMI2_OK);
@@ -303,5 +319,6 @@ fn a_weights_resource_that_is_not_a_regular_file_is_refused_quickly() {
         msg.contains("resources/mlp_weights.json") && msg.contains("not a regular file"),
         "{msg}"
     );
+    // SAFETY: the instance is live and not used afterwards.
     unsafe { fmi2FreeInstance(c) };
 }

@@ -44,10 +44,13 @@ fn outputs_before_the_first_step_are_start_values_and_a_step_equals_the_agent_st
     );
     let mut t = 0.0;
     assert_eq!(
+        // SAFETY: `c` is NULL or live; the pointers are NULL or live locals of the counts given.
         unsafe { fmi2GetRealStatus(c, FMI2_LAST_SUCCESSFUL_TIME, &mut t) },
         FMI2_OK
     );
     assert!((t - 3.0).abs() < 1e-9);
+    // SAFETY: `c` is NULL or live; the pointers are NULL or live locals of the counts given.
+    // Nothing freed is used afterwards.
     unsafe {
         assert_eq!(fmi2Terminate(c), FMI2_OK);
         fmi2FreeInstance(c);
@@ -61,6 +64,7 @@ fn instances_in_threads_are_independent() {
         assert_eq!(set_int(c, "strategy", strategy), FMI2_OK);
         initialize(c);
         let out = run_steps(c, 0, 20);
+        // SAFETY: the instance is live and not used afterwards.
         unsafe { fmi2FreeInstance(c) };
         out
     };
@@ -75,6 +79,8 @@ fn instances_in_threads_are_independent() {
         assert_eq!(&step(a, k), want_a);
         assert_eq!(&step(b, k), want_b);
     }
+    // SAFETY: `c` is NULL or live; the pointers are NULL or live locals of the counts given.
+    // Nothing freed is used afterwards.
     unsafe {
         fmi2FreeInstance(a);
         fmi2FreeInstance(b);
@@ -98,6 +104,8 @@ fn derivative_functions_accept_empty_lists_and_refuse_others() {
     let mut values = [0.0];
     let known = [vr("robot.x")];
     let dv = [1.0];
+    // SAFETY: `c` is NULL or live; the pointers are NULL or live locals of the counts given.
+    // Nothing freed is used afterwards.
     unsafe {
         assert_eq!(
             fmi2GetDirectionalDerivative(
@@ -162,10 +170,13 @@ fn run_substeps(n: usize, periods: usize) -> Vec<Vec<f64>> {
             let mut x = scene(k);
             x[0] += j as f64;
             assert_eq!(set_reals(c, &STATE_INPUTS, &x), FMI2_OK);
+            // SAFETY: `c` is NULL or live; the pointers are NULL or live locals of the counts
+            // given.
             assert_eq!(unsafe { fmi2DoStep(c, t, h, 1) }, FMI2_OK, "t = {t}");
             out.push(get_reals(c, &REAL_OUTPUTS).1);
         }
     }
+    // SAFETY: the instance is live and not used afterwards.
     unsafe { fmi2FreeInstance(c) };
     out
 }
@@ -196,6 +207,7 @@ fn steps_that_do_not_divide_dt_or_pass_a_sample_are_refused() {
         (0.1, 0.1, 0.0, "does not match the FMU's time 0"),
     ] {
         initialize(c);
+        // SAFETY: `c` is NULL or live; the pointers are NULL or live locals of the counts given.
         unsafe {
             let first = fmi2DoStep(c, t0, h1, 1);
             if h2 > 0.0 {
@@ -210,6 +222,8 @@ fn steps_that_do_not_divide_dt_or_pass_a_sample_are_refused() {
     }
     // Within the tolerance: h = dt / 2 written with rounding error.
     initialize(c);
+    // SAFETY: `c` is NULL or live; the pointers are NULL or live locals of the counts given.
+    // Nothing freed is used afterwards.
     unsafe {
         assert_eq!(fmi2DoStep(c, 0.0, 0.05 + 1e-12, 1), FMI2_OK);
         assert_eq!(fmi2DoStep(c, 0.05 + 1e-12, 0.05 - 1e-12, 1), FMI2_OK);
