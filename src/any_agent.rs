@@ -131,8 +131,8 @@ agent_types! {$
     SpatialCv(SpatialCvAgent) = ConstantVelocity, 3;
 }
 
-/// For the layers above that run typed code on any agent (the lab, the C ABI).
-#[cfg(any(feature = "lab", feature = "capi"))]
+/// For the layer above that runs typed code on any agent (the lab's long runs).
+#[cfg(feature = "lab")]
 pub(crate) use with_agent;
 
 fn check_len(what: &str, got: usize, want: usize) -> Result<()> {
