@@ -275,3 +275,35 @@ fn a_prior_beyond_the_limits_is_refused_at_construction() {
     let a = stepped(c);
     assert!(AnyAgent::from_bytes(&a.to_bytes()).is_ok());
 }
+
+/// The step's projection onto the limits: a model within them is left exactly as it is; theta
+/// beyond is clamped entry by entry; a Sigma_theta beyond is scaled by one factor so that its
+/// largest block entry is the limit, which keeps its eigenvalues' signs (still PSD) and the
+/// ratios of its entries.
+#[test]
+fn the_projection_onto_the_limits_clamps_theta_and_scales_sigma_theta() {
+    use safehri::config::EstimatorConfig;
+    use safehri::estimate::HumanModel;
+    let est = EstimatorConfig::default();
+    let fresh =
+        HumanModel::<2, 4, 8>::new(&est, &safehri::config::HumanParams::default(), 0.1).unwrap();
+    let mut m = fresh.clone();
+    assert!(!m.project_onto_limits(1e6, 1e9));
+    assert_eq!(m, fresh);
+    m.theta[(0, 3)] = 3e6;
+    m.theta[(1, 2)] = -5e6;
+    m.cov.a *= 4e11; // 0.01 prior -> 4e9 on the diagonal
+    m.cov.b[(0, 1)] = 1e9;
+    m.cov.b[(1, 0)] = 1e9;
+    let before = m.clone();
+    assert!(m.project_onto_limits(1e6, 1e9));
+    assert_eq!(m.theta[(0, 3)], 1e6);
+    assert_eq!(m.theta[(1, 2)], -1e6);
+    let largest = m.cov.a.amax().max(m.cov.b.amax());
+    assert!((largest - 1e9).abs() <= 1e-6 * 1e9, "{largest}");
+    let k = m.cov.a[(0, 0)] / before.cov.a[(0, 0)];
+    assert!((m.cov.b[(0, 1)] / before.cov.b[(0, 1)] - k).abs() < 1e-12);
+    assert_eq!(m.check_restored(&fresh, 1e6, 1e9), Ok(()));
+    // Without the projection the same values are what a restore refuses.
+    assert!(before.check_restored(&fresh, 1e6, 1e9).is_err());
+}

@@ -506,6 +506,18 @@ impl<const D: usize, const N: usize, const P: usize> HumanModel<D, N, P> {
                 moved = true;
             }
         }
+        // Cheap sufficient test first (P entries, not 2 P^2): A and M = A + N B are positive
+        // semi-definite, so |A_ij| <= max_k A_kk and |B_ij| <= (max_k M_kk + max_k A_kk) / N;
+        // with half the limit as the threshold, rounding cannot carry an entry past it.
+        let (c, n) = (&self.cov, N as f64);
+        let (mut diag_a, mut diag_m) = (0.0_f64, 0.0_f64);
+        for k in 0..P {
+            diag_a = diag_a.max(c.a[(k, k)].abs());
+            diag_m = diag_m.max((c.a[(k, k)] + n * c.b[(k, k)]).abs());
+        }
+        if diag_a.max((diag_m + diag_a) / n) <= 0.5 * sigma_limit {
+            return moved;
+        }
         let largest = self.cov.a.amax().max(self.cov.b.amax());
         if largest > sigma_limit {
             let k = sigma_limit / largest;
