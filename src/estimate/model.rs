@@ -145,27 +145,7 @@ impl<const D: usize, const N: usize, const P: usize> HumanModel<D, N, P> {
         }
         let mask = estimated_mask::<P>(D, est.uncertainty);
         let nominal: SMatrix<f64, N, P> = nominal_theta::<D, N, P>(human, dt);
-        let initial_scale = match est.initial {
-            InitialGuess::Hold => 0.0,
-            InitialGuess::Scaled(s) => s,
-        };
-        let mut theta = nominal;
-        for j in 0..P {
-            if mask[j] != 0.0 {
-                for i in 0..N {
-                    theta[(i, j)] *= initial_scale;
-                }
-            }
-        }
-        Ok(HumanModel {
-            theta,
-            cov: Covariance::initial(&mask, est.f0, est.sigma0),
-            params: recursion::<N, P>(est, &mask, est.f0, est.sigma0, 1.0),
-            mask,
-            features: FeatureMap::Analytic,
-            out_mean: SVector::zeros(),
-            out_scale: 1.0,
-        })
+        Ok(Self::from_nominal(est, nominal, mask, FeatureMap::Analytic))
     }
 
     /// The constant-velocity model: theta starts at x_H(k+1) = x_H(k) + [dt v_H; 0] scaled by
@@ -183,27 +163,39 @@ impl<const D: usize, const N: usize, const P: usize> HumanModel<D, N, P> {
             Uncertainty::Interactive => SVector::<f64, P>::zeros(),
             Uncertainty::Intrinsic | Uncertainty::Full => SVector::<f64, P>::from_element(1.0),
         };
+        let nominal = constant_velocity_theta::<D, N, P>(dt);
+        Ok(Self::from_nominal(
+            est,
+            nominal,
+            mask,
+            FeatureMap::ConstantVelocity,
+        ))
+    }
+
+    /// A model of fixed features (no output scaling) whose known parameters are `nominal` and
+    /// whose estimated ones (`mask`) start at `est.initial` times `nominal`.
+    fn from_nominal(
+        est: &EstimatorConfig,
+        nominal: SMatrix<f64, N, P>,
+        mask: SVector<f64, P>,
+        features: FeatureMap,
+    ) -> Self {
         let initial_scale = match est.initial {
             InitialGuess::Hold => 0.0,
             InitialGuess::Scaled(s) => s,
         };
         let theta = SMatrix::<f64, N, P>::from_fn(|i, j| {
-            let nominal = constant_velocity_theta::<D, N, P>(dt)[(i, j)];
-            if mask[j] != 0.0 {
-                nominal * initial_scale
-            } else {
-                nominal
-            }
+            nominal[(i, j)] * if mask[j] != 0.0 { initial_scale } else { 1.0 }
         });
-        Ok(HumanModel {
+        HumanModel {
             theta,
             cov: Covariance::initial(&mask, est.f0, est.sigma0),
             params: recursion::<N, P>(est, &mask, est.f0, est.sigma0, 1.0),
             mask,
-            features: FeatureMap::ConstantVelocity,
+            features,
             out_mean: SVector::zeros(),
             out_scale: 1.0,
-        })
+        }
     }
 
     /// The prior model `config` gives a person: one arm per human model (a network model needs
