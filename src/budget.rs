@@ -18,6 +18,8 @@
 //! largest allowed configurations measured 1.5 to 2.5 times their prediction under the load
 //! of other builds; docs/robustness.md).
 
+use crate::config::codes::HumanModelKind;
+
 /// What the cost of a step depends on (the configuration's settings; this module reads no
 /// configuration, only its codes, so that the configuration can ask it).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -35,8 +37,6 @@ pub struct StepShape {
     /// The human model.
     pub model: HumanModelKind,
 }
-
-use crate::config::codes::HumanModelKind;
 
 /// The largest predicted worst-case step a configuration may have (ns): 4 of the 10 ms bound,
 /// the rest a margin for a loaded or slower machine.
