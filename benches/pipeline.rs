@@ -111,10 +111,7 @@ fn monitor(c: &mut Criterion) {
 fn bench_observation() -> (Vector4<f64>, Vector2<f64>, [HumanObservation<2, 4>; 1]) {
     let robot = Vector4::new(-4.0, 1.0, 0.8, -0.2);
     let goal = Vector2::new(6.0, -3.0);
-    let human = HumanObservation {
-        state: Vector4::new(0.5, 0.0, -0.4, 0.3),
-        goal: Vector2::new(-7.0, 2.0),
-    };
+    let human = HumanObservation::new(Vector4::new(0.5, 0.0, -0.4, 0.3), Vector2::new(-7.0, 2.0));
     (robot, goal, [human])
 }
 

@@ -31,10 +31,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut closest = f64::INFINITY;
     let mut interventions = 0;
     for k in 0..120 {
-        let humans = [HumanObservation {
-            state: person,
-            goal: person_goal,
-        }];
+        let humans = [HumanObservation::new(person, person_goal)];
         let out = agent.step(&Observation {
             robot,
             robot_goal,

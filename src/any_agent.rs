@@ -24,6 +24,9 @@ pub struct FlatInput<'a> {
     pub humans: &'a [f64],
     /// u_ref: D values, for the external strategy.
     pub external_reference: Option<&'a [f64]>,
+    /// Which slots hold a person (`HumanObservation::present`): one flag per human, or empty
+    /// when every slot does.
+    pub present: &'a [bool],
 }
 
 /// The agent types, one row each: the `AnyAgent` variant and its typed agent, then the human
@@ -157,15 +160,21 @@ pub fn step_flat<const D: usize, const N: usize, const P: usize>(
     check_len("robot", input.robot.len(), N)?;
     check_len("robot_goal", input.robot_goal.len(), D)?;
     check_len("humans", input.humans.len(), humans * (N + D))?;
+    if !input.present.is_empty() {
+        check_len("present", input.present.len(), humans)?;
+    }
     if let Some(r) = input.external_reference {
         check_len("u_ref", r.len(), D)?;
     }
     let human = |k: usize| {
         let chunk = &input.humans[k * (N + D)..(k + 1) * (N + D)];
-        HumanObservation {
-            state: SVector::<f64, N>::from_column_slice(&chunk[..N]),
-            goal: SVector::<f64, D>::from_column_slice(&chunk[N..]),
+        if input.present.get(k) == Some(&false) {
+            return HumanObservation::absent();
         }
+        HumanObservation::new(
+            SVector::<f64, N>::from_column_slice(&chunk[..N]),
+            SVector::<f64, D>::from_column_slice(&chunk[N..]),
+        )
     };
     // One human (the usual case) without filling a MAX_HUMANS buffer.
     let one;
@@ -329,6 +338,7 @@ mod tests {
 
     fn input<'a>(robot: &'a [f64], goal: &'a [f64], humans: &'a [f64]) -> FlatInput<'a> {
         FlatInput {
+            present: &[],
             robot,
             robot_goal: goal,
             humans,
@@ -344,10 +354,10 @@ mod tests {
         let robot = [-3.0, 0.5, 1.0, 0.0];
         let human = [2.0, 0.0, 0.0, 0.0, -5.0, 1.0];
         let out = any.step(&input(&robot, &[6.0, 0.0], &human)).unwrap();
-        let hs = [HumanObservation {
-            state: SVector::from_column_slice(&human[..4]),
-            goal: SVector::from_column_slice(&human[4..]),
-        }];
+        let hs = [HumanObservation::new(
+            SVector::from_column_slice(&human[..4]),
+            SVector::from_column_slice(&human[4..]),
+        )];
         let t = typed
             .step(&Observation {
                 robot: SVector::from_column_slice(&robot),

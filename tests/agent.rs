@@ -16,10 +16,7 @@ fn scene_step(
     goal_h: &Vector2<f64>,
 ) -> StepOutput<2, 4> {
     let c = agent.config().clone();
-    let humans = [HumanObservation {
-        state: *human,
-        goal: *goal_h,
-    }];
+    let humans = [HumanObservation::new(*human, *goal_h)];
     let obs = Observation {
         robot: *robot,
         robot_goal: *goal_r,
@@ -142,10 +139,10 @@ fn bad_input_is_rejected_and_changes_nothing() {
     let (mut r2, mut h2) = (r, h);
     for k in 0..20 {
         if k == 10 {
-            let bad = [HumanObservation {
-                state: Vector4::new(f64::NAN, 0.0, 0.0, 0.0),
-                goal: gh,
-            }];
+            let bad = [HumanObservation::new(
+                Vector4::new(f64::NAN, 0.0, 0.0, 0.0),
+                gh,
+            )];
             let obs = Observation {
                 robot: r,
                 robot_goal: gr,
@@ -166,10 +163,7 @@ fn bad_input_is_rejected_and_changes_nothing() {
                 agent.step(&inf_robot),
                 Err(Error::InvalidInput { .. })
             ));
-            let far = [HumanObservation {
-                state: Vector4::new(0.0, 2e6, 0.0, 0.0),
-                goal: gh,
-            }];
+            let far = [HumanObservation::new(Vector4::new(0.0, 2e6, 0.0, 0.0), gh)];
             let obs = Observation {
                 robot: r,
                 robot_goal: gr,
@@ -178,7 +172,7 @@ fn bad_input_is_rejected_and_changes_nothing() {
             };
             assert!(matches!(agent.step(&obs),
                 Err(Error::InvalidInput { what, reason }) if what == "human[0].state[1]" && reason.contains("within")));
-            let two = [HumanObservation { state: h, goal: gh }; 2];
+            let two = [HumanObservation::new(h, gh); 2];
             let obs = Observation {
                 robot: r,
                 robot_goal: gr,
@@ -200,10 +194,10 @@ fn external_strategy_needs_and_uses_the_reference() {
     let mut c = Config::default();
     c.explore.strategy = Strategy::External;
     let mut agent = PlanarAgent::new(c).unwrap();
-    let humans = [HumanObservation {
-        state: Vector4::new(9.0, 9.0, 0.0, 0.0),
-        goal: Vector2::new(9.0, 9.0),
-    }];
+    let humans = [HumanObservation::new(
+        Vector4::new(9.0, 9.0, 0.0, 0.0),
+        Vector2::new(9.0, 9.0),
+    )];
     let mut obs = Observation {
         robot: Vector4::zeros(),
         robot_goal: Vector2::zeros(),
@@ -244,14 +238,8 @@ fn several_humans_each_constrain_the_robot() {
     // Robot between two people, moving fast toward the second one.
     let robot = Vector4::new(0.0, 0.0, 2.0, 0.0);
     let humans = [
-        HumanObservation {
-            state: Vector4::new(-3.0, 0.0, 0.0, 0.0),
-            goal: Vector2::new(-3.0, 0.0),
-        },
-        HumanObservation {
-            state: Vector4::new(2.5, 0.0, 0.0, 0.0),
-            goal: Vector2::new(2.5, 0.0),
-        },
+        HumanObservation::new(Vector4::new(-3.0, 0.0, 0.0, 0.0), Vector2::new(-3.0, 0.0)),
+        HumanObservation::new(Vector4::new(2.5, 0.0, 0.0, 0.0), Vector2::new(2.5, 0.0)),
     ];
     let obs = Observation {
         robot,
@@ -299,7 +287,7 @@ fn spatial_head_on(strategy: Strategy, monitor: bool) -> (f64, SpatialAgent) {
     let (gr, gh) = (Vector3::new(6.0, 0.0, 1.0), Vector3::new(-6.0, 0.0, 1.0));
     let mut min_d = f64::INFINITY;
     for _ in 0..100 {
-        let humans = [HumanObservation { state: h, goal: gh }];
+        let humans = [HumanObservation::new(h, gh)];
         let out = agent
             .step(&Observation {
                 robot: r,
@@ -340,10 +328,10 @@ fn reset_returns_to_the_initial_state() {
     let c = config(Strategy::RiskAverse, Uncertainty::Interactive);
     let fresh = PlanarAgent::new(c.clone()).unwrap().to_bytes();
     let mut agent = PlanarAgent::new(c).unwrap();
-    let humans = [HumanObservation {
-        state: SVector::<f64, 4>::new(1.0, 1.0, 0.0, 0.0),
-        goal: Vector2::zeros(),
-    }];
+    let humans = [HumanObservation::new(
+        SVector::<f64, 4>::new(1.0, 1.0, 0.0, 0.0),
+        Vector2::zeros(),
+    )];
     for _ in 0..5 {
         agent
             .step(&Observation {
@@ -413,7 +401,7 @@ fn first_prediction(
         .step(&Observation {
             robot,
             robot_goal: Vector2::new(5.0, 0.0),
-            humans: &[HumanObservation { state: human, goal }],
+            humans: &[HumanObservation::new(human, goal)],
             external_reference: None,
         })
         .unwrap();
@@ -479,10 +467,7 @@ fn the_constant_velocity_model_carries_the_velocity_and_learns_a_slowing_person(
         if k % 40 == 0 {
             x = Vector4::new(0.0, 0.0, 1.5, -0.5);
         }
-        let humans = [HumanObservation {
-            state: x,
-            goal: Vector2::new(100.0, 100.0),
-        }];
+        let humans = [HumanObservation::new(x, Vector2::new(100.0, 100.0))];
         let obs = Observation {
             robot,
             robot_goal: Vector2::zeros(),

@@ -253,10 +253,10 @@ fn compare_abi_and_rust<const P: usize>(
     for k in 0..60 {
         let status = unsafe { safehri_agent_step(agent, &scene.obs(), &mut out) };
         assert_eq!(status, SafeHriStatus::SAFEHRI_STATUS_OK, "{}", last_error());
-        let humans = [HumanObservation {
-            state: nalgebra::Vector4::from_column_slice(&scene.human[..4]),
-            goal: nalgebra::Vector2::from_column_slice(&scene.human[4..]),
-        }];
+        let humans = [HumanObservation::new(
+            nalgebra::Vector4::from_column_slice(&scene.human[..4]),
+            nalgebra::Vector2::from_column_slice(&scene.human[4..]),
+        )];
         let r = rust
             .step(&Observation {
                 robot: nalgebra::Vector4::from_column_slice(&scene.robot),

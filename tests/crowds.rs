@@ -43,10 +43,7 @@ fn crowd(
         .collect();
     let goals: Vec<Vector2<f64>> = states.iter().map(|s| Vector2::new(s[0], -s[1])).collect();
     let mut obs: Vec<HumanObservation<2, 4>> = (0..n)
-        .map(|i| HumanObservation {
-            state: states[i],
-            goal: goals[i],
-        })
+        .map(|i| HumanObservation::new(states[i], goals[i]))
         .collect();
     let mut x_r = Vector4::new(-9.0, 0.0, 0.0, 0.0);
     let goal_r = Vector2::new(9.0, 0.0);
@@ -54,10 +51,7 @@ fn crowd(
     let mut allocations_of_steps = 0;
     for _ in 0..200 {
         for i in 0..n {
-            obs[i] = HumanObservation {
-                state: states[i],
-                goal: goals[i],
-            };
+            obs[i] = HumanObservation::new(states[i], goals[i]);
         }
         let o = Observation {
             robot: x_r,
@@ -124,18 +118,9 @@ fn restarting_one_slot_leaves_the_other_people_alone() {
     let mut agent = PlanarAgent::new(c.clone()).unwrap();
     let fresh = PlanarAgent::new(c).unwrap();
     let humans = [
-        HumanObservation {
-            state: Vector4::new(1.0, 3.0, 0.0, -0.5),
-            goal: Vector2::new(1.0, -5.0),
-        },
-        HumanObservation {
-            state: Vector4::new(4.0, -3.0, 0.0, 0.6),
-            goal: Vector2::new(4.0, 5.0),
-        },
-        HumanObservation {
-            state: Vector4::new(-2.0, 4.0, 0.3, 0.0),
-            goal: Vector2::new(6.0, 4.0),
-        },
+        HumanObservation::new(Vector4::new(1.0, 3.0, 0.0, -0.5), Vector2::new(1.0, -5.0)),
+        HumanObservation::new(Vector4::new(4.0, -3.0, 0.0, 0.6), Vector2::new(4.0, 5.0)),
+        HumanObservation::new(Vector4::new(-2.0, 4.0, 0.3, 0.0), Vector2::new(6.0, 4.0)),
     ];
     let mut hs = humans;
     for k in 0..30 {

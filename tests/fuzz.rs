@@ -140,6 +140,7 @@ fn step_finite(agent: &mut AnyAgent, rng: &mut ChaCha8Rng, steps: usize) {
         let (robot, goal, humans) = flat_input(agent, rng);
         let reference = vec![0.5; agent.dim()];
         let input = FlatInput {
+            present: &[],
             robot: &robot,
             robot_goal: &goal,
             humans: &humans,

@@ -186,10 +186,7 @@ fn first_step(
     goal: Vector2<f64>,
 ) -> bool {
     let mut a = PlanarAgent::new(config).unwrap();
-    let humans = [HumanObservation {
-        state: person,
-        goal,
-    }];
+    let humans = [HumanObservation::new(person, goal)];
     a.step(&Observation {
         robot,
         robot_goal: Vector2::new(10.0, 0.0),

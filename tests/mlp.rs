@@ -29,7 +29,7 @@ fn the_first_prediction_is_the_trained_network() {
     let x_h = Vector4::new(1.0, -2.0, 0.3, 0.1);
     let x_r = Vector4::new(3.0, 0.0, -0.5, 0.2);
     let goal = Vector2::new(-4.0, 5.0);
-    let humans = [HumanObservation { state: x_h, goal }];
+    let humans = [HumanObservation::new(x_h, goal)];
     let out = agent
         .step(&Observation {
             robot: x_r,
@@ -139,6 +139,7 @@ fn network_state_round_trips_bit_identically() {
     for k in 0..15 {
         let (h, r) = input(&human(k as f64), &robot(k as f64));
         a.step(&safehri::any_agent::FlatInput {
+            present: &[],
             robot: &r,
             robot_goal: &[8.0, 0.0],
             humans: &h,
@@ -151,6 +152,7 @@ fn network_state_round_trips_bit_identically() {
     for k in 15..30 {
         let (h, r) = input(&human(k as f64), &robot(k as f64));
         let inp = safehri::any_agent::FlatInput {
+            present: &[],
             robot: &r,
             robot_goal: &[8.0, 0.0],
             humans: &h,
@@ -272,6 +274,7 @@ fn train_mlp_history_sets_the_input_window_of_the_written_weights() {
         c.network.weights = out.to_str().unwrap().to_string();
         let mut agent = safehri::files::agent_for(c).unwrap();
         let input = safehri::any_agent::FlatInput {
+            present: &[],
             robot: &[-3.0, 0.0, 0.5, 0.0],
             robot_goal: &[5.0, 0.0],
             humans: &[1.0, 0.5, 0.0, 0.0, 4.0, 4.0],

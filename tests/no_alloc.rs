@@ -22,10 +22,10 @@ fn one_human_steps_allocate_nothing() {
             c.estimator.uncertainty = uncertainty;
             let mut agent = PlanarAgent::new(c.clone()).unwrap();
             let mut robot = nalgebra::Vector4::new(-3.0, 0.0, 1.0, 0.0);
-            let humans = [HumanObservation {
-                state: nalgebra::Vector4::new(0.5, 0.2, 0.0, 0.0),
-                goal: nalgebra::Vector2::new(4.0, 4.0),
-            }];
+            let humans = [HumanObservation::new(
+                nalgebra::Vector4::new(0.5, 0.2, 0.0, 0.0),
+                nalgebra::Vector2::new(4.0, 4.0),
+            )];
             let before = allocations();
             for _ in 0..50 {
                 let obs = Observation {
@@ -42,10 +42,10 @@ fn one_human_steps_allocate_nothing() {
             let mut spatial_cfg = c.clone();
             spatial_cfg.dim = 3;
             let mut spatial = SpatialAgent::new(spatial_cfg).unwrap();
-            let hs = [HumanObservation {
-                state: nalgebra::Vector6::new(0.5, 0.2, 0.0, 0.0, 0.0, 0.0),
-                goal: nalgebra::Vector3::new(4.0, 4.0, 0.0),
-            }];
+            let hs = [HumanObservation::new(
+                nalgebra::Vector6::new(0.5, 0.2, 0.0, 0.0, 0.0, 0.0),
+                nalgebra::Vector3::new(4.0, 4.0, 0.0),
+            )];
             let before = allocations();
             for _ in 0..20 {
                 let obs = Observation {
@@ -72,10 +72,10 @@ fn one_human_steps_allocate_nothing() {
         };
         c.explore.strategy = strategy;
         let mut agent = safehri::agent::PlanarMlpAgent::with_network(c, &weights).unwrap();
-        let humans = [HumanObservation {
-            state: nalgebra::Vector4::new(0.5, 0.2, 0.0, 0.0),
-            goal: nalgebra::Vector2::new(4.0, 4.0),
-        }];
+        let humans = [HumanObservation::new(
+            nalgebra::Vector4::new(0.5, 0.2, 0.0, 0.0),
+            nalgebra::Vector2::new(4.0, 4.0),
+        )];
         let before = allocations();
         for k in 0..30 {
             let obs = Observation {
@@ -114,14 +114,14 @@ fn intervening_and_infeasible_steps_allocate_nothing() {
                 };
                 c.explore.strategy = strategy;
                 let people = [
-                    HumanObservation {
-                        state: nalgebra::Vector4::new(0.0, 0.0, -1.5, 0.0),
-                        goal: nalgebra::Vector2::new(-10.0, 0.0),
-                    },
-                    HumanObservation {
-                        state: nalgebra::Vector4::new(-2.0, 2.6, 0.0, -1.0),
-                        goal: nalgebra::Vector2::new(-2.0, -10.0),
-                    },
+                    HumanObservation::new(
+                        nalgebra::Vector4::new(0.0, 0.0, -1.5, 0.0),
+                        nalgebra::Vector2::new(-10.0, 0.0),
+                    ),
+                    HumanObservation::new(
+                        nalgebra::Vector4::new(-2.0, 2.6, 0.0, -1.0),
+                        nalgebra::Vector2::new(-2.0, -10.0),
+                    ),
                 ];
                 let mut step: Box<dyn FnMut(&Observation<'_, 2, 4>) -> StepOutput<2, 4>> =
                     match model {

@@ -27,6 +27,7 @@ fn input_for(agent: &AnyAgent, k: usize) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
 fn step(agent: &mut AnyAgent, k: usize) -> Result<safehri::any_agent::FlatOutput, Error> {
     let (robot, goal, humans) = input_for(agent, k);
     agent.step(&FlatInput {
+        present: &[],
         robot: &robot,
         robot_goal: &goal,
         humans: &humans,

@@ -346,6 +346,7 @@ impl Inputs {
 
     fn flat(&self, (d, h): (usize, usize)) -> FlatInput<'_> {
         FlatInput {
+            present: &[],
             robot: &self.robot[..2 * d],
             robot_goal: &self.robot_goal[..d],
             humans: &self.humans[..h * 3 * d],

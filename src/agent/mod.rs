@@ -46,13 +46,37 @@ pub type PlanarCvAgent = Agent<2, 4, 2>;
 /// Spatial agent with the constant-velocity model: the velocity as features.
 pub type SpatialCvAgent = Agent<3, 6, 3>;
 
-/// One human as observed at step k.
+/// One person's slot as observed at step k.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct HumanObservation<const D: usize, const N: usize> {
     /// x_H(k) = [position; velocity].
     pub state: SVector<f64, N>,
     /// The human's goal position x_G(k).
     pub goal: SVector<f64, D>,
+    /// Someone is in this slot. An absent slot is neither guarded nor adapted on (its state
+    /// and goal are not read) and its estimator starts afresh: whoever takes the slot next
+    /// starts from the prior, never from the previous person's model.
+    pub present: bool,
+}
+
+impl<const D: usize, const N: usize> HumanObservation<D, N> {
+    /// A person in the slot at state x_H(k) heading for `goal`.
+    pub fn new(state: SVector<f64, N>, goal: SVector<f64, D>) -> Self {
+        HumanObservation {
+            state,
+            goal,
+            present: true,
+        }
+    }
+
+    /// Nobody in the slot.
+    pub fn absent() -> Self {
+        HumanObservation {
+            state: SVector::zeros(),
+            goal: SVector::zeros(),
+            present: false,
+        }
+    }
 }
 
 /// Everything the agent reads at step k.
@@ -149,6 +173,10 @@ struct Scratch<const D: usize, const N: usize, const P: usize> {
     halfspaces: Vec<Halfspace<D>>,
     next_cov: Vec<NextStep<P>>,
     features: Vec<SVector<f64, P>>,
+    /// The slot of each packed belief (the people present this step).
+    slots: Vec<usize>,
+    /// The prior's track, to restart a slot without allocating (set by `build_scratch`).
+    prior: Option<TrackBackup<N, P>>,
 }
 
 /// The safehri agent for position dimension D (N = 2D states, P features per person).
@@ -266,6 +294,8 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
                 .map(|t| NextStep::new(t.model.cov.clone()))
                 .collect(),
             features: vec![SVector::zeros(); n],
+            slots: vec![0; n],
+            prior: Some(self.template.backup()),
         };
     }
 
@@ -395,10 +425,10 @@ mod tests {
 
     fn scene() -> ([HumanObservation<2, 4>; 1], Vector4<f64>, Vector2<f64>) {
         (
-            [HumanObservation {
-                state: Vector4::new(1.0, 0.5, 0.0, 0.0),
-                goal: Vector2::new(-4.0, 3.0),
-            }],
+            [HumanObservation::new(
+                Vector4::new(1.0, 0.5, 0.0, 0.0),
+                Vector2::new(-4.0, 3.0),
+            )],
             Vector4::new(-3.0, 0.0, 0.5, 0.0),
             Vector2::new(5.0, 0.0),
         )

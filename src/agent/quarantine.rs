@@ -3,7 +3,7 @@
 //! outputs and an `Error::Numerical` one leaves the agent exactly as it was. No allocation:
 //! the backups live in the agent's scratch.
 
-use super::{Agent, HumanReport, HumanTrack, StepOutput};
+use super::{Agent, HumanReport, HumanTrack, Observation, StepOutput};
 use crate::config::Strategy;
 use crate::estimate::model::ModelBackup;
 use crate::estimate::ResidualCovariance;
@@ -69,23 +69,38 @@ impl<const D: usize, const N: usize, const P: usize> HumanTrack<D, N, P> {
 
 impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
     /// The first non-finite value of a step's result and the agent's state, by name.
-    pub(super) fn non_finite(&self, out: &StepOutput<D, N>) -> Option<&'static str> {
+    /// Absent slots hold the prior's report (phi = -inf, distance = +inf) and are not checked;
+    /// with nobody present the step's phi and distance are those sentinels too.
+    pub(super) fn non_finite(
+        &self,
+        out: &StepOutput<D, N>,
+        obs: &Observation<'_, D, N>,
+    ) -> Option<&'static str> {
         let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
         let exploring = matches!(
             self.config.explore.strategy,
             Strategy::RiskSeeking | Strategy::RiskAverse
         );
-        if let Some(what) = self.tracks.iter().find_map(HumanTrack::non_finite) {
+        let anyone = obs.humans.iter().any(|h| h.present);
+        if let Some(what) = self
+            .tracks
+            .iter()
+            .zip(obs.humans)
+            .filter(|(_, h)| h.present)
+            .find_map(|(t, _)| t.non_finite())
+        {
             Some(what)
         } else if !finite(out.u.as_slice()) || !finite(out.reference.as_slice()) {
             Some("control (u or reference)")
-        } else if !(out.phi.is_finite() && out.distance.is_finite() && out.lambda_sea.is_finite()) {
+        } else if anyone
+            && !(out.phi.is_finite() && out.distance.is_finite() && out.lambda_sea.is_finite())
+        {
             Some("phi, distance or lambda_sea")
         } else if !out.reachable_set.is_finite() {
             Some("reachable_set")
         } else if exploring && !(out.objective.is_finite() && out.objective_neutral.is_finite()) {
             Some("objective")
-        } else if self.config.safety.backstop && !out.backstop_phi.is_finite() {
+        } else if anyone && self.config.safety.backstop && !out.backstop_phi.is_finite() {
             Some("backstop_phi")
         } else {
             None

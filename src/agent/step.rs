@@ -49,7 +49,8 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
                 ),
             ));
         }
-        for (i, h) in obs.humans.iter().enumerate() {
+        // An absent slot's state and goal are not read: whatever they hold is fine.
+        for (i, h) in obs.humans.iter().enumerate().filter(|(_, h)| h.present) {
             check_finite(|| format!("human[{i}].state"), &h.state)?;
             check_finite(|| format!("human[{i}].goal"), &h.goal)?;
         }
@@ -75,7 +76,7 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
         }
         let rng = self.rng.clone();
         let out = self.advance(obs);
-        match self.non_finite(&out) {
+        match self.non_finite(&out, obs) {
             None => {
                 // Saturating: a restored counter may sit at the top of its range.
                 self.steps = self.steps.saturating_add(1);
@@ -106,9 +107,33 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
         let cfg = &self.config;
         let norm = cfg.explore.norm;
         let robot = DoubleIntegrator::<D, N>::new(cfg.dt);
-        // 1-2: adapt with (varphi(k-1), x_H(k-1) -> x_H(k)), then predict.
+        // 1-2: adapt with (varphi(k-1), x_H(k-1) -> x_H(k)), then predict. Beliefs are packed:
+        // belief j is slot `slots[j]`, present people only.
         let est = &cfg.estimator;
+        let template = &self.template;
+        let prior = self.scratch.prior.as_ref();
+        let restart = |track: &mut super::HumanTrack<D, N, P>| match prior {
+            Some(p) => track.restore(p),
+            None => track.clone_from(template),
+        };
+        let mut present = 0;
         for (k, (track, h)) in self.tracks.iter_mut().zip(obs.humans).enumerate() {
+            if !h.present {
+                // The slot forgets its person (once: a track never stepped is the prior).
+                if track.previous.is_some() {
+                    restart(track);
+                }
+                continue;
+            }
+            if let Some((_, x_prev)) = &track.previous {
+                if est.jump_distance > 0.0
+                    && (h.state.fixed_rows::<D>(0) - x_prev.fixed_rows::<D>(0)).norm()
+                        > est.jump_distance
+                {
+                    // A tracker's identity swap: someone else is in this slot now.
+                    restart(track);
+                }
+            }
             let mut error = 0.0;
             if let Some((phi_prev, x_prev)) = track.previous {
                 let residual = track.model.update(&phi_prev, &x_prev, &h.state);
@@ -138,13 +163,15 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
             track.report.theta_uncertainty = track.model.theta_uncertainty(norm);
             track.previous = Some((phi, h.state));
             self.scratch.features[k] = phi;
-            self.scratch.beliefs[k] = HumanBelief {
+            self.scratch.slots[present] = k;
+            self.scratch.beliefs[present] = HumanBelief {
                 state: h.state,
                 predicted,
                 covariance,
                 residual,
                 w: est.w_var,
             };
+            present += 1;
         }
         // 3: reference.
         let monitor = self.monitor();
@@ -162,9 +189,12 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
             Strategy::RiskSeeking | Strategy::RiskAverse => {
                 // Sigma_theta(k+1) does not depend on u(k); Sigma_theta(k+2) does, through
                 // varphi(k+1) at the predicted human state and the robot state u(k) leads to.
-                for (k, track) in self.tracks.iter().enumerate() {
-                    self.scratch.next_cov[k] =
-                        NextStep::new(track.model.covariance_after(&self.scratch.features[k]));
+                for &k in &self.scratch.slots[..present] {
+                    self.scratch.next_cov[k] = NextStep::new(
+                        self.tracks[k]
+                            .model
+                            .covariance_after(&self.scratch.features[k]),
+                    );
                 }
                 let evaluator = ObjectiveEvaluator {
                     kind: cfg.explore.objective,
@@ -178,6 +208,9 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
                     let x_r_next = evaluator.robot_next(u);
                     let mut j = 0.0;
                     for (k, (track, h)) in tracks.iter_mut().zip(obs.humans).enumerate() {
+                        if !h.present {
+                            continue;
+                        }
                         j += evaluator.person(
                             &x_r_next,
                             PersonAhead {
@@ -210,24 +243,28 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
                 (e.u, e.objective, e.objective_anchor)
             }
         };
-        // 4: safety.
-        let n = self.tracks.len();
+        // 4: safety, against the people present.
+        let rows = present * monitor.rows_per_human();
         let report = monitor.filter(
             &reference,
             &obs.robot,
-            &self.scratch.beliefs[..n],
-            &mut self.scratch.evals[..n],
-            &mut self.scratch.halfspaces[..n * monitor.rows_per_human()],
+            &self.scratch.beliefs[..present],
+            &mut self.scratch.evals[..present],
+            &mut self.scratch.halfspaces[..rows],
         );
-        for (track, e) in self.tracks.iter_mut().zip(&self.scratch.evals) {
-            track.report.phi = e.phi;
-            track.report.distance = e.d;
-            track.report.lambda_sea = e.lambda_sea;
+        for (&k, e) in self.scratch.slots[..present]
+            .iter()
+            .zip(&self.scratch.evals)
+        {
+            let r = &mut self.tracks[k].report;
+            r.phi = e.phi;
+            r.distance = e.d;
+            r.lambda_sea = e.lambda_sea;
         }
         let reachable = reachable_set_size(
             self.volume_factor,
             cfg.robot.u_max,
-            &self.scratch.halfspaces[..n],
+            &self.scratch.halfspaces[..present],
         );
         let h0 = &self.tracks[0].report;
         StepOutput {

@@ -389,6 +389,7 @@ pub unsafe extern "C" fn safehri_agent_step(
                 )?)
             };
             let input = FlatInput {
+                present: &[],
                 robot: get_slice(obs.robot, obs.robot_len, "obs.robot")?,
                 robot_goal: get_slice(obs.robot_goal, obs.robot_goal_len, "obs.robot_goal")?,
                 humans: get_slice(obs.humans, obs.humans_len, "obs.humans")?,
@@ -653,6 +654,7 @@ mod tests {
         for _ in 0..5 {
             let flat = any
                 .step(&FlatInput {
+                    present: &[],
                     robot: &robot,
                     robot_goal: &[8.0, 1.0],
                     humans: &people,
@@ -740,6 +742,7 @@ mod tests {
             for k in 0..20 {
                 let flat = any
                     .step(&FlatInput {
+                        present: &[],
                         robot: &robot,
                         robot_goal: &goal,
                         humans: &people,

@@ -97,6 +97,10 @@ pub struct EstimatorConfig {
     /// Sigma_H never claims more uncertainty than a person within `human.a_max` can produce
     /// in one period (keeps the prior from forcing interventions at the first step).
     pub bound_prediction: bool,
+    /// A person whose observed position moves more than this (m) in one period has been
+    /// swapped by the tracker for someone else: their estimator starts afresh (the previous
+    /// person's model must not guard the next). 0 turns the check off.
+    pub jump_distance: f64,
 }
 
 /// Potential-field human (eq. u_H_sim): the nominal model of the robot and the simulated truth.
@@ -239,6 +243,7 @@ impl Default for EstimatorConfig {
             sigma_cap: 1.0,
             residual_window: 20.0,
             bound_prediction: true,
+            jump_distance: 1.0,
         }
     }
 }
@@ -300,6 +305,7 @@ impl Config {
         c.estimator.drift = Drift::Paper;
         c.estimator.residual_window = 0.0;
         c.estimator.bound_prediction = false;
+        c.estimator.jump_distance = 0.0;
         c.safety.backstop = false;
         c.explore.goal_aware = false;
         c
@@ -308,7 +314,7 @@ impl Config {
 
 /// Largest number of humans one agent takes (two monitor rows each: `safety::active_set`
 /// checks that its MAX_ROWS holds them).
-pub const MAX_HUMANS: usize = 32;
+pub const MAX_HUMANS: usize = 128;
 
 /// Accepted control periods (s): a subnormal or tiny period would make every rate infinite.
 pub const DT_RANGE: (f64, f64) = (1e-4, 60.0);
@@ -471,6 +477,7 @@ impl Config {
         }
         positive("estimator.sigma_cap", e.sigma_cap)?;
         non_negative("estimator.residual_window", e.residual_window)?;
+        non_negative("estimator.jump_distance", e.jump_distance)?;
         if let InitialGuess::Scaled(k) = e.initial {
             finite("estimator.initial.scaled", k)?;
         }

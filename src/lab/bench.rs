@@ -56,10 +56,7 @@ fn step_ns_with<const D: usize, const N: usize, const P: usize>(
             agent = make();
             scene = Scene::<D, N>::draw(&settings, &mut rng);
         }
-        let humans = [HumanObservation {
-            state: scene.human,
-            goal: scene.human_goal,
-        }];
+        let humans = [HumanObservation::new(scene.human, scene.human_goal)];
         let obs = Observation {
             robot: scene.robot,
             robot_goal: scene.robot_goal,
@@ -112,13 +109,8 @@ pub fn step_ns_humans(humans: usize, strategy: Strategy, steps: usize) -> f64 {
     let mut goals = Vec::new();
     let mut x_r = nalgebra::Vector4::zeros();
     let robot_goal = nalgebra::Vector2::new(8.0, 0.0);
-    let mut obs = vec![
-        HumanObservation {
-            state: nalgebra::Vector4::zeros(),
-            goal: nalgebra::Vector2::zeros(),
-        };
-        humans
-    ];
+    let mut obs =
+        vec![HumanObservation::new(nalgebra::Vector4::zeros(), nalgebra::Vector2::zeros()); humans];
     for k in 0..steps {
         if k % episode == 0 {
             agent = Agent::<2, 4, 8>::new(config.clone()).expect("bench configs are valid");
@@ -139,10 +131,7 @@ pub fn step_ns_humans(humans: usize, strategy: Strategy, steps: usize) -> f64 {
                 .collect();
         }
         for i in 0..humans {
-            obs[i] = HumanObservation {
-                state: states[i],
-                goal: goals[i],
-            };
+            obs[i] = HumanObservation::new(states[i], goals[i]);
         }
         let o = Observation {
             robot: x_r,
@@ -195,6 +184,7 @@ pub fn step_ns_config(config: &Config, steps: usize) -> (f64, f64) {
             humans.extend(s);
         }
         let input = FlatInput {
+            present: &[],
             robot: &robot,
             robot_goal: &goal,
             humans: &humans,

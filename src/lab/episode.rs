@@ -66,10 +66,7 @@ pub fn run_episode<const D: usize, const N: usize, const P: usize>(
     log.robot_path.push(pos3(&x_r, D));
     log.human_path.push(pos3(&x_h, D));
     for _ in 0..steps {
-        let humans = [HumanObservation {
-            state: x_h,
-            goal: g_h,
-        }];
+        let humans = [HumanObservation::new(x_h, g_h)];
         let obs = Observation {
             robot: x_r,
             robot_goal: g_r,

@@ -247,10 +247,7 @@ pub fn run_traced<const D: usize, const N: usize, const P: usize>(
     };
     let (mut gain_sum, mut gain_n) = (0.0, 0u64);
     for k in 0..settings.steps {
-        let humans = [HumanObservation {
-            state: x_h,
-            goal: person.observed_goal(&g_h, &x_r),
-        }];
+        let humans = [HumanObservation::new(x_h, person.observed_goal(&g_h, &x_r))];
         let out = agent.step(&Observation {
             robot: x_r,
             robot_goal: g_r,

@@ -47,7 +47,7 @@
 //!    incremental LP because it is deterministic, needs no recursion onto hyperplanes (where
 //!    the box stops being a box), warm-starts at the clamp, and the degenerate vertices that
 //!    matter here (many rows through one point, symmetric crowds) are exactly what Bland's
-//!    rule handles; for m <= 64 Seidel's expected O(m) has nothing to gain.
+//!    rule handles; for m <= 256 Seidel's expected O(m) has nothing to gain.
 //! 3. **Relaxed projection:** the primal active-set method (Nocedal and Wright, Numerical
 //!    Optimization, Alg. 16.3) with H = I on the rows b_i + max(t*, 0), started at the LP's
 //!    point, which lies in that set, with the LP's constraints tight there as working set.
@@ -90,8 +90,8 @@ use crate::safety::qp::Projection;
 use nalgebra::SVector;
 use std::fmt;
 
-/// Most rows with a finite s that [`project`] accepts (two halfspaces per person, 32 people).
-pub const MAX_ROWS: usize = 64;
+/// Most rows with a finite s that [`project`] accepts (two halfspaces per person, 128 people).
+pub const MAX_ROWS: usize = 256;
 
 // Every person of the largest crowd an agent takes has two rows (the 3-sigma and the backstop).
 const _: () = assert!(2 * crate::config::MAX_HUMANS <= MAX_ROWS);

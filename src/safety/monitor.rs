@@ -144,7 +144,8 @@ impl<const D: usize, const N: usize> SafetyMonitor<D, N> {
         }
     }
 
-    /// Filters `u_ref` at robot state `x_r` against every human; writes each human's
+    /// Filters `u_ref` at robot state `x_r` against every human (none: the clamped reference,
+    /// phi = -inf, distance = +inf); writes each human's
     /// evaluation into `evals` (same length as `humans`) and the halfspaces into `halfspaces`
     /// (`rows_per_human()` per human: the model's for human k at k, the backstop's at n + k).
     /// Allocation-free.
@@ -176,11 +177,15 @@ impl<const D: usize, const N: usize> SafetyMonitor<D, N> {
         }
         let rows = &halfspaces[..n * self.rows_per_human()];
         let distance = evals[..n].iter().map(|e| e.d).fold(f64::INFINITY, f64::min);
+        // Nobody to guard: phi = -inf and lambda_SEA = 0, the values of a person infinitely far.
+        let (phi, lambda_sea) = evals[..n]
+            .get(critical)
+            .map_or((f64::NEG_INFINITY, 0.0), |e| (e.phi, e.lambda_sea));
         let mut report = MonitorReport {
             u: clamped,
-            phi: evals[critical].phi,
+            phi,
             distance,
-            lambda_sea: evals[critical].lambda_sea,
+            lambda_sea,
             critical,
             intervention: false,
             infeasible: false,

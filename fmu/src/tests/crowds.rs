@@ -91,6 +91,7 @@ fn three_people_in_one_instance_match_the_agent_person_by_person() {
         assert_eq!(unsafe { fmi2DoStep(c, k as f64 * 0.1, 0.1, 1) }, FMI2_OK);
         let want = agent
             .step(&FlatInput {
+                present: &[],
                 robot: &robot,
                 robot_goal: &[6.0, 0.0],
                 humans: &flat,

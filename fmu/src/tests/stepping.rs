@@ -21,6 +21,7 @@ fn outputs_before_the_first_step_are_start_values_and_a_step_equals_the_agent_st
         let x = scene(k);
         let want = agent
             .step(&FlatInput {
+                present: &[],
                 robot: &x[0..4],
                 robot_goal: &x[10..12],
                 humans: &x[4..10],
