@@ -454,6 +454,8 @@ fn the_constant_velocity_model_carries_the_velocity_and_learns_a_slowing_person(
         };
         c.estimator.uncertainty = u;
         c.estimator.initial = InitialGuess::Scaled(1.0);
+        // The person is put back at the start every 40 periods: the same person, not a swap.
+        c.estimator.jump_distance = 0.0;
         c
     };
     let mut fixed = PlanarCvAgent::new(config(Uncertainty::Interactive)).unwrap();

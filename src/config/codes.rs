@@ -133,6 +133,27 @@ pub enum Objective {
     InformationGain,
 }
 
+/// What the monitor applies when no control satisfies every constraint (several people whose
+/// constraints conflict; `safety::fallback`). One person: always the least violation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Fallback {
+    /// The control that violates the largest constraint least (min over the box of the largest
+    /// violation), every person alike.
+    LeastViolation,
+    /// The people closing in first, by time to collision: the longest prefix of that order
+    /// that can be defended is, exactly; the others get the least violation left.
+    ImminentFirst,
+    /// The backstop rows of people not closing in are dropped, then the least violation.
+    DropReceding,
+}
+
+codes!(Fallback {
+    LeastViolation = 0, "least_violation";
+    ImminentFirst = 1, "imminent_first";
+    DropReceding = 2, "drop_receding";
+});
+
 codes!(HumanModelKind {
     Linear = 0, "linear";
     Mlp = 1, "mlp";

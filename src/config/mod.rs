@@ -7,7 +7,7 @@
 
 pub mod codes;
 
-pub use codes::{CovNorm, Drift, HumanModelKind, Objective, Strategy, Uncertainty};
+pub use codes::{CovNorm, Drift, Fallback, HumanModelKind, Objective, Strategy, Uncertainty};
 
 use crate::budget::StepShape;
 use crate::error::{Error, Result};
@@ -64,6 +64,9 @@ pub struct SafetyConfig {
     /// Deceleration (m/s^2) the backstop plans its escape with; below `robot.u_max` so that
     /// the escape always has margin.
     pub backstop_accel: f64,
+    /// What the monitor applies when no control satisfies every constraint of several people
+    /// (`least_violation`, `imminent_first`, `drop_receding`; docs/safety.md, "Crowds").
+    pub fallback: Fallback,
 }
 
 /// Human-model estimator: RLS-PA with forgetting and the Sigma_theta propagation.
@@ -224,6 +227,7 @@ impl Default for SafetyConfig {
             discrete_guard: true,
             backstop: true,
             backstop_accel: 5.0,
+            fallback: Fallback::ImminentFirst,
         }
     }
 }

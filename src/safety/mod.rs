@@ -3,6 +3,7 @@
 
 pub mod active_set;
 pub mod backstop;
+pub mod fallback;
 pub mod index;
 pub mod monitor;
 pub mod qp;

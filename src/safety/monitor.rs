@@ -3,10 +3,11 @@
 //! the halfspaces and the control box (the closed form for one halfspace, the exact active-set
 //! method of `active_set` for several).
 
-use crate::config::Config;
+use crate::config::{Config, Fallback};
 use crate::dynamics::{control_box, DoubleIntegrator};
 use crate::safety::active_set;
 use crate::safety::backstop::{self, BackstopParams};
+use crate::safety::fallback::{self, Rows};
 use crate::safety::index::{
     constraint, evaluate_with_residual, Halfspace, IndexParams, SafetyEval,
 };
@@ -80,6 +81,8 @@ pub struct SafetyMonitor<const D: usize, const N: usize> {
     pub v_max: f64,
     /// The model-free backstop, when on.
     pub backstop: Option<BackstopParams>,
+    /// What applies when no control satisfies every constraint of several people.
+    pub fallback: Fallback,
 }
 
 /// Relative change below which the monitor is said not to have acted.
@@ -109,6 +112,7 @@ impl<const D: usize, const N: usize> SafetyMonitor<D, N> {
                 accel: c.safety.backstop_accel,
                 dt: c.dt,
             }),
+            fallback: c.safety.fallback,
         }
     }
 
@@ -211,6 +215,29 @@ impl<const D: usize, const N: usize> SafetyMonitor<D, N> {
                 }
             },
         };
+        // Several people whose rows conflict: the fallback design decides who is defended.
+        let projection =
+            if !projection.feasible && n >= 2 && self.fallback != Fallback::LeastViolation {
+                let rows = Rows {
+                    rows,
+                    people: n,
+                    per_person: self.rows_per_human(),
+                };
+                let (x, d_min) = (x_r, self.params.d_min);
+                fallback::apply(
+                    self.fallback,
+                    &clamped,
+                    &lo,
+                    &hi,
+                    x,
+                    humans,
+                    &evals[..n],
+                    &rows,
+                    d_min,
+                )
+            } else {
+                projection
+            };
         report.u = projection.u;
         report.infeasible = !projection.feasible;
         let scale = 1.0 + clamped.norm();
@@ -233,6 +260,7 @@ mod tests {
             u_max: 10.0,
             v_max: 5.0,
             backstop: None,
+            fallback: Fallback::LeastViolation,
         }
     }
 

@@ -1,0 +1,352 @@
+//! What the monitor applies when no control satisfies every constraint: a crowd whose
+//! constraints conflict (people on several sides, each of whose backstop assumes a rush at
+//! `human.v_max`). The plain least-violation answer (`active_set`, min over the box of the
+//! largest violation) spends authority on worst cases about people standing or walking away as
+//! much as on the person walking into the robot; these designs defend the people actually
+//! closing in first (docs/safety.md, "Crowds", compares them on the crowd suite).
+//!
+//! - [`Fallback::ImminentFirst`]: order the people by time to collision (the gap to d_min over
+//!   the closing speed, the larger of the observed one and the one the model predicts; people
+//!   not closing in last, nearest first), keep the longest prefix of that order whose rows can
+//!   all hold (by bisection: a prefix's set only shrinks as it grows), satisfy those rows
+//!   exactly and the others' rows with the least uniform violation that the prefix allows
+//!   (bisection on the shift of their right-hand sides). If even the most imminent person's
+//!   own rows conflict, u violates that person's rows least.
+//! - [`Fallback::DropReceding`]: drop the backstop rows of the people not closing in (their
+//!   worst case is a rush they are not making) and take the least violation of what is left.
+//!
+//! Only called with two or more people: one person's fallback is the least violation of its
+//! own rows, as before. Allocation-free (fixed-size stack buffers of `MAX_ROWS`).
+
+use crate::config::{Fallback, MAX_HUMANS};
+use crate::safety::active_set::{self, MAX_ROWS};
+use crate::safety::index::{Halfspace, SafetyEval};
+use crate::safety::monitor::HumanBelief;
+use crate::safety::qp::Projection;
+use nalgebra::SVector;
+
+/// Bisection steps on the others' shift: 2^-40 of the initial bracket.
+const SHIFT_STEPS: usize = 40;
+
+/// The rows of one step: model row of person k at k, backstop row (if any) at n + k.
+pub struct Rows<'a, const D: usize> {
+    /// Every row, as `SafetyMonitor::filter` lays them out.
+    pub rows: &'a [Halfspace<D>],
+    /// Number of people n.
+    pub people: usize,
+    /// 1 (model rows) or 2 (and backstop rows).
+    pub per_person: usize,
+}
+
+/// The closing speed of a person (m/s, > 0 when closing in): the larger of the observed one
+/// (-d_dot) and the one at the model's predicted velocity.
+pub fn closing_speed<const D: usize, const N: usize>(
+    x_r: &SVector<f64, N>,
+    h: &HumanBelief<N>,
+    e: &SafetyEval<N>,
+) -> f64 {
+    let mut rel_dot_v = 0.0;
+    for i in 0..D {
+        rel_dot_v += (x_r[i] - h.state[i]) * (x_r[D + i] - h.predicted[D + i]);
+    }
+    let predicted = if e.d > 0.0 { -rel_dot_v / e.d } else { 0.0 };
+    (-e.d_dot).max(predicted)
+}
+
+/// (time to collision, distance): the order of urgency, smallest first. Time to collision is
+/// max(d - d_min, 0) over the closing speed, +inf for a person not closing in.
+pub fn urgency<const D: usize, const N: usize>(
+    x_r: &SVector<f64, N>,
+    h: &HumanBelief<N>,
+    e: &SafetyEval<N>,
+    d_min: f64,
+) -> (f64, f64) {
+    let c = closing_speed::<D, N>(x_r, h, e);
+    let gap = (e.d - d_min).max(0.0);
+    let ttc = if c > 1e-9 { gap / c } else { f64::INFINITY };
+    (ttc, e.d)
+}
+
+fn solve<const D: usize>(
+    r: &SVector<f64, D>,
+    rows: &[Halfspace<D>],
+    lo: &SVector<f64, D>,
+    hi: &SVector<f64, D>,
+) -> Projection<D> {
+    // Rows from the monitor are finite and at most MAX_ROWS: an error is unreachable; treat it
+    // as "cannot hold" so that the caller keeps a smaller set.
+    active_set::project(r, rows, lo, hi).unwrap_or(Projection {
+        u: SVector::from_fn(|i, _| r[i].clamp(lo[i], hi[i])),
+        feasible: false,
+    })
+}
+
+/// The fallback control for `clamped` (the reference in the box [lo, hi]) when the rows and the
+/// box have no common point.
+#[allow(clippy::too_many_arguments)]
+pub fn apply<const D: usize, const N: usize>(
+    design: Fallback,
+    clamped: &SVector<f64, D>,
+    lo: &SVector<f64, D>,
+    hi: &SVector<f64, D>,
+    x_r: &SVector<f64, N>,
+    humans: &[HumanBelief<N>],
+    evals: &[SafetyEval<N>],
+    rows: &Rows<'_, D>,
+    d_min: f64,
+) -> Projection<D> {
+    let n = rows.people;
+    let all = &rows.rows[..n * rows.per_person];
+    let mut work = [Halfspace::<D>::unconstrained(); MAX_ROWS];
+    match design {
+        Fallback::LeastViolation => solve(clamped, all, lo, hi),
+        Fallback::DropReceding => {
+            let mut m = 0;
+            for k in 0..n {
+                work[m] = rows.rows[k];
+                m += 1;
+                if rows.per_person == 2 && closing_speed::<D, N>(x_r, &humans[k], &evals[k]) > 0.0 {
+                    work[m] = rows.rows[n + k];
+                    m += 1;
+                }
+            }
+            solve(clamped, &work[..m], lo, hi)
+        }
+        Fallback::ImminentFirst => {
+            let mut order = [(0.0f64, 0.0f64, 0usize); MAX_HUMANS];
+            for k in 0..n {
+                let (ttc, d) = urgency::<D, N>(x_r, &humans[k], &evals[k], d_min);
+                order[k] = (ttc, d, k);
+            }
+            let order = &mut order[..n];
+            order.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+            // Person j of the order owns work[j * per .. (j + 1) * per].
+            let per = rows.per_person;
+            for (j, &(_, _, k)) in order.iter().enumerate() {
+                work[j * per] = rows.rows[k];
+                if per == 2 {
+                    work[j * per + 1] = rows.rows[n + k];
+                }
+            }
+            // Longest prefix that can hold: `held` can, `fails` cannot (all n cannot).
+            let (mut held, mut fails) = (0, n);
+            let mut held_u = *clamped;
+            while fails - held > 1 {
+                let mid = (held + fails) / 2;
+                let p = solve(clamped, &work[..mid * per], lo, hi);
+                if p.feasible {
+                    (held, held_u) = (mid, p.u);
+                } else {
+                    fails = mid;
+                }
+            }
+            if held == 0 {
+                // The most imminent person's own rows conflict: violate them least.
+                return solve(clamped, &work[..per], lo, hi);
+            }
+            least_violation_of_the_rest(clamped, lo, hi, &mut work[..n * per], held * per, &held_u)
+        }
+    }
+}
+
+/// Rows `work[..hard]` hold exactly, the others with the least uniform violation tau: the
+/// smallest tau >= 0 (to 2^-40 of the bracket) for which `work[..hard]` and `work[hard..]`
+/// shifted by tau have a common point in the box; u is the projection there. `at` satisfies
+/// the hard rows, so tau = the largest soft violation at `at` brackets it from above.
+fn least_violation_of_the_rest<const D: usize>(
+    clamped: &SVector<f64, D>,
+    lo: &SVector<f64, D>,
+    hi: &SVector<f64, D>,
+    work: &mut [Halfspace<D>],
+    hard: usize,
+    at: &SVector<f64, D>,
+) -> Projection<D> {
+    // Violations per unit normal, as the solver measures them (it normalises the rows).
+    let mut s = [0.0f64; MAX_ROWS];
+    let mut high = 0.0f64;
+    for (i, h) in work.iter().enumerate().skip(hard) {
+        s[i] = h.s;
+        let norm = h.l.norm();
+        if h.s.is_finite() && norm > 0.0 {
+            high = high.max((h.l.dot(at) - h.s) / norm);
+        }
+    }
+    let shifted = |work: &mut [Halfspace<D>], tau: f64| {
+        for (i, h) in work.iter_mut().enumerate().skip(hard) {
+            h.s = s[i] + tau * h.l.norm();
+        }
+        solve(clamped, work, lo, hi)
+    };
+    let mut best = shifted(work, high);
+    if !best.feasible {
+        // Rounding at the bracket's edge: widen once; failing that, the hard rows alone.
+        high = 2.0 * high + 1e-9;
+        best = shifted(work, high);
+        if !best.feasible {
+            return Projection {
+                u: *at,
+                feasible: false,
+            };
+        }
+    }
+    let mut low = 0.0;
+    for _ in 0..SHIFT_STEPS {
+        let mid = 0.5 * (low + high);
+        let p = shifted(work, mid);
+        if p.feasible {
+            (high, best) = (mid, p);
+        } else {
+            low = mid;
+        }
+    }
+    Projection {
+        u: best.u,
+        feasible: false,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::Config;
+    use crate::safety::monitor::SafetyMonitor;
+    use nalgebra::{Matrix4, Vector2, Vector4};
+
+    fn row(lx: f64, ly: f64, s: f64) -> Halfspace<2> {
+        Halfspace {
+            l: Vector2::new(lx, ly),
+            s,
+        }
+    }
+
+    /// The largest violation per unit normal of `rows` at u.
+    fn worst(rows: &[Halfspace<2>], u: &Vector2<f64>) -> f64 {
+        rows.iter()
+            .map(|h| (h.l.dot(u) - h.s) / h.l.norm())
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+
+    /// Against a brute-force search over a fine grid of the box: the hard rows hold, and the
+    /// others' largest violation is the smallest any control satisfying the hard rows has.
+    #[test]
+    fn the_rest_is_violated_least_given_the_rows_that_hold() {
+        let (lo, hi) = (Vector2::new(-2.0, -2.0), Vector2::new(2.0, 2.0));
+        // Hard: u_x >= 1. Soft: u_x <= 0 (conflicts), u_y <= -1 + u_x / 2, u_y >= 0.5.
+        let mut work = [
+            row(-1.0, 0.0, -1.0),
+            row(2.0, 0.0, 0.0),
+            row(-0.5, 1.0, -1.0),
+            row(0.0, -3.0, -1.5),
+        ];
+        let original = work;
+        let r = Vector2::new(-1.0, 1.0);
+        let at = Vector2::new(1.0, 1.0);
+        let p = least_violation_of_the_rest(&r, &lo, &hi, &mut work, 1, &at);
+        assert!(!p.feasible);
+        assert!(original[0].l.dot(&p.u) <= original[0].s + 1e-9, "{}", p.u);
+        let mut best = f64::INFINITY;
+        let steps = 800;
+        for i in 0..=steps {
+            for j in 0..=steps {
+                let u = Vector2::new(
+                    -2.0 + 4.0 * i as f64 / steps as f64,
+                    -2.0 + 4.0 * j as f64 / steps as f64,
+                );
+                if original[0].l.dot(&u) <= original[0].s {
+                    best = best.min(worst(&original[1..], &u));
+                }
+            }
+        }
+        let got = worst(&original[1..], &p.u);
+        assert!(got <= best + 1e-6, "{got} vs grid {best}");
+        assert!(
+            got >= best - 0.01,
+            "{got} vs grid {best}: the grid is 0.005 fine"
+        );
+    }
+
+    fn belief(x: Vector4<f64>) -> HumanBelief<4> {
+        HumanBelief {
+            state: x,
+            predicted: Vector4::new(x[0] + 0.1 * x[2], x[1] + 0.1 * x[3], x[2], x[3]),
+            covariance: Matrix4::identity() * 1e-3,
+            residual: Matrix4::zeros(),
+            w: 1e-4,
+        }
+    }
+
+    /// The field report in miniature: the robot coasts at 0.4 m/s between people on three
+    /// sides, slow or standing 2.25 to 2.45 m away, while one walks straight at it at 1 m/s
+    /// from 2.07 m. The least violation spends its authority on everyone alike and does not defend
+    /// against the walker; imminent-first does (the walker's rows hold) and drop-receding
+    /// at least moves away from the walker.
+    #[test]
+    fn the_person_closing_in_is_defended_first() {
+        let c = Config::default();
+        let robot = Vector4::new(0.0, 0.0, 0.4, 0.0);
+        let humans = [
+            belief(Vector4::new(2.07, 0.0, -1.0, 0.0)), // walking at the robot
+            belief(Vector4::new(-2.25, 0.27, 0.0, 0.0)),
+            belief(Vector4::new(0.18, 2.34, 0.1, 0.0)),
+            belief(Vector4::new(0.09, -2.43, 0.0, 0.2)),
+        ];
+        let n = humans.len();
+        let run = |design: Fallback| {
+            let mut m = SafetyMonitor::<2, 4>::from_config(&c);
+            m.fallback = design;
+            let mut evals = [SafetyEval::none(); 4];
+            let mut rows = [Halfspace::unconstrained(); 8];
+            let r = m.filter(
+                &Vector2::new(1.0, 0.0),
+                &robot,
+                &humans,
+                &mut evals,
+                &mut rows,
+            );
+            let walker_held = [rows[0], rows[n]]
+                .iter()
+                .all(|h| h.l.dot(&r.u) <= h.s + 1e-9 * (1.0 + h.s.abs()));
+            (r, walker_held)
+        };
+        let (least, least_held) = run(Fallback::LeastViolation);
+        assert!(least.infeasible, "the scene's constraints conflict");
+        assert!(
+            !least_held,
+            "least violation leaves the walker's rows violated"
+        );
+        let (first, first_held) = run(Fallback::ImminentFirst);
+        assert!(first.infeasible && first_held, "{}", first.u);
+        assert!(
+            first.u[0] < least.u[0],
+            "away from the walker: {} vs {}",
+            first.u,
+            least.u
+        );
+        let (drop, _) = run(Fallback::DropReceding);
+        assert!(drop.u[0] < least.u[0], "{} vs {}", drop.u, least.u);
+    }
+
+    #[test]
+    fn urgency_orders_by_time_to_collision_then_distance() {
+        let robot = Vector4::new(0.0, 0.0, 0.0, 0.0);
+        let p = crate::safety::index::tests::params();
+        let eval = |h: &HumanBelief<4>| {
+            crate::safety::index::evaluate::<2, 4>(&p, &robot, &h.state, &h.covariance)
+        };
+        // 4 m away closing at 1 m/s: (4 - 2) / 1 = 2 s.
+        let a = belief(Vector4::new(4.0, 0.0, -1.0, 0.0));
+        let (ttc, d) = urgency::<2, 4>(&robot, &a, &eval(&a), 2.0);
+        assert!(
+            (ttc - 2.0).abs() < 1e-12 && (d - 4.0).abs() < 1e-12,
+            "{ttc} {d}"
+        );
+        // Walking away, but the model predicts it turns back at 0.5 m/s: (3 - 2) / 0.5 = 2 s.
+        let mut b = belief(Vector4::new(0.0, 3.0, 0.0, 0.2));
+        b.predicted[3] = -0.5;
+        let (ttc, _) = urgency::<2, 4>(&robot, &b, &eval(&b), 2.0);
+        assert!((ttc - 2.0).abs() < 1e-12, "{ttc}");
+        // Standing: never, whatever the distance.
+        let s = belief(Vector4::new(2.1, 0.0, 0.0, 0.0));
+        assert_eq!(urgency::<2, 4>(&robot, &s, &eval(&s), 2.0).0, f64::INFINITY);
+    }
+}
