@@ -9,9 +9,12 @@ echo "== cargo test (release: the 10^6-step soak and the safety sweep run in sec
 cargo test --release --workspace --features safehri/test-hooks
 echo "== cargo doc (rustdoc warnings are errors: every link resolves)"
 RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --workspace --quiet
+echo "== cargo test and doc took ${SECONDS} s"
 for part in scripts/test.d/*.sh; do
   [ -e "$part" ] || continue
   echo "== $part"
+  start=$SECONDS
   bash "$part"
+  echo "== $part took $((SECONDS - start)) s"
 done
-echo "== all tests passed"
+echo "== all tests passed in ${SECONDS} s"

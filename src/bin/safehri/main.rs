@@ -363,9 +363,9 @@ fn run_bench(a: BenchArgs) -> Result<(), String> {
         println!("step {name:<13} median {ns:>10.0} ns  ({n} steps, network model)");
         mlp_parts.push(format!("\"{name}\": {}", ns.round() as u64));
     }
-    // Crowds: one agent guarding 1, 4, 16 people (risk-neutral), and 16 exploring.
+    // Crowds: one agent guarding 1 to 128 people (risk-neutral), and 16 exploring.
     let mut crowd_parts = Vec::new();
-    for n in [1usize, 4, 16] {
+    for n in [1usize, 4, 16, 64, 128] {
         let steps = (a.steps / 4).max(200);
         let ns = safehri::lab::bench::step_ns_humans(n, Strategy::RiskNeutral, steps);
         println!(
