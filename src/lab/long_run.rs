@@ -407,18 +407,30 @@ pub fn run_episodes(
     progress: &(dyn Fn(usize) + Sync),
 ) -> Result<Vec<RunReport>> {
     config.validate()?;
-    let run_one = |i: usize| run_episode(config, settings, seed, i as u64, progress);
+    run_indexed(episodes, threads, &|i| {
+        run_episode(config, settings, seed, i as u64, progress)
+    })
+}
+
+/// `run(i)` for i in 0..count on `threads` threads (each takes the next index left), the
+/// results in index order: what runs which index does not change them. The first error by
+/// index, if any. Shared by the long runs and the crowd suite (`crowd`).
+pub fn run_indexed<T: Send>(
+    count: usize,
+    threads: usize,
+    run: &(dyn Fn(usize) -> Result<T> + Sync),
+) -> Result<Vec<T>> {
     let next = std::sync::atomic::AtomicUsize::new(0);
-    let slots: Vec<std::sync::Mutex<Option<Result<RunReport>>>> =
-        (0..episodes).map(|_| std::sync::Mutex::new(None)).collect();
+    let slots: Vec<std::sync::Mutex<Option<Result<T>>>> =
+        (0..count).map(|_| std::sync::Mutex::new(None)).collect();
     std::thread::scope(|scope| {
-        for _ in 0..threads.clamp(1, episodes.max(1)) {
+        for _ in 0..threads.clamp(1, count.max(1)) {
             scope.spawn(|| loop {
                 let i = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
-                if i >= episodes {
+                if i >= count {
                     break;
                 }
-                let r = run_one(i);
+                let r = run(i);
                 *slots[i].lock().expect("no poisoned slot") = Some(r);
             });
         }

@@ -7,6 +7,7 @@
 
 pub mod bench;
 pub mod claims;
+pub mod crowd;
 pub mod dataset;
 pub mod episode;
 pub mod experiments;
