@@ -11,8 +11,10 @@
 //!   capped at `CROWD_ACCEL`, speed at `CROWD_TOP_SPEED`, a little seeded velocity noise. A
 //!   person reaching its goal gets a new one on the other side.
 //! - `walkers`: people who walk straight across the robot's path (constant velocity of 1.0 to
-//!   1.4 m/s, within 15 degrees of the y axis), reacting to nobody; leaving the band
-//!   |y| <= `WALKER_EDGE` they re-enter at the other edge at a random x.
+//!   1.4 m/s, within 15 degrees of the y axis), reacting to nobody; at the edge of the band
+//!   |y| <= `WALKER_EDGE` they turn around and walk back along the same line (re-entering at
+//!   the other edge would make people appear from nowhere next to a robot that dodged out of
+//!   the area: no monitor could keep them out).
 //! - The agent sees every person's state and a goal: a crowd person's true goal; for a walker,
 //!   the point `WALKER_GOAL_AHEAD` ahead along its walking direction.
 //! - An episode lasts at most `MAX_PERIODS` control periods and ends when the robot comes
@@ -75,7 +77,7 @@ pub const GOAL_BAND: (f64, f64) = (3.5, AREA_Y);
 pub const WALKER_SPEEDS: (f64, f64) = (1.0, 1.4);
 /// The walkers' headings are within this angle of the y axis (rad, 15 degrees).
 pub const WALKER_HEADING: f64 = 15.0 * std::f64::consts::PI / 180.0;
-/// A walker beyond |y| = WALKER_EDGE re-enters at the other edge (m).
+/// A walker reaching |y| = WALKER_EDGE turns around (m).
 pub const WALKER_EDGE: f64 = 6.0;
 /// The goal the agent is told about for a walker lies this far ahead along its walking
 /// direction (m): at the nominal gains (k1_p = 0.25, k1_v = 1) a person 5 m from its goal
@@ -153,14 +155,10 @@ fn velocity(x: &Vector4<f64>) -> Vector2<f64> {
 
 /// A goal on the far side of the area from height `y` (either side from y = 0).
 fn far_goal<R: Rng>(y: f64, rng: &mut R) -> Vector2<f64> {
-    let side = if y > 0.0 {
+    let side = if y > 0.0 || (y == 0.0 && rng.random::<bool>()) {
         -1.0
-    } else if y < 0.0 {
-        1.0
-    } else if rng.random::<bool>() {
-        1.0
     } else {
-        -1.0
+        1.0
     };
     Vector2::new(
         rng.random_range(-AREA_X..=AREA_X),
@@ -323,7 +321,7 @@ impl Crowd {
 
     /// One period: every person moves (the crowd on the positions before anyone moved, pushed
     /// by the robot at `robot` when given; the walkers ignore it). Randomness from `rng`: the
-    /// crowd's noise and new goals, the walkers' re-entry points. Allocates nothing.
+    /// crowd's noise and new goals (the walkers draw nothing). Allocates nothing.
     pub fn step<R: Rng>(&mut self, robot: Option<&Vector2<f64>>, rng: &mut R) {
         let dt = self.dt;
         match self.kind {
@@ -349,9 +347,13 @@ impl Crowd {
                 for x in self.states.iter_mut() {
                     x[0] += dt * x[2];
                     x[1] += dt * x[3];
-                    if x[1].abs() > WALKER_EDGE {
-                        x[1] = -x[1].signum() * WALKER_EDGE;
-                        x[0] = rng.random_range(-AREA_X..=AREA_X);
+                    if x[1].abs() > WALKER_EDGE && x[3] * x[1] > 0.0 {
+                        // Mirrored at the edge, walking back the way it came.
+                        let edge = x[1].signum() * WALKER_EDGE;
+                        x[0] -= 2.0 * (x[1] - edge) * x[2] / x[3];
+                        x[1] = 2.0 * edge - x[1];
+                        x[2] = -x[2];
+                        x[3] = -x[3];
                     }
                 }
             }
@@ -779,7 +781,7 @@ mod tests {
     }
 
     #[test]
-    fn the_crowd_stays_under_its_limits_and_walkers_wrap_around() {
+    fn the_crowd_stays_under_its_limits_and_walkers_turn_around() {
         let mut rng = ChaCha8Rng::seed_from_u64(9);
         let mut c = Crowd::draw(CrowdKind::Crowd, 16, 2.0, 0.1, &mut rng).unwrap();
         let robot = Vector2::new(0.0, 0.0);
@@ -798,14 +800,15 @@ mod tests {
         }
         assert!(goals_changed > 16, "{goals_changed}");
         let mut w = Crowd::new(CrowdKind::Walkers, 0.1);
-        w.add(Vector4::new(1.0, 5.85, 0.0, 1.0), Vector2::zeros());
-        assert_eq!(
-            w.observed_goal(0),
-            Vector2::new(1.0, 5.85 + WALKER_GOAL_AHEAD)
-        );
+        w.add(Vector4::new(1.0, 5.85, 0.5, 1.0), Vector2::zeros());
+        let ahead = Vector2::new(0.5, 1.0) * (WALKER_GOAL_AHEAD / 1.25f64.sqrt());
+        assert_eq!(w.observed_goal(0), Vector2::new(1.0, 5.85) + ahead);
         w.step(None, &mut rng);
-        assert!(close(w.states[0][1], 5.95));
+        assert!(close(w.states[0][1], 5.95) && close(w.states[0][0], 1.05));
+        // 0.05 m beyond the edge: mirrored to 5.95, back along its line (x 1.10 - 0.05).
         w.step(None, &mut rng);
-        assert!(close(w.states[0][1], -WALKER_EDGE) && close(w.states[0][3], 1.0));
+        let x = w.states[0];
+        assert!(close(x[1], 5.95) && close(x[0], 1.05), "{x}");
+        assert!(x[2] == -0.5 && x[3] == -1.0, "{x}");
     }
 }

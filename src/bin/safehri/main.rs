@@ -6,15 +6,18 @@ mod capi_bench;
 
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
-use safehri::config::{HumanModelKind, Strategy, Uncertainty};
+use safehri::config::{HumanModelKind, Strategy, Uncertainty, MAX_HUMANS};
+use safehri::lab::crowd::{self, CrowdKind, CrowdSettings};
 use safehri::lab::experiments::{ExperimentSettings, Regime};
 use safehri::lab::long_run::{aggregate, run_episodes, RunSettings};
 use safehri::lab::people::PersonKind;
 use safehri::lab::report;
 use safehri::lab::reproduce;
 use safehri::Config;
+use std::fmt;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::str::FromStr;
 
 /// Safe exploration of human models during human-robot interaction (Pandya & Liu).
 #[derive(Parser)]
@@ -28,7 +31,8 @@ struct Cli {
 enum Command {
     /// Runs the paper's grid and influence study; writes summary.json, table.md and SVG figures.
     Reproduce(ReproduceArgs),
-    /// One long run (or several) against a person of the suite, goals redrawn when reached.
+    /// One long run (or several) against a person of the suite, goals redrawn when reached;
+    /// or episodes of the crowd suite (`--person crowd|walkers --humans N`).
     Simulate(SimulateArgs),
     /// Median nanoseconds of one Agent step per strategy (full uncertainty, safety on).
     Bench(BenchArgs),
@@ -66,15 +70,29 @@ struct SimulateArgs {
     /// Agent configuration (TOML, or JSON when the name ends in .json); default: built-in.
     #[arg(long)]
     config: Option<PathBuf>,
-    /// Control periods per run.
-    #[arg(long, default_value_t = 10_000, value_parser = clap::value_parser!(u64).range(1..))]
-    steps: u64,
+    /// Control periods per run [default: 10000; the crowd kinds: 300, an episode ending
+    /// earlier at the goal].
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+    steps: Option<u64>,
     /// Seed of scenes, people and agents.
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// The person: model, noisy, erratic or walker.
+    /// The person: model, noisy, erratic or walker; or a crowd of `--humans` people: crowd
+    /// (social-force people crossing the robot's way) or walkers (straight across, reacting
+    /// to nobody).
     #[arg(long, default_value = "model")]
-    person: PersonKind,
+    person: PersonArg,
+    /// People of the crowd kinds (1 to 128) [default: the configuration's `humans`]; the other
+    /// kinds are one person.
+    #[arg(long)]
+    humans: Option<usize>,
+    /// The crowd kinds: index of the first episode (episodes I..I+E; `--first-episode I
+    /// --episodes 1` replays episode I of the seed).
+    #[arg(long)]
+    first_episode: Option<u64>,
+    /// The crowd kinds: the JSON line lists every episode too (`runs`).
+    #[arg(long)]
+    per_episode: bool,
     /// The person's goals are drawn within this distance (m, per axis) of where the person
     /// stands (the potential-field person walks faster the farther its goal).
     #[arg(long, default_value_t = RunSettings::default().goal_reach)]
@@ -133,6 +151,43 @@ struct ConfigArgs {
     /// The configuration of the paper's algorithm (what `reproduce` starts from) instead.
     #[arg(long)]
     paper: bool,
+}
+
+/// `--person`: a person of the one-person suite or a crowd.
+#[derive(Clone, Copy, Debug)]
+enum PersonArg {
+    One(PersonKind),
+    Crowd(CrowdKind),
+}
+
+impl FromStr for PersonArg {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        if let Ok(k) = s.parse::<PersonKind>() {
+            return Ok(PersonArg::One(k));
+        }
+        if let Ok(k) = s.parse::<CrowdKind>() {
+            return Ok(PersonArg::Crowd(k));
+        }
+        let names: Vec<_> = PersonKind::ALL
+            .iter()
+            .map(|k| k.name())
+            .chain(CrowdKind::ALL.iter().map(|k| k.name()))
+            .collect();
+        Err(format!(
+            "unknown person `{s}` (one of: {})",
+            names.join(", ")
+        ))
+    }
+}
+
+impl fmt::Display for PersonArg {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            PersonArg::One(k) => k.fmt(f),
+            PersonArg::Crowd(k) => k.fmt(f),
+        }
+    }
 }
 
 fn default_threads() -> usize {
@@ -243,13 +298,6 @@ fn run_simulate(a: SimulateArgs) -> Result<(), String> {
         Some(path) => read_config(path)?,
         None => Config::default(),
     };
-    if config.humans != 1 {
-        eprintln!(
-            "warning: simulate runs one person: `humans` = {} ignored",
-            config.humans
-        );
-        config.humans = 1;
-    }
     if let Some(s) = a.strategy {
         config.explore.strategy = s;
     }
@@ -259,14 +307,38 @@ fn run_simulate(a: SimulateArgs) -> Result<(), String> {
     if config.explore.strategy == Strategy::External {
         return Err("simulate has no external reference: choose another --strategy".into());
     }
+    let person = match a.person {
+        PersonArg::One(k) => k,
+        PersonArg::Crowd(k) => return run_crowd(a, config, k),
+    };
+    if let Some(n) = a.humans.filter(|n| *n != 1) {
+        return Err(format!(
+            "--humans {n}: person `{person}` is one person; --humans is for the crowd kinds \
+             (--person crowd or walkers)"
+        ));
+    }
+    if a.first_episode.is_some() || a.per_episode {
+        return Err(format!(
+            "--first-episode and --per-episode are for the crowd kinds (--person crowd or \
+             walkers), not `{person}`"
+        ));
+    }
+    let steps = a.steps.unwrap_or(10_000);
+    if config.humans != 1 {
+        eprintln!(
+            "warning: simulate runs one person: `humans` = {} ignored",
+            config.humans
+        );
+        config.humans = 1;
+    }
     let settings = RunSettings {
-        steps: a.steps as usize,
-        person: a.person,
+        steps: steps as usize,
+        person,
         goal_reach: a.goal_reach,
         ..RunSettings::default()
     };
     let episodes = a.episodes as usize;
-    let bar = progress_bar(a.steps * a.episodes, a.quiet, "steps");
+    let bar = progress_bar(steps * a.episodes, a.quiet, "steps");
     let start = std::time::Instant::now();
     let runs = run_episodes(&config, &settings, episodes, a.seed, a.threads, &|n| {
         bar.inc(n as u64)
@@ -279,11 +351,9 @@ fn run_simulate(a: SimulateArgs) -> Result<(), String> {
     let strategy = config.explore.strategy.name();
     let uncertainty = config.estimator.uncertainty.name();
     println!(
-        "{} person, {strategy}, {uncertainty} uncertainty, safety {}: {} episode(s) x {} steps in {wall:.1} s",
-        a.person,
+        "{person} person, {strategy}, {uncertainty} uncertainty, safety {}: {} episode(s) x {steps} steps in {wall:.1} s",
         if config.safety.enabled { "on" } else { "off" },
         agg.episodes,
-        a.steps
     );
     println!(
         "  goals reached {}, interventions {}, infeasible steps {}, backstop steps {}",
@@ -309,19 +379,139 @@ fn run_simulate(a: SimulateArgs) -> Result<(), String> {
     if a.json {
         let mut v = serde_json::to_value(&agg).map_err(|e| e.to_string())?;
         let extra = serde_json::json!({
-            "person": a.person.name(),
+            "person": person.name(),
             "strategy": strategy,
             "uncertainty": uncertainty,
             "safety": config.safety.enabled,
             "backstop": config.safety.backstop,
             "seed": a.seed,
-            "steps_per_episode": a.steps,
+            "steps_per_episode": steps,
             "wall_s": wall,
         });
         if let (Some(map), serde_json::Value::Object(more)) = (v.as_object_mut(), extra) {
             map.extend(more);
         }
         // NaN (e.g. j_gain of a risk-neutral run) is not JSON: serde writes it as null.
+        println!("{v}");
+    }
+    Ok(())
+}
+
+/// `simulate --person crowd|walkers`: episodes of the crowd suite (`lab::crowd`) on the
+/// configuration's monitor, `--humans` people.
+fn run_crowd(a: SimulateArgs, mut config: Config, kind: CrowdKind) -> Result<(), String> {
+    let n = a.humans.unwrap_or(config.humans);
+    if n == 0 || n > MAX_HUMANS {
+        return Err(format!(
+            "--humans {n}: a crowd is 1 to {MAX_HUMANS} people (MAX_HUMANS, the most one agent \
+             guards)"
+        ));
+    }
+    config.humans = n;
+    if config.dim != 2 {
+        return Err(format!(
+            "the crowd suite is planar: the configuration has dim = {}, it needs dim = 2",
+            config.dim
+        ));
+    }
+    config.validate().map_err(|e| e.to_string())?;
+    let settings = CrowdSettings {
+        kind,
+        periods: a.steps.map_or(crowd::MAX_PERIODS, |s| s as usize),
+    };
+    let first = a.first_episode.unwrap_or(0);
+    let episodes = a.episodes as usize;
+    let bar = progress_bar(a.episodes, a.quiet, "episodes");
+    let start = std::time::Instant::now();
+    let runs = crowd::run_crowd_episodes(
+        &config,
+        &settings,
+        first,
+        episodes,
+        a.seed,
+        a.threads,
+        &|n| bar.inc(n as u64),
+    )
+    .map_err(|e| e.to_string())?;
+    bar.finish_and_clear();
+    let wall = start.elapsed().as_secs_f64();
+    let d_min = config.safety.d_min;
+    let agg = crowd::aggregate(&runs, d_min);
+    let strategy = config.explore.strategy.name();
+    let uncertainty = config.estimator.uncertainty.name();
+    println!(
+        "{kind} of {n}, {strategy}, {uncertainty} uncertainty, safety {}: {} episode(s) of at \
+         most {} periods in {wall:.1} s",
+        if config.safety.enabled { "on" } else { "off" },
+        agg.episodes,
+        settings.periods
+    );
+    println!(
+        "  goal rate {:.3} ({} of {}), mean steps to goal {:.1}, frozen fraction {:.3} ({} of {} steps)",
+        agg.goal_rate,
+        agg.goals_reached,
+        agg.episodes,
+        agg.mean_steps_to_goal,
+        agg.frozen_fraction,
+        agg.frozen_steps,
+        agg.steps
+    );
+    println!(
+        "  min distance {:.3} m (d_min {d_min}), steps below d_min {} (episodes {}, below 0.9 \
+         d_min {}), collisions while moving {}",
+        agg.min_distance,
+        agg.steps_below_d_min,
+        agg.episodes_below_d_min,
+        agg.episodes_below_0_9_d_min,
+        agg.collisions_moving
+    );
+    println!(
+        "  interventions {}, infeasible steps {}, backstop steps {}",
+        agg.interventions, agg.infeasible_steps, agg.backstop_steps
+    );
+    // The command that replays the worst episode alone.
+    let replay = agg.worst_episode.as_ref().map(|w| {
+        let mut cmd = format!(
+            "safehri simulate --person {kind} --humans {n} --seed {} --first-episode {} \
+             --episodes 1 --strategy {strategy} --uncertainty {uncertainty}",
+            a.seed, w.episode
+        );
+        if let Some(path) = &a.config {
+            cmd += &format!(" --config {}", path.display());
+        }
+        if let Some(s) = a.steps {
+            cmd += &format!(" --steps {s}");
+        }
+        cmd
+    });
+    if let (Some(w), Some(cmd)) = (&agg.worst_episode, &replay) {
+        println!(
+            "  worst episode {} (min distance {:.3} m): {cmd}",
+            w.episode, w.min_distance
+        );
+    }
+    if a.json {
+        let mut v = serde_json::to_value(&agg).map_err(|e| e.to_string())?;
+        let mut extra = serde_json::json!({
+            "person": kind.name(),
+            "humans": n,
+            "strategy": strategy,
+            "uncertainty": uncertainty,
+            "safety": config.safety.enabled,
+            "backstop": config.safety.backstop,
+            "d_min": d_min,
+            "seed": a.seed,
+            "first_episode": first,
+            "steps_per_episode": settings.periods,
+            "replay_worst": replay,
+            "wall_s": wall,
+        });
+        if a.per_episode {
+            extra["runs"] = serde_json::to_value(&runs).map_err(|e| e.to_string())?;
+        }
+        if let (Some(map), serde_json::Value::Object(more)) = (v.as_object_mut(), extra) {
+            map.extend(more);
+        }
         println!("{v}");
     }
     Ok(())
