@@ -309,6 +309,16 @@ fn the_cli_runs_the_crowd_suite_the_same_on_any_threads_and_replays_the_worst_ep
     let r = json_line(&out);
     assert_eq!(r["episodes"], 1);
     assert_eq!(r["min_distance"], a["worst_episode"]["min_distance"]);
+    // --per-episode lists the episodes the aggregate sums.
+    let (ok, out, err) = simulate(&[&base[..], &["--per-episode"]].concat());
+    assert!(ok, "{err}");
+    let p = json_line(&out);
+    let runs = p["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 6);
+    let steps: u64 = runs.iter().map(|r| r["steps"].as_u64().unwrap()).sum();
+    assert_eq!(p["steps"].as_u64(), Some(steps));
+    let worst = a["worst_episode"]["episode"].as_u64().unwrap() as usize;
+    assert_eq!(runs[worst]["min_distance"], a["min_distance"]);
 }
 
 #[test]
