@@ -247,6 +247,22 @@ int main(int argc, char **argv) {
         std::printf("save/restore: %zu bytes, continuation %s\n", state.size(),
                     same ? "bit-identical" : "DIFFERENT");
 
+        // An empty slot (C ABI 4): a two-slot agent whose slot 1 is marked absent does not
+        // read that row (NaN here) and steps as the one-person agent.
+        safehri::Agent pair(safehri::Config::from_toml("humans = 2\n"));
+        safehri::Agent single(safehri::Config::defaults());
+        pair.set_present(1, false);
+        double rows[12] = {2.0, -3.0, 0.0, 0.8, 2.0, 6.0, NAN, NAN, NAN, NAN, NAN, NAN};
+        bool empty_ok = !pair.present(1);
+        for (int k = 0; k < 20; ++k) {
+            SafeHriOutput op = pair.step(x_r, goal, rows, 12);
+            SafeHriOutput os = single.step(x_r, goal, rows, 6);
+            empty_ok = empty_ok && std::memcmp(&op, &os, sizeof op) == 0;
+            rows[1] += 0.08;
+        }
+        std::printf("empty slot: %s\n", empty_ok ? "skipped, as one person" : "DIFFERENT");
+        same = same && empty_ok;
+
         // Errors come back as exceptions carrying the status, and the agent stays usable.
         try {
             const double bad[4] = {NAN, 0.0, 0.0, 0.0};

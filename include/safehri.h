@@ -26,8 +26,16 @@
  * values are added (nothing is ever removed or changed). 2: per-person outputs
  * (`SafeHriHumanOutput`, `safehri_agent_human_output`) and `safehri_output_value`.
  * 3: `SAFEHRI_STATUS_NUMERICAL`, integrity-checked saved state (version 3 bytes).
+ * 4: presence per slot (`safehri_agent_set_present`, `safehri_agent_get_present`) and
+ * `SAFEHRI_MAX_HUMANS`.
  */
-#define SAFEHRI_ABI_VERSION 3
+#define SAFEHRI_ABI_VERSION 4
+
+/**
+ * Largest number of people (slots) one agent guards: the largest `humans` of a
+ * configuration, and of `SafeHriDims.humans` (ABI 4; the limit was 32 before).
+ */
+#define SAFEHRI_MAX_HUMANS 128
 
 /**
  * `human` argument of `safehri_output_value` for the step-level value of a channel name that
@@ -212,7 +220,8 @@ typedef struct SafeHriObservation {
     size_t robot_goal_len;
     /**
      * Per human, its state (2D values) then its goal position (D values): `humans *
-     * human_len` values.
+     * human_len` values. The values of a slot marked absent (`safehri_agent_set_present`)
+     * are not read: they may be anything, NaN included (ABI 4).
      */
     const double *humans;
     /**
@@ -233,7 +242,8 @@ typedef struct SafeHriObservation {
 
 /**
  * What one step produced. Arrays hold `dim` (position-sized) or 2D (state-sized) values;
- * entries past them are 0. Human-specific fields refer to human 0.
+ * entries past them are 0. Human-specific fields refer to human 0. With nobody present
+ * (every slot marked absent) `phi` is -inf and `distance` +inf.
  */
 typedef struct SafeHriOutput {
     /**
@@ -405,8 +415,10 @@ enum SafeHriStatus safehri_agent_dims(const struct SafeHriAgent *agent, struct S
  * One control period: adapts the human models, predicts, chooses the reference and filters
  * it through the safety monitor; writes the result to `*out`. On failure nothing changed and
  * `*out` is untouched: `SAFEHRI_STATUS_NULL_POINTER` for a NULL array,
- * `SAFEHRI_STATUS_INVALID_INPUT` for a wrong length, a NaN or an infinity (the message names
- * the input), or a missing reference under the external strategy.
+ * `SAFEHRI_STATUS_INVALID_INPUT` for a wrong length, a NaN or an infinity in the robot's
+ * inputs or a present person's (the message names the input, for example `human[2].state`),
+ * or a missing reference under the external strategy. The slots marked absent with
+ * `safehri_agent_set_present` are skipped (their values in `obs.humans` are not read).
  *
  * # Safety
  * `agent` is NULL or a live agent not used by another thread; `obs` is NULL or points to an
@@ -419,8 +431,9 @@ enum SafeHriStatus safehri_agent_step(struct SafeHriAgent *agent,
 
 /**
  * Restarts person `index`'s model from the prior (as at creation), for example when another
- * person takes that slot; the other people and the counters keep their state.
- * `SAFEHRI_STATUS_INVALID_INPUT` for an index out of range.
+ * person takes that slot; the other people and the counters keep their state. The slot's
+ * presence (`safehri_agent_set_present`) is unchanged. `SAFEHRI_STATUS_INVALID_INPUT` for an
+ * index out of range.
  *
  * # Safety
  * `agent` is NULL or a live agent not used by another thread.
@@ -428,9 +441,44 @@ enum SafeHriStatus safehri_agent_step(struct SafeHriAgent *agent,
 enum SafeHriStatus safehri_agent_reset_human(struct SafeHriAgent *agent, uint32_t index);
 
 /**
+ * Marks slot `index` (0-based, below `SafeHriDims.humans`) as holding a person (`present`
+ * true, the default) or empty, from the next step on (ABI 4). Presence is an input the
+ * handle holds: every later `safehri_agent_step` uses it until it is set again. An absent
+ * slot is neither guarded nor adapted on: its values in `SafeHriObservation.humans` are not
+ * read (NaN is fine; the array keeps its full length), its outputs
+ * (`safehri_agent_human_output`) report phi = -inf and distance = +inf, and at the first
+ * step it is absent its model restarts from the prior, so whoever takes the slot next
+ * starts afresh (marking a slot absent and present again with no step in between is no
+ * absence: `safehri_agent_reset_human` restarts a slot explicitly). With nobody present the
+ * step's phi is -inf and its distance +inf. Presence is not part of the saved state
+ * (`safehri_agent_save` holds the core agent's bytes only): `safehri_agent_reset`,
+ * `safehri_agent_restore` and `safehri_agent_new_from_state` make every slot present, as
+ * does creation. `SAFEHRI_STATUS_INVALID_ARGUMENT` for an index out of range (nothing
+ * changes).
+ *
+ * # Safety
+ * `agent` is NULL or a live agent not used by another thread.
+ */
+enum SafeHriStatus safehri_agent_set_present(struct SafeHriAgent *agent,
+                                             uint32_t index,
+                                             bool present);
+
+/**
+ * Writes the presence of slot `index` (see `safehri_agent_set_present`) to `*out` (ABI 4).
+ * `SAFEHRI_STATUS_INVALID_ARGUMENT` for an index out of range.
+ *
+ * # Safety
+ * `agent` is NULL or a live agent; `out` is NULL or valid for writes.
+ */
+enum SafeHriStatus safehri_agent_get_present(const struct SafeHriAgent *agent,
+                                             uint32_t index,
+                                             bool *out);
+
+/**
  * Writes the latest step's outputs for person `index` (0-based, below `SafeHriDims.humans`)
  * to `*out`. Before the first step the values are the initial ones (zero prediction, infinite
- * distance). `SAFEHRI_STATUS_INVALID_ARGUMENT` for an index out of range.
+ * distance); a slot absent at the latest step reports phi = -inf and distance = +inf.
+ * `SAFEHRI_STATUS_INVALID_ARGUMENT` for an index out of range.
  *
  * # Safety
  * `agent` is NULL or a live agent; `out` is NULL or valid for writes.
@@ -461,6 +509,8 @@ enum SafeHriStatus safehri_output_value(const struct SafeHriAgent *agent,
 /**
  * Returns the agent to the state right after its creation, with the configuration in force
  * (strategy and safety switches included). Also clears the effect of an internal error.
+ * Every slot is present again, as at creation (`safehri_agent_set_present`): a caller whose
+ * scene still has empty slots marks them absent again before the next step.
  *
  * # Safety
  * `agent` is NULL or a live agent not used by another thread.
@@ -594,7 +644,9 @@ enum SafeHriStatus safehri_agent_state_size(const struct SafeHriAgent *agent, si
  * Saves the whole state (configuration, models, covariances, random generator, counters)
  * into the caller's `buf` of `capacity` bytes and its size into `*len`. With `buf` NULL or
  * too small: `SAFEHRI_STATUS_BUFFER_TOO_SMALL`, `*len` still set (the size query). The bytes
- * hold no pointers; restoring them and stepping gives bit-identical outputs.
+ * hold no pointers; restoring them and stepping gives bit-identical outputs. They are the
+ * core agent's state only: presence (`safehri_agent_set_present`) is an input the handle
+ * holds and is not in them.
  *
  * # Safety
  * `agent` is NULL or a live agent; `buf` is NULL or valid for writes of `capacity` bytes;
@@ -608,7 +660,8 @@ enum SafeHriStatus safehri_agent_save(const struct SafeHriAgent *agent,
 /**
  * Replaces the agent's whole state with saved bytes (of either dimension: the agent takes the
  * saved configuration). On failure (`SAFEHRI_STATUS_STATE`: truncated, corrupt, other
- * version) nothing changes. Also clears the effect of an internal error.
+ * version) nothing changes. Also clears the effect of an internal error. Every slot is
+ * present afterwards (presence is not in the saved bytes: see `safehri_agent_set_present`).
  *
  * # Safety
  * `agent` is NULL or a live agent not used by another thread; `buf` is NULL or valid for
@@ -619,7 +672,7 @@ enum SafeHriStatus safehri_agent_restore(struct SafeHriAgent *agent,
                                          size_t len);
 
 /**
- * Creates an agent from saved bytes into `*out` (NULL on failure).
+ * Creates an agent from saved bytes into `*out` (NULL on failure); every slot is present.
  *
  * # Safety
  * `buf` is NULL or valid for reads of `len` bytes; `out` is NULL or valid for writes of a

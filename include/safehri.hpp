@@ -138,8 +138,19 @@ public:
         check(safehri_agent_step(handle_.get(), &obs, &out));
         return out;
     }
-    /** Back to the state right after creation. */
+    /** Back to the state right after creation (every slot present again). */
     void reset() { check(safehri_agent_reset(handle_.get())); }
+    /** Marks slot `index` as holding a person or empty from the next step on (see
+     *  safehri_agent_set_present: an absent slot's values in `humans` are not read). */
+    void set_present(std::uint32_t index, bool present) {
+        check(safehri_agent_set_present(handle_.get(), index, present));
+    }
+    /** Whether slot `index` holds a person. */
+    bool present(std::uint32_t index) const {
+        bool p = true;
+        check(safehri_agent_get_present(handle_.get(), index, &p));
+        return p;
+    }
     /** Chooses the reference strategy. */
     void set_strategy(SafeHriStrategy s) {
         check(safehri_agent_set_strategy(handle_.get(), static_cast<std::int32_t>(s)));

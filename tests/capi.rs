@@ -419,3 +419,363 @@ fn handles_on_several_threads_match_a_sequential_run() {
     }
     assert!(sequential[0] != sequential[1]);
 }
+
+// ---------------------------------------------------------------------------------------------
+// Presence per slot (ABI 4): `safehri_agent_set_present` / `safehri_agent_get_present`.
+
+mod common;
+
+/// An ABI agent guarding `humans` people (risk-neutral, the defaults otherwise).
+fn crowd_agent(humans: usize) -> *mut SafeHriAgent {
+    abi_agent(&format!("humans = {humans}\n"), Strategy::RiskNeutral)
+}
+
+fn obs_of(robot: &[f64; 4], goal: &[f64; 2], people: &[f64]) -> SafeHriObservation {
+    SafeHriObservation {
+        robot: robot.as_ptr(),
+        robot_len: 4,
+        robot_goal: goal.as_ptr(),
+        robot_goal_len: 2,
+        humans: people.as_ptr(),
+        humans_len: people.len(),
+        external_reference: ptr::null(),
+        external_reference_len: 0,
+    }
+}
+
+fn human_output(agent: *const SafeHriAgent, i: u32) -> SafeHriHumanOutput {
+    // SAFETY: SafeHriHumanOutput is plain old data; all-zero bytes are a valid value.
+    let mut h: SafeHriHumanOutput = unsafe { std::mem::zeroed() };
+    let s = unsafe { safehri_agent_human_output(agent, i, &mut h) };
+    assert_eq!(s, SafeHriStatus::SAFEHRI_STATUS_OK, "{}", last_error());
+    h
+}
+
+fn theta_and_sigma(agent: *const SafeHriAgent, i: usize) -> (Vec<f64>, Vec<f64>) {
+    let mut dims = SafeHriDims::default();
+    unsafe {
+        assert_eq!(
+            safehri_agent_dims(agent, &mut dims),
+            SafeHriStatus::SAFEHRI_STATUS_OK
+        );
+        let mut theta = vec![0.0; dims.theta_rows * dims.theta_cols];
+        let mut sigma = vec![0.0; dims.sigma_theta_len];
+        assert_eq!(
+            safehri_agent_get_theta(agent, i, theta.as_mut_ptr(), theta.len()),
+            SafeHriStatus::SAFEHRI_STATUS_OK
+        );
+        assert_eq!(
+            safehri_agent_get_sigma_theta(agent, i, sigma.as_mut_ptr(), sigma.len()),
+            SafeHriStatus::SAFEHRI_STATUS_OK
+        );
+        (theta, sigma)
+    }
+}
+
+fn present(agent: *const SafeHriAgent, i: u32) -> bool {
+    let mut p = false;
+    let s = unsafe { safehri_agent_get_present(agent, i, &mut p) };
+    assert_eq!(s, SafeHriStatus::SAFEHRI_STATUS_OK, "{}", last_error());
+    p
+}
+
+fn set_present(agent: *mut SafeHriAgent, i: u32, on: bool) {
+    let s = unsafe { safehri_agent_set_present(agent, i, on) };
+    assert_eq!(s, SafeHriStatus::SAFEHRI_STATUS_OK, "{}", last_error());
+}
+
+/// Two slots with the second marked absent and holding NaN: every step is accepted, the
+/// whole output is byte for byte a one-person agent's on the same scene, and the absent slot
+/// reports phi = -inf, distance = +inf; with nobody present the step's phi is -inf and its
+/// distance +inf.
+#[test]
+fn an_absent_slot_with_nan_inputs_is_skipped_and_reports_the_sentinels() {
+    use SafeHriStatus::*;
+    let two = crowd_agent(2);
+    let one = crowd_agent(1);
+    assert!(present(two, 0) && present(two, 1), "slots start present");
+    set_present(two, 1, false);
+    assert!(present(two, 0) && !present(two, 1));
+    let mut scene = Scene::new();
+    let (mut a, mut b) = (zero_output(), zero_output());
+    for k in 0..60 {
+        let mut people = [f64::NAN; 12];
+        people[..6].copy_from_slice(&scene.human);
+        people[6 + 2] = f64::INFINITY;
+        unsafe {
+            assert_eq!(
+                safehri_agent_step(two, &obs_of(&scene.robot, &scene.goal, &people), &mut a),
+                SAFEHRI_STATUS_OK,
+                "step {k}: {}",
+                last_error()
+            );
+            assert_eq!(
+                safehri_agent_step(one, &scene.obs(), &mut b),
+                SAFEHRI_STATUS_OK
+            );
+        }
+        assert!(bits(&a) == bits(&b), "step {k}: {a:?}\n{b:?}");
+        let h = human_output(two, 1);
+        assert_eq!((h.phi, h.distance), (f64::NEG_INFINITY, f64::INFINITY));
+        assert!(human_output(two, 0).distance.is_finite());
+        scene.advance(&a.u, k);
+    }
+    assert!(a.interventions > 0, "the scene makes the monitor act");
+    // The absent slot learned nothing.
+    let fresh = crowd_agent(2);
+    assert!(theta_and_sigma(two, 1) == theta_and_sigma(fresh, 1));
+    // Nobody present.
+    set_present(two, 0, false);
+    let people = [f64::NAN; 12];
+    unsafe {
+        assert_eq!(
+            safehri_agent_step(two, &obs_of(&scene.robot, &scene.goal, &people), &mut a),
+            SAFEHRI_STATUS_OK,
+            "{}",
+            last_error()
+        );
+        assert_eq!((a.phi, a.distance), (f64::NEG_INFINITY, f64::INFINITY));
+        assert!(!a.intervention && !a.infeasible);
+        let mut v = 0.0;
+        assert_eq!(
+            safehri_output_value(two, c"distance".as_ptr(), SAFEHRI_ALL_HUMANS, 0, &mut v),
+            SAFEHRI_STATUS_OK
+        );
+        assert_eq!(v, f64::INFINITY);
+        for agent in [two, one, fresh] {
+            safehri_agent_free(agent);
+        }
+    }
+}
+
+/// A slot that was absent for a step starts from the prior when it is taken again: its theta
+/// and Sigma_theta equal a fresh agent's (and they differed before), while the other slot
+/// keeps what it learned.
+#[test]
+fn taking_a_slot_again_starts_from_the_prior() {
+    use SafeHriStatus::*;
+    let agent = crowd_agent(2);
+    let fresh = crowd_agent(2);
+    let mut scene = Scene::new();
+    let mut out = zero_output();
+    let people = |scene: &Scene, k: usize| {
+        let mut p = [0.0; 12];
+        p[..6].copy_from_slice(&scene.human);
+        // A second person walking up and down in front of the robot.
+        p[6..].copy_from_slice(&[1.0, 2.0 - 0.05 * k as f64, 0.1, -0.5, 1.0, -6.0]);
+        p
+    };
+    for k in 0..30 {
+        let p = people(&scene, k);
+        let s =
+            unsafe { safehri_agent_step(agent, &obs_of(&scene.robot, &scene.goal, &p), &mut out) };
+        assert_eq!(s, SAFEHRI_STATUS_OK, "{}", last_error());
+        scene.advance(&out.u, k);
+    }
+    let learned_0 = theta_and_sigma(agent, 0);
+    assert!(
+        theta_and_sigma(agent, 1) != theta_and_sigma(fresh, 1),
+        "slot 1 adapted while present"
+    );
+    // Absent for one step (NaN in its row), then someone else takes it.
+    set_present(agent, 1, false);
+    let mut p = people(&scene, 30);
+    p[6..].fill(f64::NAN);
+    let s = unsafe { safehri_agent_step(agent, &obs_of(&scene.robot, &scene.goal, &p), &mut out) };
+    assert_eq!(s, SAFEHRI_STATUS_OK, "{}", last_error());
+    assert!(theta_and_sigma(agent, 1) == theta_and_sigma(fresh, 1));
+    assert!(theta_and_sigma(agent, 0) != learned_0, "slot 0 stepped on");
+    set_present(agent, 1, true);
+    let mut p = people(&scene, 31);
+    p[6..].copy_from_slice(&[-1.0, 3.0, 0.0, -0.4, -1.0, -6.0]);
+    let s = unsafe { safehri_agent_step(agent, &obs_of(&scene.robot, &scene.goal, &p), &mut out) };
+    assert_eq!(s, SAFEHRI_STATUS_OK, "{}", last_error());
+    let h = human_output(agent, 1);
+    assert!(h.phi.is_finite() && h.distance.is_finite(), "{h:?}");
+    // Its first step back has no previous state to adapt on: still the prior.
+    assert!(theta_and_sigma(agent, 1) == theta_and_sigma(fresh, 1));
+    // Reset makes every slot present again; presence is not in the saved state.
+    set_present(agent, 0, false);
+    let mut len = 0usize;
+    unsafe {
+        assert_eq!(safehri_agent_state_size(agent, &mut len), SAFEHRI_STATUS_OK);
+        let mut saved = vec![0u8; len];
+        assert_eq!(
+            safehri_agent_save(agent, saved.as_mut_ptr(), len, &mut len),
+            SAFEHRI_STATUS_OK
+        );
+        let mut twin = ptr::null_mut();
+        assert_eq!(
+            safehri_agent_new_from_state(saved.as_ptr(), len, &mut twin),
+            SAFEHRI_STATUS_OK
+        );
+        assert!(present(twin, 0) && present(twin, 1));
+        assert_eq!(
+            safehri_agent_restore(agent, saved.as_ptr(), len),
+            SAFEHRI_STATUS_OK
+        );
+        assert!(present(agent, 0) && present(agent, 1));
+        set_present(agent, 1, false);
+        assert_eq!(safehri_agent_reset(agent), SAFEHRI_STATUS_OK);
+        assert!(present(agent, 0) && present(agent, 1));
+        for a in [agent, fresh, twin] {
+            safehri_agent_free(a);
+        }
+    }
+}
+
+/// Bad calls are refused with their status and a message, change nothing, and leave the
+/// agent usable: an index out of range, NULL handles and pointers, and a NaN in a slot that
+/// is present (named in the message; the agent then steps as a twin that never saw it).
+#[test]
+fn bad_presence_calls_and_present_nan_are_refused_and_the_agent_stays_usable() {
+    use SafeHriStatus::*;
+    let agent = crowd_agent(2);
+    let twin = crowd_agent(2);
+    set_present(agent, 0, false);
+    let mut p = false;
+    unsafe {
+        assert_eq!(
+            safehri_agent_set_present(agent, 2, false),
+            SAFEHRI_STATUS_INVALID_ARGUMENT
+        );
+        let msg = last_error();
+        assert!(
+            msg.contains("safehri_agent_set_present") && msg.contains("person 2 out of range"),
+            "{msg}"
+        );
+        assert_eq!(
+            safehri_agent_set_present(agent, u32::MAX, true),
+            SAFEHRI_STATUS_INVALID_ARGUMENT
+        );
+        assert_eq!(
+            safehri_agent_get_present(agent, 2, &mut p),
+            SAFEHRI_STATUS_INVALID_ARGUMENT
+        );
+        assert!(last_error().contains("safehri_agent_get_present"));
+        assert_eq!(
+            safehri_agent_set_present(ptr::null_mut(), 0, true),
+            SAFEHRI_STATUS_NULL_POINTER
+        );
+        assert_eq!(
+            safehri_agent_get_present(ptr::null(), 0, &mut p),
+            SAFEHRI_STATUS_NULL_POINTER
+        );
+        assert_eq!(
+            safehri_agent_get_present(agent, 0, ptr::null_mut()),
+            SAFEHRI_STATUS_NULL_POINTER
+        );
+    }
+    // Nothing changed.
+    assert!(!present(agent, 0) && present(agent, 1));
+    set_present(agent, 0, true);
+    let mut scene = Scene::new();
+    let (mut a, mut b) = (zero_output(), zero_output());
+    for k in 0..20 {
+        let mut people = [0.0; 12];
+        people[..6].copy_from_slice(&scene.human);
+        people[6..].copy_from_slice(&[0.0, 3.0, 0.0, -0.3, 0.0, -6.0]);
+        if k == 10 {
+            // A present person's NaN is refused, naming the person.
+            let mut bad = people;
+            bad[6 + 1] = f64::NAN;
+            let s = unsafe {
+                safehri_agent_step(agent, &obs_of(&scene.robot, &scene.goal, &bad), &mut a)
+            };
+            assert_eq!(s, SAFEHRI_STATUS_INVALID_INPUT);
+            let msg = last_error();
+            assert!(msg.contains("human[1]"), "{msg}");
+        }
+        unsafe {
+            let o = obs_of(&scene.robot, &scene.goal, &people);
+            assert_eq!(safehri_agent_step(agent, &o, &mut a), SAFEHRI_STATUS_OK);
+            assert_eq!(safehri_agent_step(twin, &o, &mut b), SAFEHRI_STATUS_OK);
+        }
+        assert!(bits(&a) == bits(&b), "step {k}");
+        scene.advance(&a.u, k);
+    }
+    unsafe {
+        safehri_agent_free(agent);
+        safehri_agent_free(twin);
+    }
+}
+
+/// SAFEHRI_MAX_HUMANS is the core's limit (128): that many people construct and step through
+/// the ABI, one more is refused naming the limit.
+#[test]
+fn max_humans_people_step_and_one_more_is_refused() {
+    use SafeHriStatus::*;
+    assert_eq!(SAFEHRI_MAX_HUMANS, 128);
+    assert_eq!(SAFEHRI_MAX_HUMANS, safehri::config::MAX_HUMANS);
+    let agent = crowd_agent(SAFEHRI_MAX_HUMANS);
+    let mut people = vec![f64::NAN; 6 * SAFEHRI_MAX_HUMANS];
+    for k in (0..SAFEHRI_MAX_HUMANS).step_by(2) {
+        let x = (k as f64) * 0.3 - 19.0;
+        people[6 * k..6 * k + 6].copy_from_slice(&[x, 4.0, 0.0, -0.2, x, -6.0]);
+    }
+    for k in (1..SAFEHRI_MAX_HUMANS).step_by(2) {
+        set_present(agent, k as u32, false);
+    }
+    let robot = [-5.0, 0.0, 1.0, 0.0];
+    let mut out = zero_output();
+    for _ in 0..3 {
+        let s =
+            unsafe { safehri_agent_step(agent, &obs_of(&robot, &[5.0, 0.0], &people), &mut out) };
+        assert_eq!(s, SAFEHRI_STATUS_OK, "{}", last_error());
+    }
+    assert_eq!(human_output(agent, 127).distance, f64::INFINITY);
+    assert!(human_output(agent, 126).distance.is_finite());
+    unsafe { safehri_agent_free(agent) };
+    let mut cfg = ptr::null_mut();
+    unsafe {
+        assert_eq!(safehri_config_new_default(&mut cfg), SAFEHRI_STATUS_OK);
+        assert_eq!(
+            safehri_config_set_number(cfg, c"humans".as_ptr(), 129.0),
+            SAFEHRI_STATUS_INVALID_CONFIG
+        );
+        let msg = last_error();
+        assert!(msg.contains("humans") && msg.contains("128"), "{msg}");
+        safehri_config_free(cfg);
+    }
+    let text = std::ffi::CString::new("humans = 129\n").unwrap();
+    let mut cfg = ptr::null_mut();
+    unsafe {
+        let s = safehri_config_from_toml(text.as_ptr(), &mut cfg);
+        assert_eq!(s, SAFEHRI_STATUS_INVALID_CONFIG);
+        assert!(cfg.is_null());
+        assert!(last_error().contains("128"), "{}", last_error());
+    }
+}
+
+/// A step through the ABI with slots marked absent allocates nothing (the handle holds the
+/// flags; the counting allocator of tests/common watches this thread), and neither does
+/// changing presence.
+#[test]
+fn steps_with_absent_slots_allocate_nothing() {
+    let agent = crowd_agent(3);
+    let mut scene = Scene::new();
+    let mut out = zero_output();
+    let mut people = [f64::NAN; 18];
+    // A first step (all present) outside the count: it sets up what stays for the handle.
+    people[..6].copy_from_slice(&scene.human);
+    people[6..].copy_from_slice(&[0.0, 3.0, 0.0, -0.3, 0.0, -6.0, 4.0, 4.0, 0.0, 0.0, 4.0, 4.0]);
+    let s =
+        unsafe { safehri_agent_step(agent, &obs_of(&scene.robot, &scene.goal, &people), &mut out) };
+    assert_eq!(s, SafeHriStatus::SAFEHRI_STATUS_OK, "{}", last_error());
+    people[12..].fill(f64::NAN);
+    let before = common::allocations();
+    for k in 0..50 {
+        set_present(agent, 1, k % 10 < 5);
+        set_present(agent, 2, false);
+        people[..6].copy_from_slice(&scene.human);
+        people[6..12].copy_from_slice(&[0.0, 3.0, 0.0, -0.3, 0.0, -6.0]);
+        let s = unsafe {
+            safehri_agent_step(agent, &obs_of(&scene.robot, &scene.goal, &people), &mut out)
+        };
+        assert_eq!(s, SafeHriStatus::SAFEHRI_STATUS_OK);
+        scene.advance(&out.u, k);
+    }
+    assert_eq!(common::allocations() - before, 0);
+    assert!(out.steps == 51);
+    unsafe { safehri_agent_free(agent) };
+}

@@ -18,6 +18,10 @@ pub struct SafeHriAgent {
     pub(crate) agent: AnyAgent,
     /// Step-level outputs of the latest step (for `safehri_output_value`).
     pub(crate) last: FlatOutput,
+    /// Presence of each slot (`safehri_agent_set_present`), one flag per person, passed to
+    /// every step: an input the handle holds, not part of the agent's saved state. Sized at
+    /// construction (and restore), all present.
+    pub(crate) present: Vec<bool>,
     /// Set when a panic was caught inside a call on this agent.
     pub(crate) poisoned: bool,
     /// Test hook: the next step panics inside the boundary (see `debug_arm_panic`).
@@ -28,6 +32,7 @@ pub struct SafeHriAgent {
 impl SafeHriAgent {
     pub(crate) fn new(agent: AnyAgent) -> Self {
         SafeHriAgent {
+            present: vec![true; agent.humans()],
             agent,
             last: FlatOutput::default(),
             poisoned: false,
@@ -139,7 +144,8 @@ pub struct SafeHriObservation {
     /// Number of values at `robot_goal`.
     pub robot_goal_len: usize,
     /// Per human, its state (2D values) then its goal position (D values): `humans *
-    /// human_len` values.
+    /// human_len` values. The values of a slot marked absent (`safehri_agent_set_present`)
+    /// are not read: they may be anything, NaN included (ABI 4).
     pub humans: *const f64,
     /// Number of values at `humans`.
     pub humans_len: usize,
@@ -152,7 +158,8 @@ pub struct SafeHriObservation {
 }
 
 /// What one step produced. Arrays hold `dim` (position-sized) or 2D (state-sized) values;
-/// entries past them are 0. Human-specific fields refer to human 0.
+/// entries past them are 0. Human-specific fields refer to human 0. With nobody present
+/// (every slot marked absent) `phi` is -inf and `distance` +inf.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SafeHriOutput {
@@ -352,8 +359,10 @@ pub(crate) fn dims(a: &AnyAgent) -> SafeHriDims {
 /// One control period: adapts the human models, predicts, chooses the reference and filters
 /// it through the safety monitor; writes the result to `*out`. On failure nothing changed and
 /// `*out` is untouched: `SAFEHRI_STATUS_NULL_POINTER` for a NULL array,
-/// `SAFEHRI_STATUS_INVALID_INPUT` for a wrong length, a NaN or an infinity (the message names
-/// the input), or a missing reference under the external strategy.
+/// `SAFEHRI_STATUS_INVALID_INPUT` for a wrong length, a NaN or an infinity in the robot's
+/// inputs or a present person's (the message names the input, for example `human[2].state`),
+/// or a missing reference under the external strategy. The slots marked absent with
+/// `safehri_agent_set_present` are skipped (their values in `obs.humans` are not read).
 ///
 /// # Safety
 /// `agent` is NULL or a live agent not used by another thread; `obs` is NULL or points to an
@@ -389,7 +398,7 @@ pub unsafe extern "C" fn safehri_agent_step(
                 )?)
             };
             let input = FlatInput {
-                present: &[],
+                present: &a.present,
                 robot: get_slice(obs.robot, obs.robot_len, "obs.robot")?,
                 robot_goal: get_slice(obs.robot_goal, obs.robot_goal_len, "obs.robot_goal")?,
                 humans: get_slice(obs.humans, obs.humans_len, "obs.humans")?,
@@ -410,8 +419,9 @@ pub unsafe extern "C" fn safehri_agent_step(
 }
 
 /// Restarts person `index`'s model from the prior (as at creation), for example when another
-/// person takes that slot; the other people and the counters keep their state.
-/// `SAFEHRI_STATUS_INVALID_INPUT` for an index out of range.
+/// person takes that slot; the other people and the counters keep their state. The slot's
+/// presence (`safehri_agent_set_present`) is unchanged. `SAFEHRI_STATUS_INVALID_INPUT` for an
+/// index out of range.
 ///
 /// # Safety
 /// `agent` is NULL or a live agent not used by another thread.
@@ -429,9 +439,79 @@ pub unsafe extern "C" fn safehri_agent_reset_human(
     }
 }
 
+fn slot(a: &SafeHriAgent, index: u32) -> CResult<usize> {
+    let i = index as usize;
+    if i < a.present.len() {
+        Ok(i)
+    } else {
+        Err(Failure::new(
+            SAFEHRI_STATUS_INVALID_ARGUMENT,
+            format!(
+                "person {index} out of range (the agent guards {})",
+                a.present.len()
+            ),
+        ))
+    }
+}
+
+/// Marks slot `index` (0-based, below `SafeHriDims.humans`) as holding a person (`present`
+/// true, the default) or empty, from the next step on (ABI 4). Presence is an input the
+/// handle holds: every later `safehri_agent_step` uses it until it is set again. An absent
+/// slot is neither guarded nor adapted on: its values in `SafeHriObservation.humans` are not
+/// read (NaN is fine; the array keeps its full length), its outputs
+/// (`safehri_agent_human_output`) report phi = -inf and distance = +inf, and at the first
+/// step it is absent its model restarts from the prior, so whoever takes the slot next
+/// starts afresh (marking a slot absent and present again with no step in between is no
+/// absence: `safehri_agent_reset_human` restarts a slot explicitly). With nobody present the
+/// step's phi is -inf and its distance +inf. Presence is not part of the saved state
+/// (`safehri_agent_save` holds the core agent's bytes only): `safehri_agent_reset`,
+/// `safehri_agent_restore` and `safehri_agent_new_from_state` make every slot present, as
+/// does creation. `SAFEHRI_STATUS_INVALID_ARGUMENT` for an index out of range (nothing
+/// changes).
+///
+/// # Safety
+/// `agent` is NULL or a live agent not used by another thread.
+#[no_mangle]
+pub unsafe extern "C" fn safehri_agent_set_present(
+    agent: *mut SafeHriAgent,
+    index: u32,
+    present: bool,
+) -> SafeHriStatus {
+    // SAFETY: the caller's contract: `agent` is NULL or a live agent not used by another thread.
+    unsafe {
+        with_agent("safehri_agent_set_present", agent, false, |a| {
+            let i = slot(a, index)?;
+            a.present[i] = present;
+            Ok(())
+        })
+    }
+}
+
+/// Writes the presence of slot `index` (see `safehri_agent_set_present`) to `*out` (ABI 4).
+/// `SAFEHRI_STATUS_INVALID_ARGUMENT` for an index out of range.
+///
+/// # Safety
+/// `agent` is NULL or a live agent; `out` is NULL or valid for writes.
+#[no_mangle]
+pub unsafe extern "C" fn safehri_agent_get_present(
+    agent: *const SafeHriAgent,
+    index: u32,
+    out: *mut bool,
+) -> SafeHriStatus {
+    // SAFETY: the caller's contract: `agent` is NULL or a live agent; `out` is NULL or valid for
+    // writes.
+    unsafe {
+        with_agent_ref("safehri_agent_get_present", agent, |a| {
+            let i = slot(a, index)?;
+            put(out, "out", a.present[i])
+        })
+    }
+}
+
 /// Writes the latest step's outputs for person `index` (0-based, below `SafeHriDims.humans`)
 /// to `*out`. Before the first step the values are the initial ones (zero prediction, infinite
-/// distance). `SAFEHRI_STATUS_INVALID_ARGUMENT` for an index out of range.
+/// distance); a slot absent at the latest step reports phi = -inf and distance = +inf.
+/// `SAFEHRI_STATUS_INVALID_ARGUMENT` for an index out of range.
 ///
 /// # Safety
 /// `agent` is NULL or a live agent; `out` is NULL or valid for writes.
@@ -521,6 +601,8 @@ pub unsafe extern "C" fn safehri_output_value(
 
 /// Returns the agent to the state right after its creation, with the configuration in force
 /// (strategy and safety switches included). Also clears the effect of an internal error.
+/// Every slot is present again, as at creation (`safehri_agent_set_present`): a caller whose
+/// scene still has empty slots marks them absent again before the next step.
 ///
 /// # Safety
 /// `agent` is NULL or a live agent not used by another thread.

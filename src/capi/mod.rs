@@ -35,7 +35,13 @@ use std::ffi::c_char;
 /// values are added (nothing is ever removed or changed). 2: per-person outputs
 /// (`SafeHriHumanOutput`, `safehri_agent_human_output`) and `safehri_output_value`.
 /// 3: `SAFEHRI_STATUS_NUMERICAL`, integrity-checked saved state (version 3 bytes).
-pub const SAFEHRI_ABI_VERSION: u32 = 3;
+/// 4: presence per slot (`safehri_agent_set_present`, `safehri_agent_get_present`) and
+/// `SAFEHRI_MAX_HUMANS`.
+pub const SAFEHRI_ABI_VERSION: u32 = 4;
+
+/// Largest number of people (slots) one agent guards: the largest `humans` of a
+/// configuration, and of `SafeHriDims.humans` (ABI 4; the limit was 32 before).
+pub const SAFEHRI_MAX_HUMANS: usize = 128;
 
 /// `human` argument of `safehri_output_value` for the step-level value of a channel name that
 /// is also per-person (for example "distance", the smallest).
@@ -53,7 +59,8 @@ pub const SAFEHRI_MAX_STATE: usize = 6;
 pub const SAFEHRI_COVARIANCE_LEN: usize = 36;
 
 const _: () = assert!(
-    SAFEHRI_MAX_POS == crate::any_agent::MAX_POS
+    SAFEHRI_MAX_HUMANS == crate::config::MAX_HUMANS
+        && SAFEHRI_MAX_POS == crate::any_agent::MAX_POS
         && SAFEHRI_MAX_STATE == crate::any_agent::MAX_STATE
         && SAFEHRI_COVARIANCE_LEN == SAFEHRI_MAX_STATE * SAFEHRI_MAX_STATE
 );

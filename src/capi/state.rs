@@ -61,7 +61,9 @@ pub unsafe extern "C" fn safehri_agent_state_size(
 /// Saves the whole state (configuration, models, covariances, random generator, counters)
 /// into the caller's `buf` of `capacity` bytes and its size into `*len`. With `buf` NULL or
 /// too small: `SAFEHRI_STATUS_BUFFER_TOO_SMALL`, `*len` still set (the size query). The bytes
-/// hold no pointers; restoring them and stepping gives bit-identical outputs.
+/// hold no pointers; restoring them and stepping gives bit-identical outputs. They are the
+/// core agent's state only: presence (`safehri_agent_set_present`) is an input the handle
+/// holds and is not in them.
 ///
 /// # Safety
 /// `agent` is NULL or a live agent; `buf` is NULL or valid for writes of `capacity` bytes;
@@ -96,7 +98,8 @@ pub unsafe extern "C" fn safehri_agent_save(
 
 /// Replaces the agent's whole state with saved bytes (of either dimension: the agent takes the
 /// saved configuration). On failure (`SAFEHRI_STATUS_STATE`: truncated, corrupt, other
-/// version) nothing changes. Also clears the effect of an internal error.
+/// version) nothing changes. Also clears the effect of an internal error. Every slot is
+/// present afterwards (presence is not in the saved bytes: see `safehri_agent_set_present`).
 ///
 /// # Safety
 /// `agent` is NULL or a live agent not used by another thread; `buf` is NULL or valid for
@@ -118,7 +121,7 @@ pub unsafe extern "C" fn safehri_agent_restore(
     }
 }
 
-/// Creates an agent from saved bytes into `*out` (NULL on failure).
+/// Creates an agent from saved bytes into `*out` (NULL on failure); every slot is present.
 ///
 /// # Safety
 /// `buf` is NULL or valid for reads of `len` bytes; `out` is NULL or valid for writes of a

@@ -81,6 +81,40 @@ int main(void) {
     CHECK_STATUS(safehri_agent_human_output(agent, 0, NULL), SAFEHRI_STATUS_NULL_POINTER, "out");
     CHECK_STATUS(safehri_output_value(agent, NULL, 0, 0, &v), SAFEHRI_STATUS_NULL_POINTER,
                  "channel");
+
+    /* Presence (ABI 4): slot 1 marked absent holds NaN and is skipped; it reports phi = -inf
+     * and distance = +inf, and the step's distance is the smallest of the others. */
+    CHECK(SAFEHRI_ABI_VERSION >= 4 && SAFEHRI_MAX_HUMANS == 128);
+    {
+        bool here = false;
+        CHECK_OK(safehri_agent_get_present(agent, 1, &here));
+        CHECK(here);
+        CHECK_OK(safehri_agent_set_present(agent, 1, false));
+        CHECK_OK(safehri_agent_get_present(agent, 1, &here));
+        CHECK(!here);
+        CHECK_STATUS(safehri_agent_set_present(agent, 3, false), SAFEHRI_STATUS_INVALID_ARGUMENT,
+                     "out of range");
+        CHECK_STATUS(safehri_agent_get_present(agent, 0, NULL), SAFEHRI_STATUS_NULL_POINTER,
+                     "out");
+        CHECK_STATUS(safehri_agent_set_present(NULL, 0, false), SAFEHRI_STATUS_NULL_POINTER,
+                     "agent");
+        for (i = 0; i < 6; ++i) people[6 + i] = NAN;
+        CHECK_OK(safehri_agent_step(agent, &obs, &out));
+        CHECK_OK(safehri_agent_human_output(agent, 1, &h[1]));
+        CHECK(isinf(h[1].phi) && h[1].phi < 0 && isinf(h[1].distance) && h[1].distance > 0);
+        CHECK_OK(safehri_agent_human_output(agent, 0, &h[0]));
+        CHECK_OK(safehri_agent_human_output(agent, 2, &h[2]));
+        CHECK(out.distance == (h[0].distance < h[2].distance ? h[0].distance : h[2].distance));
+        /* Present again with NaN: refused, naming the person. */
+        CHECK_OK(safehri_agent_set_present(agent, 1, true));
+        CHECK_STATUS(safehri_agent_step(agent, &obs, &out), SAFEHRI_STATUS_INVALID_INPUT,
+                     "human[1]");
+        /* Reset: every slot present again. */
+        CHECK_OK(safehri_agent_set_present(agent, 2, false));
+        CHECK_OK(safehri_agent_reset(agent));
+        CHECK_OK(safehri_agent_get_present(agent, 2, &here));
+        CHECK(here);
+    }
     safehri_agent_free(agent);
     safehri_config_free(cfg);
     return report("test_crowds");
