@@ -275,7 +275,8 @@ pub struct Agent {
     buf: Box<Inputs>,
 }
 
-/// The flat inputs of one step, gathered from Python arrays into fixed buffers.
+/// The flat inputs of one step, gathered from Python arrays into fixed buffers (sized for
+/// the largest agent, about 9 KB, so that `__setstate__` may bring an agent of any size).
 struct Inputs {
     robot: [f64; MAX_STATE],
     robot_goal: [f64; MAX_POS],
@@ -283,6 +284,9 @@ struct Inputs {
     humans: [f64; MAX_HUMANS * PER_HUMAN],
     u_ref: [f64; MAX_POS],
     has_u_ref: bool,
+    /// Per person, whether the slot holds someone (`present=`); read when `has_present`.
+    present: [bool; MAX_HUMANS],
+    has_present: bool,
 }
 
 impl Inputs {
@@ -293,7 +297,47 @@ impl Inputs {
             humans: [0.0; MAX_HUMANS * PER_HUMAN],
             u_ref: [0.0; MAX_POS],
             has_u_ref: false,
+            present: [true; MAX_HUMANS],
+            has_present: false,
         })
+    }
+
+    /// Reads `present` (None: everyone; otherwise one bool per person) for `h` people.
+    fn gather_present(&mut self, h: usize, present: Option<&Bound<'_, PyAny>>) -> PyResult<()> {
+        self.has_present = false;
+        let Some(flags) = present.filter(|p| !p.is_none()) else {
+            return Ok(());
+        };
+        let not_a_sequence = |e: PyErr| {
+            input_error(
+                "present",
+                &format!("must be a sequence of {h} bools, one per person ({e})"),
+            )
+        };
+        let mut n = 0;
+        for item in flags.try_iter().map_err(not_a_sequence)? {
+            let item = item?;
+            if n < h {
+                self.present[n] = item.extract::<bool>().map_err(|_| {
+                    input_error(
+                        &format!("present[{n}]"),
+                        &format!(
+                            "must be a bool (True: someone is in the slot), got {}",
+                            item.repr().map_or_else(|_| "?".into(), |r| r.to_string())
+                        ),
+                    )
+                })?;
+            }
+            n += 1;
+        }
+        if n != h {
+            return Err(input_error(
+                "present",
+                &format!("expected {h} values, one per person, got {n}"),
+            ));
+        }
+        self.has_present = true;
+        Ok(())
     }
 
     /// Reads the step's arguments for an agent of dimension `d` guarding `h` people.
@@ -346,7 +390,11 @@ impl Inputs {
 
     fn flat(&self, (d, h): (usize, usize)) -> FlatInput<'_> {
         FlatInput {
-            present: &[],
+            present: if self.has_present {
+                &self.present[..h]
+            } else {
+                &[]
+            },
             robot: &self.robot[..2 * d],
             robot_goal: &self.robot_goal[..d],
             humans: &self.humans[..h * 3 * d],
@@ -381,9 +429,14 @@ impl Agent {
     /// One control period. `robot`: x_R = [position; velocity] (2D values); `robot_goal`:
     /// D values; `humans`: one row per person, [position; velocity] (shape (H, 2D));
     /// `human_goals`: one row per person (shape (H, D)); `u_ref`: D values, for the external
-    /// strategy. Returns a `StepResult` (`.u` is the safe control). Bad input raises
-    /// `safehri.InputError` naming it; the agent is then unchanged.
-    #[pyo3(signature = (robot, robot_goal, humans, human_goals, u_ref=None))]
+    /// strategy; `present`: None (everyone) or one bool per person, False for an empty slot,
+    /// whose rows of `humans` and `human_goals` are not read (NaN is fine) and which is
+    /// neither guarded nor adapted on: it reports phi = -inf and distance = inf, and its
+    /// model restarts from the prior, so whoever takes the slot next starts afresh. Returns
+    /// a `StepResult` (`.u` is the safe control). Bad input raises `safehri.InputError`
+    /// naming it; the agent is then unchanged.
+    #[pyo3(signature = (robot, robot_goal, humans, human_goals, u_ref=None, present=None))]
+    #[allow(clippy::too_many_arguments)]
     fn step(
         &mut self,
         py: Python<'_>,
@@ -392,10 +445,12 @@ impl Agent {
         humans: &Bound<'_, PyAny>,
         human_goals: &Bound<'_, PyAny>,
         u_ref: Option<&Bound<'_, PyAny>>,
+        present: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<StepResult> {
         let shape = self.shape();
         self.buf
             .gather(py, shape, robot, robot_goal, humans, human_goals, u_ref)?;
+        self.buf.gather_present(shape.1, present)?;
         let out = self.inner.step(&self.buf.flat(shape)).map_err(to_py)?;
         let report = |i| self.inner.human(i).unwrap_or_default();
         Ok(StepResult {

@@ -186,6 +186,101 @@ def test_several_people_one_row_each():
         agent.reset_human(3)
 
 
+def test_an_absent_person_may_be_nan_is_not_guarded_and_reports_infinite_distance():
+    two, one = safehri.Agent({"humans": 2}), safehri.Agent()
+    nobody = np.full(4, np.nan)
+    intervened = False
+    for k in range(40):
+        robot, goal, human, human_goal = crossing(k)
+        humans = np.stack([human, nobody])
+        goals = np.array([human_goal, [np.nan, np.inf]])
+        a = two.step(robot, goal, humans, goals, present=[True, False])
+        b = one.step(robot, goal, human[None], human_goal[None])
+        # Slot 1 is not read: the step is the one-person agent's.
+        np.testing.assert_array_equal(a.u, b.u)
+        assert (a.phi, a.distance, a.steps) == (b.phi, b.distance, b.steps)
+        assert a.per_person("distance")[1] == np.inf
+        assert a.human(1)["phi"] == -np.inf
+        assert a.per_person("distance")[0] == b.distance
+        intervened |= b.intervention
+    assert intervened, "the scene makes the monitor act"
+    # Nobody present (a numpy bool array works too): phi = -inf, distance = inf.
+    out = two.step(robot, goal, np.full((2, 4), np.nan), np.full((2, 2), np.nan),
+                   present=np.array([False, False]))
+    assert (out.phi, out.distance) == (-np.inf, np.inf)
+    assert not out.intervention
+
+
+def test_a_slot_taken_again_starts_from_the_prior():
+    agent, fresh = safehri.Agent({"humans": 2}), safehri.Agent({"humans": 2})
+    other = np.array([0.5, 3.0, 0.1, -0.6])
+    for k in range(30):
+        robot, goal, human, human_goal = crossing(k)
+        agent.step(robot, goal, np.stack([human, other + 0.1 * k * np.array([0, -0.6, 0, 0])]),
+                   np.array([human_goal, [0.0, -6.0]]))
+    state = agent.to_bytes()
+    robot, goal, human, human_goal = crossing(30)
+    rows, goals = np.stack([human, np.full(4, np.nan)]), np.array([human_goal, [np.nan] * 2])
+    # Empty for one step, then someone else: what the slot learned is gone. A copy restored
+    # from before that step, kept present, remembers (so the comparison can tell).
+    agent.step(robot, goal, rows, goals, present=[True, False])
+    remembering = safehri.Agent.from_bytes(state)
+    # Close to where the last person was (a jump beyond estimator.jump_distance would restart
+    # the remembering copy too).
+    newcomer = np.array([0.6, 1.1, 0.0, -0.4])
+    robot, goal, human, human_goal = crossing(31)
+    rows, goals = np.stack([human, newcomer]), np.array([human_goal, [-1.0, -6.0]])
+    a = agent.step(robot, goal, rows, goals, present=(True, True))
+    f = fresh.step(robot, goal, rows, goals)
+    r = remembering.step(robot, goal, rows, goals)
+    for name in ("human_pred", "human_cov", "theta_uncertainty"):
+        np.testing.assert_array_equal(a.human(1)[name], f.human(1)[name], err_msg=name)
+    assert not np.array_equal(r.human(1)["human_pred"], f.human(1)["human_pred"])
+    assert np.isfinite(a.human(1)["distance"])
+
+
+@pytest.mark.parametrize("present, field, says", [
+    ([True, True], "humans[1, 0]", "finite"),   # present with NaN: refused, naming the person
+    ([True], "present", "expected 2 values"),
+    ([True, False, True], "present", "expected 2 values"),
+    ([True, "no"], "present[1]", "bool"),
+    (3, "present", "sequence"),
+])
+def test_bad_presence_and_a_present_nan_are_refused_and_the_agent_stays_usable(present, field, says):
+    agent, twin = safehri.Agent({"humans": 2}), safehri.Agent({"humans": 2})
+    robot, goal, human, human_goal = crossing(0)
+    rows, goals = np.stack([human, np.full(4, np.nan)]), np.array([human_goal, [0.0, 0.0]])
+    with pytest.raises(safehri.InputError) as e:
+        agent.step(robot, goal, rows, goals, present=present)
+    assert e.value.field == field and says in str(e.value), str(e.value)
+    for k in range(5):
+        robot, goal, human, human_goal = crossing(k)
+        rows = np.stack([human, [0.0, 4.0, 0.0, -0.5]])
+        goals = np.array([human_goal, [0.0, -6.0]])
+        same_output(agent.step(robot, goal, rows, goals, present=[True, True]),
+                    twin.step(robot, goal, rows, goals))
+
+
+def test_max_humans_people_step_and_one_more_is_refused_naming_the_limit():
+    assert safehri.MAX_HUMANS == 128
+    agent = safehri.Agent({"humans": safehri.MAX_HUMANS})
+    assert agent.humans == 128
+    x = np.linspace(-20.0, 20.0, 128)
+    humans = np.stack([x, np.full(128, 4.0), np.zeros(128), np.full(128, -0.3)], axis=1)
+    goals = np.stack([x, np.full(128, -6.0)], axis=1)
+    present = [k % 3 != 0 for k in range(128)]
+    humans[0::3] = np.nan
+    robot, goal, _, _ = crossing(0)
+    for _ in range(3):
+        out = agent.step(robot, goal, humans, goals, present=present)
+    d = out.per_person("distance")
+    assert d.shape == (128,) and np.all(np.isinf(d[0::3])) and np.all(np.isfinite(d[1::3]))
+    assert out.distance == d.min()
+    with pytest.raises(safehri.ConfigError) as e:
+        safehri.Agent({"humans": safehri.MAX_HUMANS + 1})
+    assert e.value.field == "humans" and "128" in str(e.value), str(e.value)
+
+
 @pytest.mark.parametrize("strategy", ["risk_neutral", "risk_seeking"])
 def test_pickle_and_bytes_round_trips_give_identical_next_steps(strategy):
     agent = safehri.Agent({"explore": {"strategy": strategy}, "seed": 7})
