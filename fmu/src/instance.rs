@@ -45,6 +45,8 @@ pub struct Model {
     pub ids: Vec<i32>,
     /// Person ids at the last sample: a slot whose id changed restarts its model.
     pub last_ids: Vec<i32>,
+    /// Presence as set (`human[i].present`; `FMU_MAX_HUMANS`).
+    pub present: Vec<bool>,
     /// The agent, from fmi2ExitInitializationMode on.
     pub agent: Option<AnyAgent>,
 }
@@ -62,6 +64,7 @@ impl Model {
             outputs: vec![0.0; n_outputs()],
             ids: id_starts(),
             last_ids: id_starts(),
+            present: present_starts(),
             agent: None,
         }
     }

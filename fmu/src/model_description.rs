@@ -231,11 +231,15 @@ canGetAndSetFMUstate=\"true\" canSerializeFMUstate=\"true\" providesDirectionalD
     s
 }
 
-/// The GUID of this build's model description.
+/// The GUID of this build's model description (computed once: the description of 32 person
+/// slots is long, and every fmi2Instantiate checks the GUID).
 pub fn guid() -> String {
-    format_guid(fnv1a_128(
-        render(GUID_PLACEHOLDER, DATE_PLACEHOLDER).as_bytes(),
-    ))
+    static GUID: std::sync::LazyLock<String> = std::sync::LazyLock::new(|| {
+        format_guid(fnv1a_128(
+            render(GUID_PLACEHOLDER, DATE_PLACEHOLDER).as_bytes(),
+        ))
+    });
+    GUID.clone()
 }
 
 /// generationDateAndTime: `SOURCE_DATE_EPOCH` (seconds since 1970, for reproducible

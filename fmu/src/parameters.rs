@@ -8,7 +8,7 @@ use crate::types::Value;
 use safehri::config::{Config, HumanModelKind, Strategy, Uncertainty};
 
 /// Person slots of the FMU (the `humans` parameter is 1 to this).
-pub const FMU_MAX_HUMANS: usize = 8;
+pub const FMU_MAX_HUMANS: usize = 32;
 
 /// A parameter and the configuration field it maps to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -43,7 +43,7 @@ pub enum Param {
     Forgetting,
     /// estimator.w_var.
     WVar,
-    /// humans (1 to 8 in the FMU).
+    /// humans (1 to `FMU_MAX_HUMANS` in the FMU).
     Humans,
     /// explore.goal_aware.
     GoalAware,
@@ -326,7 +326,15 @@ mod tests {
         assert_eq!(p, Params::default());
         Param::Strategy.set(&mut p, Value::Integer(3)).unwrap();
         assert_eq!(p.config.explore.strategy, Strategy::External);
-        assert!(Param::Humans.set(&mut p, Value::Integer(9)).is_err());
+        let beyond = FMU_MAX_HUMANS as i32 + 1;
+        let e = Param::Humans
+            .set(&mut p, Value::Integer(beyond))
+            .unwrap_err();
+        assert!(e.contains(&format!("1 to {FMU_MAX_HUMANS}")), "{e}");
+        Param::Humans
+            .set(&mut p, Value::Integer(FMU_MAX_HUMANS as i32))
+            .unwrap();
+        assert_eq!(p.config.humans, FMU_MAX_HUMANS);
         assert!(Param::Humans.set(&mut p, Value::Integer(0)).is_err());
     }
 
@@ -355,10 +363,10 @@ mod tests {
         assert!(e.contains("safety.d_min"), "{e}");
         let e = p.set_text("[safety]\nbogus = 1\n").unwrap_err();
         assert!(e.contains("bogus"), "{e}");
-        assert!(p
-            .set_text("humans = 12")
-            .unwrap_err()
-            .contains("8 person slots"));
+        let e = p
+            .set_text(&format!("humans = {}", FMU_MAX_HUMANS + 1))
+            .unwrap_err();
+        assert!(e.contains(&format!("{FMU_MAX_HUMANS} person slots")), "{e}");
         assert!(p.set_text("dim = 3").unwrap_err().contains("planar"));
         assert_eq!(p, before);
         // An empty text is the defaults (with the explicit parameters).

@@ -1,21 +1,23 @@
 //! FMU states: fmi2GetFMUstate / fmi2SetFMUstate keep an in-memory copy of the model;
 //! fmi2SerializeFMUstate writes it as versioned bytes without pointers: `SHFM`, the layout
 //! version (u16, little endian), the GUID, then a postcard payload with the mode, the times,
-//! the sample count, the parameters, inputs and outputs and the agent's own versioned bytes,
+//! the sample count, the parameters, inputs (presence flags included) and outputs and the
+//! agent's own versioned bytes,
 //! then a CRC-32 (little endian) of everything before it: corrupted bytes are refused before
 //! they are decoded, and what decodes is checked for consistency.
 
 use crate::instance::{Instance, Model};
 use crate::parameters::Params;
 use crate::state_machine::Mode;
-use crate::variables::{n_outputs, FMU_MAX_HUMANS, N_INPUTS};
+use crate::variables::{n_outputs, person_of_input, FMU_MAX_HUMANS, N_INPUTS};
 use safehri::any_agent::AnyAgent;
 use serde::{Deserialize, Serialize};
 
 /// Magic bytes of a serialized FMU state.
 pub const STATE_MAGIC: &[u8; 4] = b"SHFM";
-/// Layout version of a serialized FMU state; bumped on any change. 5: the closing CRC-32.
-pub const STATE_VERSION: u16 = 5;
+/// Layout version of a serialized FMU state; bumped on any change. 5: the closing CRC-32;
+/// 6: `FMU_MAX_HUMANS` person slots (32, from 8) and their presence inputs.
+pub const STATE_VERSION: u16 = 6;
 /// Bytes of the closing checksum.
 const CHECKSUM: usize = 4;
 /// Tag of an in-memory FMU state (detects foreign pointers).
@@ -52,6 +54,7 @@ struct SavedModel {
     outputs: Vec<f64>,
     ids: Vec<i32>,
     last_ids: Vec<i32>,
+    present: Vec<bool>,
     agent: Option<Vec<u8>>,
 }
 
@@ -69,6 +72,7 @@ impl Instance {
             outputs: m.outputs.clone(),
             ids: m.ids.clone(),
             last_ids: m.last_ids.clone(),
+            present: m.present.clone(),
             agent: m.agent.as_ref().map(|a| a.to_bytes()),
         };
         let mut out = Vec::with_capacity(8 * 1024);
@@ -89,10 +93,17 @@ impl Instance {
             return Err("not a serialized SafeHri state (bad magic or too short)".into());
         }
         let version = u16::from_le_bytes([bytes[4], bytes[5]]);
+        if version < STATE_VERSION {
+            return Err(format!(
+                "serialized state version {version}, this FMU reads {STATE_VERSION}: states \
+                 serialized by an earlier release (version 5 and before: 8 person slots, no \
+                 presence inputs) cannot be restored; run the scenario again with this release"
+            ));
+        }
         if version != STATE_VERSION {
             return Err(format!(
                 "serialized state version {version}, this FMU reads {STATE_VERSION} (states \
-                 serialized by another release cannot be restored)"
+                 serialized by a later release cannot be restored)"
             ));
         }
         if &bytes[6..head] != self.guid.as_bytes() {
@@ -139,16 +150,25 @@ impl Instance {
             || saved.outputs.len() != n_outputs()
             || saved.ids.len() != FMU_MAX_HUMANS
             || saved.last_ids.len() != FMU_MAX_HUMANS
+            || saved.present.len() != FMU_MAX_HUMANS
         {
             return Err(format!(
-                "serialized state has {} inputs and {} outputs, this FMU {N_INPUTS} and {}",
+                "serialized state has {} inputs, {} outputs and {} person slots, this FMU \
+                 {N_INPUTS}, {} and {FMU_MAX_HUMANS}",
                 saved.inputs.len(),
                 saved.outputs.len(),
+                saved.present.len(),
                 n_outputs()
             ));
         }
-        // Outputs may be NaN or infinite where the contract says so (objective, backstop_phi).
-        let finite = saved.inputs.iter().all(|x| x.is_finite())
+        // Outputs may be NaN or infinite where the contract says so (objective, backstop_phi,
+        // an absent slot's phi and distance); a person's inputs may be "no data" (checked at
+        // the step if the slot is present), the robot's may not.
+        let finite = saved
+            .inputs
+            .iter()
+            .enumerate()
+            .all(|(i, x)| x.is_finite() || person_of_input(i).is_some())
             && saved.time.is_finite()
             && saved.start_time.is_finite()
             && saved.time >= saved.start_time;
@@ -177,6 +197,7 @@ impl Instance {
             outputs: saved.outputs,
             ids: saved.ids,
             last_ids: saved.last_ids,
+            present: saved.present,
             agent,
         };
         // The time lies in the sample period that ends at the next sample instant.

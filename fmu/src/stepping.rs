@@ -65,6 +65,22 @@ impl Instance {
                 .as_mut()
                 .ok_or("no agent: fmi2ExitInitializationMode has not run")?;
             let humans = agent.humans();
+            // An absent slot's inputs are not read; a present one's must be numbers (NaN and
+            // infinities are accepted when set, as "no data", for the slots marked absent).
+            // Checked before anything changes.
+            for p in (0..humans).filter(|p| m.present[*p]) {
+                let first = IN_HUMANS + HUMAN_INPUTS * p;
+                if let Some(i) = (first..first + HUMAN_INPUTS).find(|i| !m.inputs[*i].is_finite()) {
+                    return Err(format!(
+                        "input `{}` is {} but slot {} is present: set a number, or \
+                         `human[{}].present` = false while nobody is there",
+                        input_name(i),
+                        number(m.inputs[i]),
+                        p + 1,
+                        p + 1
+                    ));
+                }
+            }
             // A slot whose person id changed holds another person: its model restarts.
             for i in 0..humans {
                 if m.ids[i] != m.last_ids[i] {
@@ -73,7 +89,7 @@ impl Instance {
                 }
             }
             let input = FlatInput {
-                present: &[],
+                present: &m.present[..humans],
                 robot: &m.inputs[IN_ROBOT..IN_ROBOT + 4],
                 robot_goal: &m.inputs[IN_ROBOT_GOAL..IN_ROBOT_GOAL + 2],
                 // Person slots are [x, y, vx, vy, goal x, goal y], one after the other: the

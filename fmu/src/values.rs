@@ -77,6 +77,7 @@ impl Instance {
                 _ => Value::Real(m.outputs[i]),
             },
             Slot::PersonId(i) => Value::Integer(m.ids[i]),
+            Slot::Present(i) => Value::Boolean(m.present[i]),
             Slot::ConfigText => return Err(format!("variable `{}` is a String", v.name)),
         })
     }
@@ -87,12 +88,19 @@ impl Instance {
         let mut params = self.model.params.clone();
         let mut inputs = self.model.inputs.clone();
         let mut ids = self.model.ids.clone();
+        let mut present = self.model.present.clone();
         let mut safety_changed = false;
         for &(vr, value) in pairs {
             let v = self.lookup(vr, value.kind())?;
             let before_init = matches!(mode, Mode::Instantiated | Mode::InitializationMode);
+            // A person slot's inputs may be NaN or infinite ("no data"): they are read only
+            // while the slot is present, and fmi2DoStep checks them then (the presence flag
+            // and the values may be set in either order).
+            let person_input = matches!(v.slot, Slot::Input(i) if person_of_input(i).is_some());
             if let Value::Real(x) = value {
-                finite(&v.name, x)?;
+                if !person_input || x.is_finite() {
+                    finite(&v.name, x)?;
+                }
             }
             match v.slot {
                 Slot::Param(p) => {
@@ -113,7 +121,7 @@ impl Instance {
                 }
                 Slot::Input(i) => {
                     if let Value::Real(x) = value {
-                        if x.abs() > INPUT_LIMIT {
+                        if x.is_finite() && x.abs() > INPUT_LIMIT {
                             return Err(format!(
                                 "variable `{}` must be within +-{}, got {}; nothing was applied",
                                 v.name,
@@ -135,6 +143,11 @@ impl Instance {
                         ids[i] = id;
                     }
                 }
+                Slot::Present(i) => {
+                    if let Value::Boolean(b) = value {
+                        present[i] = b;
+                    }
+                }
                 Slot::Output(_) => {
                     return Err(format!(
                         "output `{}` is computed by the FMU (zero until the first fmi2DoStep) and cannot be set; nothing was applied",
@@ -154,6 +167,7 @@ impl Instance {
         self.model.params = params;
         self.model.inputs = inputs;
         self.model.ids = ids;
+        self.model.present = present;
         Ok(())
     }
 }

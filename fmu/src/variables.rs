@@ -9,6 +9,9 @@
 //! references: `human.*`, `human_goal.*`, `human_pred.*`, `human_pred_std.*`,
 //! `prediction_error` and `theta_uncertainty` are person 1's, `safety_active` is
 //! `intervention`. Inputs of person slots beyond `humans` are ignored and their outputs are 0.
+//! Every slot has a Boolean input `human[i].present` (start true): an absent slot's Real
+//! inputs are not read (NaN and infinities are accepted there) and it reports what the core
+//! reports for nobody, phi[i] = -inf and distance[i] = +inf.
 
 pub use crate::parameters::FMU_MAX_HUMANS;
 use crate::parameters::{Param, Params};
@@ -64,6 +67,8 @@ pub enum Slot {
     Output(usize),
     /// Person slot i's id input (`human_id[i+1]`).
     PersonId(usize),
+    /// Person slot i's presence input (`human[i+1].present`).
+    Present(usize),
 }
 
 /// One scalar variable.
@@ -105,6 +110,13 @@ pub const IN_HUMANS: usize = 8;
 pub const HUMAN_INPUTS: usize = 6;
 /// Number of Real inputs.
 pub const N_INPUTS: usize = IN_HUMANS + HUMAN_INPUTS * FMU_MAX_HUMANS;
+
+/// The person slot (0-based) that Real input `i` belongs to, if any.
+pub fn person_of_input(i: usize) -> Option<usize> {
+    (IN_HUMANS..N_INPUTS)
+        .contains(&i)
+        .then(|| (i - IN_HUMANS) / HUMAN_INPUTS)
+}
 
 /// The planar agent's dimension: the FMU's inputs are x, y.
 pub const DIM: usize = 2;
@@ -184,7 +196,7 @@ fn max_code<T: Copy>(all: &[T], code: fn(T) -> i32) -> f64 {
 
 fn param(
     name: &str,
-    description: &str,
+    description: impl Into<String>,
     kind: Kind,
     variability: Variability,
     unit: Option<&'static str>,
@@ -381,7 +393,7 @@ fn build() -> Vec<Var> {
     // Parameters added later.
     #[rustfmt::skip]
     v.extend([
-        param("humans", "Number of people the agent guards: person slots 1 to humans are read (1 to 8)", Integer, Fixed, None, (Some(1.0), Some(FMU_MAX_HUMANS as f64)), Param::Humans),
+        param("humans", format!("Number of people the agent guards: person slots 1 to humans are read (1 to {FMU_MAX_HUMANS})"), Integer, Fixed, None, (Some(1.0), Some(FMU_MAX_HUMANS as f64)), Param::Humans),
         param("goal_aware", "Goal-aware exploration: the exploring reference stays within trust |u_neutral| of the risk-neutral one (false: the paper's pure argmax / argmin)", Boolean, Fixed, None, (None, None), Param::GoalAware),
         param("trust", "Trust-region radius of goal-aware exploration, relative to |u_neutral|", Real, Fixed, None, VALIDATED, Param::Trust),
         param("backstop", "Model-free backstop: keep a separation defendable against anyone slower than human_v_max", Boolean, Tunable, None, (None, None), Param::Backstop),
@@ -389,7 +401,7 @@ fn build() -> Vec<Var> {
     ]);
     v.push(Var {
         name: "config".into(),
-        description: "Configuration text (TOML, the keys of `safehri config`) applied before the other parameters: the parameters set explicitly win over it; dim must be 2 and humans at most 8".into(),
+        description: format!("Configuration text (TOML, the keys of `safehri config`) applied before the other parameters: the parameters set explicitly win over it; dim must be 2 and humans at most {FMU_MAX_HUMANS}"),
         kind: Kind::String,
         causality: Causality::Parameter,
         variability: Fixed,
@@ -428,6 +440,24 @@ fn build() -> Vec<Var> {
             max: None,
             start: Some(p as f64 + 1.0),
             slot: Slot::PersonId(p),
+        });
+    }
+    // Presence: an absent slot is neither guarded nor adapted on and forgets its person.
+    for p in 0..FMU_MAX_HUMANS {
+        v.push(Var {
+            name: format!("human[{}].present", p + 1),
+            description: format!(
+                "Someone is in slot {}: false, the slot's Real inputs are not read (NaN is fine), it is neither guarded nor adapted on, reports phi[{0}] = -inf and distance[{0}] = +inf, and whoever takes it next starts from the prior",
+                p + 1
+            ),
+            kind: Kind::Boolean,
+            causality: Causality::Input,
+            variability: Variability::Discrete,
+            unit: None,
+            min: None,
+            max: None,
+            start: Some(1.0),
+            slot: Slot::Present(p),
         });
     }
     // Every channel of the output contract not named above.
@@ -507,6 +537,15 @@ pub fn by_vr(vr: u32) -> Option<&'static Var> {
     VARIABLES.get(vr as usize)
 }
 
+/// The name of Real input `i` (a person's input by its indexed name, `human[1].x`).
+pub fn input_name(i: usize) -> &'static str {
+    VARIABLES
+        .iter()
+        .rev()
+        .find(|v| v.slot == Slot::Input(i))
+        .map_or("?", |v| v.name.as_str())
+}
+
 /// The value reference of the variable named `name`.
 pub fn vr_of(name: &str) -> Option<u32> {
     VARIABLES
@@ -522,6 +561,7 @@ pub fn start_value(v: &Var) -> Option<Value> {
         Slot::Param(p) => Some(p.get(&Params::default())),
         Slot::Input(_) => v.start.map(Value::Real),
         Slot::PersonId(_) => v.start.map(|x| Value::Integer(x as i32)),
+        Slot::Present(_) => v.start.map(|x| Value::Boolean(x != 0.0)),
         Slot::Output(_) | Slot::ConfigText => None,
     }
 }
@@ -529,6 +569,11 @@ pub fn start_value(v: &Var) -> Option<Value> {
 /// The person ids' start values (slot i: i + 1).
 pub fn id_starts() -> Vec<i32> {
     (1..=FMU_MAX_HUMANS as i32).collect()
+}
+
+/// The presence inputs' start values (every slot present).
+pub fn present_starts() -> Vec<bool> {
+    vec![true; FMU_MAX_HUMANS]
 }
 
 /// The inputs' start values, in input order.
@@ -560,7 +605,9 @@ mod tests {
                 Slot::Input(i) => inputs[i] = true,
                 Slot::Output(i) => outputs[i] = true,
                 Slot::Param(_) | Slot::ConfigText => assert_eq!(v.causality, Causality::Parameter),
-                Slot::PersonId(_) => assert_eq!(v.causality, Causality::Input),
+                Slot::PersonId(_) | Slot::Present(_) => {
+                    assert_eq!(v.causality, Causality::Input)
+                }
             }
         }
         assert!(inputs.iter().all(|x| *x) && outputs.iter().all(|x| *x));

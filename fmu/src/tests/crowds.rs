@@ -8,7 +8,7 @@ use crate::types::*;
 use safehri::any_agent::{AnyAgent, FlatInput};
 use safehri::config::Config;
 
-fn set_text(c: Fmi2Component, text: &str) -> Fmi2Status {
+pub(super) fn set_text(c: Fmi2Component, text: &str) -> Fmi2Status {
     let r = vr("config");
     let t = std::ffi::CString::new(text).unwrap();
     let p = t.as_ptr();
@@ -203,12 +203,10 @@ fn the_config_text_sets_anything_and_explicit_parameters_win() {
     // SAFETY: the instance is live and not used afterwards.
     unsafe { fmi2FreeInstance(c) };
     let c = instantiate_with(Some(&log), "bad2", &crate::guid(), FMI2_CO_SIMULATION);
-    assert_eq!(set_text(c, "humans = 9"), FMI2_ERROR);
-    assert!(
-        log.last_error().contains("8 person slots"),
-        "{}",
-        log.last_error()
-    );
+    let beyond = format!("humans = {}", crate::variables::FMU_MAX_HUMANS + 1);
+    assert_eq!(set_text(c, &beyond), FMI2_ERROR);
+    let slots = format!("{} person slots", crate::variables::FMU_MAX_HUMANS);
+    assert!(log.last_error().contains(&slots), "{}", log.last_error());
     // SAFETY: the instance is live and not used afterwards.
     unsafe { fmi2FreeInstance(c) };
 }

@@ -5,6 +5,7 @@
 mod crowds;
 mod lifecycle;
 mod logging;
+mod presence;
 mod states;
 mod stepping;
 mod values;

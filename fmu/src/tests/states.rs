@@ -267,8 +267,12 @@ fn every_bit_flip_of_a_serialized_state_is_refused() {
                 let (st, out) = get_reals(a, &REAL_OUTPUTS);
                 assert_eq!(st, FMI2_OK);
                 let objective = REAL_OUTPUTS.iter().position(|n| n.contains("objective"));
+                // A flipped presence flag: nobody is guarded, phi = -inf and distance = +inf.
+                let nobody = !inst(a).model.present[0];
                 for (i, v) in out.iter().enumerate() {
-                    let sentinel = Some(i) == objective || REAL_OUTPUTS[i].contains("backstop");
+                    let sentinel = Some(i) == objective
+                        || REAL_OUTPUTS[i].contains("backstop")
+                        || (nobody && ["phi", "distance"].contains(&REAL_OUTPUTS[i]));
                     assert!(
                         v.is_finite() || sentinel,
                         "{name}: bit {bit}: output {} = {v}",

@@ -1,4 +1,4 @@
-//! Get/set: NaN and range checks, fixed and tunable parameters, the human model.
+//! Get/set: NaN and range checks (a person's NaN is checked at the step: tests/presence.rs), fixed and tunable parameters, the human model.
 
 use super::*;
 use crate::ffi::*;
@@ -13,11 +13,11 @@ fn nan_inputs_and_bad_parameters_are_refused_whole() {
     let inputs_before = inst(c).model.inputs.clone();
     let config_before = inst(c).model.agent.as_ref().unwrap().config().clone();
     assert_eq!(
-        set_reals(c, &["robot.x", "human.vy"], &[7.0, f64::NAN]),
+        set_reals(c, &["human.x", "robot.vy"], &[7.0, f64::NAN]),
         FMI2_ERROR
     );
     let msg = log.last_error();
-    assert!(msg.contains("`human.vy`") && msg.contains("NaN"), "{msg}");
+    assert!(msg.contains("`robot.vy`") && msg.contains("NaN"), "{msg}");
     assert_eq!(inst(c).model.inputs, inputs_before, "nothing half-applied");
     // SAFETY: `c` is NULL or live; the pointers are NULL or live locals of the counts given.
     unsafe { assert_eq!(fmi2Reset(c), FMI2_OK) };
