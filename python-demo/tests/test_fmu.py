@@ -168,9 +168,10 @@ def test_simulate_fmu_with_a_scripted_person(fmu_path, capfd):
     others = [v for v in md.modelVariables
               if v.causality == "input" and v.name not in STATE_INPUTS + slot1]
     names = STATE_INPUTS + slot1 + [v.name for v in others]
-    starts = [float(v.start) for v in others]
+    starts = [v.start == "true" if v.type == "Boolean" else float(v.start) for v in others]
     rows = [tuple([ti] + scene(k) + scene(k)[4:10] + starts) for k, ti in enumerate(t)]
-    types = {v.name: (np.int32 if v.type == "Integer" else np.float64) for v in md.modelVariables}
+    kinds = {"Integer": np.int32, "Boolean": np.bool_}
+    types = {v.name: kinds.get(v.type, np.float64) for v in md.modelVariables}
     signals = np.array(rows, dtype=[("time", np.float64)] + [(n, types[n]) for n in names])
     result = simulate_fmu(str(fmu_path), stop_time=6.0, output_interval=0.1, input=signals,
                           output=["u.x", "u.y", "reference.x", "reference.y", "distance", "phi",
@@ -304,9 +305,9 @@ def test_nan_input_is_an_error_naming_the_variable(unzipdir):
     a = SafeHri(unzipdir=unzipdir, name="nan", callbacks=log)
     a.step(scene(0))
     with pytest.raises(FMICallException) as e:
-        a.fmu.setReal([a.vr["robot.x"], a.vr["human.y"]], [1.0, math.nan])
+        a.fmu.setReal([a.vr["human.x"], a.vr["robot.y"]], [1.0, math.nan])
     assert e.value.status == 3
-    assert any("`human.y`" in m and "NaN" in m for m in log.errors()), log.messages
+    assert any("`robot.y`" in m and "NaN" in m for m in log.errors()), log.messages
     # Error state: doStep is refused until reset.
     with pytest.raises(FMICallException):
         a.fmu.doStep(0.1, 0.1)
@@ -318,7 +319,64 @@ def test_nan_input_is_an_error_naming_the_variable(unzipdir):
     with pytest.raises(FMICallException):
         a.set({"d_min": -1.0})
     assert any("`d_min`" in m for m in log.errors())
+    # A person's NaN is accepted when set (it may mean "nobody there") but refused at the step
+    # while the slot is present, naming the input and the presence flag.
+    a.fmu.reset()
+    a.initialize({})
+    a.fmu.setReal([a.vr["human[1].y"]], [math.nan])
+    with pytest.raises(FMICallException):
+        a.fmu.doStep(0.0, 0.1)
+    assert any("`human[1].y`" in m and "human[1].present" in m for m in log.errors()), \
+        log.messages
     a.fmu.freeInstance()
+
+
+def test_an_absent_person_with_nan_inputs_is_not_read_and_reports_an_infinite_distance(unzipdir):
+    # Two people; slot 2 marked absent (human[2].present = false) with NaN inputs for ten
+    # periods, then present again: no error, distance[2] = +inf and phi[2] = -inf while absent
+    # (docs/fmu.md), and the newcomer's model starts from the prior.
+    log = CapturingCallbacks()
+    a = SafeHri(unzipdir=unzipdir, name="presence", parameters={"humans": 2}, callbacks=log)
+    md = read_model_description(unzipdir)
+    v = {x.name: x for x in md.modelVariables}
+    present = v["human[2].present"]
+    assert (present.type, present.causality, present.variability, present.start) == \
+        ("Boolean", "input", "discrete", "true")
+    assert "human[32].present" in v and "distance[32]" in v and "human[33].x" not in v
+    assert a.get(["human[2].present"])["human[2].present"]
+    robot, goal = [-4.0, 0.0, 0.5, 0.0], [6.0, 0.0]
+
+    def person1(k):
+        return [1.0, 2.0 - 0.05 * k, 0.0, -0.5, 1.0, -6.0]
+
+    def person2(k):
+        return [2.0 + 0.03 * k, -2.0, 0.3, 0.0, 8.0, -2.0]
+
+    nobody = [math.nan, math.inf, math.nan, -math.inf, math.nan, 0.0]
+    seen_absent = 0
+    for k in range(30):
+        absent = 10 <= k < 20
+        if k in (10, 20):
+            a.set({"human[2].present": not absent})
+        out = a.step_people(robot, goal, [person1(k), nobody if absent else person2(k)])
+        d1, d2 = out["distances"]
+        phi2, e1, e2 = (a.get([n])[n] for n in ("phi[2]", "prediction_error[1]",
+                                                "prediction_error[2]"))
+        assert math.isfinite(out["u.x"]) and math.isfinite(out["u.y"]), (k, out)
+        assert d1 == pytest.approx(math.dist(robot[:2], person1(k)[:2]), abs=1e-12)
+        if absent:
+            assert (d2, phi2) == (math.inf, -math.inf), k
+            assert out["distance"] == d1 and out["phi"] == a.get(["phi[1]"])["phi[1]"]
+            assert not a.get(["human[2].present"])["human[2].present"]
+            seen_absent += 1
+        else:
+            assert d2 == pytest.approx(math.dist(robot[:2], person2(k)[:2]), abs=1e-12), k
+            assert out["distance"] == min(d1, d2)
+        if k == 20:
+            assert e2 == 0.0 and e1 > 0.0, "the newcomer starts from the prior"
+    assert seen_absent == 10
+    assert log.errors() == [], log.messages
+    a.close()
 
 
 def test_declared_parameter_bounds_are_what_the_fmu_accepts(unzipdir):

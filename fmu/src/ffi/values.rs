@@ -170,7 +170,8 @@ pub unsafe extern "C" fn fmi2GetString(
     }
 }
 
-/// fmi2SetReal: all values or none (NaN/Inf and out-of-range parameters are refused).
+/// fmi2SetReal: all values or none (NaN/Inf, out-of-range inputs and parameters are refused;
+/// a person's NaN/Inf inputs are accepted and checked at the step while the slot is present).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetReal(
     c: Fmi2Component,
