@@ -97,10 +97,8 @@ impl Instance {
             // while the slot is present, and fmi2DoStep checks them then (the presence flag
             // and the values may be set in either order).
             let person_input = matches!(v.slot, Slot::Input(i) if person_of_input(i).is_some());
-            if let Value::Real(x) = value {
-                if !person_input || x.is_finite() {
-                    finite(&v.name, x)?;
-                }
+            if let (Value::Real(x), false) = (value, person_input) {
+                finite(&v.name, x)?;
             }
             match v.slot {
                 Slot::Param(p) => {
