@@ -247,7 +247,7 @@ def main(argv=None):
     ap.add_argument("--fmu", default=str(fmu_util.FMU_PATH))
     ap.add_argument("--steps", type=int, default=400)
     ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--people", type=int, default=3, help="people in the scene (1 to 8)")
+    ap.add_argument("--people", type=int, default=3, help="people in the scene (1 to 32, the FMU's slots)")
     ap.add_argument("--out", default="mujoco_demo.png")
     ap.add_argument("--backend", choices=BACKENDS, default="fmu",
                     help="fmu: SafeHri.fmu through fmpy; native: the safehri Python package")
