@@ -20,8 +20,8 @@
 
 use crate::config::{Fallback, MAX_HUMANS};
 use crate::safety::active_set::{self, MAX_ROWS};
+use crate::safety::belief::HumanBelief;
 use crate::safety::index::{Halfspace, SafetyEval};
-use crate::safety::monitor::HumanBelief;
 use crate::safety::qp::Projection;
 use nalgebra::SVector;
 
@@ -208,8 +208,6 @@ fn least_violation_of_the_rest<const D: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::config::Config;
-    use crate::safety::monitor::SafetyMonitor;
     use nalgebra::{Matrix4, Vector2, Vector4};
 
     fn row(lx: f64, ly: f64, s: f64) -> Halfspace<2> {
@@ -273,57 +271,6 @@ mod tests {
             residual: Matrix4::zeros(),
             w: 1e-4,
         }
-    }
-
-    /// The field report in miniature: the robot coasts at 0.4 m/s between people on three
-    /// sides, slow or standing 2.25 to 2.45 m away, while one walks straight at it at 1 m/s
-    /// from 2.07 m. The least violation spends its authority on everyone alike and does not defend
-    /// against the walker; imminent-first does (the walker's rows hold) and drop-receding
-    /// at least moves away from the walker.
-    #[test]
-    fn the_person_closing_in_is_defended_first() {
-        let c = Config::default();
-        let robot = Vector4::new(0.0, 0.0, 0.4, 0.0);
-        let humans = [
-            belief(Vector4::new(2.07, 0.0, -1.0, 0.0)), // walking at the robot
-            belief(Vector4::new(-2.25, 0.27, 0.0, 0.0)),
-            belief(Vector4::new(0.18, 2.34, 0.1, 0.0)),
-            belief(Vector4::new(0.09, -2.43, 0.0, 0.2)),
-        ];
-        let n = humans.len();
-        let run = |design: Fallback| {
-            let mut m = SafetyMonitor::<2, 4>::from_config(&c);
-            m.fallback = design;
-            let mut evals = [SafetyEval::none(); 4];
-            let mut rows = [Halfspace::unconstrained(); 8];
-            let r = m.filter(
-                &Vector2::new(1.0, 0.0),
-                &robot,
-                &humans,
-                &mut evals,
-                &mut rows,
-            );
-            let walker_held = [rows[0], rows[n]]
-                .iter()
-                .all(|h| h.l.dot(&r.u) <= h.s + 1e-9 * (1.0 + h.s.abs()));
-            (r, walker_held)
-        };
-        let (least, least_held) = run(Fallback::LeastViolation);
-        assert!(least.infeasible, "the scene's constraints conflict");
-        assert!(
-            !least_held,
-            "least violation leaves the walker's rows violated"
-        );
-        let (first, first_held) = run(Fallback::ImminentFirst);
-        assert!(first.infeasible && first_held, "{}", first.u);
-        assert!(
-            first.u[0] < least.u[0],
-            "away from the walker: {} vs {}",
-            first.u,
-            least.u
-        );
-        let (drop, _) = run(Fallback::DropReceding);
-        assert!(drop.u[0] < least.u[0], "{} vs {}", drop.u, least.u);
     }
 
     #[test]

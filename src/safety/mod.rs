@@ -3,6 +3,7 @@
 
 pub mod active_set;
 pub mod backstop;
+pub mod belief;
 pub mod fallback;
 pub mod index;
 pub mod monitor;

@@ -7,40 +7,13 @@ use crate::config::{Config, Fallback};
 use crate::dynamics::{control_box, DoubleIntegrator};
 use crate::safety::active_set;
 use crate::safety::backstop::{self, BackstopParams};
+pub use crate::safety::belief::HumanBelief;
 use crate::safety::fallback::{self, Rows};
 use crate::safety::index::{
     constraint, evaluate_with_residual, Halfspace, IndexParams, SafetyEval,
 };
 use crate::safety::qp::project_halfspace_box;
-use nalgebra::{SMatrix, SVector};
-
-/// The robot's belief about one human at this step.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct HumanBelief<const N: usize> {
-    /// x_H(k), observed.
-    pub state: SVector<f64, N>,
-    /// x_H(k+1|k).
-    pub predicted: SVector<f64, N>,
-    /// Sigma_H(k+1).
-    pub covariance: SMatrix<f64, N, N>,
-    /// Observed covariance of the prediction residuals (zero when not tracked).
-    pub residual: SMatrix<f64, N, N>,
-    /// W = w I, the process noise the model assumes.
-    pub w: f64,
-}
-
-impl<const N: usize> HumanBelief<N> {
-    /// A belief of all zeros (the scratch a step overwrites).
-    pub fn none() -> Self {
-        HumanBelief {
-            state: SVector::zeros(),
-            predicted: SVector::zeros(),
-            covariance: SMatrix::zeros(),
-            residual: SMatrix::zeros(),
-            w: 0.0,
-        }
-    }
-}
+use nalgebra::SVector;
 
 /// What the monitor did this step.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -483,5 +456,66 @@ mod tests {
         );
         assert!(r.infeasible && r.intervention);
         assert_eq!(r.u[0], 10.0);
+    }
+
+    fn belief_moving(x: Vector4<f64>) -> HumanBelief<4> {
+        HumanBelief {
+            state: x,
+            predicted: Vector4::new(x[0] + 0.1 * x[2], x[1] + 0.1 * x[3], x[2], x[3]),
+            covariance: Matrix4::identity() * 1e-3,
+            residual: Matrix4::zeros(),
+            w: 1e-4,
+        }
+    }
+
+    /// The field report in miniature: the robot coasts at 0.4 m/s between people on three
+    /// sides, slow or standing 2.25 to 2.45 m away, while one walks straight at it at 1 m/s
+    /// from 2.07 m. The least violation spends its authority on everyone alike and does not defend
+    /// against the walker; imminent-first does (the walker's rows hold) and drop-receding
+    /// at least moves away from the walker.
+    #[test]
+    fn the_person_closing_in_is_defended_first() {
+        let c = Config::default();
+        let robot = Vector4::new(0.0, 0.0, 0.4, 0.0);
+        let humans = [
+            belief_moving(Vector4::new(2.07, 0.0, -1.0, 0.0)), // walking at the robot
+            belief_moving(Vector4::new(-2.25, 0.27, 0.0, 0.0)),
+            belief_moving(Vector4::new(0.18, 2.34, 0.1, 0.0)),
+            belief_moving(Vector4::new(0.09, -2.43, 0.0, 0.2)),
+        ];
+        let n = humans.len();
+        let run = |design: Fallback| {
+            let mut m = SafetyMonitor::<2, 4>::from_config(&c);
+            m.fallback = design;
+            let mut evals = [SafetyEval::none(); 4];
+            let mut rows = [Halfspace::unconstrained(); 8];
+            let r = m.filter(
+                &Vector2::new(1.0, 0.0),
+                &robot,
+                &humans,
+                &mut evals,
+                &mut rows,
+            );
+            let walker_held = [rows[0], rows[n]]
+                .iter()
+                .all(|h| h.l.dot(&r.u) <= h.s + 1e-9 * (1.0 + h.s.abs()));
+            (r, walker_held)
+        };
+        let (least, least_held) = run(Fallback::LeastViolation);
+        assert!(least.infeasible, "the scene's constraints conflict");
+        assert!(
+            !least_held,
+            "least violation leaves the walker's rows violated"
+        );
+        let (first, first_held) = run(Fallback::ImminentFirst);
+        assert!(first.infeasible && first_held, "{}", first.u);
+        assert!(
+            first.u[0] < least.u[0],
+            "away from the walker: {} vs {}",
+            first.u,
+            least.u
+        );
+        let (drop, _) = run(Fallback::DropReceding);
+        assert!(drop.u[0] < least.u[0], "{} vs {}", drop.u, least.u);
     }
 }
