@@ -492,10 +492,18 @@ impl<const D: usize, const N: usize, const P: usize> HumanModel<D, N, P> {
     /// it positive semi-definite and in its structured form). Returns whether anything moved.
     pub fn project_onto_limits(&mut self, theta_limit: f64, sigma_limit: f64) -> bool {
         let mut moved = false;
-        for v in self.theta.iter_mut().chain(self.cov.e.iter_mut()) {
-            if v.abs() > theta_limit {
-                *v = v.clamp(-theta_limit, theta_limit);
-                moved = true;
+        // The largest magnitude first (vectorised; NaN never counts as beyond, as below): the
+        // entry-by-entry clamp only when something is beyond the limit.
+        let max_abs = |v: &[f64]| {
+            v.iter()
+                .fold(0.0_f64, |m, x| if x.abs() > m { x.abs() } else { m })
+        };
+        if max_abs(self.theta.as_slice()).max(max_abs(self.cov.e.as_slice())) > theta_limit {
+            for v in self.theta.iter_mut().chain(self.cov.e.iter_mut()) {
+                if v.abs() > theta_limit {
+                    *v = v.clamp(-theta_limit, theta_limit);
+                    moved = true;
+                }
             }
         }
         // Cheap sufficient test first (P entries, not 2 P^2): A and M = A + N B are positive
