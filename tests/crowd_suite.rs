@@ -350,3 +350,41 @@ fn the_cli_refuses_crowds_it_cannot_run() {
     assert!(ok, "{err}");
     assert_eq!(json_line(&out)["person"], "walker");
 }
+
+/// The default fallback earns its place: on the same episodes (a seed not used in tuning),
+/// defending the people closing in first keeps the crowd farther and collides less while
+/// moving than the least violation of every row alike, for both kinds of people.
+#[test]
+fn imminent_first_beats_the_least_violation_on_the_same_episodes() {
+    use safehri::config::Fallback;
+    let d_min = Config::default().safety.d_min;
+    for kind in CrowdKind::ALL {
+        let s = CrowdSettings::new(kind);
+        let run = |fallback: Fallback| {
+            let mut c = crowd_config(8, Strategy::RiskNeutral);
+            c.safety.fallback = fallback;
+            run_crowd_episodes(&c, &s, 0, 60, 23, 2, &|_| {}).unwrap()
+        };
+        let (first, least) = (run(Fallback::ImminentFirst), run(Fallback::LeastViolation));
+        let (a, b) = (aggregate(&first, d_min), aggregate(&least, d_min));
+        assert!(b.infeasible_steps > 0, "{kind}: the crowd's rows conflict");
+        assert!(
+            a.collisions_moving < b.collisions_moving,
+            "{kind}: collisions while moving {} vs {}",
+            a.collisions_moving,
+            b.collisions_moving
+        );
+        assert!(
+            a.steps_below_d_min < b.steps_below_d_min,
+            "{kind}: steps below d_min {} vs {}",
+            a.steps_below_d_min,
+            b.steps_below_d_min
+        );
+        assert!(
+            a.min_distance >= b.min_distance,
+            "{kind}: {} vs {}",
+            a.min_distance,
+            b.min_distance
+        );
+    }
+}
