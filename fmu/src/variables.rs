@@ -11,7 +11,7 @@
 //! `intervention`. Inputs of person slots beyond `humans` are ignored and their outputs are 0.
 //! Every slot has a Boolean input `human[i].present` (start true): an absent slot's Real
 //! inputs are not read (NaN and infinities are accepted there) and it reports what the core
-//! reports for nobody, phi[i] = -inf and distance[i] = +inf.
+//! reports for nobody, `phi[i]` = -inf and `distance[i]` = +inf.
 
 pub use crate::parameters::FMU_MAX_HUMANS;
 use crate::parameters::{Param, Params};
