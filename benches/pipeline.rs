@@ -52,7 +52,7 @@ fn monitor(c: &mut Criterion) {
         u_max: 10.0,
         v_max: 2.0,
         backstop: None,
-        fallback: safehri::config::Fallback::ImminentFirst,
+        fallback: safehri::config::Fallback::MaxMinMargin,
     };
     let xr = Vector4::new(2.5, 0.0, -1.5, 0.3);
     let h = HumanBelief {

@@ -352,10 +352,11 @@ fn the_cli_refuses_crowds_it_cannot_run() {
 }
 
 /// The default fallback earns its place: on the same episodes (a seed not used in tuning),
-/// defending the people closing in first keeps the crowd farther and collides less while
-/// moving than the least violation of every row alike, for both kinds of people.
+/// keeping the most distance over the next second keeps the crowd farther and collides less
+/// while moving than the least violation of every row alike and than imminent-first, for both
+/// kinds of people.
 #[test]
-fn imminent_first_beats_the_least_violation_on_the_same_episodes() {
+fn the_default_fallback_beats_the_others_on_the_same_episodes() {
     use safehri::config::Fallback;
     let d_min = Config::default().safety.d_min;
     for kind in CrowdKind::ALL {
@@ -365,8 +366,15 @@ fn imminent_first_beats_the_least_violation_on_the_same_episodes() {
             c.safety.fallback = fallback;
             run_crowd_episodes(&c, &s, 0, 60, 23, 2, &|_| {}).unwrap()
         };
-        let (first, least) = (run(Fallback::ImminentFirst), run(Fallback::LeastViolation));
-        let (a, b) = (aggregate(&first, d_min), aggregate(&least, d_min));
+        assert_eq!(Config::default().safety.fallback, Fallback::MaxMinMargin);
+        let chosen = aggregate(&run(Fallback::MaxMinMargin), d_min);
+        let first = aggregate(&run(Fallback::ImminentFirst), d_min);
+        assert!(
+            chosen.collisions_moving <= first.collisions_moving,
+            "{kind}"
+        );
+        assert!(chosen.steps_below_d_min < first.steps_below_d_min, "{kind}");
+        let (a, b) = (chosen, aggregate(&run(Fallback::LeastViolation), d_min));
         assert!(b.infeasible_steps > 0, "{kind}: the crowd's rows conflict");
         assert!(
             a.collisions_moving < b.collisions_moving,

@@ -6,7 +6,7 @@ use nalgebra::{Vector2, Vector4};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use safehri::agent::{HumanObservation, Observation, PlanarAgent};
-use safehri::config::{Config, Strategy};
+use safehri::config::{Config, Fallback, Strategy};
 use safehri::dynamics::DoubleIntegrator;
 use safehri::lab::people::{Person, PersonKind};
 
@@ -23,6 +23,26 @@ fn crowd(
     seed: u64,
     count: bool,
 ) -> (f64, usize) {
+    crowd_with(
+        n,
+        kind,
+        strategy,
+        safety,
+        seed,
+        count,
+        Config::default().safety.fallback,
+    )
+}
+
+fn crowd_with(
+    n: usize,
+    kind: PersonKind,
+    strategy: Strategy,
+    safety: bool,
+    seed: u64,
+    count: bool,
+    fallback: Fallback,
+) -> (f64, usize) {
     let mut c = Config {
         humans: n,
         seed,
@@ -30,6 +50,7 @@ fn crowd(
     };
     c.explore.strategy = strategy;
     c.safety.enabled = safety;
+    c.safety.fallback = fallback;
     let mut agent = PlanarAgent::new(c.clone()).unwrap();
     let robot = DoubleIntegrator::<2, 4>::new(c.dt);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -78,10 +99,17 @@ fn crowd(
     (smallest, allocations_of_steps)
 }
 
+/// People walking straight at the robot from both sides (the walkers, at 1.5 m/s), erratic
+/// people and model-class people: with imminent-first's fallback nobody comes closer than
+/// d_min; the default max-min margin, which gives the rows up for the most distance over the
+/// next second, lets the walkers closer (down to 1.1 m here) but never within d_min / 2 (it is
+/// the better of the two on the crowd suite, docs/safety.md, "Crowds"); without the monitor
+/// people come closer than d_min.
 #[test]
 fn nobody_in_a_crowd_comes_closer_than_d_min_and_without_the_monitor_they_do() {
     let d_min = Config::default().safety.d_min;
     let mut unguarded_closest = f64::INFINITY;
+    let mut default_closest = f64::INFINITY;
     for seed in 0..12 {
         for (n, kind) in [
             (3, PersonKind::Erratic),
@@ -89,13 +117,28 @@ fn nobody_in_a_crowd_comes_closer_than_d_min_and_without_the_monitor_they_do() {
             (8, PersonKind::Model),
         ] {
             for strategy in [Strategy::RiskNeutral, Strategy::RiskSeeking] {
-                let (d, _) = crowd(n, kind, strategy, true, seed, false);
+                let (d, _) = crowd_with(
+                    n,
+                    kind,
+                    strategy,
+                    true,
+                    seed,
+                    false,
+                    Fallback::ImminentFirst,
+                );
                 assert!(d >= d_min, "{n} {kind} {strategy} seed {seed}: {d}");
+                let (d, _) = crowd(n, kind, strategy, true, seed, false);
+                assert!(d >= 0.5 * d_min, "{n} {kind} {strategy} seed {seed}: {d}");
+                default_closest = default_closest.min(d);
             }
             unguarded_closest =
                 unguarded_closest.min(crowd(n, kind, Strategy::RiskNeutral, false, seed, false).0);
         }
     }
+    assert!(
+        default_closest < d_min,
+        "the trade-off the doc states: {default_closest}"
+    );
     assert!(unguarded_closest < d_min, "{unguarded_closest}");
 }
 

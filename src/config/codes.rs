@@ -146,12 +146,16 @@ pub enum Fallback {
     ImminentFirst,
     /// The backstop rows of people not closing in are dropped, then the least violation.
     DropReceding,
+    /// The control (of a grid over the box) whose smallest distance to anyone over the next
+    /// second is largest, people walking on as predicted and as observed.
+    MaxMinMargin,
 }
 
 codes!(Fallback {
     LeastViolation = 0, "least_violation";
     ImminentFirst = 1, "imminent_first";
     DropReceding = 2, "drop_receding";
+    MaxMinMargin = 3, "max_min_margin";
 });
 
 codes!(HumanModelKind {

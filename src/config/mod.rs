@@ -65,7 +65,8 @@ pub struct SafetyConfig {
     /// the escape always has margin.
     pub backstop_accel: f64,
     /// What the monitor applies when no control satisfies every constraint of several people
-    /// (`least_violation`, `imminent_first`, `drop_receding`; docs/safety.md, "Crowds").
+    /// (`max_min_margin`, `imminent_first`, `drop_receding`, `least_violation`; docs/safety.md,
+    /// "Crowds").
     pub fallback: Fallback,
 }
 
@@ -227,7 +228,7 @@ impl Default for SafetyConfig {
             discrete_guard: true,
             backstop: true,
             backstop_accel: 5.0,
-            fallback: Fallback::ImminentFirst,
+            fallback: Fallback::MaxMinMargin,
         }
     }
 }

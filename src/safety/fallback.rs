@@ -5,6 +5,11 @@
 //! much as on the person walking into the robot; these designs defend the people actually
 //! closing in first (docs/safety.md, "Crowds", compares them on the crowd suite).
 //!
+//! - [`Fallback::MaxMinMargin`] (the default): the control, of a grid over the box and the
+//!   clamped reference, whose smallest distance to anyone over the next second is largest: u
+//!   held for one period, then coasting; each person walking on at the velocity the model
+//!   predicts and at the one observed, whichever comes closer. It gives up the rows (the step
+//!   is infeasible anyway) for what they stand for: distance from the people closing in.
 //! - [`Fallback::ImminentFirst`]: order the people by time to collision (the gap to d_min over
 //!   the closing speed, the larger of the observed one and the one the model predicts; people
 //!   not closing in last, nearest first), keep the longest prefix of that order whose rows can
@@ -24,6 +29,16 @@ use crate::safety::belief::HumanBelief;
 use crate::safety::index::{Halfspace, SafetyEval};
 use crate::safety::qp::Projection;
 use nalgebra::SVector;
+
+/// `MaxMinMargin`: the horizon (s) over which the smallest distance is taken.
+const MARGIN_HORIZON_S: f64 = 1.0;
+/// `MaxMinMargin`: the horizon's sampling period (s).
+const MARGIN_DT: f64 = 0.1;
+/// `MaxMinMargin`: grid points per control axis in 2D (121 controls) and in 3D (125): about
+/// 2 x 10 x 125 distances per person, some 2 us, inside the budget's cost per person.
+const MARGIN_GRID_2D: usize = 11;
+/// See `MARGIN_GRID_2D`.
+const MARGIN_GRID_3D: usize = 5;
 
 /// Bisection steps on the others' shift: 2^-40 of the initial bracket.
 const SHIFT_STEPS: usize = 40;
@@ -113,40 +128,126 @@ pub fn apply<const D: usize, const N: usize>(
             solve(clamped, &work[..m], lo, hi)
         }
         Fallback::ImminentFirst => {
-            let mut order = [(0.0f64, 0.0f64, 0usize); MAX_HUMANS];
-            for k in 0..n {
-                let (ttc, d) = urgency::<D, N>(x_r, &humans[k], &evals[k], d_min);
-                order[k] = (ttc, d, k);
-            }
-            let order = &mut order[..n];
-            order.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
-            // Person j of the order owns work[j * per .. (j + 1) * per].
-            let per = rows.per_person;
-            for (j, &(_, _, k)) in order.iter().enumerate() {
-                work[j * per] = rows.rows[k];
-                if per == 2 {
-                    work[j * per + 1] = rows.rows[n + k];
-                }
-            }
-            // Longest prefix that can hold: `held` can, `fails` cannot (all n cannot).
-            let (mut held, mut fails) = (0, n);
-            let mut held_u = *clamped;
-            while fails - held > 1 {
-                let mid = (held + fails) / 2;
-                let p = solve(clamped, &work[..mid * per], lo, hi);
-                if p.feasible {
-                    (held, held_u) = (mid, p.u);
-                } else {
-                    fails = mid;
-                }
-            }
-            if held == 0 {
-                // The most imminent person's own rows conflict: violate them least.
-                return solve(clamped, &work[..per], lo, hi);
-            }
-            least_violation_of_the_rest(clamped, lo, hi, &mut work[..n * per], held * per, &held_u)
+            imminent_first(clamped, lo, hi, x_r, humans, evals, rows, d_min, &mut work)
+        }
+        Fallback::MaxMinMargin => Projection {
+            u: max_min_margin(clamped, lo, hi, x_r, humans),
+            feasible: false,
+        },
+    }
+}
+
+/// Imminent-first's control (`work` is its scratch).
+#[allow(clippy::too_many_arguments)]
+fn imminent_first<const D: usize, const N: usize>(
+    clamped: &SVector<f64, D>,
+    lo: &SVector<f64, D>,
+    hi: &SVector<f64, D>,
+    x_r: &SVector<f64, N>,
+    humans: &[HumanBelief<N>],
+    evals: &[SafetyEval<N>],
+    rows: &Rows<'_, D>,
+    d_min: f64,
+    work: &mut [Halfspace<D>; MAX_ROWS],
+) -> Projection<D> {
+    let n = rows.people;
+    let mut order = [(0.0f64, 0.0f64, 0usize); MAX_HUMANS];
+    for k in 0..n {
+        let (ttc, d) = urgency::<D, N>(x_r, &humans[k], &evals[k], d_min);
+        order[k] = (ttc, d, k);
+    }
+    let order = &mut order[..n];
+    order.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    // Person j of the order owns work[j * per .. (j + 1) * per].
+    let per = rows.per_person;
+    for (j, &(_, _, k)) in order.iter().enumerate() {
+        work[j * per] = rows.rows[k];
+        if per == 2 {
+            work[j * per + 1] = rows.rows[n + k];
         }
     }
+    // Longest prefix that can hold: `held` can, `fails` cannot (all n cannot).
+    let (mut held, mut fails) = (0, n);
+    let mut held_u = *clamped;
+    while fails - held > 1 {
+        let mid = (held + fails) / 2;
+        let p = solve(clamped, &work[..mid * per], lo, hi);
+        if p.feasible {
+            (held, held_u) = (mid, p.u);
+        } else {
+            fails = mid;
+        }
+    }
+    if held == 0 {
+        // The most imminent person's own rows conflict: violate them least.
+        return solve(clamped, &work[..per], lo, hi);
+    }
+    least_violation_of_the_rest(clamped, lo, hi, &mut work[..n * per], held * per, &held_u)
+}
+
+/// The control of a grid over the box (and the clamped reference) whose smallest distance to
+/// anyone over the next MARGIN_HORIZON_S is largest.
+fn max_min_margin<const D: usize, const N: usize>(
+    clamped: &SVector<f64, D>,
+    lo: &SVector<f64, D>,
+    hi: &SVector<f64, D>,
+    x_r: &SVector<f64, N>,
+    humans: &[HumanBelief<N>],
+) -> SVector<f64, D> {
+    // u held for one period, then coasting; each person walking on at the velocity the
+    // model predicts and at the one observed (whichever comes closer): the control of a
+    // grid over the box (and the clamped reference) whose smallest distance to anyone
+    // over the next MARGIN_HORIZON_S is largest, the one nearest the reference among ties.
+    let dt = MARGIN_DT;
+    let steps = (MARGIN_HORIZON_S / dt).round() as usize;
+    let g = if D == 2 {
+        MARGIN_GRID_2D
+    } else {
+        MARGIN_GRID_3D
+    };
+    let mut best = (f64::NEG_INFINITY, f64::INFINITY, *clamped);
+    let mut consider = |u: SVector<f64, D>| {
+        let mut p = SVector::<f64, D>::zeros();
+        let mut v = SVector::<f64, D>::zeros();
+        for i in 0..D {
+            v[i] = x_r[D + i] + dt * u[i];
+            p[i] = x_r[i] + dt * x_r[D + i] + 0.5 * dt * dt * u[i];
+        }
+        let mut worst = f64::INFINITY;
+        for h in humans {
+            for s in 1..=steps {
+                let t = s as f64 * dt;
+                let (mut d2, mut e2) = (0.0, 0.0);
+                for i in 0..D {
+                    let pr = p[i] + (t - dt) * v[i];
+                    let ph = h.state[i] + t * h.predicted[D + i];
+                    let po = h.state[i] + t * h.state[D + i];
+                    d2 += (pr - ph) * (pr - ph);
+                    e2 += (pr - po) * (pr - po);
+                }
+                worst = worst.min(d2.min(e2));
+            }
+        }
+        let off = (u - clamped).norm_squared();
+        if worst > best.0 + 1e-12 || (worst >= best.0 - 1e-12 && off < best.1) {
+            best = (worst, off, u);
+        }
+    };
+    consider(*clamped);
+    let mut idx = [0usize; 3];
+    let total = g.pow(D as u32);
+    for c in 0..total {
+        let mut r = c;
+        for i in 0..D {
+            idx[i] = r % g;
+            r /= g;
+        }
+        let u = SVector::<f64, D>::from_fn(|i, _| {
+            lo[i] + (hi[i] - lo[i]) * idx[i] as f64 / (g - 1) as f64
+        });
+        consider(u);
+    }
+    best.2
 }
 
 /// Rows `work[..hard]` hold exactly, the others with the least uniform violation tau: the

@@ -471,8 +471,8 @@ mod tests {
     /// The field report in miniature: the robot coasts at 0.4 m/s between people on three
     /// sides, slow or standing 2.25 to 2.45 m away, while one walks straight at it at 1 m/s
     /// from 2.07 m. The least violation spends its authority on everyone alike and does not defend
-    /// against the walker; imminent-first does (the walker's rows hold) and drop-receding
-    /// at least moves away from the walker.
+    /// against the walker; imminent-first does (the walker's rows hold), drop-receding at least
+    /// moves away from the walker, and max-min margin keeps the most distance from everyone.
     #[test]
     fn the_person_closing_in_is_defended_first() {
         let c = Config::default();
@@ -517,5 +517,51 @@ mod tests {
         );
         let (drop, _) = run(Fallback::DropReceding);
         assert!(drop.u[0] < least.u[0], "{} vs {}", drop.u, least.u);
+        // Max-min margin, recomputed here from its definition: u for one period, then
+        // coasting; people on at their predicted and at their observed velocity; the smallest
+        // distance over 1 s. Its control has the largest such distance of the 11 x 11 grid and
+        // the reference, more than the least violation's and imminent-first's controls.
+        let margin = |u: &Vector2<f64>| {
+            let v = Vector2::new(robot[2] + 0.1 * u[0], robot[3] + 0.1 * u[1]);
+            let p = Vector2::new(robot[0] + 0.1 * robot[2], robot[1] + 0.1 * robot[3]) + 0.005 * u;
+            let mut worst = f64::INFINITY;
+            for h in &humans {
+                for s in 1..=10 {
+                    let t = s as f64 * 0.1;
+                    let r = p + (t - 0.1) * v;
+                    for vel in [h.predicted.fixed_rows::<2>(2), h.state.fixed_rows::<2>(2)] {
+                        let q = h.state.fixed_rows::<2>(0) + t * vel;
+                        worst = worst.min((r - q).norm());
+                    }
+                }
+            }
+            worst
+        };
+        let (max_min, _) = run(Fallback::MaxMinMargin);
+        assert!(max_min.infeasible);
+        let m = SafetyMonitor::<2, 4>::from_config(&c);
+        let (lo, hi) = m.control_box(&robot);
+        let mut grid_best =
+            margin(&Vector2::<f64>::new(1.0, 0.0).zip_zip_map(&lo, &hi, |r, l, h| r.clamp(l, h)));
+        for i in 0..11 {
+            for j in 0..11 {
+                let u = Vector2::new(
+                    lo[0] + (hi[0] - lo[0]) * i as f64 / 10.0,
+                    lo[1] + (hi[1] - lo[1]) * j as f64 / 10.0,
+                );
+                grid_best = grid_best.max(margin(&u));
+            }
+        }
+        let got = margin(&max_min.u);
+        assert!(
+            (got - grid_best).abs() < 1e-9,
+            "{got} vs the grid's {grid_best}"
+        );
+        assert!(got > margin(&least.u) && got > margin(&first.u), "{got}");
+        assert!(
+            max_min.u[0] < least.u[0],
+            "away from the walker: {}",
+            max_min.u
+        );
     }
 }
