@@ -238,8 +238,8 @@ fn max_min_margin<const D: usize, const N: usize>(
     let total = g.pow(D as u32);
     for c in 0..total {
         let mut r = c;
-        for i in 0..D {
-            idx[i] = r % g;
+        for k in idx.iter_mut().take(D) {
+            *k = r % g;
             r /= g;
         }
         let u = SVector::<f64, D>::from_fn(|i, _| {
