@@ -74,7 +74,7 @@ def test_main_prints_the_table_and_saves_the_plot(tmp_path, fmu_path, capsys):
 
 # The native backend: the same demo stepping the Python package (`import safehri`) instead of
 # the FMU. It needs the package installed (scripts/test.d/40-python.sh installs it and runs
-# these tests with -k native; 30-fmu.sh runs before the install, where they skip).
+# these tests with -k native; 30-fmu.sh deselects them: it runs before the install).
 
 @pytest.fixture(scope="module")
 def native_runs():

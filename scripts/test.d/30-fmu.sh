@@ -23,7 +23,9 @@ echo "== fmpy validate"
 .venv/bin/fmpy validate "$SAFEHRI_FMU"
 echo "== pytest python-demo"
 set +e
-MPLBACKEND=Agg .venv/bin/python -m pytest -q -p no:cacheprovider python-demo/tests
+# The native-backend tests are 40-python.sh's (after it installs this tree's package): here an
+# installed package from an earlier build would be compared with this FMU.
+MPLBACKEND=Agg .venv/bin/python -m pytest -q -p no:cacheprovider python-demo/tests -k "not native"
 rc=$?
 set -e
 if [ "$rc" -eq 5 ]; then
