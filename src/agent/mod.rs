@@ -322,7 +322,7 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
             .tracks
             .get_mut(i)
             .ok_or_else(|| Error::input("human", format!("index {i} out of range (0..{n})")))?;
-        track.clone_from(&self.template);
+        track.restart(self.scratch.prior.as_ref(), &self.template);
         Ok(())
     }
 

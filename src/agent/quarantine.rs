@@ -37,6 +37,15 @@ impl<const D: usize, const N: usize, const P: usize> HumanTrack<D, N, P> {
         b.report = self.report;
     }
 
+    /// Back to the prior `template` (what a slot restarts from): from its backup `prior`
+    /// without allocating, or by a copy before the scratch exists.
+    pub(super) fn restart(&mut self, prior: Option<&TrackBackup<N, P>>, template: &Self) {
+        match prior {
+            Some(p) => self.restore(p),
+            None => self.clone_from(template),
+        }
+    }
+
     pub(super) fn restore(&mut self, b: &TrackBackup<N, P>) {
         self.model.restore(&b.model);
         self.previous = b.previous;

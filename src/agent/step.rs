@@ -110,18 +110,13 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
         // 1-2: adapt with (varphi(k-1), x_H(k-1) -> x_H(k)), then predict. Beliefs are packed:
         // belief j is slot `slots[j]`, present people only.
         let est = &cfg.estimator;
-        let template = &self.template;
-        let prior = self.scratch.prior.as_ref();
-        let restart = |track: &mut super::HumanTrack<D, N, P>| match prior {
-            Some(p) => track.restore(p),
-            None => track.clone_from(template),
-        };
+        let (template, prior) = (&*self.template, self.scratch.prior.as_ref());
         let mut present = 0;
         for (k, (track, h)) in self.tracks.iter_mut().zip(obs.humans).enumerate() {
             if !h.present {
                 // The slot forgets its person (once: a track never stepped is the prior).
                 if track.previous.is_some() {
-                    restart(track);
+                    track.restart(prior, template);
                 }
                 continue;
             }
@@ -131,7 +126,7 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
                         > est.jump_distance
                 {
                     // A tracker's identity swap: someone else is in this slot now.
-                    restart(track);
+                    track.restart(prior, template);
                 }
             }
             let mut error = 0.0;

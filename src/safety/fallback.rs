@@ -43,14 +43,37 @@ const MARGIN_GRID_3D: usize = 5;
 /// Bisection steps on the others' shift: 2^-40 of the initial bracket.
 const SHIFT_STEPS: usize = 40;
 
-/// The rows of one step: model row of person k at k, backstop row (if any) at n + k.
-pub struct Rows<'a, const D: usize> {
-    /// Every row, as `SafetyMonitor::filter` lays them out.
+/// One step whose rows and control box have no common point: what every design reads.
+pub struct Conflict<'a, const D: usize, const N: usize> {
+    /// The reference clamped into the box [lo, hi].
+    pub clamped: SVector<f64, D>,
+    /// The control box's lower corner.
+    pub lo: SVector<f64, D>,
+    /// The control box's upper corner.
+    pub hi: SVector<f64, D>,
+    /// x_R(k).
+    pub x_r: SVector<f64, N>,
+    /// The people, n of them.
+    pub humans: &'a [HumanBelief<N>],
+    /// Their evaluations, as `humans`.
+    pub evals: &'a [SafetyEval<N>],
+    /// Every row, as `SafetyMonitor::filter` lays them out: person k's model row at k, its
+    /// backstop row (if any) at n + k.
     pub rows: &'a [Halfspace<D>],
-    /// Number of people n.
-    pub people: usize,
     /// 1 (model rows) or 2 (and backstop rows).
     pub per_person: usize,
+    /// d_min.
+    pub d_min: f64,
+}
+
+impl<const D: usize, const N: usize> Conflict<'_, D, N> {
+    fn people(&self) -> usize {
+        self.humans.len()
+    }
+
+    fn solve(&self, rows: &[Halfspace<D>]) -> Projection<D> {
+        solve(&self.clamped, rows, &self.lo, &self.hi)
+    }
 }
 
 /// The closing speed of a person (m/s, > 0 when closing in): the larger of the observed one
@@ -96,82 +119,67 @@ fn solve<const D: usize>(
     })
 }
 
-/// The fallback control for `clamped` (the reference in the box [lo, hi]) when the rows and the
-/// box have no common point.
-#[allow(clippy::too_many_arguments)]
+/// The fallback control of a step whose rows and box have no common point. Each design keeps
+/// its scratch on its own stack (the default needs none).
 pub fn apply<const D: usize, const N: usize>(
     design: Fallback,
-    clamped: &SVector<f64, D>,
-    lo: &SVector<f64, D>,
-    hi: &SVector<f64, D>,
-    x_r: &SVector<f64, N>,
-    humans: &[HumanBelief<N>],
-    evals: &[SafetyEval<N>],
-    rows: &Rows<'_, D>,
-    d_min: f64,
+    c: &Conflict<'_, D, N>,
 ) -> Projection<D> {
-    let n = rows.people;
-    let all = &rows.rows[..n * rows.per_person];
-    let mut work = [Halfspace::<D>::unconstrained(); MAX_ROWS];
+    let n = c.people();
     match design {
-        Fallback::LeastViolation => solve(clamped, all, lo, hi),
+        Fallback::LeastViolation => c.solve(&c.rows[..n * c.per_person]),
         Fallback::DropReceding => {
+            let mut work = [Halfspace::<D>::unconstrained(); MAX_ROWS];
             let mut m = 0;
             for k in 0..n {
-                work[m] = rows.rows[k];
+                work[m] = c.rows[k];
                 m += 1;
-                if rows.per_person == 2 && closing_speed::<D, N>(x_r, &humans[k], &evals[k]) > 0.0 {
-                    work[m] = rows.rows[n + k];
+                if c.per_person == 2
+                    && closing_speed::<D, N>(&c.x_r, &c.humans[k], &c.evals[k]) > 0.0
+                {
+                    work[m] = c.rows[n + k];
                     m += 1;
                 }
             }
-            solve(clamped, &work[..m], lo, hi)
+            c.solve(&work[..m])
         }
-        Fallback::ImminentFirst => {
-            imminent_first(clamped, lo, hi, x_r, humans, evals, rows, d_min, &mut work)
-        }
+        Fallback::ImminentFirst => imminent_first(c),
         Fallback::MaxMinMargin => Projection {
-            u: max_min_margin(clamped, lo, hi, x_r, humans),
+            u: max_min_margin(c),
             feasible: false,
         },
     }
 }
 
-/// Imminent-first's control (`work` is its scratch).
-#[allow(clippy::too_many_arguments)]
-fn imminent_first<const D: usize, const N: usize>(
-    clamped: &SVector<f64, D>,
-    lo: &SVector<f64, D>,
-    hi: &SVector<f64, D>,
-    x_r: &SVector<f64, N>,
-    humans: &[HumanBelief<N>],
-    evals: &[SafetyEval<N>],
-    rows: &Rows<'_, D>,
-    d_min: f64,
-    work: &mut [Halfspace<D>; MAX_ROWS],
-) -> Projection<D> {
-    let n = rows.people;
+/// Imminent-first's control.
+fn imminent_first<const D: usize, const N: usize>(c: &Conflict<'_, D, N>) -> Projection<D> {
+    let n = c.people();
     let mut order = [(0.0f64, 0.0f64, 0usize); MAX_HUMANS];
-    for k in 0..n {
-        let (ttc, d) = urgency::<D, N>(x_r, &humans[k], &evals[k], d_min);
-        order[k] = (ttc, d, k);
+    for (k, (o, (h, e))) in order
+        .iter_mut()
+        .zip(c.humans.iter().zip(c.evals))
+        .enumerate()
+    {
+        let (ttc, d) = urgency::<D, N>(&c.x_r, h, e, c.d_min);
+        *o = (ttc, d, k);
     }
     let order = &mut order[..n];
     order.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
     // Person j of the order owns work[j * per .. (j + 1) * per].
-    let per = rows.per_person;
+    let per = c.per_person;
+    let mut work = [Halfspace::<D>::unconstrained(); MAX_ROWS];
     for (j, &(_, _, k)) in order.iter().enumerate() {
-        work[j * per] = rows.rows[k];
+        work[j * per] = c.rows[k];
         if per == 2 {
-            work[j * per + 1] = rows.rows[n + k];
+            work[j * per + 1] = c.rows[n + k];
         }
     }
     // Longest prefix that can hold: `held` can, `fails` cannot (all n cannot).
     let (mut held, mut fails) = (0, n);
-    let mut held_u = *clamped;
+    let mut held_u = c.clamped;
     while fails - held > 1 {
         let mid = (held + fails) / 2;
-        let p = solve(clamped, &work[..mid * per], lo, hi);
+        let p = c.solve(&work[..mid * per]);
         if p.feasible {
             (held, held_u) = (mid, p.u);
         } else {
@@ -180,20 +188,22 @@ fn imminent_first<const D: usize, const N: usize>(
     }
     if held == 0 {
         // The most imminent person's own rows conflict: violate them least.
-        return solve(clamped, &work[..per], lo, hi);
+        return c.solve(&work[..per]);
     }
-    least_violation_of_the_rest(clamped, lo, hi, &mut work[..n * per], held * per, &held_u)
+    least_violation_of_the_rest(
+        &c.clamped,
+        &c.lo,
+        &c.hi,
+        &mut work[..n * per],
+        held * per,
+        &held_u,
+    )
 }
 
 /// The control of a grid over the box (and the clamped reference) whose smallest distance to
 /// anyone over the next MARGIN_HORIZON_S is largest.
-fn max_min_margin<const D: usize, const N: usize>(
-    clamped: &SVector<f64, D>,
-    lo: &SVector<f64, D>,
-    hi: &SVector<f64, D>,
-    x_r: &SVector<f64, N>,
-    humans: &[HumanBelief<N>],
-) -> SVector<f64, D> {
+fn max_min_margin<const D: usize, const N: usize>(c: &Conflict<'_, D, N>) -> SVector<f64, D> {
+    let (clamped, lo, hi, x_r) = (&c.clamped, &c.lo, &c.hi, &c.x_r);
     // u held for one period, then coasting; each person walking on at the velocity the
     // model predicts and at the one observed (whichever comes closer): the control of a
     // grid over the box (and the clamped reference) whose smallest distance to anyone
@@ -214,7 +224,7 @@ fn max_min_margin<const D: usize, const N: usize>(
             p[i] = x_r[i] + dt * x_r[D + i] + 0.5 * dt * dt * u[i];
         }
         let mut worst = f64::INFINITY;
-        for h in humans {
+        for h in c.humans {
             for s in 1..=steps {
                 let t = s as f64 * dt;
                 let (mut d2, mut e2) = (0.0, 0.0);
@@ -307,7 +317,7 @@ fn least_violation_of_the_rest<const D: usize>(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use nalgebra::{Matrix4, Vector2, Vector4};
 
@@ -364,7 +374,9 @@ mod tests {
         );
     }
 
-    fn belief(x: Vector4<f64>) -> HumanBelief<4> {
+    /// A person at `x` walking on at their velocity, with a small Sigma_H (the monitor's
+    /// crowd tests use it too).
+    pub(crate) fn belief(x: Vector4<f64>) -> HumanBelief<4> {
         HumanBelief {
             state: x,
             predicted: Vector4::new(x[0] + 0.1 * x[2], x[1] + 0.1 * x[3], x[2], x[3]),

@@ -8,7 +8,7 @@ use crate::dynamics::{control_box, DoubleIntegrator};
 use crate::safety::active_set;
 use crate::safety::backstop::{self, BackstopParams};
 pub use crate::safety::belief::HumanBelief;
-use crate::safety::fallback::{self, Rows};
+use crate::safety::fallback::{self, Conflict};
 use crate::safety::index::{
     constraint, evaluate_with_residual, Halfspace, IndexParams, SafetyEval,
 };
@@ -191,23 +191,18 @@ impl<const D: usize, const N: usize> SafetyMonitor<D, N> {
         // Several people whose rows conflict: the fallback design decides who is defended.
         let projection =
             if !projection.feasible && n >= 2 && self.fallback != Fallback::LeastViolation {
-                let rows = Rows {
-                    rows,
-                    people: n,
-                    per_person: self.rows_per_human(),
-                };
-                let (x, d_min) = (x_r, self.params.d_min);
-                fallback::apply(
-                    self.fallback,
-                    &clamped,
-                    &lo,
-                    &hi,
-                    x,
+                let conflict = Conflict {
+                    clamped,
+                    lo,
+                    hi,
+                    x_r: *x_r,
                     humans,
-                    &evals[..n],
-                    &rows,
-                    d_min,
-                )
+                    evals: &evals[..n],
+                    rows,
+                    per_person: self.rows_per_human(),
+                    d_min: self.params.d_min,
+                };
+                fallback::apply(self.fallback, &conflict)
             } else {
                 projection
             };
@@ -458,16 +453,6 @@ mod tests {
         assert_eq!(r.u[0], 10.0);
     }
 
-    fn belief_moving(x: Vector4<f64>) -> HumanBelief<4> {
-        HumanBelief {
-            state: x,
-            predicted: Vector4::new(x[0] + 0.1 * x[2], x[1] + 0.1 * x[3], x[2], x[3]),
-            covariance: Matrix4::identity() * 1e-3,
-            residual: Matrix4::zeros(),
-            w: 1e-4,
-        }
-    }
-
     /// The field report in miniature: the robot coasts at 0.4 m/s between people on three
     /// sides, slow or standing 2.25 to 2.45 m away, while one walks straight at it at 1 m/s
     /// from 2.07 m. The least violation spends its authority on everyone alike and does not defend
@@ -478,10 +463,10 @@ mod tests {
         let c = Config::default();
         let robot = Vector4::new(0.0, 0.0, 0.4, 0.0);
         let humans = [
-            belief_moving(Vector4::new(2.07, 0.0, -1.0, 0.0)), // walking at the robot
-            belief_moving(Vector4::new(-2.25, 0.27, 0.0, 0.0)),
-            belief_moving(Vector4::new(0.18, 2.34, 0.1, 0.0)),
-            belief_moving(Vector4::new(0.09, -2.43, 0.0, 0.2)),
+            crate::safety::fallback::tests::belief(Vector4::new(2.07, 0.0, -1.0, 0.0)), // walking at the robot
+            crate::safety::fallback::tests::belief(Vector4::new(-2.25, 0.27, 0.0, 0.0)),
+            crate::safety::fallback::tests::belief(Vector4::new(0.18, 2.34, 0.1, 0.0)),
+            crate::safety::fallback::tests::belief(Vector4::new(0.09, -2.43, 0.0, 0.2)),
         ];
         let n = humans.len();
         let run = |design: Fallback| {
