@@ -27,6 +27,9 @@ pub struct FlatInput<'a> {
     /// Which slots hold a person (`HumanObservation::present`): one flag per human, or empty
     /// when every slot does.
     pub present: &'a [bool],
+    /// Whose goal is known (`HumanObservation::goal`): one flag per human, or empty when
+    /// everyone's is. The goal values of a person whose goal is unknown are not read.
+    pub goal_known: &'a [bool],
 }
 
 /// The agent types, one row each: the `AnyAgent` variant and its typed agent, then the human
@@ -163,6 +166,9 @@ pub fn step_flat<const D: usize, const N: usize, const P: usize>(
     if !input.present.is_empty() {
         check_len("present", input.present.len(), humans)?;
     }
+    if !input.goal_known.is_empty() {
+        check_len("goal_known", input.goal_known.len(), humans)?;
+    }
     if let Some(r) = input.external_reference {
         check_len("u_ref", r.len(), D)?;
     }
@@ -171,10 +177,11 @@ pub fn step_flat<const D: usize, const N: usize, const P: usize>(
         if input.present.get(k) == Some(&false) {
             return HumanObservation::absent();
         }
-        HumanObservation::new(
-            SVector::<f64, N>::from_column_slice(&chunk[..N]),
-            SVector::<f64, D>::from_column_slice(&chunk[N..]),
-        )
+        let state = SVector::<f64, N>::from_column_slice(&chunk[..N]);
+        if input.goal_known.get(k) == Some(&false) {
+            return HumanObservation::without_goal(state);
+        }
+        HumanObservation::new(state, SVector::<f64, D>::from_column_slice(&chunk[N..]))
     };
     // One human (the usual case) without filling a MAX_HUMANS buffer.
     let one;
@@ -339,6 +346,7 @@ mod tests {
     fn input<'a>(robot: &'a [f64], goal: &'a [f64], humans: &'a [f64]) -> FlatInput<'a> {
         FlatInput {
             present: &[],
+            goal_known: &[],
             robot,
             robot_goal: goal,
             humans,

@@ -8,6 +8,9 @@ use safehri::dynamics::DoubleIntegrator;
 use safehri::lab::PotentialFieldHuman;
 use safehri::Error;
 
+#[path = "agent/pooling.rs"]
+mod pooling;
+
 fn scene_step(
     agent: &mut PlanarAgent,
     robot: &mut Vector4<f64>,

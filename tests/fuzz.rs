@@ -141,6 +141,7 @@ fn step_finite(agent: &mut AnyAgent, rng: &mut ChaCha8Rng, steps: usize) {
         let reference = vec![0.5; agent.dim()];
         let input = FlatInput {
             present: &[],
+            goal_known: &[],
             robot: &robot,
             robot_goal: &goal,
             humans: &humans,

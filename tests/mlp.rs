@@ -140,6 +140,7 @@ fn network_state_round_trips_bit_identically() {
         let (h, r) = input(&human(k as f64), &robot(k as f64));
         a.step(&safehri::any_agent::FlatInput {
             present: &[],
+            goal_known: &[],
             robot: &r,
             robot_goal: &[8.0, 0.0],
             humans: &h,
@@ -153,6 +154,7 @@ fn network_state_round_trips_bit_identically() {
         let (h, r) = input(&human(k as f64), &robot(k as f64));
         let inp = safehri::any_agent::FlatInput {
             present: &[],
+            goal_known: &[],
             robot: &r,
             robot_goal: &[8.0, 0.0],
             humans: &h,
@@ -275,6 +277,7 @@ fn train_mlp_history_sets_the_input_window_of_the_written_weights() {
         let mut agent = safehri::files::agent_for(c).unwrap();
         let input = safehri::any_agent::FlatInput {
             present: &[],
+            goal_known: &[],
             robot: &[-3.0, 0.0, 0.5, 0.0],
             robot_goal: &[5.0, 0.0],
             humans: &[1.0, 0.5, 0.0, 0.0, 4.0, 4.0],

@@ -124,7 +124,7 @@ fn an_identity_swap_restarts_the_estimator_and_the_monitor_recovers_within_a_sec
             if k == 50 {
                 // The new person appears 3.5 m ahead of the robot, walking across.
                 b.state = Vector4::new(robot[0] + 3.0, robot[1] - 2.0, 0.0, 0.9);
-                b.goal = Vector2::new(robot[0] + 3.0, 6.0);
+                b.goal = Some(Vector2::new(robot[0] + 3.0, 6.0));
             }
             let out = step(&mut agent, robot, &[a, b]);
             if k == 50 {

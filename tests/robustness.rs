@@ -105,6 +105,7 @@ fn run_scene(agent: &mut AnyAgent, steps: usize) -> Result<(), String> {
         let reference = vec![0.5; d];
         let input = FlatInput {
             present: &[],
+            goal_known: &[],
             robot: &robot,
             robot_goal: &goal,
             humans: &humans,

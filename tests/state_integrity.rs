@@ -28,6 +28,7 @@ fn step(agent: &mut AnyAgent, k: usize) -> Result<safehri::any_agent::FlatOutput
     let (robot, goal, humans) = input_for(agent, k);
     agent.step(&FlatInput {
         present: &[],
+        goal_known: &[],
         robot: &robot,
         robot_goal: &goal,
         humans: &humans,

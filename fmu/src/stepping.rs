@@ -90,6 +90,7 @@ impl Instance {
             }
             let input = FlatInput {
                 present: &m.present[..humans],
+                goal_known: &[],
                 robot: &m.inputs[IN_ROBOT..IN_ROBOT + 4],
                 robot_goal: &m.inputs[IN_ROBOT_GOAL..IN_ROBOT_GOAL + 2],
                 // Person slots are [x, y, vx, vy, goal x, goal y], one after the other: the

@@ -395,6 +395,7 @@ impl Inputs {
             } else {
                 &[]
             },
+            goal_known: &[],
             robot: &self.robot[..2 * d],
             robot_goal: &self.robot_goal[..d],
             humans: &self.humans[..h * 3 * d],

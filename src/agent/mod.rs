@@ -19,11 +19,12 @@ mod validity;
 pub use state::{StateHeader, STATE_CHECKSUM, STATE_HEADER, STATE_VERSION};
 pub use validity::{INPUT_LIMIT, SIGMA_THETA_LIMIT, THETA_LIMIT};
 
-use crate::config::{Config, HumanModelKind, Strategy};
+use crate::config::{Config, HumanModelKind, Pooling, Strategy};
 use crate::dynamics::DoubleIntegrator;
 use crate::error::{Error, Result};
+use crate::estimate::model::ModelBackup;
 use crate::estimate::network::default_weights;
-use crate::estimate::{HumanModel, NextStep, ResidualCovariance};
+use crate::estimate::{CoverageCalibration, HumanModel, NextStep, ResidualCovariance};
 use crate::nn::MlpWeights;
 use crate::safety::index::{Halfspace, SafetyEval};
 use crate::safety::monitor::{HumanBelief, SafetyMonitor};
@@ -51,8 +52,11 @@ pub type SpatialCvAgent = Agent<3, 6, 3>;
 pub struct HumanObservation<const D: usize, const N: usize> {
     /// x_H(k) = [position; velocity].
     pub state: SVector<f64, N>,
-    /// The human's goal position x_G(k).
-    pub goal: SVector<f64, D>,
+    /// The human's goal position x_G(k), if known. A person whose goal nobody knows (a
+    /// passer-by, a recorded pedestrian) has no goal term in the model: the features see
+    /// the goal where the person is (p_H - g = 0), so the goal block of theta is neither used
+    /// for their prediction nor learned from them.
+    pub goal: Option<SVector<f64, D>>,
     /// Someone is in this slot. An absent slot is neither guarded nor adapted on (its state
     /// and goal are not read) and its estimator starts afresh: whoever takes the slot next
     /// starts from the prior, never from the previous person's model.
@@ -64,16 +68,32 @@ impl<const D: usize, const N: usize> HumanObservation<D, N> {
     pub fn new(state: SVector<f64, N>, goal: SVector<f64, D>) -> Self {
         HumanObservation {
             state,
-            goal,
+            goal: Some(goal),
             present: true,
         }
+    }
+
+    /// A person in the slot at state x_H(k) whose goal nobody knows.
+    pub fn without_goal(state: SVector<f64, N>) -> Self {
+        HumanObservation {
+            state,
+            goal: None,
+            present: true,
+        }
+    }
+
+    /// The goal the model's features see: the known goal, or the person's own position when
+    /// nobody knows it (the goal term vanishes).
+    pub fn model_goal(&self) -> SVector<f64, D> {
+        self.goal
+            .unwrap_or_else(|| self.state.fixed_rows::<D>(0).into_owned())
     }
 
     /// Nobody in the slot.
     pub fn absent() -> Self {
         HumanObservation {
             state: SVector::zeros(),
-            goal: SVector::zeros(),
+            goal: None,
             present: false,
         }
     }
@@ -164,6 +184,17 @@ struct HumanTrack<const D: usize, const N: usize, const P: usize> {
     report: HumanReport<N>,
 }
 
+/// The one estimator of everyone guarded (`estimator.pooling = crowd`): every present person's
+/// transition updates it, every person is predicted with it. A person's own track then keeps
+/// only what is theirs (the previous step, the report); a slot's restart leaves this alone.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+struct CrowdModel<const D: usize, const N: usize, const P: usize> {
+    model: HumanModel<D, N, P>,
+    /// Running covariance of everyone's prediction residuals (`residual_window` counts
+    /// residuals of anyone).
+    residual: ResidualCovariance<N>,
+}
+
 /// Buffers reused every step (rebuilt after a restore; not part of the state).
 #[derive(Clone, Debug, Default)]
 struct Scratch<const D: usize, const N: usize, const P: usize> {
@@ -177,6 +208,8 @@ struct Scratch<const D: usize, const N: usize, const P: usize> {
     slots: Vec<usize>,
     /// The prior's track, to restart a slot without allocating (set by `build_scratch`).
     prior: Option<TrackBackup<N, P>>,
+    /// The crowd model and its residuals before the step (crowd pooling).
+    crowd_backup: Option<(ModelBackup<N, P>, ResidualCovariance<N>)>,
 }
 
 /// The safehri agent for position dimension D (N = 2D states, P features per person).
@@ -186,6 +219,10 @@ pub struct Agent<const D: usize, const N: usize, const P: usize> {
     tracks: Vec<HumanTrack<D, N, P>>,
     /// Each human's track as created (what `reset` returns to).
     template: Box<HumanTrack<D, N, P>>,
+    /// The crowd's estimator (`estimator.pooling = crowd`; None for `person`).
+    crowd: Option<Box<CrowdModel<D, N, P>>>,
+    /// The scale of Sigma_H (`estimator.coverage`; kappa = 1 while off).
+    calibration: CoverageCalibration,
     rng: ChaCha8Rng,
     steps: u64,
     interventions: u64,
@@ -264,8 +301,11 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
             residual: ResidualCovariance::default(),
             report,
         };
+        let crowd = Self::fresh_crowd(&config, &template.model);
         let mut agent = Agent {
             tracks: vec![template.clone(); config.humans],
+            crowd,
+            calibration: CoverageCalibration::default(),
             template: Box::new(template),
             rng: ChaCha8Rng::seed_from_u64(config.seed),
             steps: 0,
@@ -276,6 +316,19 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
         };
         agent.build_scratch();
         Ok(agent)
+    }
+
+    /// The crowd model as created: the prior, before anyone's data.
+    fn fresh_crowd(
+        config: &Config,
+        prior: &HumanModel<D, N, P>,
+    ) -> Option<Box<CrowdModel<D, N, P>>> {
+        (config.estimator.pooling == Pooling::Crowd).then(|| {
+            Box::new(CrowdModel {
+                model: prior.clone(),
+                residual: ResidualCovariance::default(),
+            })
+        })
     }
 
     fn build_scratch(&mut self) {
@@ -296,6 +349,10 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
             features: vec![SVector::zeros(); n],
             slots: vec![0; n],
             prior: Some(self.template.backup()),
+            crowd_backup: self
+                .crowd
+                .as_ref()
+                .map(|c| (c.model.backup(), c.residual.clone())),
         };
     }
 
@@ -307,6 +364,8 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
     /// Back to the state right after `new` with the same configuration.
     pub fn reset(&mut self) {
         self.tracks = vec![(*self.template).clone(); self.config.humans];
+        self.crowd = Self::fresh_crowd(&self.config, &self.template.model);
+        self.calibration = CoverageCalibration::default();
         self.rng = ChaCha8Rng::seed_from_u64(self.config.seed);
         self.steps = 0;
         self.interventions = 0;
@@ -315,7 +374,8 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
 
     /// Restarts person `i`'s model from the prior (as right after `new`), for example when
     /// another person takes that slot in a crowd; the other people and the counters keep
-    /// their state.
+    /// their state. With crowd pooling the crowd's model stays: only what was the person's
+    /// own (their previous step, their report) restarts.
     pub fn reset_human(&mut self, i: usize) -> Result<()> {
         let n = self.tracks.len();
         let track = self
@@ -347,12 +407,21 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
         Ok(())
     }
 
-    /// The model of human `i` (whichever `config.model` is).
+    /// The model of human `i` (whichever `config.model` is): with crowd pooling, the one
+    /// model of everyone for every `i`.
     pub fn model(&self, i: usize) -> Option<&HumanModel<D, N, P>> {
-        self.tracks.get(i).map(|t| &t.model)
+        self.tracks
+            .get(i)
+            .map(|t| self.crowd.as_ref().map_or(&t.model, |c| &c.model))
     }
 
-    /// Replaces theta (the N x P matrix C) of human `i`; every entry must be finite and
+    /// The scale kappa of Sigma_H (1 while `estimator.coverage` is off or nothing missed).
+    pub fn coverage_scale(&self) -> f64 {
+        self.calibration.kappa()
+    }
+
+    /// Replaces theta (the N x P matrix C) of human `i` (with crowd pooling: of everyone's one
+    /// model, whichever `i` in range); every entry must be finite and
     /// within +-THETA_LIMIT.
     pub fn set_theta(&mut self, i: usize, theta: &SMatrix<f64, N, P>) -> Result<()> {
         let n = self.tracks.len();
@@ -370,11 +439,14 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
                 ),
             ));
         }
-        track.model.theta = *theta;
+        match self.crowd.as_mut() {
+            Some(c) => c.model.theta = *theta,
+            None => track.model.theta = *theta,
+        }
         Ok(())
     }
 
-    /// Replaces Sigma_theta of human `i` from its full (N P) x (N P) matrix (theta ordered row
+    /// Replaces Sigma_theta of human `i` (crowd pooling: of everyone's one model) from its full (N P) x (N P) matrix (theta ordered row
     /// by row of C). It must be finite, symmetric, positive semi-definite, of the form
     /// I_N (x) A + 1 1^T (x) B that the recursion keeps, zero on known parameters, and every
     /// entry within +-SIGMA_THETA_LIMIT.
@@ -393,8 +465,12 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
                 format!("every entry must be within +-{SIGMA_THETA_LIMIT:e}, got {bad}"),
             ));
         }
-        let mask = track.model.mask;
-        track.model.cov.set_sigma_theta_full(full, N, &mask)
+        let model = match self.crowd.as_mut() {
+            Some(c) => &mut c.model,
+            None => &mut track.model,
+        };
+        let mask = model.mask;
+        model.cov.set_sigma_theta_full(full, N, &mask)
     }
 
     /// Number of humans guarded.

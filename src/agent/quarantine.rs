@@ -77,6 +77,22 @@ impl<const D: usize, const N: usize, const P: usize> HumanTrack<D, N, P> {
 }
 
 impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
+    /// Saves the crowd model (crowd pooling) into the scratch before a step.
+    pub(super) fn save_crowd(&mut self) {
+        if let (Some(c), Some((m, r))) = (&self.crowd, &mut self.scratch.crowd_backup) {
+            c.model.save_into(m);
+            r.clone_from(&c.residual);
+        }
+    }
+
+    /// Undoes a step's change of the crowd model.
+    pub(super) fn restore_crowd(&mut self) {
+        if let (Some(c), Some((m, r))) = (&mut self.crowd, &self.scratch.crowd_backup) {
+            c.model.restore(m);
+            c.residual.clone_from(r);
+        }
+    }
+
     /// The first non-finite value of a step's result and the agent's state, by name.
     /// Absent slots hold the prior's report (phi = -inf, distance = +inf) and are not checked;
     /// with nobody present the step's phi and distance are those sentinels too.
@@ -99,6 +115,12 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
             .find_map(|(t, _)| t.non_finite())
         {
             Some(what)
+        } else if self
+            .crowd
+            .as_ref()
+            .is_some_and(|c| !c.model.is_finite() || !c.residual.is_finite())
+        {
+            Some("crowd model (theta or its statistics)")
         } else if !finite(out.u.as_slice()) || !finite(out.reference.as_slice()) {
             Some("control (u or reference)")
         } else if anyone

@@ -2,15 +2,16 @@
 //! restore, which refuses bytes that are corrupt, of another layout, or outside the validity
 //! rule (`validity`): a restored agent is one its configuration could have reached.
 
-use super::validity::check_track;
+use super::validity::{check_model, check_track};
 use super::Agent;
+use crate::config::Pooling;
 use crate::error::{Error, Result};
 
 /// Magic bytes and version of the saved state.
 const STATE_MAGIC: &[u8; 4] = b"SHRI";
 /// Version of the saved-state layout; bumped on any change. 3: a CRC-32 of everything before
 /// it closes the bytes.
-pub const STATE_VERSION: u16 = 3;
+pub const STATE_VERSION: u16 = 4;
 /// Bytes before the payload: magic (4), version (2), D (1), P (1).
 pub const STATE_HEADER: usize = 8;
 /// Bytes after the payload: the CRC-32 (IEEE, little endian) of the header and the payload.
@@ -87,6 +88,20 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
                 0 => format!("prior: {e}"),
                 _ => format!("person {}: {e}", i - 1),
             })?;
+        }
+        let pooled = self.config.estimator.pooling == Pooling::Crowd;
+        match &mut self.crowd {
+            Some(c) if pooled => {
+                check_model(&mut c.model, &fresh).map_err(|e| format!("crowd model: {e}"))?;
+                if !c.residual.is_consistent() {
+                    return Err("crowd model: inconsistent residual covariance".into());
+                }
+            }
+            None if !pooled => {}
+            _ => return Err("the crowd model disagrees with estimator.pooling".into()),
+        }
+        if !self.calibration.is_consistent() {
+            return Err("coverage scale kappa outside [1, 1000]".into());
         }
         Ok(())
     }

@@ -11,7 +11,7 @@ use crate::estimate::plausible::bound_prediction_covariance;
 use crate::estimate::NextStep;
 use crate::explore::objective::{ObjectiveEvaluator, PersonAhead};
 use crate::explore::{optimize, risk_neutral};
-use crate::safety::monitor::HumanBelief;
+use crate::safety::monitor::{HumanBelief, SafetyMonitor};
 use crate::safety::reachable::reachable_set_size;
 use nalgebra::SVector;
 
@@ -52,7 +52,9 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
         // An absent slot's state and goal are not read: whatever they hold is fine.
         for (i, h) in obs.humans.iter().enumerate().filter(|(_, h)| h.present) {
             check_finite(|| format!("human[{i}].state"), &h.state)?;
-            check_finite(|| format!("human[{i}].goal"), &h.goal)?;
+            if let Some(goal) = &h.goal {
+                check_finite(|| format!("human[{i}].goal"), goal)?;
+            }
         }
         match (self.config.explore.strategy, obs.external_reference) {
             (Strategy::External, None) => Err(Error::input(
@@ -74,6 +76,8 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
         for (track, b) in self.tracks.iter().zip(self.scratch.backups.iter_mut()) {
             track.save_into(b);
         }
+        self.save_crowd();
+        let calibration = self.calibration;
         let rng = self.rng.clone();
         let out = self.advance(obs);
         match self.non_finite(&out, obs) {
@@ -93,6 +97,8 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
                 for (track, b) in self.tracks.iter_mut().zip(&self.scratch.backups) {
                     track.restore(b);
                 }
+                self.restore_crowd();
+                self.calibration = calibration;
                 self.rng = rng;
                 Err(Error::Numerical(format!(
                     "the step produced a non-finite {what}; the agent is as before the step \
@@ -111,8 +117,12 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
         // belief j is slot `slots[j]`, present people only.
         let est = &cfg.estimator;
         let (template, prior) = (&*self.template, self.scratch.prior.as_ref());
-        let mut present = 0;
-        for (k, (track, h)) in self.tracks.iter_mut().zip(obs.humans).enumerate() {
+        let calibration = &mut self.calibration;
+        // With crowd pooling everyone's model is the crowd's; otherwise each person's own.
+        let mut crowd = self.crowd.as_deref_mut();
+        // 1: adapt, everyone first (a crowd model then predicts everyone with all of this
+        // step's data).
+        for (track, h) in self.tracks.iter_mut().zip(obs.humans) {
             if !h.present {
                 // The slot forgets its person (once: a track never stepped is the prior).
                 if track.previous.is_some() {
@@ -129,18 +139,49 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
                     track.restart(prior, template);
                 }
             }
-            let mut error = 0.0;
-            if let Some((phi_prev, x_prev)) = track.previous {
-                let residual = track.model.update(&phi_prev, &x_prev, &h.state);
-                keep_within(&mut track.model);
-                error = residual.norm();
-                if est.residual_window > 0.0 {
-                    track.residual.update(&residual, est.residual_window);
-                }
+            track.report.prediction_error = 0.0;
+            let Some((phi_prev, x_prev)) = track.previous else {
+                continue;
+            };
+            if est.coverage > 0.0 {
+                // Was x_H(k) within the 3-sigma ellipse of the Sigma_H that predicted it?
+                let r = (h.state - track.report.predicted)
+                    .fixed_rows::<D>(0)
+                    .into_owned();
+                let sigma = track
+                    .report
+                    .covariance
+                    .fixed_view::<D, D>(0, 0)
+                    .into_owned();
+                calibration.update(&r, &sigma, est.coverage);
             }
-            let phi = track.model.regressor(&h.state, &obs.robot, &h.goal);
-            let predicted = track.model.predict(&h.state, &phi);
-            let mut covariance = track.model.prediction_covariance(&phi);
+            let (model, residuals) = match crowd.as_deref_mut() {
+                Some(c) => (&mut c.model, &mut c.residual),
+                None => (&mut track.model, &mut track.residual),
+            };
+            let residual = model.update(&phi_prev, &x_prev, &h.state);
+            keep_within(model);
+            track.report.prediction_error = residual.norm();
+            if est.residual_window > 0.0 {
+                residuals.update(&residual, est.residual_window);
+            }
+        }
+        // 2: predict. Beliefs are packed: belief j is slot `slots[j]`, present people only.
+        let kappa2 = calibration.kappa().powi(2);
+        let mut present = 0;
+        for (k, (track, h)) in self.tracks.iter_mut().zip(obs.humans).enumerate() {
+            if !h.present {
+                continue;
+            }
+            let (model, residuals) = match crowd.as_deref_mut() {
+                Some(c) => (&mut c.model, &c.residual),
+                None => (&mut track.model, &track.residual),
+            };
+            let phi = model.regressor(&h.state, &obs.robot, &h.model_goal());
+            let predicted = model.predict(&h.state, &phi);
+            let mut covariance = model.prediction_covariance(&phi);
+            let residual = residuals.covariance();
+            let theta_uncertainty = model.theta_uncertainty(norm);
             if est.bound_prediction {
                 covariance = bound_prediction_covariance(
                     &covariance,
@@ -150,12 +191,18 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
                     cfg.human.a_max,
                 );
             }
-            let residual = track.residual.covariance();
-            track.report.prediction_error = error;
+            let mut belief_residual = residual;
+            if est.coverage > 0.0 {
+                // Calibrated: the residuals are in Sigma_H, scaled so that its 3-sigma
+                // ellipse holds the next position as often as `coverage` says (after the
+                // a_max bound, which limits what the model claims, not what was observed).
+                covariance = (covariance + residual) * kappa2;
+                belief_residual = nalgebra::SMatrix::zeros();
+            }
             track.report.predicted = predicted;
             track.report.covariance = covariance;
             track.report.residual_covariance = residual;
-            track.report.theta_uncertainty = track.model.theta_uncertainty(norm);
+            track.report.theta_uncertainty = theta_uncertainty;
             track.previous = Some((phi, h.state));
             self.scratch.features[k] = phi;
             self.scratch.slots[present] = k;
@@ -163,13 +210,13 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
                 state: h.state,
                 predicted,
                 covariance,
-                residual,
+                residual: belief_residual,
                 w: est.w_var,
             };
             present += 1;
         }
         // 3: reference.
-        let monitor = self.monitor();
+        let monitor = SafetyMonitor::<D, N>::from_config(cfg);
         let (lo, hi) = monitor.control_box(&obs.robot);
         let neutral =
             risk_neutral::<D, N>(&obs.robot, &obs.robot_goal, cfg.robot.k_p, cfg.robot.k_v);
@@ -185,11 +232,12 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
                 // Sigma_theta(k+1) does not depend on u(k); Sigma_theta(k+2) does, through
                 // varphi(k+1) at the predicted human state and the robot state u(k) leads to.
                 for &k in &self.scratch.slots[..present] {
-                    self.scratch.next_cov[k] = NextStep::new(
-                        self.tracks[k]
-                            .model
-                            .covariance_after(&self.scratch.features[k]),
-                    );
+                    let model = match crowd.as_deref() {
+                        Some(c) => &c.model,
+                        None => &self.tracks[k].model,
+                    };
+                    self.scratch.next_cov[k] =
+                        NextStep::new(model.covariance_after(&self.scratch.features[k]));
                 }
                 let evaluator = ObjectiveEvaluator {
                     kind: cfg.explore.objective,
@@ -206,13 +254,20 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
                         if !h.present {
                             continue;
                         }
+                        // With crowd pooling each person's term is the crowd model's after
+                        // that person's data alone.
+                        let model = match crowd.as_deref_mut() {
+                            Some(c) => &mut c.model,
+                            None => &mut track.model,
+                        };
                         j += evaluator.person(
                             &x_r_next,
                             PersonAhead {
-                                model: &mut track.model,
+                                model,
                                 next: &scratch.next_cov[k],
-                                predicted: &scratch.beliefs[k].predicted,
-                                goal: &h.goal,
+                                // Slot k's prediction (the beliefs are packed by presence).
+                                predicted: &track.report.predicted,
+                                goal: h.goal.as_ref(),
                             },
                         );
                     }

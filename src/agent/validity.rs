@@ -54,6 +54,15 @@ pub(super) fn keep_within<const D: usize, const N: usize, const P: usize>(
     model.project_onto_limits(THETA_LIMIT, SIGMA_THETA_LIMIT);
 }
 
+/// A restored model agrees with `fresh` (what its configuration builds) and holds values
+/// within the limits.
+pub(super) fn check_model<const D: usize, const N: usize, const P: usize>(
+    model: &mut HumanModel<D, N, P>,
+    fresh: &HumanModel<D, N, P>,
+) -> std::result::Result<(), String> {
+    model.check_restored(fresh, THETA_LIMIT, SIGMA_THETA_LIMIT)
+}
+
 /// A restored track obeys the rule: its model agrees with `fresh` (what its configuration
 /// builds) and its values are within the limits; its previous step is one a step records; its
 /// residual statistics and report hold values a step produces.
@@ -61,8 +70,7 @@ pub(super) fn check_track<const D: usize, const N: usize, const P: usize>(
     t: &mut HumanTrack<D, N, P>,
     fresh: &HumanModel<D, N, P>,
 ) -> std::result::Result<(), String> {
-    t.model
-        .check_restored(fresh, THETA_LIMIT, SIGMA_THETA_LIMIT)?;
+    check_model(&mut t.model, fresh)?;
     if let Some((phi, x)) = &t.previous {
         t.model.check_previous(phi, x, INPUT_LIMIT)?;
     }

@@ -399,6 +399,7 @@ pub unsafe extern "C" fn safehri_agent_step(
             };
             let input = FlatInput {
                 present: &a.present,
+                goal_known: &[],
                 robot: get_slice(obs.robot, obs.robot_len, "obs.robot")?,
                 robot_goal: get_slice(obs.robot_goal, obs.robot_goal_len, "obs.robot_goal")?,
                 humans: get_slice(obs.humans, obs.humans_len, "obs.humans")?,
@@ -737,6 +738,7 @@ mod tests {
             let flat = any
                 .step(&FlatInput {
                     present: &[],
+                    goal_known: &[],
                     robot: &robot,
                     robot_goal: &[8.0, 1.0],
                     humans: &people,
@@ -825,6 +827,7 @@ mod tests {
                 let flat = any
                     .step(&FlatInput {
                         present: &[],
+                        goal_known: &[],
                         robot: &robot,
                         robot_goal: &goal,
                         humans: &people,

@@ -158,6 +158,23 @@ codes!(Fallback {
     MaxMinMargin = 3, "max_min_margin";
 });
 
+/// Whose data an estimator learns from (`estimator.pooling`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Pooling {
+    /// Each person's own estimator, learned from that person alone (the paper).
+    Person,
+    /// One estimator for everyone the agent guards: every present person's transition updates
+    /// it and every person is predicted with it (people whose individual model cannot be
+    /// learned in the few seconds they are in view, such as passers-by).
+    Crowd,
+}
+
+codes!(Pooling {
+    Person = 0, "person";
+    Crowd = 1, "crowd";
+});
+
 codes!(HumanModelKind {
     Linear = 0, "linear";
     Mlp = 1, "mlp";

@@ -7,7 +7,9 @@
 
 pub mod codes;
 
-pub use codes::{CovNorm, Drift, Fallback, HumanModelKind, Objective, Strategy, Uncertainty};
+pub use codes::{
+    CovNorm, Drift, Fallback, HumanModelKind, Objective, Pooling, Strategy, Uncertainty,
+};
 
 use crate::budget::StepShape;
 use crate::error::{Error, Result};
@@ -105,6 +107,15 @@ pub struct EstimatorConfig {
     /// swapped by the tracker for someone else: their estimator starts afresh (the previous
     /// person's model must not guard the next). 0 turns the check off.
     pub jump_distance: f64,
+    /// Whose data the estimator learns from: `person` (each person's own estimator, the
+    /// paper) or `crowd` (one estimator for everyone guarded; docs/real-people.md).
+    pub pooling: Pooling,
+    /// Calibration of Sigma_H: the probability (in (0, 1), 0 = off) that the next position
+    /// lies within the 3-sigma ellipse of Sigma_H's position block. When on, Sigma_H is
+    /// Phi Sigma_theta Phi^T + W plus the residual covariance, scaled by kappa^2 >= 1 with
+    /// kappa adapted online from everyone's residuals (adaptive conformal inference;
+    /// docs/real-people.md). 0.989 is what a calibrated Gaussian gives.
+    pub coverage: f64,
 }
 
 /// Potential-field human (eq. u_H_sim): the nominal model of the robot and the simulated truth.
@@ -249,6 +260,8 @@ impl Default for EstimatorConfig {
             residual_window: 20.0,
             bound_prediction: true,
             jump_distance: 1.0,
+            pooling: Pooling::Person,
+            coverage: 0.0,
         }
     }
 }
@@ -314,6 +327,14 @@ impl Config {
         c.safety.backstop = false;
         c.explore.goal_aware = false;
         c
+    }
+
+    /// A wheeled service robot among pedestrians whose goals nobody knows, as
+    /// `safehri predict` and `safehri replay` run it: configs/crowd.toml (its comments say why
+    /// each value), embedded so that there is one definition.
+    pub fn crowd() -> Config {
+        Config::from_toml(include_str!("../../configs/crowd.toml"))
+            .expect("configs/crowd.toml is a valid configuration (tested)")
     }
 }
 
@@ -483,6 +504,19 @@ impl Config {
         positive("estimator.sigma_cap", e.sigma_cap)?;
         non_negative("estimator.residual_window", e.residual_window)?;
         non_negative("estimator.jump_distance", e.jump_distance)?;
+        if !(e.coverage == 0.0 || (e.coverage > 0.0 && e.coverage < 1.0)) {
+            return Err(Error::config(
+                "estimator.coverage",
+                format!("must be 0 (off) or in (0, 1), got {}", e.coverage),
+            ));
+        }
+        if e.pooling == Pooling::Crowd && self.model == HumanModelKind::Mlp {
+            return Err(Error::config(
+                "estimator.pooling",
+                "the network model keeps each person's input history in their own model: \
+                 pooling = \"crowd\" needs model = \"linear\" or \"constant_velocity\"",
+            ));
+        }
         if let InitialGuess::Scaled(k) = e.initial {
             finite("estimator.initial.scaled", k)?;
         }
@@ -553,6 +587,25 @@ mod tests {
         assert_eq!(Config::from_json(&json).unwrap(), c);
     }
 
+    /// configs/crowd.toml is valid, is what `Config::crowd()` gives, and differs from the
+    /// defaults where its comments say (people without goals, one crowd estimator, calibrated).
+    #[test]
+    fn the_crowd_preset_is_its_file() {
+        let c = Config::crowd();
+        c.validate().unwrap();
+        assert_eq!(c.estimator.pooling, Pooling::Crowd);
+        assert_eq!(c.estimator.coverage, 0.989);
+        assert_eq!(c.safety.d_min, 1.0);
+        assert!(c.human.v_max < c.robot.v_max);
+        assert_eq!(c.human.k1_v, 0.0);
+        let d = Config::default();
+        assert_eq!(
+            (d.estimator.pooling, d.estimator.coverage),
+            (Pooling::Person, 0.0)
+        );
+        assert_eq!(Config::from_toml(&c.to_toml()).unwrap(), c);
+    }
+
     #[test]
     fn partial_text_takes_defaults() {
         let c = Config::from_toml("dt = 0.05\n[safety]\nd_min = 1.5\n").unwrap();
@@ -578,6 +631,9 @@ mod tests {
             ),
             ("[estimator]\nf_trace_max = 1e300", "estimator.f_trace_max"),
             ("[explore]\ngrid = 1", "explore.grid"),
+            ("[estimator]\ncoverage = 1.0", "estimator.coverage"),
+            ("[estimator]\ncoverage = -0.5", "estimator.coverage"),
+            ("[estimator]\ncoverage = nan", "estimator.coverage"),
             ("humans = 0", "humans"),
             ("model = \"mlp\"\ndim = 3", "model"),
             (
@@ -627,6 +683,12 @@ mod tests {
             HumanModelKind::code,
             HumanModelKind::from_code,
             HumanModelKind::name,
+        );
+        check(
+            Pooling::ALL,
+            Pooling::code,
+            Pooling::from_code,
+            Pooling::name,
         );
         assert_eq!(
             "risk_averse".parse::<Strategy>().unwrap(),

@@ -17,8 +17,9 @@ pub struct PersonAhead<'a, const D: usize, const N: usize, const P: usize> {
     pub next: &'a NextStep<P>,
     /// x_H(k+1|k).
     pub predicted: &'a SVector<f64, N>,
-    /// Their goal.
-    pub goal: &'a SVector<f64, D>,
+    /// Their goal, if known (unknown: the features see it where the person is predicted to
+    /// be, as `HumanObservation::model_goal` does).
+    pub goal: Option<&'a SVector<f64, D>>,
 }
 
 /// Evaluates J(u) of one step: what the objective needs besides the people.
@@ -46,7 +47,11 @@ impl<const D: usize, const N: usize> ObjectiveEvaluator<D, N> {
         x_r_next: &SVector<f64, N>,
         p: PersonAhead<'_, D, N, P>,
     ) -> f64 {
-        let phi = p.model.candidate_regressor(p.predicted, x_r_next, p.goal);
+        let goal = match p.goal {
+            Some(g) => *g,
+            None => p.predicted.fixed_rows::<D>(0).into_owned(),
+        };
+        let phi = p.model.candidate_regressor(p.predicted, x_r_next, &goal);
         match self.kind {
             Objective::SigmaNorm => p.next.norm_after(&phi, &p.model.params, self.norm),
             Objective::InformationGain => p.next.information_after(&phi, &p.model.params),

@@ -185,6 +185,7 @@ pub fn step_ns_config(config: &Config, steps: usize) -> (f64, f64) {
         }
         let input = FlatInput {
             present: &[],
+            goal_known: &[],
             robot: &robot,
             robot_goal: &goal,
             humans: &humans,

@@ -76,6 +76,51 @@ pub fn paired(d: &[f64]) -> Paired {
     }
 }
 
+/// The mean of per-unit differences pooled over clusters: cluster i contributed `sums[i]`
+/// (the sum of its units' differences) over `counts[i]` units. The mean is sum(sums) /
+/// sum(counts) (every unit weighs the same), its 95% interval from the cluster-robust (CR1)
+/// standard error se^2 = G / (G - 1) sum_i (sums_i - mean counts_i)^2 / (sum counts)^2 with
+/// Student's t on G - 1 degrees of freedom, G the clusters with a unit. Units within a cluster
+/// may be correlated; clusters are taken as independent. `n` is G.
+pub fn clustered_mean(sums: &[f64], counts: &[f64]) -> Paired {
+    let clusters: Vec<(f64, f64)> = sums
+        .iter()
+        .zip(counts)
+        .filter(|(_, c)| **c > 0.0)
+        .map(|(s, c)| (*s, *c))
+        .collect();
+    let g = clusters.len();
+    let total: f64 = clusters.iter().map(|c| c.1).sum();
+    let mean = clusters.iter().map(|c| c.0).sum::<f64>() / total.max(f64::MIN_POSITIVE);
+    if g < 2 {
+        return Paired {
+            n: g,
+            mean_diff: if g == 0 { 0.0 } else { mean },
+            ci95: [f64::NEG_INFINITY, f64::INFINITY],
+            p_value: 1.0,
+        };
+    }
+    let gf = g as f64;
+    let ss: f64 = clusters.iter().map(|(s, c)| (s - mean * c).powi(2)).sum();
+    let se = (gf / (gf - 1.0) * ss).sqrt() / total;
+    let t = StudentsT::new(0.0, 1.0, gf - 1.0).expect("g > 1 degrees of freedom");
+    if se == 0.0 {
+        return Paired {
+            n: g,
+            mean_diff: mean,
+            ci95: [mean, mean],
+            p_value: if mean == 0.0 { 1.0 } else { 0.0 },
+        };
+    }
+    let q = t.inverse_cdf(0.975);
+    Paired {
+        n: g,
+        mean_diff: mean,
+        ci95: [mean - q * se, mean + q * se],
+        p_value: 2.0 * (1.0 - t.cdf((mean / se).abs())),
+    }
+}
+
 impl Paired {
     /// The verdict for a claim that predicts `expect`.
     pub fn verdict(&self, expect: Expect) -> Verdict {
@@ -175,6 +220,35 @@ mod tests {
 
     /// A textbook case: differences 1..=5 have mean 3, sd sqrt(2.5), se sqrt(0.5), and
     /// t_{0.975, 4} = 2.7764451051977987.
+    /// Three clusters by hand: sums (1, 2, 6) over counts (1, 2, 3): mean 9 / 6 = 1.5;
+    /// residuals 1 - 1.5, 2 - 3, 6 - 4.5 = (-0.5, -1, 1.5), squares 3.5; se^2 = 3/2 * 3.5 / 36,
+    /// se = 0.38188; t(2, 0.975) = 4.302653. With one unit per cluster it is the paired t.
+    #[test]
+    fn clustered_mean_by_hand() {
+        let c = clustered_mean(&[1.0, 2.0, 6.0], &[1.0, 2.0, 3.0]);
+        assert_eq!(c.n, 3);
+        assert!((c.mean_diff - 1.5).abs() < 1e-15);
+        let se = (1.5f64 * 3.5 / 36.0).sqrt();
+        assert!(
+            (c.ci95[0] - (1.5 - 4.302653 * se)).abs() < 1e-5,
+            "{:?}",
+            c.ci95
+        );
+        assert!(
+            (c.ci95[1] - (1.5 + 4.302653 * se)).abs() < 1e-5,
+            "{:?}",
+            c.ci95
+        );
+        // An empty cluster does not count.
+        assert_eq!(
+            clustered_mean(&[1.0, 2.0, 6.0, 0.0], &[1.0, 2.0, 3.0, 0.0]),
+            c
+        );
+        let d = [0.3, -0.1, 0.4, 0.2, 0.05];
+        let (a, b) = (clustered_mean(&d, &[1.0; 5]), paired(&d));
+        assert!((a.ci95[0] - b.ci95[0]).abs() < 1e-12 && (a.ci95[1] - b.ci95[1]).abs() < 1e-12);
+    }
+
     #[test]
     fn paired_t_by_hand() {
         let p = paired(&[1.0, 2.0, 3.0, 4.0, 5.0]);

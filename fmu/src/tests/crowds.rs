@@ -92,6 +92,7 @@ fn three_people_in_one_instance_match_the_agent_person_by_person() {
         let want = agent
             .step(&FlatInput {
                 present: &[],
+                goal_known: &[],
                 robot: &robot,
                 robot_goal: &[6.0, 0.0],
                 humans: &flat,

@@ -22,6 +22,7 @@ fn outputs_before_the_first_step_are_start_values_and_a_step_equals_the_agent_st
         let want = agent
             .step(&FlatInput {
                 present: &[],
+                goal_known: &[],
                 robot: &x[0..4],
                 robot_goal: &x[10..12],
                 humans: &x[4..10],

@@ -11,6 +11,8 @@ use safehri::lab::crowd::{self, CrowdKind, CrowdSettings};
 use safehri::lab::experiments::{ExperimentSettings, Regime};
 use safehri::lab::long_run::{aggregate, run_episodes, RunSettings};
 use safehri::lab::people::PersonKind;
+use safehri::lab::predict::{predict, PredictSettings};
+use safehri::lab::recording::{Recording, RecordingOptions};
 use safehri::lab::report;
 use safehri::lab::reproduce;
 use safehri::Config;
@@ -38,8 +40,54 @@ enum Command {
     Bench(BenchArgs),
     /// Trains the network human model (paper Section VIII) on the gamma = 50 person.
     TrainMlp(TrainArgs),
+    /// The human model on a recording of real people (frame person x y), adapted online in
+    /// time order: 8 + 12 windows against constant velocity, and the calibration of Sigma_H.
+    Predict(PredictArgs),
     /// Prints the default configuration as TOML.
     Config(ConfigArgs),
+}
+
+/// How to read a recording's clock (`predict`, `replay`).
+#[derive(Args)]
+struct RecordingArgs {
+    /// Seconds between consecutive annotated frames (10 frame numbers in the ETH/UCY files).
+    #[arg(long, default_value_t = RecordingOptions::default().frame_dt)]
+    frame_dt: f64,
+    /// Multiplies every duration of the recording (biwi_eth.txt needs about 1.6: its frame
+    /// numbers run on another clock; docs/real-people.md).
+    #[arg(long, default_value_t = RecordingOptions::default().time_scale)]
+    time_scale: f64,
+}
+
+impl RecordingArgs {
+    fn read(&self, path: &Path) -> Result<Recording, String> {
+        let opts = RecordingOptions {
+            frame_dt: self.frame_dt,
+            time_scale: self.time_scale,
+        };
+        Recording::read(path, &opts).map_err(|e| e.to_string())
+    }
+}
+
+#[derive(Args)]
+struct PredictArgs {
+    /// The recording (rows `frame person x y`, tab- or space-separated, metres).
+    file: PathBuf,
+    #[command(flatten)]
+    clock: RecordingArgs,
+    /// Observed positions per window.
+    #[arg(long, default_value_t = 8)]
+    observe: usize,
+    /// Predicted positions per window.
+    #[arg(long, default_value_t = 12)]
+    horizon: usize,
+    /// Agent configuration [default: configs/crowd.toml, built in]; its dt is replaced by the
+    /// recording's period.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Prints only one line of JSON on stdout (the table goes to stderr).
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Args)]
@@ -149,8 +197,11 @@ struct TrainArgs {
 #[derive(Args)]
 struct ConfigArgs {
     /// The configuration of the paper's algorithm (what `reproduce` starts from) instead.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "crowd")]
     paper: bool,
+    /// The service robot among pedestrians (configs/crowd.toml: what `predict` starts from).
+    #[arg(long)]
+    crowd: bool,
 }
 
 /// `--person`: a person of the one-person suite or a crowd.
@@ -645,6 +696,66 @@ fn run_train_mlp(a: TrainArgs) -> Result<(), String> {
     Ok(())
 }
 
+fn run_predict(a: PredictArgs) -> Result<(), String> {
+    let config = match &a.config {
+        Some(path) => read_config(path)?,
+        None => Config::crowd(),
+    };
+    let rec = a.clock.read(&a.file)?;
+    let settings = PredictSettings {
+        observe: a.observe,
+        horizon: a.horizon,
+    };
+    let r = predict(&rec, &config, &settings).map_err(|e| e.to_string())?;
+    let table = format!(
+        "{}: {} people, {} windows of {} + {} positions {:.3} s apart (time scale {})\n  \
+         model            ADE {:.3} m  FDE {:.3} m\n  \
+         constant velocity ADE {:.3} m  FDE {:.3} m\n  \
+         model - cv per person: ADE {:+.4} m [{:+.4}, {:+.4}], FDE {:+.4} m [{:+.4}, {:+.4}] (95%, {} people)\n  \
+         one step: error {:.4} m (cv {:.4} m); within 1/2/3 sigma {:.3} / {:.3} / {:.3} \
+         (Gaussian 0.393 / 0.865 / 0.989), NLL {:.3}, 3-sigma radius {:.3} m, kappa {:.3} \
+         ({} predictions, up to {} people at once)",
+        r.file,
+        r.people,
+        r.windows,
+        a.observe,
+        a.horizon,
+        r.period,
+        a.clock.time_scale,
+        r.ade,
+        r.fde,
+        r.cv_ade,
+        r.cv_fde,
+        r.ade_vs_cv.mean_diff,
+        r.ade_vs_cv.ci95[0],
+        r.ade_vs_cv.ci95[1],
+        r.fde_vs_cv.mean_diff,
+        r.fde_vs_cv.ci95[0],
+        r.fde_vs_cv.ci95[1],
+        r.ade_vs_cv.n,
+        r.one_step_error,
+        r.cv_one_step_error,
+        r.coverage["1"],
+        r.coverage["2"],
+        r.coverage["3"],
+        r.nll,
+        r.sigma_radius_3,
+        r.kappa,
+        r.predictions,
+        r.most_in_view,
+    );
+    if a.json {
+        eprintln!("{table}");
+        let mut v = serde_json::to_value(&r).map_err(|e| e.to_string())?;
+        v["time_scale"] = a.clock.time_scale.into();
+        v["frame_dt"] = a.clock.frame_dt.into();
+        println!("{v}");
+    } else {
+        println!("{table}");
+    }
+    Ok(())
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
@@ -652,9 +763,12 @@ fn main() -> ExitCode {
         Command::Simulate(a) => run_simulate(a),
         Command::Bench(a) => run_bench(a),
         Command::TrainMlp(a) => run_train_mlp(a),
+        Command::Predict(a) => run_predict(a),
         Command::Config(a) => {
             let c = if a.paper {
                 Config::paper()
+            } else if a.crowd {
+                Config::crowd()
             } else {
                 Config::default()
             };
