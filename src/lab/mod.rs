@@ -16,6 +16,7 @@ pub mod long_run;
 pub mod metrics;
 pub mod people;
 pub mod potential_field;
+pub mod recording;
 pub mod report;
 pub mod reproduction;
 pub mod scene;
