@@ -212,25 +212,46 @@ fn most_common(counts: &BTreeMap<i64, usize>) -> Option<i64> {
 
 impl Recording {
     /// Reads the recording in the file at `path` (its name in messages: `path` as given).
-    /// Refuses what [`Recording::parse`] refuses, a file it cannot read and text that is not
-    /// UTF-8.
+    /// Refuses what [`Recording::from_bytes`] refuses, and a file it cannot read.
     pub fn read(path: &Path, opts: &RecordingOptions) -> Result<Recording, RecordingError> {
         let name = path.display().to_string();
-        let fail = |line, message| RecordingError {
+        opts.period().map_err(|m| RecordingError {
             name: name.clone(),
-            line,
-            message,
-        };
-        opts.period().map_err(|m| fail(None, m))?;
-        let bytes = std::fs::read(path).map_err(|e| fail(None, format!("cannot read: {e}")))?;
-        let text = std::str::from_utf8(&bytes).map_err(|e| {
-            let line = 1 + bytes[..e.valid_up_to()]
-                .iter()
-                .filter(|b| **b == b'\n')
-                .count();
-            fail(Some(line), "not UTF-8 text".to_string())
+            line: None,
+            message: m,
         })?;
-        Self::parse(&name, text, opts)
+        let bytes = std::fs::read(path).map_err(|e| RecordingError {
+            name: name.clone(),
+            line: None,
+            message: format!("cannot read: {e}"),
+        })?;
+        Self::from_bytes(&name, &bytes, opts)
+    }
+
+    /// Reads the recording in the bytes of a file named `name` (for front ends that read the
+    /// file their own way, e.g. Python's, for its own exceptions): refuses what
+    /// [`Recording::parse`] refuses, and bytes that are not UTF-8 (naming their line).
+    pub fn from_bytes(
+        name: &str,
+        bytes: &[u8],
+        opts: &RecordingOptions,
+    ) -> Result<Recording, RecordingError> {
+        opts.period().map_err(|m| RecordingError {
+            name: name.to_string(),
+            line: None,
+            message: m,
+        })?;
+        let text = std::str::from_utf8(bytes).map_err(|e| RecordingError {
+            name: name.to_string(),
+            line: Some(
+                1 + bytes[..e.valid_up_to()]
+                    .iter()
+                    .filter(|b| **b == b'\n')
+                    .count(),
+            ),
+            message: "not UTF-8 text".into(),
+        })?;
+        Self::parse(name, text, opts)
     }
 
     /// Reads the recording in `text`, named `name` in messages (see the module docs for the
@@ -614,6 +635,18 @@ mod tests {
             format!("{}:2: not UTF-8 text", latin1.display())
         );
         std::fs::remove_dir_all(&dir).unwrap();
+        let e = Recording::from_bytes("bad.txt", b"0 1 0 0\n\n\xff 1 0 0\n", &ok).unwrap_err();
+        assert_eq!(e.to_string(), "bad.txt:3: not UTF-8 text");
+        let bad = RecordingOptions {
+            frame_dt: 0.0,
+            time_scale: 1.0,
+        };
+        let e = Recording::from_bytes("bad.txt", b"\xff", &bad).unwrap_err();
+        assert!(
+            e.to_string()
+                .starts_with("bad.txt: invalid options: frame_dt"),
+            "{e}"
+        );
     }
 
     /// Two people, period 0.4 s: person 7 walks (0,0) -> (1,0) -> (1,2) at frames 100, 110,
