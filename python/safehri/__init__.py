@@ -13,8 +13,9 @@ are the channels of one contract (`STEP_CHANNELS`, `HUMAN_CHANNELS`; docs/output
 import pathlib as _pathlib
 
 from . import _native
-from ._native import Agent, StepResult, check_config, default_config
-from .errors import ConfigError, Error, InputError, NumericalError, SolverError, StateError
+from ._native import Agent, Recording, StepResult, check_config, default_config, read_recording
+from .errors import (ConfigError, Error, InputError, NumericalError, RecordingError, SolverError,
+                     StateError)
 
 __version__ = _native.__version__
 
@@ -27,7 +28,7 @@ MAX_HUMANS = _native.MAX_HUMANS
 
 __all__ = [
     "Agent", "StepResult", "ConfigError", "Error", "InputError", "NumericalError", "SolverError",
-    "StateError",
+    "StateError", "Recording", "RecordingError", "read_recording",
     "STEP_CHANNELS", "HUMAN_CHANNELS", "MAX_HUMANS", "check_config", "default_config",
     "fmu_path", "__version__",
 ]

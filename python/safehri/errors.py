@@ -35,3 +35,15 @@ class SolverError(Error, RuntimeError):
 class NumericalError(Error, ArithmeticError):
     """A step would have produced a non-finite value (parameters set near their limits); the
     step was undone and the agent is as before it (docs/robustness.md)."""
+
+
+class RecordingError(Error, ValueError):
+    """A recording file (``safehri.read_recording``) is malformed or the options are out of
+    range: the message is ``name:line: what`` (the core's reader, src/lab/recording.rs);
+    `name` is the file as given, `line` the 1-based line at fault (None when no one line is,
+    e.g. an empty file)."""
+
+    def __init__(self, message, name=None, line=None):
+        super().__init__(message)
+        self.name = name
+        self.line = line

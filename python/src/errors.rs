@@ -1,15 +1,22 @@
 //! The core's errors as the exceptions of `safehri.errors` (defined in Python, so that
 //! `ConfigError` can be both a `safehri.Error` and a `ValueError`). Which class an error
 //! raises is the core's status table (`safehri::Error::python_exception`), not a list here.
+//! The lab's recording reader has its own error, raised as `RecordingError`.
 
 use pyo3::prelude::*;
 
 pyo3::import_exception!(safehri.errors, ConfigError);
 pyo3::import_exception!(safehri.errors, InputError);
+pyo3::import_exception!(safehri.errors, RecordingError);
 
 /// A `ConfigError` naming `field` (None: not one field's fault, e.g. a syntax error).
 pub fn config_error(message: String, field: Option<String>) -> PyErr {
     ConfigError::new_err((message, field))
+}
+
+/// A `RecordingError` from the lab's reader: its message (`name:line: what`), file and line.
+pub fn recording_error(e: safehri::lab::recording::RecordingError) -> PyErr {
+    RecordingError::new_err((e.to_string(), e.name, e.line))
 }
 
 /// An `InputError` naming the input `field` as the caller spelled it.

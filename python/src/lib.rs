@@ -15,6 +15,7 @@ mod agent;
 mod campaign;
 mod config;
 mod errors;
+mod recording;
 
 use pyo3::prelude::*;
 
@@ -74,6 +75,8 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(config::check_config, m)?)?;
     m.add_function(wrap_pyfunction!(campaign::run_episodes, m)?)?;
     m.add_function(wrap_pyfunction!(campaign::clopper_pearson, m)?)?;
+    m.add_class::<recording::Recording>()?;
+    m.add_function(wrap_pyfunction!(recording::read_recording, m)?)?;
     m.add("PERSON_KINDS", campaign::person_kinds())?;
     m.add("EPISODE_STRATEGIES", campaign::episode_strategies())?;
     Ok(())
