@@ -433,10 +433,20 @@ impl Tally {
     /// Episode `episode` of a robot starting at ROBOT_START with goal ROBOT_GOAL, minimum
     /// distance `d_min`.
     pub fn new(d_min: f64, episode: u64) -> Self {
+        Self::between(
+            d_min,
+            episode,
+            Vector2::new(ROBOT_START[0], ROBOT_START[1]),
+            Vector2::new(ROBOT_GOAL[0], ROBOT_GOAL[1]),
+        )
+    }
+
+    /// Episode `episode` of a robot starting at `start` with goal `goal` (`replay`).
+    pub fn between(d_min: f64, episode: u64, start: Vector2<f64>, goal: Vector2<f64>) -> Self {
         Tally {
             d_min,
-            goal: Vector2::new(ROBOT_GOAL[0], ROBOT_GOAL[1]),
-            last: Vector2::new(ROBOT_START[0], ROBOT_START[1]),
+            goal,
+            last: start,
             report: CrowdEpisode {
                 episode,
                 steps: 0,

@@ -18,6 +18,7 @@ pub mod people;
 pub mod potential_field;
 pub mod predict;
 pub mod recording;
+pub mod replay;
 pub mod report;
 pub mod reproduction;
 pub mod scene;

@@ -374,3 +374,101 @@ fn run<const P: usize>(
         kappa: agent.coverage_scale(),
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lab::recording::RecordingOptions;
+    use std::collections::HashMap;
+
+    fn shared(name: &str) -> (Recording, String) {
+        let path = format!("{}/tests/data/eth-ucy/{name}", env!("CARGO_MANIFEST_DIR"));
+        let text = std::fs::read_to_string(&path).unwrap();
+        let rec = Recording::read(std::path::Path::new(&path), &RecordingOptions::default());
+        (rec.unwrap(), text)
+    }
+
+    /// Constant velocity's ADE and FDE and the number of windows, straight from the file's
+    /// rows: per person, runs of 20 positions whose frames step by 10.
+    fn cv_from_rows(text: &str) -> (f64, f64, usize) {
+        let mut by: HashMap<i64, Vec<(i64, f64, f64)>> = HashMap::new();
+        for line in text.lines().filter(|l| !l.trim().is_empty()) {
+            let v: Vec<f64> = line.split_whitespace().map(|x| x.parse().unwrap()).collect();
+            by.entry(v[1] as i64).or_default().push((v[0] as i64, v[2], v[3]));
+        }
+        let (mut ade, mut fde, mut n) = (0.0, 0.0, 0);
+        for rows in by.values_mut() {
+            rows.sort_by_key(|r| r.0);
+            for w in rows.windows(20) {
+                if w[19].0 - w[0].0 != 190 {
+                    continue;
+                }
+                let (vx, vy) = (w[7].1 - w[6].1, w[7].2 - w[6].2);
+                let mut e = 0.0;
+                let mut last = 0.0;
+                for j in 1..=12 {
+                    let (px, py) = (w[7].1 + vx * j as f64, w[7].2 + vy * j as f64);
+                    last = ((px - w[7 + j].1).powi(2) + (py - w[7 + j].2).powi(2)).sqrt();
+                    e += last;
+                }
+                ade += e / 12.0;
+                fde += last;
+                n += 1;
+            }
+        }
+        (ade / n as f64, fde / n as f64, n)
+    }
+
+    /// On two recorded scenes with the crowd preset: the windows and constant velocity's errors
+    /// are those computed from the rows directly; the model is no worse than constant velocity
+    /// (its interval clustered by person below zero on zara01) and its 3-sigma ellipse holds at
+    /// least 98% of next positions, with a radius that stays a fraction of a metre.
+    #[test]
+    fn the_crowd_model_beats_constant_velocity_on_recorded_people() {
+        for name in ["crowds_zara01.txt", "uni_examples.txt"] {
+            let (rec, text) = shared(name);
+            let r = predict(&rec, &Config::crowd(), &PredictSettings::default()).unwrap();
+            let (cv_ade, cv_fde, n) = cv_from_rows(&text);
+            assert_eq!(r.windows, n, "{name}");
+            assert!((r.cv_ade - cv_ade).abs() < 1e-9, "{name}: {} vs {cv_ade}", r.cv_ade);
+            assert!((r.cv_fde - cv_fde).abs() < 1e-9, "{name}: {} vs {cv_fde}", r.cv_fde);
+            assert!(r.ade <= r.cv_ade && r.fde <= r.cv_fde, "{name}: {r:?}");
+            assert!((r.ade_vs_cv.mean_diff - (r.ade - r.cv_ade)).abs() < 1e-9);
+            assert!(r.coverage["3"] >= 0.98, "{name}: {:?}", r.coverage);
+            assert!(r.coverage["1"] < r.coverage["2"] && r.coverage["2"] < r.coverage["3"]);
+            assert!(r.sigma_radius_3 < 0.5, "{name}: {}", r.sigma_radius_3);
+            if name == "crowds_zara01.txt" {
+                assert!(r.ade_vs_cv.ci95[1] < 0.0, "{:?}", r.ade_vs_cv);
+            }
+        }
+    }
+
+    /// Without calibration the same model's ellipse holds far fewer: the coverage is the
+    /// calibration's doing, not the model's; with the paper's per-person estimator from its
+    /// hold prior the model is worse than constant velocity (what the issue saw).
+    #[test]
+    fn calibration_and_pooling_are_what_make_it_work() {
+        let (rec, _) = shared("crowds_zara01.txt");
+        let mut c = Config::crowd();
+        c.estimator.coverage = 0.0;
+        let r = predict(&rec, &c, &PredictSettings::default()).unwrap();
+        assert!(r.coverage["3"] < 0.97, "{:?}", r.coverage);
+        assert_eq!(r.kappa, 1.0);
+        let d = predict(&rec, &Config::default(), &PredictSettings::default()).unwrap();
+        assert!(d.ade > d.cv_ade, "{d:?}");
+    }
+
+    /// A recording with more people at once than one agent guards is refused, naming the limit.
+    #[test]
+    fn too_many_people_at_once_is_refused() {
+        let mut text = String::new();
+        for f in [0, 10] {
+            for p in 0..(MAX_HUMANS + 1) {
+                text += &format!("{f}\t{p}\t{}\t0.0\n", p as f64 + f as f64 * 0.01);
+            }
+        }
+        let rec = Recording::parse("many.txt", &text, &RecordingOptions::default()).unwrap();
+        let e = predict(&rec, &Config::crowd(), &PredictSettings::default()).unwrap_err();
+        assert!(e.to_string().contains("MAX_HUMANS"), "{e}");
+    }
+}

@@ -13,6 +13,9 @@ use safehri::lab::long_run::{aggregate, run_episodes, RunSettings};
 use safehri::lab::people::PersonKind;
 use safehri::lab::predict::{predict, PredictSettings};
 use safehri::lab::recording::{Recording, RecordingOptions};
+use safehri::lab::replay::{
+    aggregate as replay_aggregate, figure as replay_figure, replay, ReplaySettings,
+};
 use safehri::lab::report;
 use safehri::lab::reproduce;
 use safehri::Config;
@@ -43,8 +46,43 @@ enum Command {
     /// The human model on a recording of real people (frame person x y), adapted online in
     /// time order: 8 + 12 windows against constant velocity, and the calibration of Sigma_H.
     Predict(PredictArgs),
+    /// A robot crosses a recorded scene among its people, who do not react to it: episodes
+    /// from seeded start times, starts and goals; safety, goals, freezing, step times.
+    Replay(ReplayArgs),
     /// Prints the default configuration as TOML.
     Config(ConfigArgs),
+}
+
+#[derive(Args)]
+struct ReplayArgs {
+    /// The recording (rows `frame person x y`, tab- or space-separated, metres).
+    file: PathBuf,
+    #[command(flatten)]
+    clock: RecordingArgs,
+    /// Episodes.
+    #[arg(long, default_value_t = 100, value_parser = clap::value_parser!(u64).range(1..))]
+    episodes: u64,
+    /// Index of the first episode (`--first-episode I --episodes 1` runs episode I again).
+    #[arg(long, default_value_t = 0)]
+    first_episode: u64,
+    /// Seed of the episodes' start times, starts and goals.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Longest episode (s).
+    #[arg(long, default_value_t = 60.0)]
+    max_time: f64,
+    /// Agent configuration [default: configs/crowd.toml, built in].
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Writes one SVG per episode into this directory (robot and people paths, closest approach).
+    #[arg(long)]
+    svg: Option<PathBuf>,
+    /// Worker threads (results do not depend on it; step times a little).
+    #[arg(long, default_value_t = default_threads())]
+    threads: usize,
+    /// Prints only one line of JSON on stdout (the summary goes to stderr).
+    #[arg(long)]
+    json: bool,
 }
 
 /// How to read a recording's clock (`predict`, `replay`).
@@ -756,6 +794,75 @@ fn run_predict(a: PredictArgs) -> Result<(), String> {
     Ok(())
 }
 
+fn run_replay(a: ReplayArgs) -> Result<(), String> {
+    let config = match &a.config {
+        Some(path) => read_config(path)?,
+        None => Config::crowd(),
+    };
+    let rec = a.clock.read(&a.file)?;
+    let settings = ReplaySettings {
+        first_episode: a.first_episode,
+        episodes: a.episodes as usize,
+        seed: a.seed,
+        max_time: a.max_time,
+        threads: a.threads,
+        keep_paths: a.svg.is_some(),
+    };
+    let episodes = replay(&rec, &config, &settings).map_err(|e| e.to_string())?;
+    if let Some(dir) = &a.svg {
+        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        for e in &episodes {
+            let path = dir.join(format!("episode-{:04}.svg", e.episode));
+            std::fs::write(&path, replay_figure(&rec, e, config.safety.d_min))
+                .map_err(|err| format!("{}: {err}", path.display()))?;
+        }
+    }
+    let r = replay_aggregate(&rec.name, &episodes);
+    let d_min = config.safety.d_min;
+    let summary = format!(
+        "{}: {} episode(s) of at most {} s, up to {} people in view (time scale {})\n  \
+         goals {} of {} ({:.3}), mean time to goal {:.1} s, frozen {:.3} of {} steps\n  \
+         min distance {:.3} m (d_min {d_min}), steps below d_min {}, below d_min / 2 while moving \
+         {} and standing {}, infeasible steps {}\n  \
+         step p50 {:.1} us, p99 {:.1} us{}",
+        r.file,
+        r.episodes,
+        a.max_time,
+        r.people_max,
+        a.clock.time_scale,
+        r.goals_reached,
+        r.episodes,
+        r.goal_rate,
+        r.mean_time_to_goal_s,
+        r.frozen_fraction,
+        r.steps,
+        r.min_distance,
+        r.steps_below_d_min,
+        r.collisions_moving,
+        r.collisions_standing,
+        r.infeasible_steps,
+        r.step_us_p50,
+        r.step_us_p99,
+        r.worst_episode.map_or(String::new(), |w| format!(
+            "\n  closest episode {w}: safehri replay {} --time-scale {} --seed {} \
+             --first-episode {w} --episodes 1 --svg DIR",
+            a.file.display(),
+            a.clock.time_scale,
+            a.seed
+        )),
+    );
+    if a.json {
+        eprintln!("{summary}");
+        let mut v = serde_json::to_value(&r).map_err(|e| e.to_string())?;
+        v["time_scale"] = a.clock.time_scale.into();
+        v["seed"] = a.seed.into();
+        println!("{v}");
+    } else {
+        println!("{summary}");
+    }
+    Ok(())
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
@@ -764,6 +871,7 @@ fn main() -> ExitCode {
         Command::Bench(a) => run_bench(a),
         Command::TrainMlp(a) => run_train_mlp(a),
         Command::Predict(a) => run_predict(a),
+        Command::Replay(a) => run_replay(a),
         Command::Config(a) => {
             let c = if a.paper {
                 Config::paper()
