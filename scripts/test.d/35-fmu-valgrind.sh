@@ -1,7 +1,6 @@
 #!/usr/bin/env bash
-# The FMU's fmi2 glue under valgrind memcheck: the release shared library (target/release,
-# as `cargo xtask fmu` packs it) driven by fmu/tests/c/valgrind_driver.c through a run of
-# steps, state round trips, a corrupted state and refused calls; any memory error or leak
+# The FMU's fmi2 glue under valgrind memcheck: the shared library target/fmu/SafeHri.fmu ships,
+# driven by fmu/tests/c/valgrind_driver.c through a run of steps, state round trips, a corrupted state and refused calls; any memory error or leak
 # fails. Installs valgrind if it is missing. About a minute.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -11,9 +10,18 @@ command -v valgrind > /dev/null || {
 }
 OUT=build/fmu-valgrind
 mkdir -p "$OUT"
-echo "-- cargo build --release -p safehri-fmu"
-cargo build --release -p safehri-fmu --lib --bin safehri-fmu-md
-guid=$(target/release/safehri-fmu-md guid)
+# The binary the FMU ships (30-fmu.sh packed it; packed here if it did not run), not a build of
+# its own: another build of the core in target/release would overwrite the library files every
+# other part links (the core is a cdylib: no hash in their names) and make them all rebuild.
+if [ ! -f target/fmu/SafeHri.fmu ]; then
+  echo "-- cargo xtask fmu (30-fmu.sh did not run)"
+  cargo xtask fmu
+fi
+rm -rf "$OUT/fmu"
+mkdir -p "$OUT/fmu"
+python3 -m zipfile -e target/fmu/SafeHri.fmu "$OUT/fmu"
+guid=$(sed -n 's/.*guid="\([^"]*\)".*/\1/p' "$OUT/fmu/modelDescription.xml" | head -1)
+test -n "$guid"
 # Value references from the generated (and test-checked) variable table of docs/fmu.md.
 vr() { sed -n "s/^| \([0-9]*\) | \`$1\` |.*/\1/p" docs/fmu.md | head -1; }
 # Loaded by path with dlopen, as an importer loads binaries/linux64/SafeHri.so.
@@ -21,4 +29,4 @@ cc -std=c99 -Wall -Wextra -Werror -o "$OUT/driver" fmu/tests/c/valgrind_driver.c
 echo "-- valgrind $OUT/driver"
 valgrind -q --error-exitcode=97 --leak-check=full \
   --show-leak-kinds=definite,indirect,possible --errors-for-leak-kinds=definite,indirect,possible \
-  "$OUT/driver" "$PWD/target/release/libsafehri_fmu.so" "$guid" "$(vr robot.x)" "$(vr u.x)" "$(vr d_min)"
+  "$OUT/driver" "$PWD/$OUT/fmu/binaries/linux64/SafeHri.so" "$guid" "$(vr robot.x)" "$(vr u.x)" "$(vr d_min)"

@@ -37,7 +37,9 @@ run_pytest() {
   [ "$rc" -eq 0 ] || exit "$rc"
 }
 # The campaign tests compare a cell with `safehri simulate` (built by cargo test --release).
-cargo build --release --quiet --bin safehri
+# The features of scripts/test.sh's cargo test: the binary it built, not a rebuild of the core
+# (test-hooks only adds a hook no command calls).
+cargo build --release --quiet --bin safehri --features safehri/test-hooks
 export SAFEHRI_CLI="$PWD/target/release/safehri"
 echo "== pytest python/tests"
 # From another directory: the installed package is tested, not the source tree.

@@ -7,13 +7,15 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 OUT=build/examples
 mkdir -p "$OUT"
+# With the features of scripts/test.sh's cargo test, which built these already (another feature
+# set would rebuild the core: test-hooks only adds a hook the examples never call).
 for s in risk_neutral risk_seeking risk_averse; do
   echo "-- cargo run --release --example crossing $s"
-  cargo run --quiet --release --example crossing "$s" > "$OUT/rust-$s.txt"
+  cargo run --quiet --release --features safehri/test-hooks --example crossing "$s" > "$OUT/rust-$s.txt"
   tail -n 1 "$OUT/rust-$s.txt"
 done
 echo "-- examples/c/crossing.c"
-cargo build --quiet --release --lib
+cargo build --quiet --release --lib --features safehri/test-hooks
 cc -std=c99 -Wall -Wextra -pedantic -Werror -Iinclude examples/c/crossing.c \
   target/release/libsafehri.a -lm -lpthread -ldl -o "$OUT/crossing-c"
 "$OUT/crossing-c" > "$OUT/c.txt"

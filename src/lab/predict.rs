@@ -393,8 +393,13 @@ mod tests {
     fn cv_from_rows(text: &str) -> (f64, f64, usize) {
         let mut by: HashMap<i64, Vec<(i64, f64, f64)>> = HashMap::new();
         for line in text.lines().filter(|l| !l.trim().is_empty()) {
-            let v: Vec<f64> = line.split_whitespace().map(|x| x.parse().unwrap()).collect();
-            by.entry(v[1] as i64).or_default().push((v[0] as i64, v[2], v[3]));
+            let v: Vec<f64> = line
+                .split_whitespace()
+                .map(|x| x.parse().unwrap())
+                .collect();
+            by.entry(v[1] as i64)
+                .or_default()
+                .push((v[0] as i64, v[2], v[3]));
         }
         let (mut ade, mut fde, mut n) = (0.0, 0.0, 0);
         for rows in by.values_mut() {
@@ -430,8 +435,16 @@ mod tests {
             let r = predict(&rec, &Config::crowd(), &PredictSettings::default()).unwrap();
             let (cv_ade, cv_fde, n) = cv_from_rows(&text);
             assert_eq!(r.windows, n, "{name}");
-            assert!((r.cv_ade - cv_ade).abs() < 1e-9, "{name}: {} vs {cv_ade}", r.cv_ade);
-            assert!((r.cv_fde - cv_fde).abs() < 1e-9, "{name}: {} vs {cv_fde}", r.cv_fde);
+            assert!(
+                (r.cv_ade - cv_ade).abs() < 1e-9,
+                "{name}: {} vs {cv_ade}",
+                r.cv_ade
+            );
+            assert!(
+                (r.cv_fde - cv_fde).abs() < 1e-9,
+                "{name}: {} vs {cv_fde}",
+                r.cv_fde
+            );
             assert!(r.ade <= r.cv_ade && r.fde <= r.cv_fde, "{name}: {r:?}");
             assert!((r.ade_vs_cv.mean_diff - (r.ade - r.cv_ade)).abs() < 1e-9);
             assert!(r.coverage["3"] >= 0.98, "{name}: {:?}", r.coverage);

@@ -13,7 +13,7 @@ use crate::any_agent::{with_agent, AnyAgent};
 use crate::config::{Config, MAX_HUMANS};
 use crate::dynamics::DoubleIntegrator;
 use crate::error::{Error, Result};
-use crate::lab::crowd::{StepFlags, Tally, FROZEN_SPEED, GOAL_RADIUS};
+use crate::lab::crowd::{StepFlags, Tally, FROZEN_SPEED};
 use crate::lab::long_run::{episode_rng, run_indexed};
 use crate::lab::recording::{PersonState, Recording};
 use nalgebra::{SVector, Vector2, Vector4};
@@ -75,6 +75,10 @@ pub struct ReplayEpisode {
     pub collisions_moving: u64,
     /// Steps closer than d_min / 2 with the robot standing (someone walked into it).
     pub collisions_standing: u64,
+    /// Of `collisions_moving`, the steps whose closest person had been in view for less than a
+    /// second: people who came into view next to the robot (where the annotation of their
+    /// track begins), whom no monitor could have seen coming.
+    pub collisions_moving_entering: u64,
     /// Steps where no control satisfied every constraint.
     pub infeasible_steps: u64,
     /// Steps slower than FROZEN_SPEED away from the goal.
@@ -119,6 +123,8 @@ pub struct ReplayReport {
     pub collisions_moving: u64,
     /// Steps closer than d_min / 2 with the robot standing.
     pub collisions_standing: u64,
+    /// Of `collisions_moving`, steps whose closest person came into view less than 1 s before.
+    pub collisions_moving_entering: u64,
     /// Steps without a control satisfying every constraint.
     pub infeasible_steps: u64,
     /// Steps slower than FROZEN_SPEED away from the goal.
@@ -147,7 +153,10 @@ pub fn replay(rec: &Recording, config: &Config, s: &ReplaySettings) -> Result<Ve
     if !(s.max_time.is_finite() && s.max_time > config.dt) {
         return Err(Error::input(
             "max_time",
-            format!("must be finite and longer than dt = {}, got {}", config.dt, s.max_time),
+            format!(
+                "must be finite and longer than dt = {}, got {}",
+                config.dt, s.max_time
+            ),
         ));
     }
     let most = rec.most_at_once();
@@ -243,6 +252,8 @@ fn run_episode<const D: usize, const N: usize, const P: usize>(
     let mut observed = vec![HumanObservation::<D, N>::absent(); humans];
     let mut people: Vec<PersonState> = Vec::with_capacity(humans);
     let mut next: Vec<Vector4<f64>> = Vec::with_capacity(humans);
+    // The period each person in view came into view (None while out of view).
+    let mut since: Vec<Option<usize>> = vec![None; rec.people.len()];
     let mut out = ReplayEpisode {
         episode,
         start_time: draw.t0,
@@ -255,6 +266,7 @@ fn run_episode<const D: usize, const N: usize, const P: usize>(
         steps_below_d_min: 0,
         collisions_moving: 0,
         collisions_standing: 0,
+        collisions_moving_entering: 0,
         infeasible_steps: 0,
         frozen_steps: 0,
         people_max: 0,
@@ -277,6 +289,7 @@ fn run_episode<const D: usize, const N: usize, const P: usize>(
             if let Some(p) = *h {
                 if !people.iter().any(|q| q.person == p) {
                     slot_of[p] = None;
+                    since[p] = None;
                     *h = None;
                     observed[slot] = HumanObservation::absent();
                 }
@@ -292,6 +305,7 @@ fn run_episode<const D: usize, const N: usize, const P: usize>(
                         .expect("slots for the most in view at once");
                     holder[slot] = Some(q.person);
                     slot_of[q.person] = Some(slot);
+                    since[q.person] = Some(k);
                     agent.reset_human(slot)?;
                     slot
                 }
@@ -315,22 +329,30 @@ fn run_episode<const D: usize, const N: usize, const P: usize>(
         // the recording has them a period later.
         rec.states_at(t + dt, &mut people);
         next.clear();
-        next.extend(people.iter().map(|q| {
-            Vector4::new(q.position[0], q.position[1], q.velocity[0], q.velocity[1])
-        }));
+        next.extend(
+            people
+                .iter()
+                .map(|q| Vector4::new(q.position[0], q.position[1], q.velocity[0], q.velocity[1])),
+        );
         let planar = Vector4::new(x_r[0], x_r[1], x_r[2], x_r[3]);
         let p_r = Vector2::new(x_r[0], x_r[1]);
         let speed = Vector2::new(x_r[2], x_r[3]).norm();
-        if let Some(q) = people
-            .iter()
-            .min_by(|a, b| (a.position - p_r).norm().total_cmp(&(b.position - p_r).norm()))
-        {
+        if let Some(q) = people.iter().min_by(|a, b| {
+            (a.position - p_r)
+                .norm()
+                .total_cmp(&(b.position - p_r).norm())
+        }) {
             let d = (q.position - p_r).norm();
             if d < out.min_distance {
                 out.closest = ([p_r[0], p_r[1]], [q.position[0], q.position[1]]);
             }
             if d < 0.5 * d_min && speed <= FROZEN_SPEED {
                 out.collisions_standing += 1;
+            }
+            // Someone new a period later has no slot yet: they entered at k + 1.
+            let entered = since[q.person].unwrap_or(k + 1);
+            if d < 0.5 * d_min && speed > FROZEN_SPEED && ((k + 1 - entered) as f64) * dt < 1.0 {
+                out.collisions_moving_entering += 1;
             }
         }
         if s.keep_paths {
@@ -363,13 +385,15 @@ fn run_episode<const D: usize, const N: usize, const P: usize>(
     out.collisions_moving = r.collisions_moving;
     out.infeasible_steps = r.infeasible_steps;
     out.frozen_steps = r.frozen_steps;
-    debug_assert!(GOAL_RADIUS > 0.0);
     Ok(out)
 }
 
 /// The report of `episodes` of recording `file`.
 pub fn aggregate(file: &str, episodes: &[ReplayEpisode]) -> ReplayReport {
-    let mut ns: Vec<u64> = episodes.iter().flat_map(|e| e.step_ns.iter().copied()).collect();
+    let mut ns: Vec<u64> = episodes
+        .iter()
+        .flat_map(|e| e.step_ns.iter().copied())
+        .collect();
     ns.sort_unstable();
     let quantile = |q: f64| {
         if ns.is_empty() {
@@ -400,6 +424,7 @@ pub fn aggregate(file: &str, episodes: &[ReplayEpisode]) -> ReplayReport {
         steps_below_d_min: sum(|e| e.steps_below_d_min),
         collisions_moving: sum(|e| e.collisions_moving),
         collisions_standing: sum(|e| e.collisions_standing),
+        collisions_moving_entering: sum(|e| e.collisions_moving_entering),
         infeasible_steps: sum(|e| e.infeasible_steps),
         frozen_steps: frozen,
         frozen_fraction: frozen as f64 / steps.max(1) as f64,
@@ -427,7 +452,11 @@ pub fn figure(rec: &Recording, e: &ReplayEpisode, d_min: f64) -> String {
             continue;
         }
         paths.push(Path {
-            label: if labelled { String::new() } else { "people (recorded)".into() },
+            label: if labelled {
+                String::new()
+            } else {
+                "people (recorded)".into()
+            },
             points: person.clone(),
             color: 3,
             dashed: true,
@@ -518,8 +547,14 @@ mod tests {
         }
         let r = aggregate(&rec.name, &one);
         assert_eq!(r.steps, one.iter().map(|e| e.steps).sum::<usize>());
-        assert_eq!(r.goals_reached, one.iter().filter(|e| e.goal_reached).count());
-        let worst = one.iter().map(|e| e.min_distance).fold(f64::INFINITY, f64::min);
+        assert_eq!(
+            r.goals_reached,
+            one.iter().filter(|e| e.goal_reached).count()
+        );
+        let worst = one
+            .iter()
+            .map(|e| e.min_distance)
+            .fold(f64::INFINITY, f64::min);
         assert_eq!(r.min_distance, worst);
         assert!(r.step_us_p50 > 0.0 && r.step_us_p99 >= r.step_us_p50);
     }
@@ -537,7 +572,11 @@ mod tests {
         let e = &replay(&rec, &Config::crowd(), &s).unwrap()[0];
         assert_eq!(e.robot_path.len(), e.steps);
         let svg = figure(&rec, e, 1.0);
-        assert!(svg.starts_with("<svg") && svg.contains("robot"), "{}", &svg[..200]);
+        assert!(
+            svg.starts_with("<svg") && svg.contains("robot"),
+            "{}",
+            &svg[..200]
+        );
         assert!(svg.contains("people (recorded)") && svg.contains("in m"));
     }
 }

@@ -141,21 +141,30 @@ pub fn install(args: &[String]) -> Result<PathBuf, String> {
             .join(prefix)
     };
     let (root, target) = workspace()?;
+    // A target directory of its own: the core is a cdylib, so its library files carry no
+    // hash, and this build (other features) would overwrite the ones every other build of
+    // target/release links, which then all rebuild the core.
+    let target = target.join("capi");
     let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
     // The C ABI alone: no lab, no command line, no reference QP (what a simulator links).
     eprintln!(
-        "xtask: cargo build --release --lib -p safehri --no-default-features --features capi"
+        "xtask: cargo build --release --lib -p safehri --no-default-features --features capi \
+         (target directory {})",
+        target.display()
     );
-    run(Command::new(&cargo).current_dir(&root).args([
-        "build",
-        "--release",
-        "--lib",
-        "--package",
-        "safehri",
-        "--no-default-features",
-        "--features",
-        "capi",
-    ]))?;
+    run(Command::new(&cargo)
+        .current_dir(&root)
+        .env("CARGO_TARGET_DIR", &target)
+        .args([
+            "build",
+            "--release",
+            "--lib",
+            "--package",
+            "safehri",
+            "--no-default-features",
+            "--features",
+            "capi",
+        ]))?;
     let release = target.join("release");
     let lib = prefix.join("lib");
     let library = format!("libsafehri.so.{VERSION}");

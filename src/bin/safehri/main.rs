@@ -823,7 +823,8 @@ fn run_replay(a: ReplayArgs) -> Result<(), String> {
         "{}: {} episode(s) of at most {} s, up to {} people in view (time scale {})\n  \
          goals {} of {} ({:.3}), mean time to goal {:.1} s, frozen {:.3} of {} steps\n  \
          min distance {:.3} m (d_min {d_min}), steps below d_min {}, below d_min / 2 while moving \
-         {} and standing {}, infeasible steps {}\n  \
+         {} ({} of them with someone in view for less than 1 s) and standing {}, infeasible \
+         steps {}\n  \
          step p50 {:.1} us, p99 {:.1} us{}",
         r.file,
         r.episodes,
@@ -839,6 +840,7 @@ fn run_replay(a: ReplayArgs) -> Result<(), String> {
         r.min_distance,
         r.steps_below_d_min,
         r.collisions_moving,
+        r.collisions_moving_entering,
         r.collisions_standing,
         r.infeasible_steps,
         r.step_us_p50,
