@@ -27,9 +27,10 @@
  * (`SafeHriHumanOutput`, `safehri_agent_human_output`) and `safehri_output_value`.
  * 3: `SAFEHRI_STATUS_NUMERICAL`, integrity-checked saved state (version 3 bytes).
  * 4: presence per slot (`safehri_agent_set_present`, `safehri_agent_get_present`) and
- * `SAFEHRI_MAX_HUMANS`.
+ * `SAFEHRI_MAX_HUMANS`. 5: people whose goal is unknown (`safehri_agent_set_goal_known`,
+ * `safehri_agent_get_goal_known`).
  */
-#define SAFEHRI_ABI_VERSION 4
+#define SAFEHRI_ABI_VERSION 5
 
 /**
  * Largest number of people (slots) one agent guards: the largest `humans` of a
@@ -221,7 +222,8 @@ typedef struct SafeHriObservation {
     /**
      * Per human, its state (2D values) then its goal position (D values): `humans *
      * human_len` values. The values of a slot marked absent (`safehri_agent_set_present`)
-     * are not read: they may be anything, NaN included (ABI 4).
+     * are not read: they may be anything, NaN included (ABI 4); nor are the goal values of a
+     * slot whose goal is marked unknown (`safehri_agent_set_goal_known`, ABI 5).
      */
     const double *humans;
     /**
@@ -418,7 +420,9 @@ enum SafeHriStatus safehri_agent_dims(const struct SafeHriAgent *agent, struct S
  * `SAFEHRI_STATUS_INVALID_INPUT` for a wrong length, a NaN or an infinity in the robot's
  * inputs or a present person's (the message names the input, for example `human[2].state`),
  * or a missing reference under the external strategy. The slots marked absent with
- * `safehri_agent_set_present` are skipped (their values in `obs.humans` are not read).
+ * `safehri_agent_set_present` are skipped (their values in `obs.humans` are not read), and
+ * so are the goal values of the slots whose goal is marked unknown with
+ * `safehri_agent_set_goal_known`.
  *
  * # Safety
  * `agent` is NULL or a live agent not used by another thread; `obs` is NULL or points to an
@@ -475,6 +479,39 @@ enum SafeHriStatus safehri_agent_get_present(const struct SafeHriAgent *agent,
                                              bool *out);
 
 /**
+ * Marks the goal of the person in slot `index` (0-based, below `SafeHriDims.humans`) as
+ * known (`known` true, the default) or unknown, from the next step on (ABI 5). Like presence
+ * it is an input the handle holds: every later `safehri_agent_step` uses it until it is set
+ * again. A person whose goal is unknown (a passer-by, a tracked pedestrian) has no goal term
+ * in the model: the features see the goal where the person is (p_H - g = 0), so their
+ * prediction is the one with the goal set to their own position, and the goal block of
+ * theta is neither used for them nor learned from them. The slot's goal values in
+ * `SafeHriObservation.humans` are not read (NaN is fine; the array keeps its full length);
+ * its state values are read and checked as before. The flag is the slot's, not the
+ * person's: it stays as set when the slot is absent, restarted or taken by someone else.
+ * It is not part of the saved state: `safehri_agent_reset`, `safehri_agent_restore` and
+ * `safehri_agent_new_from_state` make every goal known, as does creation.
+ * `SAFEHRI_STATUS_INVALID_ARGUMENT` for an index out of range (nothing changes).
+ *
+ * # Safety
+ * `agent` is NULL or a live agent not used by another thread.
+ */
+enum SafeHriStatus safehri_agent_set_goal_known(struct SafeHriAgent *agent,
+                                                uint32_t index,
+                                                bool known);
+
+/**
+ * Writes whether the goal of slot `index` is known (see `safehri_agent_set_goal_known`) to
+ * `*out` (ABI 5). `SAFEHRI_STATUS_INVALID_ARGUMENT` for an index out of range.
+ *
+ * # Safety
+ * `agent` is NULL or a live agent; `out` is NULL or valid for writes.
+ */
+enum SafeHriStatus safehri_agent_get_goal_known(const struct SafeHriAgent *agent,
+                                                uint32_t index,
+                                                bool *out);
+
+/**
  * Writes the latest step's outputs for person `index` (0-based, below `SafeHriDims.humans`)
  * to `*out`. Before the first step the values are the initial ones (zero prediction, infinite
  * distance); a slot absent at the latest step reports phi = -inf and distance = +inf.
@@ -509,8 +546,9 @@ enum SafeHriStatus safehri_output_value(const struct SafeHriAgent *agent,
 /**
  * Returns the agent to the state right after its creation, with the configuration in force
  * (strategy and safety switches included). Also clears the effect of an internal error.
- * Every slot is present again, as at creation (`safehri_agent_set_present`): a caller whose
- * scene still has empty slots marks them absent again before the next step.
+ * Every slot is present again and every goal known, as at creation
+ * (`safehri_agent_set_present`, `safehri_agent_set_goal_known`): a caller whose scene still
+ * has empty slots or unknown goals marks them again before the next step.
  *
  * # Safety
  * `agent` is NULL or a live agent not used by another thread.
@@ -645,8 +683,8 @@ enum SafeHriStatus safehri_agent_state_size(const struct SafeHriAgent *agent, si
  * into the caller's `buf` of `capacity` bytes and its size into `*len`. With `buf` NULL or
  * too small: `SAFEHRI_STATUS_BUFFER_TOO_SMALL`, `*len` still set (the size query). The bytes
  * hold no pointers; restoring them and stepping gives bit-identical outputs. They are the
- * core agent's state only: presence (`safehri_agent_set_present`) is an input the handle
- * holds and is not in them.
+ * core agent's state only: presence and known goals (`safehri_agent_set_present`,
+ * `safehri_agent_set_goal_known`) are inputs the handle holds and are not in them.
  *
  * # Safety
  * `agent` is NULL or a live agent; `buf` is NULL or valid for writes of `capacity` bytes;
@@ -661,7 +699,8 @@ enum SafeHriStatus safehri_agent_save(const struct SafeHriAgent *agent,
  * Replaces the agent's whole state with saved bytes (of either dimension: the agent takes the
  * saved configuration). On failure (`SAFEHRI_STATUS_STATE`: truncated, corrupt, other
  * version) nothing changes. Also clears the effect of an internal error. Every slot is
- * present afterwards (presence is not in the saved bytes: see `safehri_agent_set_present`).
+ * present and every goal known afterwards (neither is in the saved bytes: see
+ * `safehri_agent_set_present` and `safehri_agent_set_goal_known`).
  *
  * # Safety
  * `agent` is NULL or a live agent not used by another thread; `buf` is NULL or valid for
@@ -672,7 +711,8 @@ enum SafeHriStatus safehri_agent_restore(struct SafeHriAgent *agent,
                                          size_t len);
 
 /**
- * Creates an agent from saved bytes into `*out` (NULL on failure); every slot is present.
+ * Creates an agent from saved bytes into `*out` (NULL on failure); every slot is present
+ * and every goal known.
  *
  * # Safety
  * `buf` is NULL or valid for reads of `len` bytes; `out` is NULL or valid for writes of a

@@ -138,7 +138,7 @@ public:
         check(safehri_agent_step(handle_.get(), &obs, &out));
         return out;
     }
-    /** Back to the state right after creation (every slot present again). */
+    /** Back to the state right after creation (every slot present and every goal known again). */
     void reset() { check(safehri_agent_reset(handle_.get())); }
     /** Marks slot `index` as holding a person or empty from the next step on (see
      *  safehri_agent_set_present: an absent slot's values in `humans` are not read). */
@@ -150,6 +150,18 @@ public:
         bool p = true;
         check(safehri_agent_get_present(handle_.get(), index, &p));
         return p;
+    }
+    /** Marks the goal of the person in slot `index` as known or unknown from the next step on
+     *  (see safehri_agent_set_goal_known: an unknown goal's values in `humans` are not read,
+     *  and the person is predicted as if their goal were where they stand). */
+    void set_goal_known(std::uint32_t index, bool known) {
+        check(safehri_agent_set_goal_known(handle_.get(), index, known));
+    }
+    /** Whether the goal of the person in slot `index` is known. */
+    bool goal_known(std::uint32_t index) const {
+        bool k = true;
+        check(safehri_agent_get_goal_known(handle_.get(), index, &k));
+        return k;
     }
     /** Chooses the reference strategy. */
     void set_strategy(SafeHriStrategy s) {

@@ -779,3 +779,226 @@ fn steps_with_absent_slots_allocate_nothing() {
     assert!(out.steps == 51);
     unsafe { safehri_agent_free(agent) };
 }
+
+// ---------------------------------------------------------------------------------------------
+// Unknown goals (ABI 5): `safehri_agent_set_goal_known` / `safehri_agent_get_goal_known`.
+
+fn goal_known(agent: *const SafeHriAgent, i: u32) -> bool {
+    let mut k = false;
+    let s = unsafe { safehri_agent_get_goal_known(agent, i, &mut k) };
+    assert_eq!(s, SafeHriStatus::SAFEHRI_STATUS_OK, "{}", last_error());
+    k
+}
+
+fn set_goal_known(agent: *mut SafeHriAgent, i: u32, on: bool) {
+    let s = unsafe { safehri_agent_set_goal_known(agent, i, on) };
+    assert_eq!(s, SafeHriStatus::SAFEHRI_STATUS_OK, "{}", last_error());
+}
+
+/// Two people, the nominal model as the prior (so that the goal term pulls from the first
+/// step on).
+const NOMINAL_PAIR: &str = "humans = 2\n[estimator]\ninitial = { scaled = 1.0 }\n";
+
+/// Slot 1's goal marked unknown with NaN in its goal values: every step is accepted and is
+/// byte for byte the step of an agent told that person's goal is where the person stands (what
+/// "unknown" means in the model), the models learned are the same, and an agent told a goal
+/// far away predicts otherwise (so the comparison can tell).
+#[test]
+fn an_unknown_goal_is_not_read_and_predicts_as_the_goal_at_the_person() {
+    use SafeHriStatus::*;
+    let unknown = abi_agent(NOMINAL_PAIR, Strategy::RiskNeutral);
+    let here = abi_agent(NOMINAL_PAIR, Strategy::RiskNeutral);
+    let far = abi_agent(NOMINAL_PAIR, Strategy::RiskNeutral);
+    assert!(
+        goal_known(unknown, 0) && goal_known(unknown, 1),
+        "goals start known"
+    );
+    set_goal_known(unknown, 1, false);
+    assert!(goal_known(unknown, 0) && !goal_known(unknown, 1));
+    let mut scene = Scene::new();
+    let (mut a, mut b, mut c) = (zero_output(), zero_output(), zero_output());
+    let mut differs = 0;
+    for k in 0..50 {
+        let t = k as f64 * 0.1;
+        // Person 2 walks across in front of the robot, slowing down.
+        let p2 = [1.5 - 0.4 * t, 3.0 - 0.6 * t, -0.4, -0.6];
+        let mut people = [0.0; 12];
+        people[..6].copy_from_slice(&scene.human);
+        people[6..10].copy_from_slice(&p2);
+        let mut with_nan = people;
+        with_nan[10] = f64::NAN;
+        with_nan[11] = f64::INFINITY;
+        let mut at_person = people;
+        at_person[10..].copy_from_slice(&p2[..2]);
+        let mut far_goal = people;
+        far_goal[10..].copy_from_slice(&[-9.0, -9.0]);
+        unsafe {
+            let o = obs_of(&scene.robot, &scene.goal, &with_nan);
+            assert_eq!(
+                safehri_agent_step(unknown, &o, &mut a),
+                SAFEHRI_STATUS_OK,
+                "step {k}: {}",
+                last_error()
+            );
+            let o = obs_of(&scene.robot, &scene.goal, &at_person);
+            assert_eq!(safehri_agent_step(here, &o, &mut b), SAFEHRI_STATUS_OK);
+            let o = obs_of(&scene.robot, &scene.goal, &far_goal);
+            assert_eq!(safehri_agent_step(far, &o, &mut c), SAFEHRI_STATUS_OK);
+        }
+        assert!(bits(&a) == bits(&b), "step {k}: {a:?}\n{b:?}");
+        let (hu, hh, hf) = (
+            human_output(unknown, 1),
+            human_output(here, 1),
+            human_output(far, 1),
+        );
+        assert_eq!(hu.predicted, hh.predicted, "step {k}");
+        assert_eq!(hu.covariance, hh.covariance, "step {k}");
+        differs += (hu.predicted != hf.predicted) as usize;
+        scene.advance(&a.u, k);
+    }
+    assert!(
+        differs > 40,
+        "a far goal pulls the prediction ({differs} of 50 steps)"
+    );
+    assert!(theta_and_sigma(unknown, 1) == theta_and_sigma(here, 1));
+    assert!(theta_and_sigma(unknown, 1) != theta_and_sigma(far, 1));
+    // Known again: its NaN goal is refused, naming it; the agent is unchanged and usable.
+    set_goal_known(unknown, 1, true);
+    let mut people = [0.0; 12];
+    people[..6].copy_from_slice(&scene.human);
+    people[6..].copy_from_slice(&[0.0, 3.0, 0.0, -0.3, f64::NAN, 0.0]);
+    let s =
+        unsafe { safehri_agent_step(unknown, &obs_of(&scene.robot, &scene.goal, &people), &mut a) };
+    assert_eq!(s, SAFEHRI_STATUS_INVALID_INPUT);
+    let msg = last_error();
+    assert!(msg.contains("human[1].goal[0]"), "{msg}");
+    // An unknown goal does not excuse a NaN in the state.
+    set_goal_known(unknown, 1, false);
+    people[6 + 1] = f64::NAN;
+    let s =
+        unsafe { safehri_agent_step(unknown, &obs_of(&scene.robot, &scene.goal, &people), &mut a) };
+    assert_eq!(s, SAFEHRI_STATUS_INVALID_INPUT);
+    let msg = last_error();
+    assert!(msg.contains("human[1].state[1]"), "{msg}");
+    assert!(theta_and_sigma(unknown, 1) == theta_and_sigma(here, 1));
+    unsafe {
+        for agent in [unknown, here, far] {
+            safehri_agent_free(agent);
+        }
+    }
+}
+
+/// Bad calls are refused with the presence calls' statuses and change nothing; the flags are
+/// the handle's: reset, restore and creation from saved bytes make every goal known, absence
+/// and `reset_human` leave them as set, and steps that toggle them allocate nothing.
+#[test]
+fn bad_goal_known_calls_are_refused_and_the_flags_are_the_handles() {
+    use SafeHriStatus::*;
+    let agent = abi_agent(NOMINAL_PAIR, Strategy::RiskNeutral);
+    let mut k = true;
+    unsafe {
+        assert_eq!(
+            safehri_agent_set_goal_known(agent, 2, false),
+            SAFEHRI_STATUS_INVALID_ARGUMENT
+        );
+        let msg = last_error();
+        assert!(
+            msg.contains("safehri_agent_set_goal_known") && msg.contains("person 2 out of range"),
+            "{msg}"
+        );
+        assert_eq!(
+            safehri_agent_set_goal_known(agent, u32::MAX, false),
+            SAFEHRI_STATUS_INVALID_ARGUMENT
+        );
+        assert_eq!(
+            safehri_agent_get_goal_known(agent, 2, &mut k),
+            SAFEHRI_STATUS_INVALID_ARGUMENT
+        );
+        assert!(last_error().contains("safehri_agent_get_goal_known"));
+        assert_eq!(
+            safehri_agent_set_goal_known(ptr::null_mut(), 0, false),
+            SAFEHRI_STATUS_NULL_POINTER
+        );
+        assert_eq!(
+            safehri_agent_get_goal_known(ptr::null(), 0, &mut k),
+            SAFEHRI_STATUS_NULL_POINTER
+        );
+        assert_eq!(
+            safehri_agent_get_goal_known(agent, 0, ptr::null_mut()),
+            SAFEHRI_STATUS_NULL_POINTER
+        );
+        assert!(last_error().contains("out"));
+    }
+    assert!(
+        goal_known(agent, 0) && goal_known(agent, 1),
+        "nothing changed"
+    );
+    // The flag is the slot's: absence and reset_human leave it as set.
+    set_goal_known(agent, 1, false);
+    set_present(agent, 1, false);
+    let scene = Scene::new();
+    let mut out = zero_output();
+    let mut people = [f64::NAN; 12];
+    people[..6].copy_from_slice(&scene.human);
+    let step = |agent, people: &[f64; 12], out: &mut SafeHriOutput| unsafe {
+        safehri_agent_step(agent, &obs_of(&scene.robot, &scene.goal, people), out)
+    };
+    assert_eq!(
+        step(agent, &people, &mut out),
+        SAFEHRI_STATUS_OK,
+        "{}",
+        last_error()
+    );
+    assert_eq!(
+        unsafe { safehri_agent_reset_human(agent, 1) },
+        SAFEHRI_STATUS_OK
+    );
+    assert!(!goal_known(agent, 1));
+    set_present(agent, 1, true);
+    people[6..10].copy_from_slice(&[0.0, 3.0, 0.0, -0.3]);
+    assert_eq!(
+        step(agent, &people, &mut out),
+        SAFEHRI_STATUS_OK,
+        "{}",
+        last_error()
+    );
+    // Toggling the flags and stepping allocate nothing.
+    let before = common::allocations();
+    for k in 0..20 {
+        set_goal_known(agent, 0, k % 4 < 2);
+        people[4..6].copy_from_slice(if k % 4 < 2 {
+            &scene.human[4..6]
+        } else {
+            &[f64::NAN, f64::NAN]
+        });
+        assert_eq!(step(agent, &people, &mut out), SAFEHRI_STATUS_OK, "{k}");
+    }
+    assert_eq!(common::allocations() - before, 0);
+    // Not in the saved state; reset, restore and creation from bytes make every goal known.
+    set_goal_known(agent, 0, false);
+    let mut len = 0usize;
+    unsafe {
+        assert_eq!(safehri_agent_state_size(agent, &mut len), SAFEHRI_STATUS_OK);
+        let mut saved = vec![0u8; len];
+        assert_eq!(
+            safehri_agent_save(agent, saved.as_mut_ptr(), len, &mut len),
+            SAFEHRI_STATUS_OK
+        );
+        let mut twin = ptr::null_mut();
+        assert_eq!(
+            safehri_agent_new_from_state(saved.as_ptr(), len, &mut twin),
+            SAFEHRI_STATUS_OK
+        );
+        assert!(goal_known(twin, 0) && goal_known(twin, 1));
+        assert_eq!(
+            safehri_agent_restore(agent, saved.as_ptr(), len),
+            SAFEHRI_STATUS_OK
+        );
+        assert!(goal_known(agent, 0) && goal_known(agent, 1));
+        set_goal_known(agent, 1, false);
+        assert_eq!(safehri_agent_reset(agent), SAFEHRI_STATUS_OK);
+        assert!(goal_known(agent, 0) && goal_known(agent, 1));
+        safehri_agent_free(agent);
+        safehri_agent_free(twin);
+    }
+}

@@ -22,6 +22,10 @@ pub struct SafeHriAgent {
     /// every step: an input the handle holds, not part of the agent's saved state. Sized at
     /// construction (and restore), all present.
     pub(crate) present: Vec<bool>,
+    /// Whose goal is known (`safehri_agent_set_goal_known`), one flag per person, passed to
+    /// every step like `present`: an input the handle holds, not part of the agent's saved
+    /// state. Sized at construction (and restore), every goal known.
+    pub(crate) goal_known: Vec<bool>,
     /// Set when a panic was caught inside a call on this agent.
     pub(crate) poisoned: bool,
     /// Test hook: the next step panics inside the boundary (see `debug_arm_panic`).
@@ -33,6 +37,7 @@ impl SafeHriAgent {
     pub(crate) fn new(agent: AnyAgent) -> Self {
         SafeHriAgent {
             present: vec![true; agent.humans()],
+            goal_known: vec![true; agent.humans()],
             agent,
             last: FlatOutput::default(),
             poisoned: false,
@@ -145,7 +150,8 @@ pub struct SafeHriObservation {
     pub robot_goal_len: usize,
     /// Per human, its state (2D values) then its goal position (D values): `humans *
     /// human_len` values. The values of a slot marked absent (`safehri_agent_set_present`)
-    /// are not read: they may be anything, NaN included (ABI 4).
+    /// are not read: they may be anything, NaN included (ABI 4); nor are the goal values of a
+    /// slot whose goal is marked unknown (`safehri_agent_set_goal_known`, ABI 5).
     pub humans: *const f64,
     /// Number of values at `humans`.
     pub humans_len: usize,
@@ -362,7 +368,9 @@ pub(crate) fn dims(a: &AnyAgent) -> SafeHriDims {
 /// `SAFEHRI_STATUS_INVALID_INPUT` for a wrong length, a NaN or an infinity in the robot's
 /// inputs or a present person's (the message names the input, for example `human[2].state`),
 /// or a missing reference under the external strategy. The slots marked absent with
-/// `safehri_agent_set_present` are skipped (their values in `obs.humans` are not read).
+/// `safehri_agent_set_present` are skipped (their values in `obs.humans` are not read), and
+/// so are the goal values of the slots whose goal is marked unknown with
+/// `safehri_agent_set_goal_known`.
 ///
 /// # Safety
 /// `agent` is NULL or a live agent not used by another thread; `obs` is NULL or points to an
@@ -399,7 +407,7 @@ pub unsafe extern "C" fn safehri_agent_step(
             };
             let input = FlatInput {
                 present: &a.present,
-                goal_known: &[],
+                goal_known: &a.goal_known,
                 robot: get_slice(obs.robot, obs.robot_len, "obs.robot")?,
                 robot_goal: get_slice(obs.robot_goal, obs.robot_goal_len, "obs.robot_goal")?,
                 humans: get_slice(obs.humans, obs.humans_len, "obs.humans")?,
@@ -509,6 +517,59 @@ pub unsafe extern "C" fn safehri_agent_get_present(
     }
 }
 
+/// Marks the goal of the person in slot `index` (0-based, below `SafeHriDims.humans`) as
+/// known (`known` true, the default) or unknown, from the next step on (ABI 5). Like presence
+/// it is an input the handle holds: every later `safehri_agent_step` uses it until it is set
+/// again. A person whose goal is unknown (a passer-by, a tracked pedestrian) has no goal term
+/// in the model: the features see the goal where the person is (p_H - g = 0), so their
+/// prediction is the one with the goal set to their own position, and the goal block of
+/// theta is neither used for them nor learned from them. The slot's goal values in
+/// `SafeHriObservation.humans` are not read (NaN is fine; the array keeps its full length);
+/// its state values are read and checked as before. The flag is the slot's, not the
+/// person's: it stays as set when the slot is absent, restarted or taken by someone else.
+/// It is not part of the saved state: `safehri_agent_reset`, `safehri_agent_restore` and
+/// `safehri_agent_new_from_state` make every goal known, as does creation.
+/// `SAFEHRI_STATUS_INVALID_ARGUMENT` for an index out of range (nothing changes).
+///
+/// # Safety
+/// `agent` is NULL or a live agent not used by another thread.
+#[no_mangle]
+pub unsafe extern "C" fn safehri_agent_set_goal_known(
+    agent: *mut SafeHriAgent,
+    index: u32,
+    known: bool,
+) -> SafeHriStatus {
+    // SAFETY: the caller's contract: `agent` is NULL or a live agent not used by another thread.
+    unsafe {
+        with_agent("safehri_agent_set_goal_known", agent, false, |a| {
+            let i = slot(a, index)?;
+            a.goal_known[i] = known;
+            Ok(())
+        })
+    }
+}
+
+/// Writes whether the goal of slot `index` is known (see `safehri_agent_set_goal_known`) to
+/// `*out` (ABI 5). `SAFEHRI_STATUS_INVALID_ARGUMENT` for an index out of range.
+///
+/// # Safety
+/// `agent` is NULL or a live agent; `out` is NULL or valid for writes.
+#[no_mangle]
+pub unsafe extern "C" fn safehri_agent_get_goal_known(
+    agent: *const SafeHriAgent,
+    index: u32,
+    out: *mut bool,
+) -> SafeHriStatus {
+    // SAFETY: the caller's contract: `agent` is NULL or a live agent; `out` is NULL or valid for
+    // writes.
+    unsafe {
+        with_agent_ref("safehri_agent_get_goal_known", agent, |a| {
+            let i = slot(a, index)?;
+            put(out, "out", a.goal_known[i])
+        })
+    }
+}
+
 /// Writes the latest step's outputs for person `index` (0-based, below `SafeHriDims.humans`)
 /// to `*out`. Before the first step the values are the initial ones (zero prediction, infinite
 /// distance); a slot absent at the latest step reports phi = -inf and distance = +inf.
@@ -602,8 +663,9 @@ pub unsafe extern "C" fn safehri_output_value(
 
 /// Returns the agent to the state right after its creation, with the configuration in force
 /// (strategy and safety switches included). Also clears the effect of an internal error.
-/// Every slot is present again, as at creation (`safehri_agent_set_present`): a caller whose
-/// scene still has empty slots marks them absent again before the next step.
+/// Every slot is present again and every goal known, as at creation
+/// (`safehri_agent_set_present`, `safehri_agent_set_goal_known`): a caller whose scene still
+/// has empty slots or unknown goals marks them again before the next step.
 ///
 /// # Safety
 /// `agent` is NULL or a live agent not used by another thread.

@@ -36,8 +36,9 @@ use std::ffi::c_char;
 /// (`SafeHriHumanOutput`, `safehri_agent_human_output`) and `safehri_output_value`.
 /// 3: `SAFEHRI_STATUS_NUMERICAL`, integrity-checked saved state (version 3 bytes).
 /// 4: presence per slot (`safehri_agent_set_present`, `safehri_agent_get_present`) and
-/// `SAFEHRI_MAX_HUMANS`.
-pub const SAFEHRI_ABI_VERSION: u32 = 4;
+/// `SAFEHRI_MAX_HUMANS`. 5: people whose goal is unknown (`safehri_agent_set_goal_known`,
+/// `safehri_agent_get_goal_known`).
+pub const SAFEHRI_ABI_VERSION: u32 = 5;
 
 /// Largest number of people (slots) one agent guards: the largest `humans` of a
 /// configuration, and of `SafeHriDims.humans` (ABI 4; the limit was 32 before).

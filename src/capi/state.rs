@@ -62,8 +62,8 @@ pub unsafe extern "C" fn safehri_agent_state_size(
 /// into the caller's `buf` of `capacity` bytes and its size into `*len`. With `buf` NULL or
 /// too small: `SAFEHRI_STATUS_BUFFER_TOO_SMALL`, `*len` still set (the size query). The bytes
 /// hold no pointers; restoring them and stepping gives bit-identical outputs. They are the
-/// core agent's state only: presence (`safehri_agent_set_present`) is an input the handle
-/// holds and is not in them.
+/// core agent's state only: presence and known goals (`safehri_agent_set_present`,
+/// `safehri_agent_set_goal_known`) are inputs the handle holds and are not in them.
 ///
 /// # Safety
 /// `agent` is NULL or a live agent; `buf` is NULL or valid for writes of `capacity` bytes;
@@ -99,7 +99,8 @@ pub unsafe extern "C" fn safehri_agent_save(
 /// Replaces the agent's whole state with saved bytes (of either dimension: the agent takes the
 /// saved configuration). On failure (`SAFEHRI_STATUS_STATE`: truncated, corrupt, other
 /// version) nothing changes. Also clears the effect of an internal error. Every slot is
-/// present afterwards (presence is not in the saved bytes: see `safehri_agent_set_present`).
+/// present and every goal known afterwards (neither is in the saved bytes: see
+/// `safehri_agent_set_present` and `safehri_agent_set_goal_known`).
 ///
 /// # Safety
 /// `agent` is NULL or a live agent not used by another thread; `buf` is NULL or valid for
@@ -121,7 +122,8 @@ pub unsafe extern "C" fn safehri_agent_restore(
     }
 }
 
-/// Creates an agent from saved bytes into `*out` (NULL on failure); every slot is present.
+/// Creates an agent from saved bytes into `*out` (NULL on failure); every slot is present
+/// and every goal known.
 ///
 /// # Safety
 /// `buf` is NULL or valid for reads of `len` bytes; `out` is NULL or valid for writes of a
