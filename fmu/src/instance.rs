@@ -47,6 +47,8 @@ pub struct Model {
     pub last_ids: Vec<i32>,
     /// Presence as set (`human[i].present`; `FMU_MAX_HUMANS`).
     pub present: Vec<bool>,
+    /// Whose goal is known, as set (`human_goal[i].known`; `FMU_MAX_HUMANS`).
+    pub goal_known: Vec<bool>,
     /// The agent, from fmi2ExitInitializationMode on.
     pub agent: Option<AnyAgent>,
 }
@@ -65,6 +67,7 @@ impl Model {
             ids: id_starts(),
             last_ids: id_starts(),
             present: present_starts(),
+            goal_known: goal_known_starts(),
             agent: None,
         }
     }

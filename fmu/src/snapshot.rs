@@ -1,10 +1,10 @@
 //! FMU states: fmi2GetFMUstate / fmi2SetFMUstate keep an in-memory copy of the model;
 //! fmi2SerializeFMUstate writes it as versioned bytes without pointers: `SHFM`, the layout
 //! version (u16, little endian), the GUID, then a postcard payload with the mode, the times,
-//! the sample count, the parameters, inputs (presence flags included) and outputs and the
-//! agent's own versioned bytes,
-//! then a CRC-32 (little endian) of everything before it: corrupted bytes are refused before
-//! they are decoded, and what decodes is checked for consistency.
+//! the sample count, the parameters, inputs (presence and goal-known flags included) and
+//! outputs and the agent's own versioned bytes, then a CRC-32 (little endian) of everything
+//! before it: corrupted bytes are refused before they are decoded, and what decodes is
+//! checked for consistency.
 
 use crate::instance::{Instance, Model};
 use crate::parameters::Params;
@@ -16,8 +16,9 @@ use serde::{Deserialize, Serialize};
 /// Magic bytes of a serialized FMU state.
 pub const STATE_MAGIC: &[u8; 4] = b"SHFM";
 /// Layout version of a serialized FMU state; bumped on any change. 5: the closing CRC-32;
-/// 6: `FMU_MAX_HUMANS` person slots (32, from 8) and their presence inputs.
-pub const STATE_VERSION: u16 = 6;
+/// 6: `FMU_MAX_HUMANS` person slots (32, from 8) and their presence inputs; 7: the
+/// goal-known inputs (`human_goal[i].known`).
+pub const STATE_VERSION: u16 = 7;
 /// Bytes of the closing checksum.
 const CHECKSUM: usize = 4;
 /// Tag of an in-memory FMU state (detects foreign pointers).
@@ -55,6 +56,7 @@ struct SavedModel {
     ids: Vec<i32>,
     last_ids: Vec<i32>,
     present: Vec<bool>,
+    goal_known: Vec<bool>,
     agent: Option<Vec<u8>>,
 }
 
@@ -73,6 +75,7 @@ impl Instance {
             ids: m.ids.clone(),
             last_ids: m.last_ids.clone(),
             present: m.present.clone(),
+            goal_known: m.goal_known.clone(),
             agent: m.agent.as_ref().map(|a| a.to_bytes()),
         };
         let mut out = Vec::with_capacity(8 * 1024);
@@ -94,10 +97,15 @@ impl Instance {
         }
         let version = u16::from_le_bytes([bytes[4], bytes[5]]);
         if version < STATE_VERSION {
+            let what = if version == 6 {
+                "version 6: no `human_goal[i].known` inputs"
+            } else {
+                "version 5 and before: 8 person slots, no presence inputs"
+            };
             return Err(format!(
                 "serialized state version {version}, this FMU reads {STATE_VERSION}: states \
-                 serialized by an earlier release (version 5 and before: 8 person slots, no \
-                 presence inputs) cannot be restored; run the scenario again with this release"
+                 serialized by an earlier release ({what}) cannot be restored; run the \
+                 scenario again with this release"
             ));
         }
         if version != STATE_VERSION {
@@ -151,6 +159,7 @@ impl Instance {
             || saved.ids.len() != FMU_MAX_HUMANS
             || saved.last_ids.len() != FMU_MAX_HUMANS
             || saved.present.len() != FMU_MAX_HUMANS
+            || saved.goal_known.len() != FMU_MAX_HUMANS
         {
             return Err(format!(
                 "serialized state has {} inputs, {} outputs and {} person slots, this FMU \
@@ -198,6 +207,7 @@ impl Instance {
             ids: saved.ids,
             last_ids: saved.last_ids,
             present: saved.present,
+            goal_known: saved.goal_known,
             agent,
         };
         // The time lies in the sample period that ends at the next sample instant.

@@ -65,19 +65,27 @@ impl Instance {
                 .as_mut()
                 .ok_or("no agent: fmi2ExitInitializationMode has not run")?;
             let humans = agent.humans();
-            // An absent slot's inputs are not read; a present one's must be numbers (NaN and
-            // infinities are accepted when set, as "no data", for the slots marked absent).
-            // Checked before anything changes.
+            // An absent slot's inputs are not read, nor are the goal inputs of a slot whose
+            // goal is unknown; what is read must be numbers (NaN and infinities are accepted
+            // when set, as "no data"). Checked before anything changes.
             for p in (0..humans).filter(|p| m.present[*p]) {
                 let first = IN_HUMANS + HUMAN_INPUTS * p;
-                if let Some(i) = (first..first + HUMAN_INPUTS).find(|i| !m.inputs[*i].is_finite()) {
+                // The state's four values, then the goal's two.
+                let read = if m.goal_known[p] { HUMAN_INPUTS } else { 4 };
+                if let Some(i) = (first..first + read).find(|i| !m.inputs[*i].is_finite()) {
+                    let remedy = if i - first < 4 {
+                        format!("`human[{}].present` = false while nobody is there", p + 1)
+                    } else {
+                        format!(
+                            "`human_goal[{}].known` = false when nobody knows the goal",
+                            p + 1
+                        )
+                    };
                     return Err(format!(
-                        "input `{}` is {} but slot {} is present: set a number, or \
-                         `human[{}].present` = false while nobody is there",
+                        "input `{}` is {} but slot {} is present: set a number, or {remedy}",
                         input_name(i),
                         number(m.inputs[i]),
                         p + 1,
-                        p + 1
                     ));
                 }
             }
@@ -90,7 +98,7 @@ impl Instance {
             }
             let input = FlatInput {
                 present: &m.present[..humans],
-                goal_known: &[],
+                goal_known: &m.goal_known[..humans],
                 robot: &m.inputs[IN_ROBOT..IN_ROBOT + 4],
                 robot_goal: &m.inputs[IN_ROBOT_GOAL..IN_ROBOT_GOAL + 2],
                 // Person slots are [x, y, vx, vy, goal x, goal y], one after the other: the

@@ -78,6 +78,7 @@ impl Instance {
             },
             Slot::PersonId(i) => Value::Integer(m.ids[i]),
             Slot::Present(i) => Value::Boolean(m.present[i]),
+            Slot::GoalKnown(i) => Value::Boolean(m.goal_known[i]),
             Slot::ConfigText => return Err(format!("variable `{}` is a String", v.name)),
         })
     }
@@ -89,6 +90,7 @@ impl Instance {
         let mut inputs = self.model.inputs.clone();
         let mut ids = self.model.ids.clone();
         let mut present = self.model.present.clone();
+        let mut goal_known = self.model.goal_known.clone();
         let mut safety_changed = false;
         for &(vr, value) in pairs {
             let v = self.lookup(vr, value.kind())?;
@@ -146,6 +148,11 @@ impl Instance {
                         present[i] = b;
                     }
                 }
+                Slot::GoalKnown(i) => {
+                    if let Value::Boolean(b) = value {
+                        goal_known[i] = b;
+                    }
+                }
                 Slot::Output(_) => {
                     return Err(format!(
                         "output `{}` is computed by the FMU (zero until the first fmi2DoStep) and cannot be set; nothing was applied",
@@ -166,6 +173,7 @@ impl Instance {
         self.model.inputs = inputs;
         self.model.ids = ids;
         self.model.present = present;
+        self.model.goal_known = goal_known;
         Ok(())
     }
 }

@@ -11,7 +11,11 @@
 //! `intervention`. Inputs of person slots beyond `humans` are ignored and their outputs are 0.
 //! Every slot has a Boolean input `human[i].present` (start true): an absent slot's Real
 //! inputs are not read (NaN and infinities are accepted there) and it reports what the core
-//! reports for nobody, `phi[i]` = -inf and `distance[i]` = +inf.
+//! reports for nobody, `phi[i]` = -inf and `distance[i]` = +inf. Every slot has a Boolean
+//! input `human_goal[i].known` (start true): a person whose goal is unknown has no goal term
+//! in the model (as if the goal were where they stand) and their goal inputs are not read.
+//! The goal flags were added after every other variable, at the end of the table, so that no
+//! value reference of the release before them changed.
 
 pub use crate::parameters::FMU_MAX_HUMANS;
 use crate::parameters::{Param, Params};
@@ -69,6 +73,8 @@ pub enum Slot {
     PersonId(usize),
     /// Person slot i's presence input (`human[i+1].present`).
     Present(usize),
+    /// Person slot i's goal-known input (`human_goal[i+1].known`).
+    GoalKnown(usize),
 }
 
 /// One scalar variable.
@@ -492,8 +498,32 @@ fn build() -> Vec<Var> {
             }
         }
     }
+    // Added after everything above (value references from `GOAL_KNOWN_START` on): whose goal
+    // is known. Without a goal the features see the goal where the person is.
+    for p in 0..FMU_MAX_HUMANS {
+        v.push(Var {
+            name: format!("human_goal[{}].known", p + 1),
+            description: format!(
+                "The goal of the person in slot {} is known: false, `human_goal[{0}].x` and `.y` are not read (NaN is fine) and the person is predicted as if their goal were where they stand (no goal term; the goal block of theta is neither used nor learned)",
+                p + 1
+            ),
+            kind: Kind::Boolean,
+            causality: Causality::Input,
+            variability: Variability::Discrete,
+            unit: None,
+            min: None,
+            max: None,
+            start: Some(1.0),
+            slot: Slot::GoalKnown(p),
+        });
+    }
+    debug_assert_eq!(v.len(), GOAL_KNOWN_START + FMU_MAX_HUMANS);
     v
 }
+
+/// Value reference of `human_goal[1].known`: the number of variables of the release before
+/// the goal flags (733), whose value references are unchanged.
+pub const GOAL_KNOWN_START: usize = 733;
 
 fn unit_of(u: Unit, shape: Shape, k: usize) -> Option<&'static str> {
     u.of(shape, k, DIM)
@@ -561,7 +591,7 @@ pub fn start_value(v: &Var) -> Option<Value> {
         Slot::Param(p) => Some(p.get(&Params::default())),
         Slot::Input(_) => v.start.map(Value::Real),
         Slot::PersonId(_) => v.start.map(|x| Value::Integer(x as i32)),
-        Slot::Present(_) => v.start.map(|x| Value::Boolean(x != 0.0)),
+        Slot::Present(_) | Slot::GoalKnown(_) => v.start.map(|x| Value::Boolean(x != 0.0)),
         Slot::Output(_) | Slot::ConfigText => None,
     }
 }
@@ -573,6 +603,11 @@ pub fn id_starts() -> Vec<i32> {
 
 /// The presence inputs' start values (every slot present).
 pub fn present_starts() -> Vec<bool> {
+    vec![true; FMU_MAX_HUMANS]
+}
+
+/// The goal-known inputs' start values (every goal known).
+pub fn goal_known_starts() -> Vec<bool> {
     vec![true; FMU_MAX_HUMANS]
 }
 
@@ -605,7 +640,7 @@ mod tests {
                 Slot::Input(i) => inputs[i] = true,
                 Slot::Output(i) => outputs[i] = true,
                 Slot::Param(_) | Slot::ConfigText => assert_eq!(v.causality, Causality::Parameter),
-                Slot::PersonId(_) | Slot::Present(_) => {
+                Slot::PersonId(_) | Slot::Present(_) | Slot::GoalKnown(_) => {
                     assert_eq!(v.causality, Causality::Input)
                 }
             }

@@ -379,6 +379,43 @@ def test_an_absent_person_with_nan_inputs_is_not_read_and_reports_an_infinite_di
     a.close()
 
 
+def test_an_unknown_goal_is_not_read_and_predicts_as_the_goal_where_the_person_stands(unzipdir):
+    # human_goal[2].known = false with NaN goal inputs: every step is accepted and equals the
+    # run given the person's own position as their goal (docs/fmu.md); a far goal differs.
+    md = read_model_description(unzipdir)
+    v = {x.name: x for x in md.modelVariables}
+    known = v["human_goal[2].known"]
+    assert (known.type, known.causality, known.variability, known.start) == \
+        ("Boolean", "input", "discrete", "true")
+    assert "human_goal[32].known" in v and "human_goal[33].known" not in v
+    # Appended after every other variable.
+    assert min(v[f"human_goal[{i}].known"].valueReference for i in range(1, 33)) == \
+        max(x.valueReference for x in md.modelVariables if not x.name.endswith(".known")) + 1
+    log = CapturingCallbacks()
+    nominal = {"humans": 2, "config": "[estimator]\ninitial = { scaled = 1.0 }\n"}
+    unknown, here, far = (SafeHri(unzipdir=unzipdir, name=n, parameters=nominal, callbacks=log)
+                          for n in ("unknown", "here", "far"))
+    unknown.set({"human_goal[2].known": False})
+    assert not unknown.get(["human_goal[2].known"])["human_goal[2].known"]
+    assert here.get(["human_goal[2].known"])["human_goal[2].known"]
+    robot, goal = [-4.0, 0.0, 0.5, 0.0], [6.0, 0.0]
+    differs = 0
+    for k in range(30):
+        p1 = [1.0, 2.0 - 0.05 * k, 0.0, -0.5, 1.0, -6.0]
+        p2 = [2.0 - 0.03 * k, -2.0 + 0.04 * k, -0.3, 0.4]
+        a = unknown.step_people(robot, goal, [p1, p2 + [math.nan, math.inf]])
+        b = here.step_people(robot, goal, [p1, p2 + p2[:2]])
+        c = far.step_people(robot, goal, [p1, p2 + [-9.0, -9.0]])
+        assert a == b, k
+        pred = [f"human_pred[2].{axis}" for axis in ("x", "y", "vx", "vy")]
+        assert unknown.get(pred) == here.get(pred), k
+        differs += unknown.get(pred) != far.get(pred)
+    assert differs > 20, differs
+    assert log.errors() == [], log.messages
+    for agent in (unknown, here, far):
+        agent.close()
+
+
 def test_declared_parameter_bounds_are_what_the_fmu_accepts(unzipdir):
     # Each Real parameter at its declared min and max is accepted; the next double outside is not.
     md = read_model_description(unzipdir)

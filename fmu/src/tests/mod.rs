@@ -3,6 +3,7 @@
 //! scripted scene, get/set helpers), the tests by FMI concern in the submodules.
 
 mod crowds;
+mod goals;
 mod lifecycle;
 mod logging;
 mod presence;

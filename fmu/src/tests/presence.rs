@@ -28,7 +28,7 @@ pub(super) fn get_bool(c: Fmi2Component, name: &str) -> bool {
 }
 
 /// The six Real inputs of slot `i` (1-based): position, velocity, goal.
-fn slot_inputs(i: usize) -> Vec<String> {
+pub(super) fn slot_inputs(i: usize) -> Vec<String> {
     ["x", "y", "vx", "vy"]
         .iter()
         .map(|a| format!("human[{i}].{a}"))
@@ -37,7 +37,7 @@ fn slot_inputs(i: usize) -> Vec<String> {
 }
 
 /// Sets the robot (state and goal) and the people of slots 1, 2, ... (6 values each).
-fn set_scene(c: Fmi2Component, robot: &[f64; 4], people: &[[f64; 6]]) -> Fmi2Status {
+pub(super) fn set_scene(c: Fmi2Component, robot: &[f64; 4], people: &[[f64; 6]]) -> Fmi2Status {
     let mut names: Vec<String> = ["robot.x", "robot.y", "robot.vx", "robot.vy"]
         .iter()
         .chain(&["robot_goal.x", "robot_goal.y"])
@@ -53,13 +53,13 @@ fn set_scene(c: Fmi2Component, robot: &[f64; 4], people: &[[f64; 6]]) -> Fmi2Sta
     set_reals(c, &refs, &values)
 }
 
-fn do_step(c: Fmi2Component, k: usize) -> Fmi2Status {
+pub(super) fn do_step(c: Fmi2Component, k: usize) -> Fmi2Status {
     // SAFETY: `c` is NULL or live; the pointers are NULL or live locals of the counts given.
     unsafe { fmi2DoStep(c, k as f64 * 0.1, 0.1, 1) }
 }
 
 /// Every per-person Real output of slot `i` (1-based).
-fn slot_outputs(i: usize) -> Vec<String> {
+pub(super) fn slot_outputs(i: usize) -> Vec<String> {
     VARIABLES
         .iter()
         .filter(|v| v.kind == Kind::Real && v.name.contains(&format!("[{i}]")))
@@ -68,7 +68,7 @@ fn slot_outputs(i: usize) -> Vec<String> {
         .collect()
 }
 
-fn reals(c: Fmi2Component, names: &[String]) -> Vec<f64> {
+pub(super) fn reals(c: Fmi2Component, names: &[String]) -> Vec<f64> {
     let refs: Vec<&str> = names.iter().map(String::as_str).collect();
     let (s, v) = get_reals(c, &refs);
     assert_eq!(s, FMI2_OK);
@@ -76,7 +76,7 @@ fn reals(c: Fmi2Component, names: &[String]) -> Vec<f64> {
 }
 
 /// A person walking across at constant velocity, at step k.
-fn walker(x0: f64, y0: f64, vx: f64, vy: f64, k: usize) -> [f64; 6] {
+pub(super) fn walker(x0: f64, y0: f64, vx: f64, vy: f64, k: usize) -> [f64; 6] {
     let t = k as f64 * 0.1;
     [
         x0 + vx * t,
