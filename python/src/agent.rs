@@ -75,6 +75,50 @@ fn read_array(
     Ok(())
 }
 
+/// Reads one bool per person from `flags` (None: not given, returns false) into `out` for `h`
+/// people; a wrong length, something not iterable or an entry that is not a bool raises
+/// `InputError` naming `name` or `name[i]` (`meaning` says what True means).
+fn read_flags(
+    name: &str,
+    meaning: &str,
+    h: usize,
+    flags: Option<&Bound<'_, PyAny>>,
+    out: &mut [bool],
+) -> PyResult<bool> {
+    let Some(flags) = flags.filter(|p| !p.is_none()) else {
+        return Ok(false);
+    };
+    let not_a_sequence = |e: PyErr| {
+        input_error(
+            name,
+            &format!("must be a sequence of {h} bools, one per person ({e})"),
+        )
+    };
+    let mut n = 0;
+    for item in flags.try_iter().map_err(not_a_sequence)? {
+        let item = item?;
+        if n < h {
+            out[n] = item.extract::<bool>().map_err(|_| {
+                input_error(
+                    &format!("{name}[{n}]"),
+                    &format!(
+                        "must be a bool ({meaning}), got {}",
+                        item.repr().map_or_else(|_| "?".into(), |r| r.to_string())
+                    ),
+                )
+            })?;
+        }
+        n += 1;
+    }
+    if n != h {
+        return Err(input_error(
+            name,
+            &format!("expected {h} values, one per person, got {n}"),
+        ));
+    }
+    Ok(true)
+}
+
 /// Value `c` of `v` as Python: a float, int or bool for scalars; a 1-D array for axes and
 /// states; an N x N array for matrices.
 fn channel_value<'py, T>(
@@ -287,6 +331,9 @@ struct Inputs {
     /// Per person, whether the slot holds someone (`present=`); read when `has_present`.
     present: [bool; MAX_HUMANS],
     has_present: bool,
+    /// Per person, whether their goal is known (`goal_known=`); read when `has_goal_known`.
+    goal_known: [bool; MAX_HUMANS],
+    has_goal_known: bool,
 }
 
 impl Inputs {
@@ -299,44 +346,37 @@ impl Inputs {
             has_u_ref: false,
             present: [true; MAX_HUMANS],
             has_present: false,
+            goal_known: [true; MAX_HUMANS],
+            has_goal_known: false,
         })
     }
 
     /// Reads `present` (None: everyone; otherwise one bool per person) for `h` people.
     fn gather_present(&mut self, h: usize, present: Option<&Bound<'_, PyAny>>) -> PyResult<()> {
-        self.has_present = false;
-        let Some(flags) = present.filter(|p| !p.is_none()) else {
-            return Ok(());
-        };
-        let not_a_sequence = |e: PyErr| {
-            input_error(
-                "present",
-                &format!("must be a sequence of {h} bools, one per person ({e})"),
-            )
-        };
-        let mut n = 0;
-        for item in flags.try_iter().map_err(not_a_sequence)? {
-            let item = item?;
-            if n < h {
-                self.present[n] = item.extract::<bool>().map_err(|_| {
-                    input_error(
-                        &format!("present[{n}]"),
-                        &format!(
-                            "must be a bool (True: someone is in the slot), got {}",
-                            item.repr().map_or_else(|_| "?".into(), |r| r.to_string())
-                        ),
-                    )
-                })?;
-            }
-            n += 1;
-        }
-        if n != h {
-            return Err(input_error(
-                "present",
-                &format!("expected {h} values, one per person, got {n}"),
-            ));
-        }
-        self.has_present = true;
+        self.has_present = read_flags(
+            "present",
+            "True: someone is in the slot",
+            h,
+            present,
+            &mut self.present,
+        )?;
+        Ok(())
+    }
+
+    /// Reads `goal_known` (None: every goal known; otherwise one bool per person) for `h`
+    /// people.
+    fn gather_goal_known(
+        &mut self,
+        h: usize,
+        goal_known: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<()> {
+        self.has_goal_known = read_flags(
+            "goal_known",
+            "True: the person's goal is known",
+            h,
+            goal_known,
+            &mut self.goal_known,
+        )?;
         Ok(())
     }
 
@@ -395,7 +435,11 @@ impl Inputs {
             } else {
                 &[]
             },
-            goal_known: &[],
+            goal_known: if self.has_goal_known {
+                &self.goal_known[..h]
+            } else {
+                &[]
+            },
             robot: &self.robot[..2 * d],
             robot_goal: &self.robot_goal[..d],
             humans: &self.humans[..h * 3 * d],
@@ -433,10 +477,13 @@ impl Agent {
     /// strategy; `present`: None (everyone) or one bool per person, False for an empty slot,
     /// whose rows of `humans` and `human_goals` are not read (NaN is fine) and which is
     /// neither guarded nor adapted on: it reports phi = -inf and distance = inf, and its
-    /// model restarts from the prior, so whoever takes the slot next starts afresh. Returns
-    /// a `StepResult` (`.u` is the safe control). Bad input raises `safehri.InputError`
-    /// naming it; the agent is then unchanged.
-    #[pyo3(signature = (robot, robot_goal, humans, human_goals, u_ref=None, present=None))]
+    /// model restarts from the prior, so whoever takes the slot next starts afresh;
+    /// `goal_known`: None (every goal known) or one bool per person, False for a person whose
+    /// goal nobody knows, whose row of `human_goals` is not read (NaN is fine) and who is
+    /// predicted as if their goal were where they stand (no goal term). Returns a
+    /// `StepResult` (`.u` is the safe control). Bad input raises `safehri.InputError` naming
+    /// it; the agent is then unchanged.
+    #[pyo3(signature = (robot, robot_goal, humans, human_goals, u_ref=None, present=None, goal_known=None))]
     #[allow(clippy::too_many_arguments)]
     fn step(
         &mut self,
@@ -447,11 +494,13 @@ impl Agent {
         human_goals: &Bound<'_, PyAny>,
         u_ref: Option<&Bound<'_, PyAny>>,
         present: Option<&Bound<'_, PyAny>>,
+        goal_known: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<StepResult> {
         let shape = self.shape();
         self.buf
             .gather(py, shape, robot, robot_goal, humans, human_goals, u_ref)?;
         self.buf.gather_present(shape.1, present)?;
+        self.buf.gather_goal_known(shape.1, goal_known)?;
         let out = self.inner.step(&self.buf.flat(shape)).map_err(to_py)?;
         let report = |i| self.inner.human(i).unwrap_or_default();
         Ok(StepResult {

@@ -281,6 +281,68 @@ def test_max_humans_people_step_and_one_more_is_refused_naming_the_limit():
     assert e.value.field == "humans" and "128" in str(e.value), str(e.value)
 
 
+NOMINAL_PAIR = {"humans": 2, "estimator": {"initial": {"scaled": 1.0}}}
+
+
+def test_an_unknown_goal_is_not_read_and_predicts_as_the_goal_where_the_person_stands():
+    # The nominal model as the prior, so that a goal pulls from the first step on.
+    unknown, here, far = (safehri.Agent(NOMINAL_PAIR) for _ in range(3))
+    differs = 0
+    for k in range(40):
+        robot, goal, human, human_goal = crossing(k)
+        other = np.array([1.5 - 0.04 * k, 3.0 - 0.06 * k, -0.4, -0.6])
+        humans = np.stack([human, other])
+        a = unknown.step(robot, goal, humans, np.array([human_goal, [np.nan, np.inf]]),
+                         goal_known=[True, False])
+        b = here.step(robot, goal, humans, np.array([human_goal, other[:2]]))
+        c = far.step(robot, goal, humans, np.array([human_goal, [-9.0, -9.0]]))
+        same_output(a, b)
+        for name in ("human_pred", "human_cov", "theta_uncertainty", "prediction_error"):
+            np.testing.assert_array_equal(a.human(1)[name], b.human(1)[name], err_msg=name)
+        differs += not np.array_equal(a.human(1)["human_pred"], c.human(1)["human_pred"])
+    assert differs > 30, f"a far goal pulls the prediction ({differs} of 40 steps)"
+    assert unknown.to_bytes() == here.to_bytes(), "the same models learned"
+    # A numpy bool array works too, and goal_known with present: an absent slot is not read.
+    out = unknown.step(robot, goal, np.stack([human, np.full(4, np.nan)]),
+                       np.full((2, 2), np.nan), present=[True, False],
+                       goal_known=np.array([False, False]))
+    assert np.isfinite(out.u).all() and out.per_person("distance")[1] == np.inf
+
+
+@pytest.mark.parametrize("goal_known, field, says", [
+    ([True, True], "human_goals[1, 0]", "finite"),  # known with NaN: refused, naming the goal
+    ([True], "goal_known", "expected 2 values"),
+    ([True, False, True], "goal_known", "expected 2 values"),
+    ([True, "no"], "goal_known[1]", "bool"),
+    (3, "goal_known", "sequence"),
+])
+def test_bad_goal_known_and_a_known_nan_goal_are_refused_and_the_agent_stays_usable(
+        goal_known, field, says):
+    agent, twin = safehri.Agent({"humans": 2}), safehri.Agent({"humans": 2})
+    robot, goal, human, human_goal = crossing(0)
+    rows = np.stack([human, [0.0, 4.0, 0.0, -0.5]])
+    goals = np.array([human_goal, [np.nan, 0.0]])
+    with pytest.raises(safehri.InputError) as e:
+        agent.step(robot, goal, rows, goals, goal_known=goal_known)
+    assert e.value.field == field and says in str(e.value), str(e.value)
+    for k in range(5):
+        robot, goal, human, human_goal = crossing(k)
+        rows = np.stack([human, [0.0, 4.0, 0.0, -0.5]])
+        goals = np.array([human_goal, [0.0, -6.0]])
+        same_output(agent.step(robot, goal, rows, goals, goal_known=[True, True]),
+                    twin.step(robot, goal, rows, goals))
+
+
+def test_an_unknown_goal_does_not_excuse_a_nan_state():
+    agent = safehri.Agent({"humans": 2})
+    robot, goal, human, human_goal = crossing(0)
+    rows = np.stack([human, [0.0, np.nan, 0.0, -0.5]])
+    with pytest.raises(safehri.InputError) as e:
+        agent.step(robot, goal, rows, np.array([human_goal, [np.nan] * 2]),
+                   goal_known=[True, False])
+    assert e.value.field == "humans[1, 1]", str(e.value)
+
+
 @pytest.mark.parametrize("strategy", ["risk_neutral", "risk_seeking"])
 def test_pickle_and_bytes_round_trips_give_identical_next_steps(strategy):
     agent = safehri.Agent({"explore": {"strategy": strategy}, "seed": 7})
