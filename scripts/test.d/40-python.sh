@@ -2,9 +2,9 @@
 # Python package part (python/, PyO3 + maturin): on a fresh machine too. Reuses the .venv of
 # 30-fmu.sh (created here if missing), ships the FMU that 30-fmu.sh built into the package
 # (target/fmu/SafeHri.fmu -> python/safehri/, built here if missing), `pip install
-# "./python[campaign]"`, then pytest on python/tests and the native backend of the MuJoCo demo
-# (exit code 5, "no tests collected", is a failure). The campaign tests start one local Ray
-# with 2 workers.
+# "./python[campaign]"`, then pytest on python/tests, the native backend of the MuJoCo demo and
+# the replay demo (it reads its recording with the package; exit code 5, "no tests
+# collected", is a failure). The campaign tests start one local Ray with 2 workers.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 # shellcheck source=scripts/venv.sh
@@ -42,8 +42,8 @@ export SAFEHRI_CLI="$PWD/target/release/safehri"
 echo "== pytest python/tests"
 # From another directory: the installed package is tested, not the source tree.
 (cd python/tests && run_pytest .)
-echo "== pytest python-demo (MuJoCo demo, native backend)"
-run_pytest python-demo/tests/test_mujoco_demo.py -k native
+echo "== pytest python-demo (MuJoCo demo, native backend; the replay demo's recording reader)"
+run_pytest python-demo/tests/test_mujoco_demo.py python-demo/tests/test_replay_demo.py -k native
 echo "== overhead of a Python step (python/bench_step.py)"
 # PYTHONSAFEPATH: the script directory (python/) would otherwise shadow the installed package
 # with the source tree, which has no native module.
