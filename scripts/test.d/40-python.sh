@@ -37,9 +37,10 @@ run_pytest() {
   [ "$rc" -eq 0 ] || exit "$rc"
 }
 # The campaign tests compare a cell with `safehri simulate` (built by cargo test --release).
-# The features of scripts/test.sh's cargo test: the binary it built, not a rebuild of the core
-# (test-hooks only adds a hook no command calls).
-cargo build --release --quiet --bin safehri --features safehri/test-hooks
+# The binary scripts/test.sh's cargo test built (this command is a no-op after it): any other
+# cargo command (another package selection, no dev-dependencies) unifies the dependencies'
+# features differently and rebuilds the core.
+cargo test --release --quiet --workspace --features safehri/test-hooks --no-run
 export SAFEHRI_CLI="$PWD/target/release/safehri"
 echo "== pytest python/tests"
 # From another directory: the installed package is tested, not the source tree.

@@ -7,17 +7,18 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 OUT=build/examples
 mkdir -p "$OUT"
-# With the features of scripts/test.sh's cargo test, which built these already (another feature
-# set would rebuild the core: test-hooks only adds a hook the examples never call).
+# What scripts/test.sh's cargo test built (the example, and the static library in deps/): this
+# command is a no-op after it, where any other cargo command (other packages, no
+# dev-dependencies) would unify the dependencies' features differently and rebuild the core.
+cargo test --release --quiet --workspace --features safehri/test-hooks --no-run
 for s in risk_neutral risk_seeking risk_averse; do
-  echo "-- cargo run --release --example crossing $s"
-  cargo run --quiet --release --features safehri/test-hooks --example crossing "$s" > "$OUT/rust-$s.txt"
+  echo "-- target/release/examples/crossing $s"
+  target/release/examples/crossing "$s" > "$OUT/rust-$s.txt"
   tail -n 1 "$OUT/rust-$s.txt"
 done
 echo "-- examples/c/crossing.c"
-cargo build --quiet --release --lib --features safehri/test-hooks
 cc -std=c99 -Wall -Wextra -pedantic -Werror -Iinclude examples/c/crossing.c \
-  target/release/libsafehri.a -lm -lpthread -ldl -o "$OUT/crossing-c"
+  target/release/deps/libsafehri.a -lm -lpthread -ldl -o "$OUT/crossing-c"
 "$OUT/crossing-c" > "$OUT/c.txt"
 want=$(tail -n 1 "$OUT/rust-risk_neutral.txt")
 got=$(tail -n 1 "$OUT/c.txt")

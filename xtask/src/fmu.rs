@@ -102,22 +102,22 @@ pub fn fmu(args: &[String]) -> Result<PathBuf, String> {
         }
         Build::Portable => {
             let triple = format!("x86_64-unknown-linux-gnu.{PORTABLE_GLIBC}");
-            eprintln!("xtask: cargo build --release -p safehri-fmu --bin safehri-fmu-md");
-            run(Command::new(&cargo).current_dir(&root).args([
-                "build",
-                "--release",
-                "--package",
-                "safehri-fmu",
-                "--bin",
-                "safehri-fmu-md",
-            ]))?;
-            eprintln!("xtask: cargo zigbuild --release -p safehri-fmu --lib --target {triple}");
+            // The description tool from the same build (it runs on this host too): a host
+            // build of the FMU crate in target/release would overwrite the core's library
+            // files there (the core is a cdylib: no hash in their names), and every other
+            // build of target/release would then rebuild the core.
+            eprintln!(
+                "xtask: cargo zigbuild --release -p safehri-fmu --lib --bin safehri-fmu-md \
+                 --target {triple}"
+            );
             run(Command::new(&cargo).current_dir(&root).args([
                 "zigbuild",
                 "--release",
                 "--package",
                 "safehri-fmu",
                 "--lib",
+                "--bin",
+                "safehri-fmu-md",
                 "--target",
                 &triple,
             ]))?;
@@ -127,7 +127,11 @@ pub fn fmu(args: &[String]) -> Result<PathBuf, String> {
                 .join(built)
         }
     };
-    let md_tool = release.join(format!("safehri-fmu-md{}", std::env::consts::EXE_SUFFIX));
+    let tools = match build {
+        Build::Native => release,
+        Build::Portable => target.join("x86_64-unknown-linux-gnu").join("release"),
+    };
+    let md_tool = tools.join(format!("safehri-fmu-md{}", std::env::consts::EXE_SUFFIX));
     let xml = run(Command::new(&md_tool).arg("xml"))?;
     let html = run(Command::new(&md_tool).arg("html"))?;
     let library = std::fs::read(&library_path)
