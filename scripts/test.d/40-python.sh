@@ -40,7 +40,8 @@ run_pytest() {
 # The binary scripts/test.sh's cargo test built (this command is a no-op after it): any other
 # cargo command (another package selection, no dev-dependencies) unifies the dependencies'
 # features differently and rebuilds the core.
-cargo test --release --quiet --workspace --features safehri/test-hooks --no-run
+# (In target/, not the wheel's target directory.)
+env -u CARGO_TARGET_DIR cargo test --release --quiet --workspace --features safehri/test-hooks --no-run
 export SAFEHRI_CLI="$PWD/target/release/safehri"
 echo "== pytest python/tests"
 # From another directory: the installed package is tested, not the source tree.
