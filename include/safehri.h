@@ -257,7 +257,8 @@ typedef struct SafeHriOutput {
      */
     bool intervention;
     /**
-     * No control satisfied every constraint; `u` violates them least.
+     * No control satisfied every constraint; `u` is the fallback of `safety.fallback` (the
+     * least violation for one person).
      */
     bool infeasible;
     /**

@@ -264,7 +264,7 @@ pub static STEP_CHANNELS: &[Channel<FlatOutput>] = &[
     Channel { name: "distance", description: "Smallest robot-person distance", kind: Kind::Real, unit: Unit::Same("m"), shape: Shape::Scalar, read: |o, _| o.distance },
     Channel { name: "lambda_sea", description: "lambda_SEA (uncertainty margin) of the most critical person", kind: Kind::Real, unit: Unit::Same("m2/s"), shape: Shape::Scalar, read: |o, _| o.lambda_sea },
     Channel { name: "intervention", description: "The monitor changed the reference at this step", kind: Kind::Boolean, unit: Unit::None, shape: Shape::Scalar, read: |o, _| o.intervention as u8 as f64 },
-    Channel { name: "infeasible", description: "No control satisfied every constraint (u violates them least)", kind: Kind::Boolean, unit: Unit::None, shape: Shape::Scalar, read: |o, _| o.infeasible as u8 as f64 },
+    Channel { name: "infeasible", description: "No control satisfied every constraint (u is the fallback of safety.fallback)", kind: Kind::Boolean, unit: Unit::None, shape: Shape::Scalar, read: |o, _| o.infeasible as u8 as f64 },
     Channel { name: "interventions", description: "Safety interventions since the start or the last reset", kind: Kind::Integer, unit: Unit::None, shape: Shape::Scalar, read: |o, _| o.interventions as f64 },
     Channel { name: "steps", description: "Steps since the start or the last reset, this one included", kind: Kind::Integer, unit: Unit::None, shape: Shape::Scalar, read: |o, _| o.steps as f64 },
     Channel { name: "reachable_set", description: "Size of the safe one-step reachable set (paper Section IX-B; units of position^D)", kind: Kind::Real, unit: Unit::None, shape: Shape::Scalar, read: |o, _| o.reachable_set },

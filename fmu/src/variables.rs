@@ -384,7 +384,7 @@ fn build() -> Vec<Var> {
         ("prediction_error", "|x_H(k) - x_H(k|k-1)| of person 1 over the whole state [x, y, vx, vy] (positions in m and velocities in m/s together, so no single unit)", Real, None, first("prediction_error", 0)),
         ("theta_uncertainty", "||Sigma_theta|| of person 1, the norm of the parameter covariance (theta mixes units)", Real, None, first("theta_uncertainty", 0)),
         ("safety_active", "The monitor changed the reference at the latest sample (as intervention)", Boolean, None, step("intervention", 0)),
-        ("infeasible", "No control satisfied every constraint at the latest sample (u violates them least)", Boolean, None, step("infeasible", 0)),
+        ("infeasible", "No control satisfied every constraint at the latest sample (u is the fallback of safety.fallback)", Boolean, None, step("infeasible", 0)),
         ("interventions", "Safety interventions since initialization (cumulative)", Integer, None, step("interventions", 0)),
     ];
     for (name, description, kind, unit, at) in legacy.iter() {

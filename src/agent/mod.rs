@@ -127,7 +127,8 @@ pub struct StepOutput<const D: usize, const N: usize> {
     pub lambda_sea: f64,
     /// The monitor changed the reference this step (phi >= 0 and it acted).
     pub intervention: bool,
-    /// No control satisfied every constraint; u violates them least.
+    /// No control satisfied every constraint; u is the fallback of `safety.fallback` (the least
+    /// violation for one person).
     pub infeasible: bool,
     /// Interventions since the last reset.
     pub interventions: u64,

@@ -173,7 +173,8 @@ pub struct SafeHriOutput {
     pub dim: u32,
     /// The monitor changed the reference this step.
     pub intervention: bool,
-    /// No control satisfied every constraint; `u` violates them least.
+    /// No control satisfied every constraint; `u` is the fallback of `safety.fallback` (the
+    /// least violation for one person).
     pub infeasible: bool,
     /// Always 0 (explicit padding: the struct has no implicit padding, so outputs compare
     /// bytewise with memcmp).

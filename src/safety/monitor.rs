@@ -30,7 +30,8 @@ pub struct MonitorReport<const D: usize> {
     pub critical: usize,
     /// phi >= 0 for some human and the monitor changed the (box-clamped) reference.
     pub intervention: bool,
-    /// The constraints and the control box had no common point; u violates them least.
+    /// The constraints and the control box had no common point; u is the fallback of
+    /// `safety.fallback` (the least violation for one person).
     pub infeasible: bool,
     /// The active-set solver refused its input; u is the exact projection for the critical
     /// human alone.
