@@ -22,6 +22,7 @@ pub mod replay;
 pub mod report;
 pub mod reproduction;
 pub mod scene;
+pub mod slots;
 pub mod stats;
 pub mod svg;
 pub mod train;

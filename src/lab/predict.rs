@@ -12,9 +12,10 @@
 //! each arrival takes a free slot, restarted (`Agent::reset_human`).
 
 use crate::agent::{Agent, HumanObservation, Observation};
-use crate::config::{Config, HumanModelKind, MAX_HUMANS};
+use crate::config::{Config, HumanModelKind};
 use crate::error::{Error, Result};
 use crate::lab::recording::Recording;
+use crate::lab::slots::{check_recording, Slots};
 use crate::lab::stats::{clustered_mean, Paired};
 use nalgebra::{Matrix2, SVector, Vector2, Vector4};
 use serde::Serialize;
@@ -87,12 +88,6 @@ pub struct PredictReport {
 /// Runs the model through the recording (see the module doc). `config.dt` is replaced by the
 /// recording's period and `config.humans` by the most people in view at once.
 pub fn predict(rec: &Recording, config: &Config, s: &PredictSettings) -> Result<PredictReport> {
-    if config.dim != 2 {
-        return Err(Error::config(
-            "dim",
-            format!("recordings are planar: needs dim = 2, got {}", config.dim),
-        ));
-    }
     if s.observe < 2 || s.horizon < 1 {
         return Err(Error::input(
             "windows",
@@ -104,16 +99,7 @@ pub fn predict(rec: &Recording, config: &Config, s: &PredictSettings) -> Result<
     }
     let frames = Frames::of(rec);
     let most = frames.most_in_view();
-    if most > MAX_HUMANS {
-        return Err(Error::input(
-            "recording",
-            format!(
-                "{} has {most} people in view at once; one agent guards at most {MAX_HUMANS} \
-                 (MAX_HUMANS)",
-                rec.name
-            ),
-        ));
-    }
+    check_recording(&rec.name, config.dim, most)?;
     let mut c = config.clone();
     c.dt = rec.period;
     c.humans = most.max(1);
@@ -238,8 +224,7 @@ fn run<const P: usize>(
     // The robot far away: its features vanish and no constraint is active.
     let robot = Vector4::new(1e5, 1e5, 0.0, 0.0);
     let robot_goal = Vector2::new(1e5, 1e5);
-    let mut slot_of: Vec<Option<usize>> = vec![None; rec.people.len()];
-    let mut holder: Vec<Option<usize>> = vec![None; humans];
+    let mut slots = Slots::new(rec.people.len(), humans);
     let mut observations = vec![HumanObservation::<2, 4>::absent(); humans];
     // The one-step prediction of each person made at the previous frame.
     let mut pending: Vec<Option<OneStep>> = vec![None; rec.people.len()];
@@ -258,29 +243,15 @@ fn run<const P: usize>(
         }
         pending.iter_mut().for_each(|q| *q = None);
         // Who left frees their slot; who arrived takes a free one, restarted.
-        for (slot, h) in holder.iter_mut().enumerate() {
-            if let Some(p) = *h {
-                if !now.iter().any(|(q, _)| *q == p) {
-                    slot_of[p] = None;
-                    *h = None;
-                    observations[slot] = HumanObservation::absent();
-                }
-            }
-        }
+        slots.leave(
+            |p| now.iter().any(|(q, _)| *q == p),
+            |slot, _| observations[slot] = HumanObservation::absent(),
+        );
         for &(p, x) in &now {
-            let slot = match slot_of[p] {
-                Some(slot) => slot,
-                None => {
-                    let slot = holder
-                        .iter()
-                        .position(Option::is_none)
-                        .expect("slots for the most in view at once");
-                    holder[slot] = Some(p);
-                    slot_of[p] = Some(slot);
-                    agent.reset_human(slot)?;
-                    slot
-                }
-            };
+            let (slot, arrived) = slots.take(p);
+            if arrived {
+                agent.reset_human(slot)?;
+            }
             observations[slot] = HumanObservation::without_goal(x);
         }
         most_in_view = most_in_view.max(now.len());
@@ -296,7 +267,7 @@ fn run<const P: usize>(
                 other => other,
             })?;
         for &(p, x) in &now {
-            let slot = slot_of[p].expect("placed above");
+            let slot = slots.slot(p).expect("placed above");
             let report = agent.human(slot).expect("slot in range");
             let pos = x.fixed_rows::<2>(0).into_owned();
             let vel = x.fixed_rows::<2>(2).into_owned();
@@ -378,6 +349,7 @@ fn run<const P: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::config::MAX_HUMANS;
     use crate::lab::recording::RecordingOptions;
     use std::collections::HashMap;
 

@@ -10,12 +10,13 @@
 
 use crate::agent::{Agent, HumanObservation, Observation};
 use crate::any_agent::{with_agent, AnyAgent};
-use crate::config::{Config, MAX_HUMANS};
+use crate::config::Config;
 use crate::dynamics::DoubleIntegrator;
 use crate::error::{Error, Result};
 use crate::lab::crowd::{StepFlags, Tally, FROZEN_SPEED};
 use crate::lab::long_run::{episode_rng, run_indexed};
 use crate::lab::recording::{PersonState, Recording};
+use crate::lab::slots::{check_recording, Slots};
 use nalgebra::{SVector, Vector2, Vector4};
 use rand::Rng;
 use serde::Serialize;
@@ -144,12 +145,6 @@ pub struct ReplayReport {
 /// Episodes `first..first + episodes` of the recording under `config` (planar; `humans` is
 /// set to the most people in view at once).
 pub fn replay(rec: &Recording, config: &Config, s: &ReplaySettings) -> Result<Vec<ReplayEpisode>> {
-    if config.dim != 2 {
-        return Err(Error::config(
-            "dim",
-            format!("recordings are planar: needs dim = 2, got {}", config.dim),
-        ));
-    }
     if !(s.max_time.is_finite() && s.max_time > config.dt) {
         return Err(Error::input(
             "max_time",
@@ -160,16 +155,7 @@ pub fn replay(rec: &Recording, config: &Config, s: &ReplaySettings) -> Result<Ve
         ));
     }
     let most = rec.most_at_once();
-    if most > MAX_HUMANS {
-        return Err(Error::input(
-            "recording",
-            format!(
-                "{} has {most} people in view at once; one agent guards at most {MAX_HUMANS} \
-                 (MAX_HUMANS)",
-                rec.name
-            ),
-        ));
-    }
+    check_recording(&rec.name, config.dim, most)?;
     let mut c = config.clone();
     c.humans = most.max(1);
     c.validate()?;
@@ -247,8 +233,7 @@ fn run_episode<const D: usize, const N: usize, const P: usize>(
     x_r[1] = draw.start[1];
     let goal = SVector::<f64, D>::from_fn(|i, _| draw.goal[i]);
     let mut tally = Tally::between(d_min, episode, draw.start, draw.goal);
-    let mut slot_of: Vec<Option<usize>> = vec![None; rec.people.len()];
-    let mut holder: Vec<Option<usize>> = vec![None; humans];
+    let mut slots = Slots::new(rec.people.len(), humans);
     let mut observed = vec![HumanObservation::<D, N>::absent(); humans];
     let mut people: Vec<PersonState> = Vec::with_capacity(humans);
     let mut next: Vec<Vector4<f64>> = Vec::with_capacity(humans);
@@ -285,31 +270,19 @@ fn run_episode<const D: usize, const N: usize, const P: usize>(
         rec.states_at(t, &mut people);
         out.people_max = out.people_max.max(people.len());
         // Who left frees their slot; who arrived takes a free one, restarted.
-        for (slot, h) in holder.iter_mut().enumerate() {
-            if let Some(p) = *h {
-                if !people.iter().any(|q| q.person == p) {
-                    slot_of[p] = None;
-                    since[p] = None;
-                    *h = None;
-                    observed[slot] = HumanObservation::absent();
-                }
-            }
-        }
+        slots.leave(
+            |p| people.iter().any(|q| q.person == p),
+            |slot, p| {
+                since[p] = None;
+                observed[slot] = HumanObservation::absent();
+            },
+        );
         for q in &people {
-            let slot = match slot_of[q.person] {
-                Some(slot) => slot,
-                None => {
-                    let slot = holder
-                        .iter()
-                        .position(Option::is_none)
-                        .expect("slots for the most in view at once");
-                    holder[slot] = Some(q.person);
-                    slot_of[q.person] = Some(slot);
-                    since[q.person] = Some(k);
-                    agent.reset_human(slot)?;
-                    slot
-                }
-            };
+            let (slot, arrived) = slots.take(q.person);
+            if arrived {
+                since[q.person] = Some(k);
+                agent.reset_human(slot)?;
+            }
             let x = SVector::<f64, N>::from_fn(|i, _| match i {
                 0 | 1 => q.position[i],
                 _ => q.velocity[i - 2],
