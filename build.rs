@@ -9,7 +9,11 @@ const SONAME_VERSION: u32 = 0;
 fn main() {
     println!("cargo:rerun-if-changed=build.rs");
     let os = std::env::var("CARGO_CFG_TARGET_OS").unwrap_or_default();
-    if os == "linux" || os == "android" || os.ends_with("bsd") {
+    // Only with the C ABI (`capi`): cargo passes this link argument on to the cdylibs that
+    // link the package, and the FMU binaries (built without `capi`) must carry their own
+    // SONAME, not the C library's.
+    let capi = std::env::var_os("CARGO_FEATURE_CAPI").is_some();
+    if capi && (os == "linux" || os == "android" || os.ends_with("bsd")) {
         println!("cargo:rustc-cdylib-link-arg=-Wl,-soname,libsafehri.so.{SONAME_VERSION}");
     }
 }

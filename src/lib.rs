@@ -12,8 +12,10 @@
 //!   math; `agent` is the per-step pipeline over them and `any_agent` the same agent with the
 //!   dimension chosen at run time; `config` and `error` are shared by all. No file I/O, no
 //!   threads, no plotting (`tests/layers.rs` checks the sources).
-//! - **front ends**: `capi` (the C ABI; the FMU is the `safehri-fmu` crate) translate and
-//!   validate, and hold no math; `files` reads what the front ends are given (weights files).
+//! - **front ends**: `capi` (the C ABI; the FMUs are the `safehri-fmu` crate, version-neutral,
+//!   under its `safehri-fmi2` and `safehri-fmi3` glue) translate and validate, and hold no
+//!   math; `ffi_support` is the pointer checks they share; `files` reads what the front ends
+//!   are given (weights files).
 //! - **lab** (`lab` feature): the simulated people, the paper's experiments, long runs,
 //!   network training, figures and the bench, on top of the same agent.
 
@@ -27,6 +29,7 @@ pub mod dynamics;
 pub mod error;
 pub mod estimate;
 pub mod explore;
+pub mod ffi_support;
 pub mod files;
 pub mod finite;
 pub mod gaussian;

@@ -8,6 +8,8 @@ use std::path::{Path, PathBuf};
 
 const SRC: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/src");
 const FMU_SRC: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/fmu/src");
+const FMI2_SRC: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/fmu/fmi2/src");
+const FMI3_SRC: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/fmu/fmi3/src");
 const PYTHON_SRC: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/python/src");
 
 /// The core: the math and the agent over it.
@@ -142,10 +144,27 @@ fn the_lab_never_reaches_the_c_abi() {
 
 #[test]
 fn the_fmu_never_reaches_the_c_abi_or_the_lab() {
-    let files = files_of(FMU_SRC, &[""]);
-    assert!(files.len() > 15, "{} FMU files", files.len());
+    let mut files = files_of(FMU_SRC, &[""]);
+    files.extend(files_of(FMI2_SRC, &[""]));
+    files.extend(files_of(FMI3_SRC, &[""]));
+    assert!(files.len() > 25, "{} FMU files", files.len());
     let bad = mentions(&files, &["safehri::capi", "safehri::lab"]);
     assert!(bad.is_empty(), "{bad:#?}");
+}
+
+/// The version-neutral instance names no standard in its code (comments may): its types,
+/// modes and logger serve FMI 2.0 and FMI 3.0 alike, and neither glue reaches the other.
+#[test]
+fn the_fmu_instance_is_version_neutral_and_the_glues_are_apart() {
+    let files = files_of(FMU_SRC, &[""]);
+    assert!(files.len() > 10, "{} neutral FMU files", files.len());
+    let bad = mentions(&files, &["fmi2", "Fmi2", "FMI2", "fmi3", "Fmi3", "FMI3"]);
+    assert!(bad.is_empty(), "{bad:#?}");
+    let fmi2 = files_of(FMI2_SRC, &[""]);
+    let fmi3 = files_of(FMI3_SRC, &[""]);
+    assert!(fmi2.len() > 5 && fmi3.len() > 5);
+    assert!(mentions(&fmi2, &["safehri_fmi3"]).is_empty());
+    assert!(mentions(&fmi3, &["safehri_fmi2"]).is_empty());
 }
 
 #[test]
@@ -170,7 +189,9 @@ fn no_two_modules_import_each_other() {
 
 #[test]
 fn no_two_modules_of_the_fmu_import_each_other() {
-    no_cycle_in(FMU_SRC, 10);
+    no_cycle_in(FMU_SRC, 5);
+    no_cycle_in(FMI2_SRC, 5);
+    no_cycle_in(FMI3_SRC, 5);
 }
 
 #[test]

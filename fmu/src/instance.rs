@@ -1,14 +1,12 @@
-//! One FMU instance: what fmi2Instantiate creates (its logger, GUID and resource directory)
-//! and the model that FMU states save, with the lifecycle operations (setup, initialization,
-//! reset). Values are in `values`, stepping in `stepping`, snapshots in `snapshot`. Every
-//! operation returns `Err(message)` for failures; `ffi` logs the message, returns fmi2Error
-//! and moves the instance to the Error state.
+//! One FMU instance, whatever the standard: what instantiation creates (its logger, token and
+//! resource directory) and the model that FMU states save, with the lifecycle operations
+//! (setup, initialization, reset). Values are in `values`, stepping in `stepping`, snapshots
+//! in `snapshot`. Every operation returns `Err(message)` for failures; the glue logs the
+//! message, returns its standard's error status and moves the instance to the Error mode.
 
-use crate::logging::{number, Logger};
-use crate::model_description::guid;
+use crate::logging::{number, LogSink, Logger};
+use crate::mode::Mode;
 use crate::parameters::{human_model_code, strategy_name, Params};
-use crate::state_machine::Mode;
-use crate::types::*;
 use crate::variables::*;
 use safehri::any_agent::AnyAgent;
 use safehri::config::HumanModelKind;
@@ -29,9 +27,9 @@ pub const INSTANCE_TAG: u64 = 0x5348_5249_494e_5354;
 pub struct Model {
     /// State-machine mode.
     pub mode: Mode,
-    /// startTime of fmi2SetupExperiment.
+    /// The start time (FMI 2.0 fmi2SetupExperiment, FMI 3.0 fmi3EnterInitializationMode).
     pub start_time: f64,
-    /// The FMU's time: the next fmi2DoStep must start here.
+    /// The FMU's time: the next DoStep must start here.
     pub time: f64,
     /// Agent steps taken; the next sample instant is start_time + samples dt.
     pub samples: u64,
@@ -49,12 +47,12 @@ pub struct Model {
     pub present: Vec<bool>,
     /// Whose goal is known, as set (`human_goal[i].known`; `FMU_MAX_HUMANS`).
     pub goal_known: Vec<bool>,
-    /// The agent, from fmi2ExitInitializationMode on.
+    /// The agent, from ExitInitializationMode on.
     pub agent: Option<AnyAgent>,
 }
 
 impl Model {
-    /// As right after fmi2Instantiate: start values everywhere.
+    /// As right after instantiation: start values everywhere.
     pub fn new() -> Self {
         Model {
             mode: Mode::Instantiated,
@@ -90,37 +88,39 @@ impl Default for Model {
 pub struct Instance {
     /// `INSTANCE_TAG` while alive.
     pub tag: u64,
-    /// The importer's logger, the instance name and the categories in force.
+    /// The importer's logger and the categories in force.
     pub log: Logger,
-    /// The GUID of this build.
-    pub guid: String,
-    /// The decoded fmuResourceLocation, if any.
+    /// The token of this build's model description (FMI 2.0 guid, FMI 3.0
+    /// instantiationToken): saved states carry it.
+    pub token: String,
+    /// The resource directory, if the importer gave one.
     pub resources: Option<PathBuf>,
     /// The model (what FMU states save).
     pub model: Model,
-    /// The strings fmi2GetString returned last (valid until the next call).
+    /// The strings GetString returned last (valid until the next call).
     pub strings: Vec<CString>,
 }
 
 impl Instance {
     /// A new instance in state Instantiated.
     pub fn new(
-        name: CString,
-        callbacks: Fmi2CallbackFunctions,
+        sink: Box<dyn LogSink>,
         logging_on: bool,
         resources: Option<PathBuf>,
+        token: String,
     ) -> Self {
         Instance {
             tag: INSTANCE_TAG,
-            log: Logger::new(callbacks, name, logging_on),
-            guid: guid(),
+            log: Logger::new(sink, logging_on),
+            token,
             resources,
             model: Model::new(),
             strings: Vec::new(),
         }
     }
 
-    /// fmi2SetupExperiment (the stop time, when defined, must not be before the start time).
+    /// The experiment's start and stop time (FMI 2.0 fmi2SetupExperiment, FMI 3.0
+    /// fmi3EnterInitializationMode): a defined stop time must not be before the start time.
     pub fn setup_experiment(&mut self, start: f64, stop: Option<f64>) -> Result<(), String> {
         if !start.is_finite() {
             return Err(format!("startTime must be finite, got {}", number(start)));
@@ -139,9 +139,9 @@ impl Instance {
         Ok(())
     }
 
-    /// fmi2EnterInitializationMode.
+    /// EnterInitializationMode.
     pub fn enter_initialization(&mut self) {
-        self.model.mode = Mode::InitializationMode;
+        self.model.mode = Mode::Initialization;
     }
 
     /// The network model's weights: resources/mlp_weights.json when the FMU ships it (so that
@@ -158,7 +158,7 @@ impl Instance {
         }
     }
 
-    /// fmi2ExitInitializationMode: builds the agent from exactly the parameters' configuration
+    /// ExitInitializationMode: builds the agent from exactly the parameters' configuration
     /// (so that the agent's configuration and the parameters never differ).
     pub fn exit_initialization(&mut self) -> Result<(), String> {
         let config = self.model.params.config.clone();
@@ -176,7 +176,7 @@ impl Instance {
         .map_err(|e| format!("human_model = {model}: {e}"))?;
         let p = &self.model.params;
         self.model.agent = Some(agent);
-        self.model.mode = Mode::StepComplete;
+        self.model.mode = Mode::Stepping;
         self.log.event(&format!(
             "initialized at t = {} with dt = {}, strategy {}, safety {}",
             number(self.model.time),
@@ -187,12 +187,12 @@ impl Instance {
         Ok(())
     }
 
-    /// fmi2Terminate.
+    /// Terminate.
     pub fn terminate(&mut self) {
         self.model.mode = Mode::Terminated;
     }
 
-    /// fmi2Reset: as just instantiated (log settings kept).
+    /// Reset: as just instantiated (log settings kept).
     pub fn reset(&mut self) {
         self.model = Model::new();
     }

@@ -1,10 +1,7 @@
-//! Logging through the importer's fmi2CallbackLogger: printf-style, so always called with
-//! "%s" and the message as its argument, with the importer's componentEnvironment; a NULL
-//! logger is tolerated. Three categories (logEvents, logStatusWarning, logStatusError),
-//! switched by fmi2SetDebugLogging. Also the FMU's own spelling of numbers in messages.
-
-use crate::types::*;
-use std::ffi::{CStr, CString};
+//! Logging through the importer's callback, whatever the standard: a `LogSink` (each glue
+//! wraps its standard's logger callback in one) and the three categories in force (logEvents,
+//! logStatusWarning, logStatusError), switched by SetDebugLogging. Also the FMU's own
+//! spelling of numbers in messages.
 
 /// The log categories, in the order of the model description.
 pub const LOG_CATEGORIES: [(&str, &str); 3] = [
@@ -15,6 +12,41 @@ pub const LOG_CATEGORIES: [(&str, &str); 3] = [
         "Errors: rejected calls and values, each naming the function or variable",
     ),
 ];
+
+/// The severity of a message: the status it is logged with.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Level {
+    /// An event (status OK, category logEvents).
+    Event,
+    /// A warning (status Warning, category logStatusWarning).
+    Warning,
+    /// An error (status Error, category logStatusError).
+    Error,
+}
+
+impl Level {
+    /// The category a message of this level is logged under.
+    pub fn category(self) -> &'static std::ffi::CStr {
+        match self {
+            Level::Event => c"logEvents",
+            Level::Warning => c"logStatusWarning",
+            Level::Error => c"logStatusError",
+        }
+    }
+}
+
+/// Where messages go: the importer's logger in its standard's calling convention.
+pub trait LogSink {
+    /// Passes one message on (a sink without a logger drops it).
+    fn log(&self, level: Level, message: &str);
+}
+
+/// A sink that drops everything (no logger given).
+pub struct NoLog;
+
+impl LogSink for NoLog {
+    fn log(&self, _: Level, _: &str) {}
+}
 
 /// Which categories are logged.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -27,49 +59,19 @@ pub struct LogFlags {
     pub errors: bool,
 }
 
-/// The importer's logger, the instance name it is called with and the categories in force
-/// (all copied at fmi2Instantiate: the importer's struct and strings may be temporary).
-#[derive(Clone, Debug)]
+/// The importer's sink and the categories in force.
 pub struct Logger {
-    /// The importer's callbacks.
-    pub callbacks: Fmi2CallbackFunctions,
-    /// The instance name.
-    pub name: CString,
+    /// The importer's logger.
+    pub sink: Box<dyn LogSink>,
     /// The categories in force.
     pub flags: LogFlags,
 }
 
-/// Calls the importer's logger (if any) with "%s" and `message` (interior NULs replaced).
-pub fn log_with(
-    callbacks: &Fmi2CallbackFunctions,
-    name: &CStr,
-    status: Fmi2Status,
-    category: &CStr,
-    message: &str,
-) {
-    if let Some(logger) = callbacks.logger {
-        let text = CString::new(message.replace('\0', " ")).unwrap_or_default();
-        // SAFETY: the importer's logger, called with valid NUL-terminated strings and a
-        // "%s" format that consumes exactly the one string argument passed.
-        unsafe {
-            logger(
-                callbacks.component_environment,
-                name.as_ptr(),
-                status,
-                category.as_ptr(),
-                c"%s".as_ptr(),
-                text.as_ptr(),
-            )
-        }
-    }
-}
-
 impl Logger {
     /// A logger with events on iff `logging_on`; warnings and errors on.
-    pub fn new(callbacks: Fmi2CallbackFunctions, name: CString, logging_on: bool) -> Self {
+    pub fn new(sink: Box<dyn LogSink>, logging_on: bool) -> Self {
         Logger {
-            callbacks,
-            name,
+            sink,
             flags: LogFlags {
                 events: logging_on,
                 warnings: true,
@@ -81,47 +83,37 @@ impl Logger {
     /// Logs an event (category logEvents) if that category is on.
     pub fn event(&self, message: &str) {
         if self.flags.events {
-            log_with(&self.callbacks, &self.name, FMI2_OK, c"logEvents", message);
+            self.sink.log(Level::Event, message);
         }
     }
 
     /// Logs a warning (category logStatusWarning) if that category is on.
     pub fn warning(&self, message: &str) {
         if self.flags.warnings {
-            log_with(
-                &self.callbacks,
-                &self.name,
-                FMI2_WARNING,
-                c"logStatusWarning",
-                message,
-            );
+            self.sink.log(Level::Warning, message);
         }
     }
 
     /// Logs an error (category logStatusError) if that category is on.
     pub fn error(&self, message: &str) {
         if self.flags.errors {
-            log_with(
-                &self.callbacks,
-                &self.name,
-                FMI2_ERROR,
-                c"logStatusError",
-                message,
-            );
+            self.sink.log(Level::Error, message);
         }
     }
 
-    /// fmi2SetDebugLogging: the named categories, or all of them when none is named.
-    pub fn set_debug_logging(&mut self, on: bool, categories: &[&str]) -> Fmi2Status {
+    /// SetDebugLogging: the named categories, or all of them when none is named. An unknown
+    /// name is logged as a warning (naming `call`) and makes the result false; the known
+    /// ones are applied either way.
+    pub fn set_debug_logging(&mut self, call: &str, on: bool, categories: &[&str]) -> bool {
         if categories.is_empty() {
             self.flags = LogFlags {
                 events: on,
                 warnings: on,
                 errors: on,
             };
-            return FMI2_OK;
+            return true;
         }
-        let mut status = FMI2_OK;
+        let mut all_known = true;
         for c in categories {
             match *c {
                 "logEvents" => self.flags.events = on,
@@ -129,13 +121,13 @@ impl Logger {
                 "logStatusError" => self.flags.errors = on,
                 other => {
                     self.warning(&format!(
-                        "fmi2SetDebugLogging: unknown log category \"{other}\" (known: logEvents, logStatusWarning, logStatusError)"
+                        "{call}: unknown log category \"{other}\" (known: logEvents, logStatusWarning, logStatusError)"
                     ));
-                    status = FMI2_WARNING;
+                    all_known = false;
                 }
             }
         }
-        status
+        all_known
     }
 }
 

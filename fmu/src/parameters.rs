@@ -136,7 +136,7 @@ pub fn human_model_code(m: HumanModelKind) -> i32 {
 }
 
 /// `Config::validate()` except for the combination of the human model with the other
-/// settings, which is checked when the agent is built (fmi2ExitInitializationMode), so that
+/// settings, which is checked when the agent is built (ExitInitializationMode), so that
 /// the parameters can be set in any order.
 fn validate_alone(c: &Config) -> Result<(), String> {
     let mut probe = c.clone();

@@ -1,7 +1,7 @@
-//! fmi2DoStep on an instance. The FMU is a sampled controller: the agent steps at the sample
+//! DoStep on an instance, whatever the standard. The FMU is a sampled controller: the agent steps at the sample
 //! instants start_time + k dt, from the inputs at that instant, and its outputs hold until the
 //! next one. A communication step h must divide dt (h = dt / n, within 1e-6 dt), so that every
-//! sample instant is a communication point; between two of them fmi2DoStep only advances the
+//! sample instant is a communication point; between two of them DoStep only advances the
 //! time.
 
 use crate::instance::Instance;
@@ -15,7 +15,7 @@ use safehri::output::{HUMAN_CHANNELS, STEP_CHANNELS};
 pub const TIME_TOLERANCE: f64 = 1e-6;
 
 impl Instance {
-    /// fmi2DoStep(t, h): at a sample instant one agent step from the inputs at t; in between
+    /// DoStep(t, h): at a sample instant one agent step from the inputs at t; in between
     /// the outputs hold. Refuses steps that do not divide dt, a t other than the FMU's time,
     /// and a step that would pass a sample instant.
     pub fn do_step(&mut self, t: f64, h: f64) -> Result<(), String> {
@@ -63,7 +63,7 @@ impl Instance {
             let agent = m
                 .agent
                 .as_mut()
-                .ok_or("no agent: fmi2ExitInitializationMode has not run")?;
+                .ok_or("no agent: ExitInitializationMode has not run")?;
             let humans = agent.humans();
             // An absent slot's inputs are not read, nor are the goal inputs of a slot whose
             // goal is unknown; what is read must be numbers (NaN and infinities are accepted

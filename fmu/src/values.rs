@@ -1,11 +1,10 @@
-//! fmi2Get* and fmi2Set* on an instance: the variable behind a value reference, its current
-//! value, and setting a batch all or nothing (every value is checked on a copy first).
+//! Get and Set on an instance, whatever the standard: the scalar behind a scalar reference
+//! (its position in `VARIABLES`, FMI 2.0's value reference), its current value, and setting a
+//! batch all or nothing (every value is checked on a copy first).
 
 use crate::instance::Instance;
 use crate::logging::number;
-use crate::model_description::value_text;
-use crate::state_machine::Mode;
-use crate::types::Fmi2ValueReference;
+use crate::text::value_text;
 use crate::variables::*;
 use safehri::agent::INPUT_LIMIT;
 
@@ -21,24 +20,21 @@ fn finite(name: &str, v: f64) -> Result<(), String> {
 }
 
 impl Instance {
-    /// The `config` text (fmi2GetString on the String parameter).
-    pub fn get_text(&self, vr: Fmi2ValueReference) -> Result<&str, String> {
+    /// The `config` text (GetString on the String parameter).
+    pub fn get_text(&self, vr: u32) -> Result<&str, String> {
         self.lookup(vr, Kind::String)?;
         Ok(&self.model.params.text)
     }
 
-    /// Sets the `config` text (fmi2SetString): before fmi2ExitInitializationMode only; on
-    /// error nothing changes.
-    pub fn set_texts(&mut self, pairs: &[(Fmi2ValueReference, String)]) -> Result<(), String> {
+    /// Sets the `config` text (SetString): before ExitInitializationMode only; on error
+    /// nothing changes.
+    pub fn set_texts(&mut self, pairs: &[(u32, String)]) -> Result<(), String> {
         let mut params = self.model.params.clone();
         for (vr, text) in pairs {
             let v = self.lookup(*vr, Kind::String)?;
-            if !matches!(
-                self.model.mode,
-                Mode::Instantiated | Mode::InitializationMode
-            ) {
+            if !self.model.mode.before_initialization_ends() {
                 return Err(format!(
-                    "parameter `{}` is fixed: set it before fmi2ExitInitializationMode (or after fmi2Reset); nothing was applied",
+                    "parameter `{}` is fixed: set it before ExitInitializationMode (or after Reset); nothing was applied",
                     v.name
                 ));
             }
@@ -50,7 +46,7 @@ impl Instance {
         Ok(())
     }
 
-    fn lookup(&self, vr: Fmi2ValueReference, kind: Kind) -> Result<&'static Var, String> {
+    fn lookup(&self, vr: u32, kind: Kind) -> Result<&'static Var, String> {
         let v = by_vr(vr).ok_or_else(|| format!("unknown value reference {vr}"))?;
         if v.kind != kind {
             return Err(format!(
@@ -64,7 +60,7 @@ impl Instance {
     }
 
     /// The current value of `vr`, which must be of `kind`.
-    pub fn get(&self, vr: Fmi2ValueReference, kind: Kind) -> Result<Value, String> {
+    pub fn get(&self, vr: u32, kind: Kind) -> Result<Value, String> {
         let v = self.lookup(vr, kind)?;
         let m = &self.model;
         Ok(match v.slot {
@@ -72,7 +68,7 @@ impl Instance {
             Slot::Input(i) => Value::Real(m.inputs[i]),
             Slot::Output(i) => match kind {
                 Kind::Boolean => Value::Boolean(m.outputs[i] != 0.0),
-                // Counts saturate at the largest fmi2Integer.
+                // Counts saturate at the largest 32-bit integer.
                 Kind::Integer => Value::Integer(m.outputs[i].min(i32::MAX as f64) as i32),
                 _ => Value::Real(m.outputs[i]),
             },
@@ -84,7 +80,7 @@ impl Instance {
     }
 
     /// Sets every (vr, value) pair or none: all are checked against a copy first.
-    pub fn set(&mut self, pairs: &[(Fmi2ValueReference, Value)]) -> Result<(), String> {
+    pub fn set(&mut self, pairs: &[(u32, Value)]) -> Result<(), String> {
         let mode = self.model.mode;
         let mut params = self.model.params.clone();
         let mut inputs = self.model.inputs.clone();
@@ -94,9 +90,9 @@ impl Instance {
         let mut safety_changed = false;
         for &(vr, value) in pairs {
             let v = self.lookup(vr, value.kind())?;
-            let before_init = matches!(mode, Mode::Instantiated | Mode::InitializationMode);
+            let before_init = mode.before_initialization_ends();
             // A person slot's inputs may be NaN or infinite ("no data"): they are read only
-            // while the slot is present, and fmi2DoStep checks them then (the presence flag
+            // while the slot is present, and DoStep checks them then (the presence flag
             // and the values may be set in either order).
             let person_input = matches!(v.slot, Slot::Input(i) if person_of_input(i).is_some());
             if let (Value::Real(x), false) = (value, person_input) {
@@ -106,7 +102,7 @@ impl Instance {
                 Slot::Param(p) => {
                     if v.variability == Variability::Fixed && !before_init {
                         return Err(format!(
-                            "parameter `{}` is fixed: set it before fmi2ExitInitializationMode (or after fmi2Reset); nothing was applied",
+                            "parameter `{}` is fixed: set it before ExitInitializationMode (or after Reset); nothing was applied",
                             v.name
                         ));
                     }
@@ -133,10 +129,7 @@ impl Instance {
                     }
                 }
                 Slot::ConfigText => {
-                    return Err(format!(
-                        "variable `{}` is a String: use fmi2SetString",
-                        v.name
-                    ));
+                    return Err(format!("variable `{}` is a String: use SetString", v.name));
                 }
                 Slot::PersonId(i) => {
                     if let Value::Integer(id) = value {
@@ -155,7 +148,7 @@ impl Instance {
                 }
                 Slot::Output(_) => {
                     return Err(format!(
-                        "output `{}` is computed by the FMU (zero until the first fmi2DoStep) and cannot be set; nothing was applied",
+                        "output `{}` is computed by the FMU (zero until the first DoStep) and cannot be set; nothing was applied",
                         v.name
                     ));
                 }

@@ -1,6 +1,8 @@
-//! The variable contract of SafeHri.fmu: one table that the model description, the
-//! documentation and the get/set functions all read. Value references are the table positions
-//! (0-based); ModelStructure indices are the positions plus one.
+//! The variable contract of the FMUs: one table of scalars that both standards' model
+//! descriptions, the documentation and the get/set functions all read. FMI 2.0 exposes it as
+//! it is: its value references are the table positions (0-based), its ModelStructure indices
+//! the positions plus one. FMI 3.0 groups the per-person scalars into arrays by their `stem`
+//! and leaves out the first release's aliases (`Var::legacy_alias`).
 //!
 //! The outputs are the core's output contract (`safehri::output`): every step-level channel
 //! under its name (`u.x`, `lambda_sea`, ...) and every per-person channel with the person's
@@ -101,6 +103,29 @@ pub struct Var {
     pub start: Option<f64>,
     /// Storage.
     pub slot: Slot,
+    /// The person slot (0-based) of a per-person variable (`human[3].x`: 2).
+    pub person: Option<usize>,
+    /// The name without the person's index (`human[3].x`: `human.x`): what groups the slots
+    /// into one array (FMI 3.0).
+    pub stem: String,
+    /// An alias of the first release (`human.x` for `human[1].x`, `safety_active` for
+    /// `intervention`): FMI 2.0 keeps it, FMI 3.0's arrays replace it.
+    pub legacy_alias: bool,
+}
+
+impl Var {
+    /// This variable as person slot `p`'s element of the array `stem`.
+    fn of_person(mut self, p: usize, stem: String) -> Var {
+        self.person = Some(p);
+        self.stem = stem;
+        self
+    }
+
+    /// This variable as an alias of the first release.
+    fn alias(mut self) -> Var {
+        self.legacy_alias = true;
+        self
+    }
 }
 
 /// Inputs robot.x, robot.y, robot.vx, robot.vy.
@@ -210,6 +235,9 @@ fn param(
     p: Param,
 ) -> Var {
     Var {
+        stem: name.into(),
+        person: None,
+        legacy_alias: false,
         name: name.into(),
         description: description.into(),
         kind,
@@ -225,6 +253,9 @@ fn param(
 
 fn input(name: String, description: String, unit: &'static str, start: f64, i: usize) -> Var {
     Var {
+        stem: name.clone(),
+        person: None,
+        legacy_alias: false,
         name,
         description,
         kind: Kind::Real,
@@ -248,6 +279,9 @@ fn output(
     i: usize,
 ) -> Var {
     Var {
+        stem: name.clone(),
+        person: None,
+        legacy_alias: false,
         name,
         description,
         kind,
@@ -299,7 +333,7 @@ fn build() -> Vec<Var> {
         param("human_model", "Human model: 0 linear (RLS-PA); 1 neural network with last-layer adaptation (needs uncertainty = 2); 2 constant velocity", Integer, Fixed, None, (Some(0.0), Some(max_code(HumanModelKind::ALL, HumanModelKind::code))), Param::HumanModel),
         param("seed", "Seed of every random draw of the agent", Integer, Fixed, None, (Some(0.0), None), Param::Seed),
         param("safety_enabled", "The safety monitor filters the reference (phi is reported either way)", Boolean, Tunable, None, (None, None), Param::SafetyEnabled),
-        param("dt", "Control period t_s: the agent steps every dt (fmi2DoStep's h must divide dt)", Real, Fixed, Some("s"), VALIDATED, Param::Dt),
+        param("dt", "Control period t_s: the agent steps every dt (the communication step of DoStep must divide dt)", Real, Fixed, Some("s"), VALIDATED, Param::Dt),
         param("d_min", "Minimum distance d_min", Real, Tunable, Some("m"), VALIDATED, Param::DMin),
         param("eta", "Safety margin eta_R: where phi >= 0, phi must fall at least this fast", Real, Tunable, Some("m2/s"), VALIDATED, Param::Eta),
         param("lambda0", "lambda_0 of lambda_SEA", Real, Tunable, Some("m2/s"), VALIDATED, Param::Lambda0),
@@ -326,13 +360,16 @@ fn build() -> Vec<Var> {
     }
     for (k, (prefix, suffix, what)) in PERSON_INPUTS.iter().enumerate() {
         let unit = if k == 2 || k == 3 { "m/s" } else { "m" };
-        v.push(input(
-            format!("{prefix}{suffix}"),
-            format!("Person 1 {what} (the same input as {prefix}[1]{suffix})"),
-            unit,
-            person_start(0, k),
-            IN_HUMANS + k,
-        ));
+        v.push(
+            input(
+                format!("{prefix}{suffix}"),
+                format!("Person 1 {what} (the same input as {prefix}[1]{suffix})"),
+                unit,
+                person_start(0, k),
+                IN_HUMANS + k,
+            )
+            .alias(),
+        );
     }
     v.push(input(
         "robot_goal.x".into(),
@@ -388,13 +425,12 @@ fn build() -> Vec<Var> {
         ("interventions", "Safety interventions since initialization (cumulative)", Integer, None, step("interventions", 0)),
     ];
     for (name, description, kind, unit, at) in legacy.iter() {
-        v.push(output(
-            name.to_string(),
-            description.to_string(),
-            *kind,
-            *unit,
-            *at,
-        ));
+        let o = output(name.to_string(), description.to_string(), *kind, *unit, *at);
+        // Person 1's outputs and `safety_active` (= `intervention`) are aliases.
+        let step_channel = STEP_CHANNELS
+            .iter()
+            .any(|c| name.split('.').next() == Some(c.name));
+        v.push(if step_channel { o } else { o.alias() });
     }
     // Parameters added later.
     #[rustfmt::skip]
@@ -416,18 +452,24 @@ fn build() -> Vec<Var> {
         max: None,
         start: None,
         slot: Slot::ConfigText,
+        person: None,
+        stem: "config".into(),
+        legacy_alias: false,
     });
     // Person slots.
     for p in 0..FMU_MAX_HUMANS {
         for (k, (prefix, suffix, what)) in PERSON_INPUTS.iter().enumerate() {
             let unit = if k == 2 || k == 3 { "m/s" } else { "m" };
-            v.push(input(
-                format!("{prefix}[{}]{suffix}", p + 1),
-                format!("Person {} {what}", p + 1),
-                unit,
-                person_start(p, k),
-                IN_HUMANS + HUMAN_INPUTS * p + k,
-            ));
+            v.push(
+                input(
+                    format!("{prefix}[{}]{suffix}", p + 1),
+                    format!("Person {} {what}", p + 1),
+                    unit,
+                    person_start(p, k),
+                    IN_HUMANS + HUMAN_INPUTS * p + k,
+                )
+                .of_person(p, format!("{prefix}{suffix}")),
+            );
         }
     }
     // Person ids: a new id in a slot restarts that slot's model (another person stands there).
@@ -446,6 +488,9 @@ fn build() -> Vec<Var> {
             max: None,
             start: Some(p as f64 + 1.0),
             slot: Slot::PersonId(p),
+            person: Some(p),
+            stem: "human_id".into(),
+            legacy_alias: false,
         });
     }
     // Presence: an absent slot is neither guarded nor adapted on and forgets its person.
@@ -464,6 +509,9 @@ fn build() -> Vec<Var> {
             max: None,
             start: Some(1.0),
             slot: Slot::Present(p),
+            person: Some(p),
+            stem: "human.present".into(),
+            legacy_alias: false,
         });
     }
     // Every channel of the output contract not named above.
@@ -488,13 +536,17 @@ fn build() -> Vec<Var> {
                 continue;
             }
             for k in 0..c.shape.len(DIM) {
-                v.push(output(
-                    format!("{}[{}]{}", c.name, p + 1, c.shape.suffix(k, DIM)),
-                    format!("{} (person {})", c.description, p + 1),
-                    kind_of(c.kind),
-                    unit_of(c.unit, c.shape, k),
-                    layout.human_at(c.name, p, k),
-                ));
+                let suffix = c.shape.suffix(k, DIM);
+                v.push(
+                    output(
+                        format!("{}[{}]{suffix}", c.name, p + 1),
+                        format!("{} (person {})", c.description, p + 1),
+                        kind_of(c.kind),
+                        unit_of(c.unit, c.shape, k),
+                        layout.human_at(c.name, p, k),
+                    )
+                    .of_person(p, format!("{}{suffix}", c.name)),
+                );
             }
         }
     }
@@ -515,6 +567,9 @@ fn build() -> Vec<Var> {
             max: None,
             start: Some(1.0),
             slot: Slot::GoalKnown(p),
+            person: Some(p),
+            stem: "human_goal.known".into(),
+            legacy_alias: false,
         });
     }
     debug_assert_eq!(v.len(), GOAL_KNOWN_START + FMU_MAX_HUMANS);

@@ -2,6 +2,7 @@
 //! last-error message.
 
 use crate::error::Error;
+use crate::ffi_support::{self, Fault, WhenEmpty};
 use std::cell::RefCell;
 use std::ffi::{c_char, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -129,17 +130,6 @@ pub(crate) fn last_error_ptr() -> *const c_char {
     LAST_ERROR.with(|e| e.borrow().as_ptr())
 }
 
-/// The text of a panic payload.
-fn payload_text(payload: &(dyn std::any::Any + Send)) -> &str {
-    if let Some(s) = payload.downcast_ref::<&str>() {
-        s
-    } else if let Some(s) = payload.downcast_ref::<String>() {
-        s.as_str()
-    } else {
-        "(no message)"
-    }
-}
-
 /// Runs `body` behind the panic boundary: its failure or a caught panic becomes the status and
 /// this thread's last error. `on_panic` runs after a panic (for example to poison a handle).
 #[inline(always)]
@@ -158,7 +148,10 @@ where
             on_panic();
             set_last_error(
                 func,
-                &format!("internal error (panic): {}", payload_text(payload.as_ref())),
+                &format!(
+                    "internal error (panic): {}",
+                    crate::ffi_support::panic_message(payload.as_ref())
+                ),
             );
             SAFEHRI_STATUS_PANIC
         }
@@ -180,15 +173,20 @@ pub(crate) fn guard_void<F: FnOnce()>(func: &'static str, body: F) {
     });
 }
 
-fn null(what: &str) -> Failure {
-    Failure::new(SAFEHRI_STATUS_NULL_POINTER, format!("`{what}` is NULL"))
+/// The C ABI's failure for a refused pointer: NULL is `SAFEHRI_STATUS_NULL_POINTER`, a
+/// misaligned pointer `SAFEHRI_STATUS_INVALID_ARGUMENT`.
+fn refused(what: &str) -> impl FnOnce(Fault) -> Failure + '_ {
+    move |fault| {
+        let status = match fault {
+            Fault::Null => SAFEHRI_STATUS_NULL_POINTER,
+            Fault::Misaligned => SAFEHRI_STATUS_INVALID_ARGUMENT,
+        };
+        Failure::new(status, fault.describe(what))
+    }
 }
 
-fn misaligned(what: &str) -> Failure {
-    Failure::new(
-        SAFEHRI_STATUS_INVALID_ARGUMENT,
-        format!("`{what}` is not aligned for its type"),
-    )
+fn null(what: &str) -> Failure {
+    refused(what)(Fault::Null)
 }
 
 /// `&*p`, or a NULL-pointer failure naming `what`.
@@ -197,14 +195,8 @@ fn misaligned(what: &str) -> Failure {
 /// `p` is NULL or valid for reads of a `T` for `'a`.
 #[inline(always)]
 pub(crate) unsafe fn get_ref<'a, T>(p: *const T, what: &str) -> CResult<&'a T> {
-    if p.is_null() {
-        return Err(null(what));
-    }
-    if !p.is_aligned() {
-        return Err(misaligned(what));
-    }
-    // SAFETY: `p` is non-NULL and aligned (checked above) and valid for reads (the contract).
-    Ok(unsafe { &*p })
+    // SAFETY: forwarded (the contract).
+    unsafe { ffi_support::reference(p) }.map_err(refused(what))
 }
 
 /// `&mut *p`, or a NULL-pointer failure naming `what`.
@@ -213,15 +205,8 @@ pub(crate) unsafe fn get_ref<'a, T>(p: *const T, what: &str) -> CResult<&'a T> {
 /// `p` is NULL or valid for reads and writes of a `T` for `'a`, and not aliased.
 #[inline(always)]
 pub(crate) unsafe fn get_mut<'a, T>(p: *mut T, what: &str) -> CResult<&'a mut T> {
-    if p.is_null() {
-        return Err(null(what));
-    }
-    if !p.is_aligned() {
-        return Err(misaligned(what));
-    }
-    // SAFETY: `p` is non-NULL and aligned (checked above), valid for reads and writes and not
-    // aliased (the contract).
-    Ok(unsafe { &mut *p })
+    // SAFETY: forwarded (the contract).
+    unsafe { ffi_support::reference_mut(p) }.map_err(refused(what))
 }
 
 /// The slice `p[0..len]`, or a NULL-pointer failure (even for `len == 0`).
@@ -230,15 +215,8 @@ pub(crate) unsafe fn get_mut<'a, T>(p: *mut T, what: &str) -> CResult<&'a mut T>
 /// `p` is NULL or valid for reads of `len` values of `T` for `'a`.
 #[inline(always)]
 pub(crate) unsafe fn get_slice<'a, T>(p: *const T, len: usize, what: &str) -> CResult<&'a [T]> {
-    if p.is_null() {
-        return Err(null(what));
-    }
-    if !p.is_aligned() {
-        return Err(misaligned(what));
-    }
-    // SAFETY: `p` is non-NULL and aligned (checked above) and valid for reads of `len` values
-    // (the contract).
-    Ok(unsafe { std::slice::from_raw_parts(p, len) })
+    // SAFETY: forwarded (the contract).
+    unsafe { ffi_support::slice(p, len, WhenEmpty::RefuseNull) }.map_err(refused(what))
 }
 
 /// The mutable slice `p[0..len]`, or a NULL-pointer failure (even for `len == 0`).
@@ -250,15 +228,8 @@ pub(crate) unsafe fn get_slice_mut<'a, T>(
     len: usize,
     what: &str,
 ) -> CResult<&'a mut [T]> {
-    if p.is_null() {
-        return Err(null(what));
-    }
-    if !p.is_aligned() {
-        return Err(misaligned(what));
-    }
-    // SAFETY: `p` is non-NULL and aligned (checked above), valid for writes of `len` values
-    // and not aliased (the contract).
-    Ok(unsafe { std::slice::from_raw_parts_mut(p, len) })
+    // SAFETY: forwarded (the contract).
+    unsafe { ffi_support::slice_mut(p, len, WhenEmpty::RefuseNull) }.map_err(refused(what))
 }
 
 /// Reads a NUL-terminated UTF-8 string (not UTF-8: a parse failure).
@@ -301,13 +272,7 @@ pub(crate) unsafe fn get_name<'a>(p: *const c_char, what: &str) -> CResult<&'a s
 /// Fails unless `p` is non-NULL and aligned for `T`.
 #[inline(always)]
 pub(crate) fn check_ptr<T>(p: *mut T, what: &str) -> CResult {
-    if p.is_null() {
-        return Err(null(what));
-    }
-    if !p.is_aligned() {
-        return Err(misaligned(what));
-    }
-    Ok(())
+    ffi_support::check(p as *const T).map_err(refused(what))
 }
 
 /// Writes `value` through an output pointer, or fails if it is NULL.
@@ -316,12 +281,7 @@ pub(crate) fn check_ptr<T>(p: *mut T, what: &str) -> CResult {
 /// `p` is NULL or valid for writes of a `T`.
 #[inline(always)]
 pub(crate) unsafe fn put<T>(p: *mut T, what: &str, value: T) -> CResult {
-    if p.is_null() {
-        return Err(null(what));
-    }
-    if !p.is_aligned() {
-        return Err(misaligned(what));
-    }
+    check_ptr(p, what)?;
     // SAFETY: `p` is non-NULL and aligned (checked above) and valid for writes (the contract).
     unsafe { p.write(value) };
     Ok(())

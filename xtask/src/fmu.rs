@@ -1,8 +1,9 @@
-//! `cargo xtask fmu [--portable | --native]`: builds the FMU crate in release and packs
-//! `target/fmu/SafeHri.fmu`: modelDescription.xml (generated from the Rust defaults by the
-//! crate's own `safehri-fmu-md`), `binaries/<platform>/SafeHri.<ext>`, `documentation/` (the
-//! variable table and the licenses) and resources/. Paths inside the archive use forward
-//! slashes only.
+//! `cargo xtask fmu [--portable | --native]`: builds the two FMU glue crates in release and
+//! packs `target/fmu/SafeHri.fmu` (FMI 2.0, `safehri-fmi2`) and `target/fmu/SafeHri3.fmu`
+//! (FMI 3.0, `safehri-fmi3`): modelDescription.xml (generated from the Rust defaults by each
+//! crate's own `safehri-fmi{2,3}-md`), `binaries/<platform>/<modelIdentifier>.<ext>`,
+//! `documentation/` (the variable table and the licenses) and resources/. Paths inside the
+//! archives use forward slashes only.
 //!
 //! On linux64 the binary is portable by default: built by cargo-zigbuild for glibc 2.17
 //! (`--portable`, an error when cargo-zigbuild is missing; without either flag it is used
@@ -19,16 +20,53 @@ use zip::CompressionMethod;
 /// The oldest glibc the portable linux64 binary runs on (the zig target's suffix).
 pub const PORTABLE_GLIBC: &str = "2.17";
 
+/// One FMU to pack: its standard's names for the platform and the files.
+struct Standard {
+    /// The glue crate.
+    package: &'static str,
+    /// Its model-description tool.
+    md_tool: &'static str,
+    /// The modelIdentifier (the archive's and the binary's name).
+    identifier: &'static str,
+    /// FMI platform folders (linux, macOS, Windows on x86_64).
+    folders: [&'static str; 3],
+    /// The library's base name as cargo writes it.
+    library: &'static str,
+}
+
+const STANDARDS: [Standard; 2] = [
+    Standard {
+        package: "safehri-fmi2",
+        md_tool: "safehri-fmi2-md",
+        identifier: "SafeHri",
+        folders: ["linux64", "darwin64", "win64"],
+        library: "safehri_fmi2",
+    },
+    Standard {
+        package: "safehri-fmi3",
+        md_tool: "safehri-fmi3-md",
+        identifier: "SafeHri3",
+        folders: ["x86_64-linux", "x86_64-darwin", "x86_64-windows"],
+        library: "safehri_fmi3",
+    },
+];
+
 /// (FMI platform folder, library file the build makes, library file name inside the FMU).
-fn platform() -> Result<(&'static str, &'static str, &'static str), String> {
+fn platform(s: &Standard) -> Result<(&'static str, String, String), String> {
+    let id = s.identifier;
+    let lib = s.library;
     if cfg!(all(target_os = "linux", target_arch = "x86_64")) {
-        Ok(("linux64", "libsafehri_fmu.so", "SafeHri.so"))
+        Ok((s.folders[0], format!("lib{lib}.so"), format!("{id}.so")))
     } else if cfg!(all(target_os = "macos", target_arch = "x86_64")) {
-        Ok(("darwin64", "libsafehri_fmu.dylib", "SafeHri.dylib"))
+        Ok((
+            s.folders[1],
+            format!("lib{lib}.dylib"),
+            format!("{id}.dylib"),
+        ))
     } else if cfg!(all(target_os = "windows", target_arch = "x86_64")) {
-        Ok(("win64", "safehri_fmu.dll", "SafeHri.dll"))
+        Ok((s.folders[2], format!("{lib}.dll"), format!("{id}.dll")))
     } else {
-        Err("no FMI 2.0 platform name for this host (linux64, darwin64, win64 are known)".into())
+        Err("no FMI platform name for this host (x86_64 Linux, macOS, Windows are known)".into())
     }
 }
 
@@ -82,58 +120,68 @@ fn choose(args: &[String]) -> Result<Build, String> {
     }
 }
 
-/// Builds and packs the FMU; returns its path.
+/// Builds and packs both FMUs; returns the FMI 2.0 one's path.
 pub fn fmu(args: &[String]) -> Result<PathBuf, String> {
     let build = choose(args)?;
     let (root, target) = workspace()?;
-    let (folder, built, packed) = platform()?;
     let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
-    let release = target.join("release");
-    let library_path = match build {
-        Build::Native => {
-            eprintln!("xtask: cargo build --release -p safehri-fmu");
-            run(Command::new(&cargo).current_dir(&root).args([
-                "build",
-                "--release",
-                "--package",
-                "safehri-fmu",
-            ]))?;
-            release.join(built)
-        }
-        Build::Portable => {
-            let triple = format!("x86_64-unknown-linux-gnu.{PORTABLE_GLIBC}");
-            // The description tool from the same build (it runs on this host too): a host
-            // build of the FMU crate in target/release would overwrite the core's library
-            // files there (the core is a cdylib: no hash in their names), and every other
-            // build of target/release would then rebuild the core.
-            eprintln!(
-                "xtask: cargo zigbuild --release -p safehri-fmu --lib --bin safehri-fmu-md \
-                 --target {triple}"
-            );
-            run(Command::new(&cargo).current_dir(&root).args([
-                "zigbuild",
-                "--release",
-                "--package",
-                "safehri-fmu",
-                "--lib",
-                "--bin",
-                "safehri-fmu-md",
-                "--target",
-                &triple,
-            ]))?;
-            target
-                .join("x86_64-unknown-linux-gnu")
-                .join("release")
-                .join(built)
-        }
+    // Both glue crates and their description tools in one build (the tools run on this host
+    // too). The portable build goes to its own target folder: a host build of the FMU crates
+    // in target/release would overwrite the core's library files there (the core is a
+    // cdylib: no hash in their names), and every other build of target/release would then
+    // rebuild the core.
+    let mut command = Command::new(&cargo);
+    command.current_dir(&root);
+    match build {
+        Build::Native => command.args(["build", "--release"]),
+        Build::Portable => command.args(["zigbuild", "--release"]),
     };
+    for s in &STANDARDS {
+        command.args(["--package", s.package, "--bin", s.md_tool]);
+    }
+    command.arg("--lib");
+    let triple = format!("x86_64-unknown-linux-gnu.{PORTABLE_GLIBC}");
+    if build == Build::Portable {
+        command.args(["--target", &triple]);
+    }
+    eprintln!("xtask: {command:?}");
+    run(&mut command)?;
     let tools = match build {
-        Build::Native => release,
+        Build::Native => target.join("release"),
         Build::Portable => target.join("x86_64-unknown-linux-gnu").join("release"),
     };
-    let md_tool = tools.join(format!("safehri-fmu-md{}", std::env::consts::EXE_SUFFIX));
+    let mut first = None;
+    for s in &STANDARDS {
+        let path = pack(s, &root, &target, &tools, build)?;
+        first.get_or_insert(path);
+    }
+    Ok(first.expect("two standards"))
+}
+
+/// Packs the FMU of standard `s` from the build in `tools`; returns its path.
+fn pack(
+    s: &Standard,
+    root: &std::path::Path,
+    target: &std::path::Path,
+    tools: &std::path::Path,
+    build: Build,
+) -> Result<PathBuf, String> {
+    let (folder, built, packed) = platform(s)?;
+    let library_path = tools.join(&built);
+    let md_tool = tools.join(format!("{}{}", s.md_tool, std::env::consts::EXE_SUFFIX));
     let xml = run(Command::new(&md_tool).arg("xml"))?;
-    let html = run(Command::new(&md_tool).arg("html"))?;
+    // The FMI 2.0 tool writes an HTML table; the FMI 3.0 one the Markdown table of docs/fmu.md.
+    let (doc_name, doc) = if s.identifier == "SafeHri" {
+        (
+            "documentation/index.html",
+            run(Command::new(&md_tool).arg("html"))?,
+        )
+    } else {
+        (
+            "documentation/variables.md",
+            run(Command::new(&md_tool).arg("md"))?,
+        )
+    };
     let library = std::fs::read(&library_path)
         .map_err(|e| format!("cannot read {}: {e}", library_path.display()))?;
     let read =
@@ -144,8 +192,8 @@ pub fn fmu(args: &[String]) -> Result<PathBuf, String> {
 
     let out_dir = target.join("fmu");
     std::fs::create_dir_all(&out_dir).map_err(|e| e.to_string())?;
-    let path = out_dir.join("SafeHri.fmu");
-    let tmp = out_dir.join("SafeHri.fmu.part");
+    let path = out_dir.join(format!("{}.fmu", s.identifier));
+    let tmp = out_dir.join(format!("{}.fmu.part", s.identifier));
     let file = File::create(&tmp).map_err(|e| format!("cannot create {}: {e}", tmp.display()))?;
     let mut zip = zip::ZipWriter::new(file);
     let deflate = SimpleFileOptions::default()
@@ -153,14 +201,14 @@ pub fn fmu(args: &[String]) -> Result<PathBuf, String> {
         .unix_permissions(0o644);
     let exec = deflate.unix_permissions(0o755);
     let z = |e: zip::result::ZipError| format!("zip: {e}");
-    let resources_note = "SafeHri.fmu resources: mlp_weights.json holds the neural-network human \
+    let resources_note = "resources: mlp_weights.json holds the neural-network human \
                           model (human_model = 1), as made by `safehri train-mlp`. Replace it to \
                           use other weights; without it the FMU uses the same built-in weights.\n";
     let binary = format!("binaries/{folder}/{packed}");
     let entries: [(&str, &[u8], SimpleFileOptions); 7] = [
         ("modelDescription.xml", &xml, deflate),
         (&binary, &library, exec),
-        ("documentation/index.html", &html, deflate),
+        (doc_name, &doc, deflate),
         ("documentation/licenses/LICENSE-MIT", &license_mit, deflate),
         (
             "documentation/licenses/LICENSE-APACHE",
@@ -186,7 +234,12 @@ pub fn fmu(args: &[String]) -> Result<PathBuf, String> {
     }
     zip.finish().map_err(z)?;
     std::fs::rename(&tmp, &path).map_err(|e| e.to_string())?;
-    std::fs::write(out_dir.join("modelDescription.xml"), &xml).map_err(|e| e.to_string())?;
+    let xml_copy = if s.identifier == "SafeHri" {
+        "modelDescription.xml".to_string()
+    } else {
+        format!("modelDescription-{}.xml", s.identifier)
+    };
+    std::fs::write(out_dir.join(xml_copy), &xml).map_err(|e| e.to_string())?;
     eprintln!(
         "xtask: {} ({})",
         path.display(),

@@ -1,0 +1,12 @@
+//! Build script of the FMI 3.0 glue: the binary's own SONAME, SafeHri3.so, not the C
+//! library's (`libsafehri.so.0`, which cargo passes on from the safehri package's build
+//! script): a host that links the C library and loads the FMU must not bind the wrong one. The
+//! last -soname on the link line wins.
+
+fn main() {
+    println!("cargo:rerun-if-changed=build.rs");
+    let os = std::env::var("CARGO_CFG_TARGET_OS").unwrap_or_default();
+    if os == "linux" || os == "android" || os.ends_with("bsd") {
+        println!("cargo:rustc-cdylib-link-arg=-Wl,-soname,SafeHri3.so");
+    }
+}

@@ -1,0 +1,197 @@
+"""SafeHri3.fmu (FMI 3.0 Co-Simulation) through fmpy's FMI 3 API, beside SafeHri.fmu (FMI 2.0):
+fmpy validates it, simulates it, and both FMUs give the same robot trajectory for the same
+scene; FMU states round-trip bit-exactly; each binary carries its own SONAME and exports
+only its standard's functions."""
+
+import math
+import pathlib
+import shutil
+import subprocess
+
+import pytest
+from fmpy import extract, read_model_description, simulate_fmu
+from fmpy.fmi2 import FMU2Slave
+from fmpy.fmi3 import FMU3Slave
+from fmpy.validation import validate_fmu
+
+import fmu_util
+
+FMU3_PATH = fmu_util.FMU_PATH.with_name("SafeHri3.fmu")
+PEOPLE = 3
+DT = 0.1
+
+
+@pytest.fixture(scope="module")
+def fmu3():
+    assert FMU3_PATH.is_file(), f"{FMU3_PATH} is missing: build it with `cargo xtask fmu`"
+    md = read_model_description(str(FMU3_PATH))
+    return md, extract(str(FMU3_PATH))
+
+
+@pytest.fixture(scope="module")
+def fmu2():
+    md = read_model_description(str(fmu_util.FMU_PATH))
+    return md, extract(str(fmu_util.FMU_PATH))
+
+
+def vrs(md):
+    return {v.name: v.valueReference for v in md.modelVariables}
+
+
+def person(k, p):
+    """Person slot p (0-based) at step k: walking across the robot's path."""
+    t = k * DT
+    return (1.0 + p, 4.0 - 0.8 * t + 0.5 * p, 0.0, -0.8)
+
+
+def run_fmi3(fmu3, steps, name="a", state_at=None):
+    md, unz = fmu3
+    vr = vrs(md)
+    s = FMU3Slave(guid=md.guid, unzipDirectory=unz, modelIdentifier="SafeHri3", instanceName=name)
+    s.instantiate()
+    s.setUInt64([vr["humans"]], [PEOPLE])
+    s.enterInitializationMode(startTime=0.0)
+    s.exitInitializationMode()
+    out, saved = [], None
+    for k in range(steps):
+        if state_at == k:
+            saved = s.serializeFMUState(s.getFMUState())
+        people = [person(k, p) for p in range(PEOPLE)]
+        for i, axis in enumerate(["human.x", "human.y", "human.vx", "human.vy"]):
+            s.setFloat64([vr[axis]], [q[i] for q in people])
+        s.doStep(k * DT, DT)
+        u = s.getFloat64([vr["u.x"], vr["u.y"]])
+        d = s.getFloat64([vr["human.distance"]], nValues=PEOPLE)
+        out.append((u[0], u[1], *d))
+    return s, out, saved
+
+
+def run_fmi2(fmu2, steps):
+    md, unz = fmu2
+    vr = vrs(md)
+    s = FMU2Slave(guid=md.guid, unzipDirectory=unz, modelIdentifier="SafeHri", instanceName="b")
+    s.instantiate()
+    s.setupExperiment(startTime=0.0)
+    s.setInteger([vr["humans"]], [PEOPLE])
+    s.enterInitializationMode()
+    s.exitInitializationMode()
+    out = []
+    for k in range(steps):
+        for p in range(PEOPLE):
+            q = person(k, p)
+            names = [f"human[{p + 1}].{a}" for a in ("x", "y", "vx", "vy")]
+            s.setReal([vr[n] for n in names], list(q))
+        s.doStep(k * DT, DT)
+        u = s.getReal([vr["u.x"], vr["u.y"]])
+        d = s.getReal([vr[f"distance[{p + 1}]"] for p in range(PEOPLE)])
+        out.append((u[0], u[1], *d))
+    s.terminate()
+    s.freeInstance()
+    return out
+
+
+def test_fmpy_validates_safehri3_and_its_arrays_have_the_humans_dimension(fmu3):
+    assert validate_fmu(str(FMU3_PATH)) == []
+    md, _ = fmu3
+    assert md.fmiVersion == "3.0" and md.coSimulation.modelIdentifier == "SafeHri3"
+    by_name = {v.name: v for v in md.modelVariables}
+    humans = by_name["humans"]
+    assert humans.causality == "structuralParameter" and humans.type == "UInt64"
+    for name in ["human.x", "human_goal.y", "human.present", "human_pred.vx", "human.distance"]:
+        dims = by_name[name].dimensions
+        assert len(dims) == 1 and dims[0].valueReference == humans.valueReference, name
+    assert not by_name["u.x"].dimensions and "safety_active" not in by_name
+
+
+def test_plain_simulate_fmu_runs_safehri3(fmu3):
+    result = simulate_fmu(str(FMU3_PATH), stop_time=2.0, output=["u.x", "u.y", "phi"])
+    assert len(result) > 10
+    assert all(math.isfinite(x) for x in result["u.x"])
+
+
+def test_fmi2_and_fmi3_give_the_same_robot_trajectory(fmu2, fmu3):
+    s, three, _ = run_fmi3(fmu3, 40)
+    s.terminate()
+    s.freeInstance()
+    two = run_fmi2(fmu2, 40)
+    assert len(two) == len(three) == 40
+    worst = max(abs(a - b) for r2, r3 in zip(two, three) for a, b in zip(r2, r3))
+    assert worst <= 1e-12, worst
+    assert any(abs(r[0]) > 1e-6 for r in two), "the robot moved"
+
+
+def test_fmu_state_round_trips_bit_exactly_through_the_fmi3_api(fmu3):
+    a, reference, blob = run_fmi3(fmu3, 30, name="a", state_at=10)
+    assert bytes(blob[:4]) == b"SHFM"
+    md, unz = fmu3
+    vr = vrs(md)
+    b = FMU3Slave(guid=md.guid, unzipDirectory=unz, modelIdentifier="SafeHri3", instanceName="c")
+    b.instantiate()
+    state = b.deserializeFMUState(blob)
+    b.setFMUState(state)
+    assert b.getUInt64([vr["humans"]]) == [PEOPLE]
+    for k in range(10, 30):
+        people = [person(k, p) for p in range(PEOPLE)]
+        for i, axis in enumerate(["human.x", "human.y", "human.vx", "human.vy"]):
+            b.setFloat64([vr[axis]], [q[i] for q in people])
+        b.doStep(k * DT, DT)
+        u = b.getFloat64([vr["u.x"], vr["u.y"]])
+        d = b.getFloat64([vr["human.distance"]], nValues=PEOPLE)
+        assert (u[0], u[1], *d) == reference[k], k
+    b.freeFMUState(state)
+    for s in (a, b):
+        s.terminate()
+        s.freeInstance()
+
+
+def test_wrong_counts_event_mode_and_missing_features_are_refused_not_aborted(fmu3):
+    md, unz = fmu3
+    vr = vrs(md)
+    s = FMU3Slave(guid=md.guid, unzipDirectory=unz, modelIdentifier="SafeHri3", instanceName="e")
+    with pytest.raises(Exception):
+        s.instantiate(eventModeUsed=True)
+    s = FMU3Slave(guid=md.guid, unzipDirectory=unz, modelIdentifier="SafeHri3", instanceName="f")
+    s.instantiate()
+    s.enterInitializationMode(startTime=0.0)
+    s.exitInitializationMode()
+    # humans = 1: `human.x` holds one value; asking for three is an error, not a crash.
+    with pytest.raises(Exception):
+        s.getFloat64([vr["human.x"]], nValues=3)
+    s.reset()
+    with pytest.raises(Exception):
+        s.enterEventMode()
+    s.reset()
+    s.enterInitializationMode(startTime=0.0)
+    s.exitInitializationMode()
+    s.doStep(0.0, DT)
+    s.terminate()
+    s.freeInstance()
+
+
+def dynamic_section(binary):
+    return subprocess.run(["readelf", "-d", str(binary)], capture_output=True, text=True,
+                          check=True).stdout
+
+
+def exported(binary):
+    out = subprocess.run(["nm", "-D", "--defined-only", str(binary)], capture_output=True,
+                         text=True, check=True).stdout
+    return {line.split()[-1] for line in out.splitlines() if " T " in line}
+
+
+@pytest.mark.skipif(shutil.which("readelf") is None, reason="needs binutils")
+def test_each_binary_has_its_own_soname_and_exports_only_its_standard(fmu2, fmu3):
+    binaries = {
+        "SafeHri.so": pathlib.Path(fmu2[1]) / "binaries" / "linux64" / "SafeHri.so",
+        "SafeHri3.so": pathlib.Path(fmu3[1]) / "binaries" / "x86_64-linux" / "SafeHri3.so",
+    }
+    for soname, binary in binaries.items():
+        dynamic = dynamic_section(binary)
+        # Its own SONAME or none (the zig linker of the portable build writes none); never
+        # the C library's.
+        names = [line for line in dynamic.splitlines() if "(SONAME)" in line]
+        assert all(f"[{soname}]" in line for line in names), names
+        assert "libsafehri" not in dynamic, dynamic
+    two, three = exported(binaries["SafeHri.so"]), exported(binaries["SafeHri3.so"])
+    assert two and all(f.startswith("fmi2") for f in two), sorted(two)
+    assert len(three) == 75 and all(f.startswith("fmi3") for f in three), sorted(three)
