@@ -4,6 +4,11 @@
 //! blank, so any change of a variable, a start value, a bound or a capability changes it, and
 //! rebuilding the same model does not; and generationDateAndTime.
 
+use crate::logging::LOG_CATEGORIES;
+use crate::text::{real_text, xml_escape};
+use crate::variables::UNITS;
+use safehri::config::Config;
+use std::fmt::Write;
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
 /// The FMU's version (the crate's).
@@ -21,6 +26,39 @@ pub const DEFAULT_STOP_TIME: f64 = 20.0;
 pub const TOKEN_PLACEHOLDER: &str = "@GUID@";
 /// What stands for generationDateAndTime while the token is hashed.
 pub const DATE_PLACEHOLDER: &str = "@DATE@";
+
+/// The sections both model descriptions write alike, in their order after the interface
+/// element: UnitDefinitions (every unit the variables use, in SI base units), LogCategories
+/// and DefaultExperiment (`Config::default().dt` as the step).
+pub fn write_shared_sections(s: &mut String) {
+    s.push_str("  <UnitDefinitions>\n");
+    for (name, base) in UNITS {
+        let exponents: String = base
+            .iter()
+            .map(|(unit, e)| format!(" {unit}=\"{e}\""))
+            .collect();
+        let _ = writeln!(
+            s,
+            "    <Unit name=\"{}\">\n      <BaseUnit{exponents}/>\n    </Unit>",
+            xml_escape(name)
+        );
+    }
+    s.push_str("  </UnitDefinitions>\n  <LogCategories>\n");
+    for (name, description) in LOG_CATEGORIES {
+        let _ = writeln!(
+            s,
+            "    <Category name=\"{name}\" description=\"{}\"/>",
+            xml_escape(description)
+        );
+    }
+    s.push_str("  </LogCategories>\n");
+    let _ = writeln!(
+        s,
+        "  <DefaultExperiment startTime=\"0.0\" stopTime=\"{}\" stepSize=\"{}\"/>",
+        real_text(DEFAULT_STOP_TIME),
+        real_text(Config::default().dt)
+    );
+}
 
 /// FNV-1a, 128 bits.
 pub fn fnv1a_128(bytes: &[u8]) -> u128 {

@@ -78,3 +78,48 @@ pub fn check_allowed(
         }
     ))
 }
+
+/// A standard's allowed-state table: `allowed_state_table!(mode_name; Call => "C name",
+/// modes; ...)` defines `Call` (one variant per function taking an instance), `CALL_TABLE`
+/// (per call, in `Call` order, its C name and the `Mode::bit`s it is allowed in) and
+/// `Call::{name, allowed_in, check}`, the refusal naming the modes with `mode_name`. Each glue
+/// writes its rows; the mechanism is this one.
+#[macro_export]
+macro_rules! allowed_state_table {
+    ($mode_name:path; $($call:ident => $name:literal, $modes:expr;)*) => {
+        /// Every function of the standard that takes an instance.
+        #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+        #[allow(missing_docs)]
+        pub enum Call {
+            $($call,)*
+        }
+
+        /// The allowed-state table: per call (in `Call` order) its C name and the modes it is
+        /// allowed in. In Error only the calls that leave it are allowed, plus FreeFMUState
+        /// and SetDebugLogging, which change no model state.
+        pub const CALL_TABLE: &[(Call, &str, u8)] = &[
+            $((Call::$call, $name, $modes),)*
+        ];
+
+        impl Call {
+            fn row(self) -> &'static (Call, &'static str, u8) {
+                &CALL_TABLE[self as usize]
+            }
+
+            /// The C name.
+            pub fn name(self) -> &'static str {
+                self.row().1
+            }
+
+            /// Whether the call is allowed in `mode`.
+            pub fn allowed_in(self, mode: $crate::mode::Mode) -> bool {
+                self.row().2 & mode.bit() != 0
+            }
+
+            /// Whether the call is allowed in `mode`; otherwise the message to log.
+            pub fn check(self, mode: $crate::mode::Mode) -> Result<(), String> {
+                $crate::mode::check_allowed(self.row().2, mode, $mode_name)
+            }
+        }
+    };
+}

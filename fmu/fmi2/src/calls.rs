@@ -4,7 +4,7 @@
 //! FMUs). `ffi::run` checks it before every call. This FMU never enters stepFailed or
 //! stepCanceled (a step is atomic) nor stepInProgress (no asynchronous steps).
 
-use safehri_fmu::mode::{check_allowed, Mode};
+use safehri_fmu::mode::Mode;
 
 /// The mode's name in the FMI 2.0 standard (configuration mode is FMI 3.0's and never
 /// entered here).
@@ -28,25 +28,8 @@ const ANY: u8 = I | N | C | T | E;
 /// Never: fmi2CancelStep is allowed only in stepInProgress, which this FMU never enters.
 const NEVER: u8 = 0;
 
-macro_rules! call_table {
-    ($($call:ident => $name:literal, $modes:expr;)*) => {
-        /// Every fmi2 function that takes an instance.
-        #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-        #[allow(missing_docs)]
-        pub enum Call {
-            $($call,)*
-        }
-
-        /// The allowed-state table: per call (in `Call` order) its C name and the modes it is
-        /// allowed in. In Error only the calls that leave it are allowed, plus
-        /// fmi2FreeFMUstate and fmi2SetDebugLogging, which change no model state.
-        pub const CALL_TABLE: &[(Call, &str, u8)] = &[
-            $((Call::$call, $name, $modes),)*
-        ];
-    };
-}
-
-call_table! {
+safehri_fmu::allowed_state_table! {
+    mode_name;
     SetDebugLogging => "fmi2SetDebugLogging", ANY;
     FreeInstance => "fmi2FreeInstance", ANY;
     SetupExperiment => "fmi2SetupExperiment", I;
@@ -78,27 +61,6 @@ call_table! {
     GetIntegerStatus => "fmi2GetIntegerStatus", C | T;
     GetBooleanStatus => "fmi2GetBooleanStatus", C | T;
     GetStringStatus => "fmi2GetStringStatus", C | T;
-}
-
-impl Call {
-    fn row(self) -> &'static (Call, &'static str, u8) {
-        &CALL_TABLE[self as usize]
-    }
-
-    /// The C name.
-    pub fn name(self) -> &'static str {
-        self.row().1
-    }
-
-    /// Whether the call is allowed in `mode`.
-    pub fn allowed_in(self, mode: Mode) -> bool {
-        self.row().2 & mode.bit() != 0
-    }
-
-    /// Whether the call is allowed in `mode`; otherwise the message to log.
-    pub fn check(self, mode: Mode) -> Result<(), String> {
-        check_allowed(self.row().2, mode, mode_name)
-    }
 }
 
 #[cfg(test)]

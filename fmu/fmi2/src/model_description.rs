@@ -4,12 +4,10 @@
 //! bound or a capability changes it, and rebuilding the same model does not. The binary
 //! computes the same GUID at fmi2Instantiate and refuses any other.
 
-use safehri::config::Config;
 use safehri_fmu::description::*;
-use safehri_fmu::logging::LOG_CATEGORIES;
-use safehri_fmu::text::{bound_text, real_text, value_text, xml_escape};
+use safehri_fmu::text::{bound_text, value_text, xml_escape};
 use safehri_fmu::types::Kind;
-use safehri_fmu::variables::{start_value, Causality, Slot, Var, Variability, UNITS, VARIABLES};
+use safehri_fmu::variables::{start_value, Causality, Slot, Var, Variability, VARIABLES};
 use std::fmt::Write;
 
 /// modelIdentifier: the binary's name and the FMU's.
@@ -91,7 +89,6 @@ fn scalar_variable(out: &mut String, vr: usize, v: &Var) {
 }
 
 fn render(guid: &str, generated: &str) -> String {
-    let c = Config::default();
     let mut s = String::with_capacity(24 * 1024);
     s.push_str("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
     let _ = writeln!(
@@ -111,33 +108,7 @@ canHandleVariableCommunicationStepSize=\"false\" canInterpolateInputs=\"false\" 
 canRunAsynchronuously=\"false\" canBeInstantiatedOnlyOncePerProcess=\"false\" canNotUseMemoryManagementFunctions=\"true\" \
 canGetAndSetFMUstate=\"true\" canSerializeFMUstate=\"true\" providesDirectionalDerivative=\"false\"/>"
     );
-    s.push_str("  <UnitDefinitions>\n");
-    for (name, base) in UNITS {
-        let exponents: String = base
-            .iter()
-            .map(|(unit, e)| format!(" {unit}=\"{e}\""))
-            .collect();
-        let _ = writeln!(
-            s,
-            "    <Unit name=\"{}\">\n      <BaseUnit{exponents}/>\n    </Unit>",
-            xml_escape(name)
-        );
-    }
-    s.push_str("  </UnitDefinitions>\n  <LogCategories>\n");
-    for (name, description) in LOG_CATEGORIES {
-        let _ = writeln!(
-            s,
-            "    <Category name=\"{name}\" description=\"{}\"/>",
-            xml_escape(description)
-        );
-    }
-    s.push_str("  </LogCategories>\n");
-    let _ = writeln!(
-        s,
-        "  <DefaultExperiment startTime=\"0.0\" stopTime=\"{}\" stepSize=\"{}\"/>",
-        real_text(DEFAULT_STOP_TIME),
-        real_text(c.dt)
-    );
+    write_shared_sections(&mut s);
     s.push_str("  <ModelVariables>\n");
     for (vr, v) in VARIABLES.iter().enumerate() {
         let _ = writeln!(s, "    <!-- index {} -->", vr + 1);
@@ -178,6 +149,9 @@ pub fn model_description_xml(generated: &str) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use safehri::config::Config;
+    use safehri_fmu::text::real_text;
+    use safehri_fmu::variables::UNITS;
 
     #[test]
     fn guid_is_a_stable_hash_of_the_content_but_not_of_the_date() {

@@ -5,7 +5,7 @@
 //! no intermediate updates and no Model Exchange or Scheduled Execution interface: the
 //! functions of those are allowed by the table and refused by their bodies, which say why.
 
-use safehri_fmu::mode::{check_allowed, Mode};
+use safehri_fmu::mode::Mode;
 
 /// The mode's name in the FMI 3.0 standard.
 pub fn mode_name(mode: Mode) -> &'static str {
@@ -29,25 +29,8 @@ const ANY: u8 = I | K | N | S | T | E;
 /// Every mode but Error: the calls that are refused (by their bodies) anyway.
 const LIVE: u8 = I | K | N | S | T;
 
-macro_rules! call_table {
-    ($($call:ident => $name:literal, $modes:expr;)*) => {
-        /// Every fmi3 function that takes an instance.
-        #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-        #[allow(missing_docs)]
-        pub enum Call {
-            $($call,)*
-        }
-
-        /// The allowed-state table: per call (in `Call` order) its C name and the modes it is
-        /// allowed in. In Error only the calls that leave it are allowed, plus
-        /// fmi3FreeFMUState and fmi3SetDebugLogging, which change no model state.
-        pub const CALL_TABLE: &[(Call, &str, u8)] = &[
-            $((Call::$call, $name, $modes),)*
-        ];
-    };
-}
-
-call_table! {
+safehri_fmu::allowed_state_table! {
+    mode_name;
     SetDebugLogging => "fmi3SetDebugLogging", ANY;
     FreeInstance => "fmi3FreeInstance", ANY;
     EnterInitializationMode => "fmi3EnterInitializationMode", I;
@@ -79,27 +62,6 @@ call_table! {
     GetOutputDerivatives => "fmi3GetOutputDerivatives", S | T;
     DoStep => "fmi3DoStep", S;
     ActivateModelPartition => "fmi3ActivateModelPartition", LIVE;
-}
-
-impl Call {
-    fn row(self) -> &'static (Call, &'static str, u8) {
-        &CALL_TABLE[self as usize]
-    }
-
-    /// The C name (a pattern for the families of Get/Set and clock functions).
-    pub fn name(self) -> &'static str {
-        self.row().1
-    }
-
-    /// Whether the call is allowed in `mode`.
-    pub fn allowed_in(self, mode: Mode) -> bool {
-        self.row().2 & mode.bit() != 0
-    }
-
-    /// Whether the call is allowed in `mode`; otherwise the message to log.
-    pub fn check(self, mode: Mode) -> Result<(), String> {
-        check_allowed(self.row().2, mode, mode_name)
-    }
 }
 
 #[cfg(test)]

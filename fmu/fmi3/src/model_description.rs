@@ -6,10 +6,9 @@
 use crate::variables::{Elements, Var3, HUMANS_VR, VARIABLES3};
 use safehri::config::Config;
 use safehri_fmu::description::*;
-use safehri_fmu::logging::LOG_CATEGORIES;
-use safehri_fmu::text::{bound_text, real_text, value_text, xml_escape};
+use safehri_fmu::text::{bound_text, value_text, xml_escape};
 use safehri_fmu::types::Value;
-use safehri_fmu::variables::{start_value, Causality, Slot, Variability, UNITS};
+use safehri_fmu::variables::{start_value, Causality, Slot, Variability};
 use std::fmt::Write;
 
 /// modelIdentifier: the binary's name (SafeHri3.so) and the FMU's.
@@ -107,7 +106,6 @@ fn variable(out: &mut String, vr: usize, v: &Var3) {
 }
 
 fn render(token: &str, generated: &str) -> String {
-    let c = Config::default();
     let mut s = String::with_capacity(64 * 1024);
     s.push_str("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
     let _ = writeln!(
@@ -129,33 +127,7 @@ canHandleVariableCommunicationStepSize=\"false\" maxOutputDerivativeOrder=\"0\" 
 mightReturnEarlyFromDoStep=\"false\" canReturnEarlyAfterIntermediateUpdate=\"false\" hasEventMode=\"false\" \
 providesEvaluateDiscreteStates=\"false\"/>"
     );
-    s.push_str("  <UnitDefinitions>\n");
-    for (name, base) in UNITS {
-        let exponents: String = base
-            .iter()
-            .map(|(unit, e)| format!(" {unit}=\"{e}\""))
-            .collect();
-        let _ = writeln!(
-            s,
-            "    <Unit name=\"{}\">\n      <BaseUnit{exponents}/>\n    </Unit>",
-            xml_escape(name)
-        );
-    }
-    s.push_str("  </UnitDefinitions>\n  <LogCategories>\n");
-    for (name, description) in LOG_CATEGORIES {
-        let _ = writeln!(
-            s,
-            "    <Category name=\"{name}\" description=\"{}\"/>",
-            xml_escape(description)
-        );
-    }
-    s.push_str("  </LogCategories>\n");
-    let _ = writeln!(
-        s,
-        "  <DefaultExperiment startTime=\"0.0\" stopTime=\"{}\" stepSize=\"{}\"/>",
-        real_text(DEFAULT_STOP_TIME),
-        real_text(c.dt)
-    );
+    write_shared_sections(&mut s);
     s.push_str("  <ModelVariables>\n");
     for (vr, v) in VARIABLES3.iter().enumerate() {
         variable(&mut s, vr, v);

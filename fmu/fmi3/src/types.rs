@@ -63,6 +63,3 @@ pub type Fmi3ClockUpdateCallback = Option<unsafe extern "C" fn(Fmi3InstanceEnvir
 pub type Fmi3LockPreemptionCallback = Option<unsafe extern "C" fn()>;
 /// fmi3UnlockPreemptionCallback (Scheduled Execution, not implemented).
 pub type Fmi3UnlockPreemptionCallback = Option<unsafe extern "C" fn()>;
-
-/// What an instance keeps of its arguments: `c_void` pointers are the importer's.
-pub type Environment = *mut c_void;

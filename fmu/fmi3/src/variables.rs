@@ -7,7 +7,8 @@
 //! 0 is the independent variable `time`; the others follow in the scalar table's order.
 
 use safehri_fmu::types::Kind;
-use safehri_fmu::variables::{Causality, Slot, Var, FMU_MAX_HUMANS, VARIABLES};
+use safehri_fmu::variables::{Causality, Var, VARIABLES};
+use std::collections::BTreeMap;
 use std::sync::LazyLock;
 
 /// The FMI 3.0 type of a variable.
@@ -120,6 +121,15 @@ fn array_description(first: &Var) -> String {
 }
 
 fn build() -> Vec<Var3> {
+    // The scalars of each per-person stem, by slot, in one pass over the table.
+    let mut slots: BTreeMap<&str, Vec<u32>> = BTreeMap::new();
+    for (i, v) in VARIABLES.iter().enumerate() {
+        if let Some(p) = v.person {
+            let refs = slots.entry(v.stem.as_str()).or_default();
+            assert_eq!(refs.len(), p, "{}: slots in order", v.name);
+            refs.push(i as u32);
+        }
+    }
     let mut out = vec![Var3 {
         name: "time".into(),
         ty: Type3::Float64,
@@ -139,24 +149,13 @@ fn build() -> Vec<Var3> {
                 description: v.description.clone(),
                 elements: Elements::Scalar(i as u32),
             }),
-            Some(0) => {
-                let refs: Vec<u32> = (0..FMU_MAX_HUMANS)
-                    .map(|p| {
-                        VARIABLES
-                            .iter()
-                            .position(|w| w.stem == v.stem && w.person == Some(p))
-                            .expect("every slot has every per-person variable")
-                            as u32
-                    })
-                    .collect();
-                out.push(Var3 {
-                    name: array_name(&v.stem),
-                    ty: type_of(v),
-                    first: Some(v),
-                    description: array_description(v),
-                    elements: Elements::PerPerson(refs),
-                });
-            }
+            Some(0) => out.push(Var3 {
+                name: array_name(&v.stem),
+                ty: type_of(v),
+                first: Some(v),
+                description: array_description(v),
+                elements: Elements::PerPerson(slots[v.stem.as_str()].clone()),
+            }),
             Some(_) => {}
         }
     }
@@ -182,15 +181,10 @@ pub fn vr3_of(name: &str) -> Option<u32> {
         .map(|i| i as u32)
 }
 
-/// Whether scalar `v` is the `config` text.
-pub fn is_config(v: &Var) -> bool {
-    v.slot == Slot::ConfigText
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use safehri_fmu::variables::vr_of;
+    use safehri_fmu::variables::{vr_of, FMU_MAX_HUMANS};
 
     #[test]
     fn every_scalar_but_the_aliases_is_one_variable_or_one_element_and_names_are_unique() {
