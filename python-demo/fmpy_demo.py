@@ -19,7 +19,7 @@ import fmu_util  # noqa: E402
 
 OUTPUTS = ["u.x", "u.y", "reference.x", "reference.y", "phi", "distance", "human_pred.x",
            "human_pred.y", "human_pred_std.x", "human_pred_std.y", "prediction_error",
-           "theta_uncertainty", "safety_active", "interventions"]
+           "theta_uncertainty", "intervention", "interventions"]
 
 
 def scripted_inputs(stop_time, dt):
@@ -58,7 +58,7 @@ def simulate(fmu_path=fmu_util.FMU_PATH, stop_time=12.0, dt=0.1):
     return signals, result
 
 
-def plot(signals, result, path):
+def plot(signals, result, path, fmu_name="SafeHri.fmu"):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -79,7 +79,7 @@ def plot(signals, result, path):
     a.step(t, result["u.x"], where="post", label="u.x (safe)")
     a.step(t, result["u.y"], where="post", label="u.y (safe)")
     a.step(t, result["reference.x"], where="post", ls=":", label="reference.x")
-    a.fill_between(t, -10, 10, where=result["safety_active"].astype(bool), step="post",
+    a.fill_between(t, -10, 10, where=result["intervention"].astype(bool), step="post",
                    color="tab:red", alpha=0.15, label="monitor acted")
     a.set_ylim(-11, 11)
     a.set_title("control held over [t, t+dt]  [m/s^2]")
@@ -96,7 +96,7 @@ def plot(signals, result, path):
     a.semilogy(t[1:], result["theta_uncertainty"][1:], label="||Sigma_theta||")
     a.set_xlabel("t [s]")
     a.legend(fontsize=8)
-    fig.suptitle(f"SafeHri.fmu under fmpy.simulate_fmu: {int(result['interventions'][-1])} interventions")
+    fig.suptitle(f"{fmu_name} under fmpy.simulate_fmu: {int(result['interventions'][-1])} interventions")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -104,12 +104,13 @@ def plot(signals, result, path):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--fmu", default=str(fmu_util.FMU_PATH))
+    ap.add_argument("--fmu", default=str(fmu_util.FMU_PATH),
+                    help="SafeHri.fmu (FMI 2.0) or SafeHri3.fmu (FMI 3.0) (default: %(default)s)")
     ap.add_argument("--stop-time", type=float, default=12.0)
     ap.add_argument("--out", default="fmpy_demo.png")
     args = ap.parse_args(argv)
     signals, result = simulate(args.fmu, args.stop_time)
-    plot(signals, result, args.out)
+    plot(signals, result, args.out, pathlib.Path(args.fmu).name)
     d = result["distance"][1:]
     print(f"{len(result)} samples, interventions {int(result['interventions'][-1])}, "
           f"closest approach {d.min():.2f} m, plot: {args.out}")

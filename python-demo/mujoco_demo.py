@@ -2,7 +2,8 @@
 MJCF scene. The people walk between goals that cross the robot's path (a potential field:
 attraction to the goal, mild repulsion from the robot, walking-speed limit); the robot is
 driven by one SafeHri.fmu instance guarding it against every person (`humans` = the number of
-people), through fmpy's FMU2Slave, called once per control period dt with the states at t, its
+people), through fmpy (FMU2Slave; with `--fmu target/fmu/SafeHri3.fmu`, FMI 3.0's FMU3Slave and
+the same robot trajectory), called once per control period dt with the states at t, its
 output u (acceleration) applied as a force over [t, t+dt] while MuJoCo steps. With
 `--backend native` the same agent is the Python package instead (`import safehri`, numpy in
 and out, no FMU): the same numbers, without FMI.
@@ -120,9 +121,8 @@ class NativeController:
         out = self.agent.step(robot=np.asarray(robot, dtype=float), robot_goal=robot_goal,
                               humans=slots[:, :4], human_goals=slots[:, 4:])
         u = out.u
-        # The FMU's names for the same channels (its first release called intervention
-        # `safety_active`).
-        return {"u.x": u[0], "u.y": u[1], "safety_active": out.intervention,
+        # The FMU's names for the same channels.
+        return {"u.x": u[0], "u.y": u[1], "intervention": out.intervention,
                 "interventions": out.interventions, "distances": list(out.per_person("distance"))}
 
     def close(self):
@@ -189,7 +189,7 @@ def run(strategy=0, safety=True, steps=400, seed=1, fmu_path=fmu_util.FMU_PATH, 
         out = ctrl.step_people([*r, *rv], rgoal, slots[:guarded])
         data.ctrl[0] = m_robot * out["u.x"]
         data.ctrl[1] = m_robot * out["u.y"]
-        flags.append(out["safety_active"])
+        flags.append(out["intervention"])
         for _ in range(substeps):
             rr = pos("robot")
             for i in range(people):
@@ -202,7 +202,7 @@ def run(strategy=0, safety=True, steps=400, seed=1, fmu_path=fmu_util.FMU_PATH, 
     ctrl.close()
     return {
         "strategy": STRATEGIES[strategy], "safety": safety, "d_min": d_min, "people": people,
-        "backend": backend,
+        "backend": backend, "fmu": pathlib.Path(fmu_path).name,
         "interventions": out["interventions"], "min_distance": min(distances),
         "goals_reached": robot_goal_k - 1,
         "robot": np.array(traj_r), "person": np.array(traj_h),
@@ -234,7 +234,7 @@ def plot(results, path):
         ax.set_aspect("equal", adjustable="datalim")
         ax.grid(alpha=0.3)
     axes[0, 0].legend(fontsize=8, loc="upper left")
-    driver = "SafeHri.fmu" if results[0]["backend"] == "fmu" else "safehri (Python package)"
+    driver = results[0]["fmu"] if results[0]["backend"] == "fmu" else "safehri (Python package)"
     fig.suptitle(f"{driver} driving a MuJoCo robot around {results[0]['people']} walking people "
                  f"(d_min = {results[0]['d_min']} m)")
     fig.tight_layout()
@@ -244,7 +244,8 @@ def plot(results, path):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--fmu", default=str(fmu_util.FMU_PATH))
+    ap.add_argument("--fmu", default=str(fmu_util.FMU_PATH),
+                    help="SafeHri.fmu (FMI 2.0) or SafeHri3.fmu (FMI 3.0) (default: %(default)s)")
     ap.add_argument("--steps", type=int, default=400)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--people", type=int, default=3, help="people in the scene (1 to 32, the FMU's slots)")

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""SUMO co-simulation: a delivery robot shares a street with SUMO's pedestrians, guarded by SafeHri.fmu.
+"""SUMO co-simulation: a delivery robot shares a street with SUMO's pedestrians, guarded by SafeHri.fmu (or SafeHri3.fmu).
 
 Headless. The network is generated at run time with netconvert from the plain-XML files in
 python-demo/sumo/ (a 40 m x 12 m street whose single lane is shared by pedestrians and the
@@ -115,65 +115,29 @@ def build_network(netconvert, home, workdir):
 
 
 class FmuAgent:
-    """One FMU2Slave instance guarding the robot against `humans` person slots: set the
-    inputs, doStep, read the outputs."""
-
-    OUTPUTS = ["u.x", "u.y", "phi", "distance"]
+    """One FMU instance (SafeHri.fmu or SafeHri3.fmu: fmu_util.SafeHri speaks both) guarding
+    the robot against `humans` person slots: set the inputs, doStep, read the outputs."""
 
     def __init__(self, md, unzipdir, strategy, safety, instance_name, humans, params=None):
-        from fmpy.fmi2 import FMU2Slave
+        sys.path.insert(0, str(HERE))
+        import fmu_util
 
-        self.vr = {v.name: v.valueReference for v in md.modelVariables}
-        types = {v.name: v.type for v in md.modelVariables}
-        self.humans = humans
-        self.fmu = FMU2Slave(
-            guid=md.guid,
-            unzipDirectory=unzipdir,
-            modelIdentifier=md.coSimulation.modelIdentifier,
-            instanceName=instance_name,
-        )
-        self.fmu.instantiate()
-        self.fmu.setInteger([self.vr["strategy"]], [STRATEGIES.index(strategy)])
-        self.fmu.setInteger([self.vr["humans"]], [humans])
-        self.fmu.setBoolean([self.vr["safety_enabled"]], [bool(safety)])
-        for name, value in (params or {}).items():
-            if types[name] == "Real":
-                self.fmu.setReal([self.vr[name]], [float(value)])
-            elif types[name] == "Integer":
-                self.fmu.setInteger([self.vr[name]], [int(value)])
-            else:
-                self.fmu.setBoolean([self.vr[name]], [bool(value)])
-        self.fmu.setupExperiment(startTime=0.0)
-        self.fmu.enterInitializationMode()
-        self.fmu.exitInitializationMode()
-        robot = ["robot.x", "robot.y", "robot.vx", "robot.vy", "robot_goal.x", "robot_goal.y"]
-        slots = [
-            f"{name}[{i + 1}].{a}"
-            for i in range(humans)
-            for name, a in [("human", "x"), ("human", "y"), ("human", "vx"), ("human", "vy"),
-                            ("human_goal", "x"), ("human_goal", "y")]
-        ]
-        self.in_vrs = [self.vr[n] for n in robot + slots]
-        self.id_vrs = [self.vr[f"human_id[{i + 1}]"] for i in range(humans)]
-        self.out_vrs = [self.vr[n] for n in self.OUTPUTS]
-        self.b_vrs = [self.vr["safety_active"], self.vr["infeasible"]]
-        self.n = 0
+        parameters = {"strategy": STRATEGIES.index(strategy), "humans": humans,
+                      "safety_enabled": bool(safety), **(params or {})}
+        self.fmu = fmu_util.SafeHri(unzipdir=unzipdir, name=instance_name, parameters=parameters)
 
     def step(self, dt, robot, people, ids):
-        """One control period from this instance's time n * dt. `people`: per slot
-        (x, y, vx, vy, goal x, goal y); `ids`: per slot the id of the person in it.
-        Returns (u.x, u.y, safety_active, infeasible, phi, distance)."""
-        self.fmu.setInteger(self.id_vrs, list(ids))
-        self.fmu.setReal(self.in_vrs, list(robot) + [v for p in people for v in p])
-        self.fmu.doStep(currentCommunicationPoint=self.n * dt, communicationStepSize=dt)
-        self.n += 1
-        ux, uy, phi, distance = self.fmu.getReal(self.out_vrs)
-        active, infeasible = self.fmu.getBoolean(self.b_vrs)
-        return ux, uy, active, infeasible, phi, distance
+        """One control period from this instance's time. `robot`: (x, y, vx, vy, goal x,
+        goal y); `people`: per slot (x, y, vx, vy, goal x, goal y); `ids`: per slot the id of
+        the person in it. Returns (u.x, u.y, intervention, infeasible, phi, distance)."""
+        assert abs(dt - self.fmu.dt) < 1e-12, (dt, self.fmu.dt)
+        self.fmu.set_person_field("human_id", ids)
+        out = self.fmu.step_people(robot[:4], robot[4:6], people)
+        return (out["u.x"], out["u.y"], out["intervention"], out["infeasible"], out["phi"],
+                out["distance"])
 
     def close(self):
-        self.fmu.terminate()
-        self.fmu.freeInstance()
+        self.fmu.close()
 
 
 def pedestrians_in_scene():
@@ -321,6 +285,7 @@ def run_episode(traci, net, md, unzipdir, dt, strategy, safety, max_steps, seed,
         "time_to_goal": round(reached_step * dt, 3) if reached_step is not None else None,
         "infeasible_steps": infeasible_steps,
         "pedestrians": len(slot_of),
+        "robot_path": [[x, y] for x, y in robot_path],
     }, {"robot": robot_path, "peds": peds, "min_at": min_at}
 
 
@@ -389,7 +354,7 @@ def plot(path, d_min, runs, trajectories):
 
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--fmu", default=str(DEFAULT_FMU), help="path of SafeHri.fmu (default: %(default)s)")
+    p.add_argument("--fmu", default=str(DEFAULT_FMU), help="path of SafeHri.fmu (FMI 2.0) or SafeHri3.fmu (FMI 3.0) (default: %(default)s)")
     p.add_argument("--json", action="store_true", help="print a JSON summary as the last line")
     p.add_argument("--steps", type=int, default=400, help="maximum steps per run (default: %(default)s)")
     p.add_argument("--safety", choices=["both", "on", "off"], default="both", help="which runs (default: both)")

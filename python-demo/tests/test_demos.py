@@ -15,7 +15,7 @@ def test_fmpy_demo_simulates_and_plots(tmp_path, fmu_path):
     signals, result = fmpy_demo.main(["--out", str(out), "--fmu", str(fmu_path)])
     assert len(result) == len(signals) == 121
     assert result["u.x"][0] == 0.0 and result["u.y"][0] == 0.0  # start values before step 1
-    active = result["safety_active"].astype(bool)
+    active = result["intervention"].astype(bool)
     assert active.any() and not active[-10:].any()  # acts while the person passes, then not
     assert int(result["interventions"][-1]) == active.sum()
     # The sample at t holds the outputs of doStep(t - dt): x_H(t | t - dt), the prediction of
@@ -34,10 +34,20 @@ def test_bench_reports_the_fmpy_period_and_the_rust_step(fmu_path, capsys):
     nanoseconds, positive and finite; doStep is a part of each measured period, so its median
     is at most the period's; the table prints the same numbers in microseconds. No timing
     assertion: how fast a shared machine runs is not a property of the code."""
-    rows = bench.main(["--steps", "400", "--fmu", str(fmu_path), "--json"])
-    assert set(rows) == {"risk_neutral", "risk_seeking", "risk_averse"}
+    rows = bench.main(["--steps", "400", "--fmu", str(fmu_path), "--people", "32", "--json"])
+    assert set(rows) == {"risk_neutral", "risk_seeking", "risk_averse", "crowd"}
     out = capsys.readouterr().out
+    # The crowd rows: one per FMU (FMI 2.0 scalars, FMI 3.0 arrays), 32 people each.
+    crowd = rows["crowd"]
+    assert set(crowd) == {"SafeHri.fmu", "SafeHri3.fmu"}
+    for name, row in crowd.items():
+        assert row["people"] == 32, name
+        assert 0 < row["fmpy_dostep_ns"] <= row["fmpy_period_ns"] < 10**12, (name, row)
+        line = next(ln for ln in out.splitlines() if ln.startswith(name))
+        assert f"{row['fmpy_period_ns'] / 1000:.1f} us" in line, line
     for name, row in rows.items():
+        if name == "crowd":
+            continue
         assert set(row) == {"fmpy_period_ns", "fmpy_dostep_ns", "rust_step_ns"}, name
         for key in ("fmpy_period_ns", "fmpy_dostep_ns"):
             assert isinstance(row[key], int) and 0 < row[key] < 10**12, (name, key, row[key])

@@ -1,4 +1,5 @@
-"""SafeHri.fmu loaded by fmpy: validation, the contract, stepping, states, errors."""
+"""SafeHri.fmu loaded by fmpy: validation, the contract, stepping, states, errors; the call
+sequences of the tests that take the `either` fixture also run for SafeHri3.fmu (FMI 3.0)."""
 
 import math
 import os
@@ -214,7 +215,11 @@ def test_simulate_fmu_with_a_scripted_person(fmu_path, capfd):
     assert result["interventions"][-1] == active.sum()
 
 
-def test_step_matches_between_two_instances_and_instances_are_independent(unzipdir):
+# The call sequences below run for each standard (`either`: SafeHri.fmu through FMI 2.0 and
+# SafeHri3.fmu through FMI 3.0, by fmu_util.SafeHri's one vocabulary).
+
+def test_step_matches_between_two_instances_and_instances_are_independent(either):
+    _, unzipdir = either
     alone = {}
     for strategy in (0, 2):
         a = SafeHri(unzipdir=unzipdir, name=f"alone{strategy}", parameters={"strategy": strategy})
@@ -230,120 +235,143 @@ def test_step_matches_between_two_instances_and_instances_are_independent(unzipd
     b.close()
 
 
-def test_state_get_set_and_serialize_round_trip(unzipdir):
+def test_state_get_set_and_serialize_round_trip(either):
+    _, unzipdir = either
     a = SafeHri(unzipdir=unzipdir, name="a", parameters={"strategy": 1})
     for k in range(5):
         a.step(scene(k))
-    state = a.fmu.getFMUstate()
-    blob = a.fmu.serializeFMUstate(state)
-    assert bytes(blob[:4]) == b"SHFM"
+    state = a.get_state()
+    blob = a.serialize(state)
+    assert blob[:4] == b"SHFM"
     reference = [a.step(scene(k)) for k in range(5, 15)]
-    a.fmu.setFMUstate(state)
+    a.set_state(state)
     a.k = 5
     a.t = 0.5
     assert [a.step(scene(k)) for k in range(5, 15)] == reference
     # Into another instance: time, mode and parameters come with the bytes.
     b = SafeHri(unzipdir=unzipdir, name="b")
-    restored = b.fmu.deSerializeFMUstate(blob)
-    b.fmu.setFMUstate(restored)
+    restored = b.deserialize(blob)
+    b.set_state(restored)
     assert b.get(["strategy"])["strategy"] == 1
     b.k, b.t = 5, 0.5
     assert [b.step(scene(k)) for k in range(5, 15)] == reference
-    a.fmu.freeFMUstate(state)
-    b.fmu.freeFMUstate(restored)
+    a.free_state(state)
+    b.free_state(restored)
     a.close()
     b.close()
 
 
-def test_network_model_state_round_trips_through_fmpy(unzipdir, tmp_path):
+def test_network_model_state_round_trips_through_fmpy(either, tmp_path):
     # The network human model (weights read from resources/ at initialization): its saved
     # state restores into the same instance and into a second one, and the continuation is
     # bit-identical; the state holds no path of the FMU's directory.
+    path, unzipdir = either
     a = SafeHri(unzipdir=unzipdir, name="nn-a", parameters={"human_model": 1, "strategy": 1})
     for k in range(5):
         a.step(scene(k))
-    state = a.fmu.getFMUstate()
-    blob = bytes(a.fmu.serializeFMUstate(state))
+    state = a.get_state()
+    blob = a.serialize(state)
     assert str(unzipdir).encode() not in blob
     reference = [a.step(scene(k)) for k in range(5, 15)]
-    a.fmu.setFMUstate(state)
+    a.set_state(state)
     a.k, a.t = 5, 0.5
     assert [a.step(scene(k)) for k in range(5, 15)] == reference
-    again = a.fmu.deSerializeFMUstate(blob)
-    a.fmu.setFMUstate(again)
+    again = a.deserialize(blob)
+    a.set_state(again)
     a.k, a.t = 5, 0.5
     assert [a.step(scene(k)) for k in range(5, 15)] == reference
     # A second instance, from another copy of the FMU.
-    with zipfile.ZipFile(fmu_util.FMU_PATH) as z:
+    with zipfile.ZipFile(path) as z:
         z.extractall(tmp_path)
     b = SafeHri(unzipdir=str(tmp_path), name="nn-b")
-    restored = b.fmu.deSerializeFMUstate(blob)
-    b.fmu.setFMUstate(restored)
+    restored = b.deserialize(blob)
+    b.set_state(restored)
     assert b.get(["human_model", "strategy"]) == {"human_model": 1, "strategy": 1}
     b.k, b.t = 5, 0.5
     assert [b.step(scene(k)) for k in range(5, 15)] == reference
     for fmu, s in ((a, state), (a, again), (b, restored)):
-        fmu.fmu.freeFMUstate(s)
+        fmu.free_state(s)
     a.close()
     b.close()
 
 
-def test_reset_returns_to_just_instantiated(unzipdir):
+def test_a_state_of_one_standard_is_refused_by_the_other(either, tmp_path):
+    # The same bytes (layout 8) carry the FMU's GUID or instantiationToken: a state saved by
+    # SafeHri.fmu does not restore into SafeHri3.fmu, nor the other way round.
+    path, unzipdir = either
+    other = fmu_util.FMU3_PATH if path == fmu_util.FMU_PATH else fmu_util.FMU_PATH
+    a = SafeHri(unzipdir=unzipdir, name="mine")
+    a.step(scene(0))
+    state = a.get_state()
+    blob = a.serialize(state)
+    log = CapturingCallbacks()
+    b = SafeHri(other, name="other", callbacks=log)
+    with pytest.raises(FMICallException):
+        b.deserialize(blob)
+    assert log.errors(), log.messages
+    a.free_state(state)
+    a.close()
+    b.fmu.freeInstance()
+
+
+def test_reset_returns_to_just_instantiated(either):
+    _, unzipdir = either
     a = SafeHri(unzipdir=unzipdir, name="a", parameters={"strategy": 2, "d_min": 1.5})
     first = [a.step(scene(k)) for k in range(10)]
-    a.fmu.reset()
-    a.initialize({"strategy": 2, "d_min": 1.5})
+    a.reset({"strategy": 2, "d_min": 1.5})
     assert [a.step(scene(k)) for k in range(10)] == first
-    a.fmu.reset()
-    a.initialize({})
+    a.reset()
     assert a.get(["strategy", "d_min"]) == {"strategy": 0, "d_min": 2.0}
     a.close()
 
 
-def test_nan_input_is_an_error_naming_the_variable(unzipdir):
+def test_nan_input_is_an_error_naming_the_variable(either):
+    _, unzipdir = either
     log = CapturingCallbacks()
     a = SafeHri(unzipdir=unzipdir, name="nan", callbacks=log)
     a.step(scene(0))
     with pytest.raises(FMICallException) as e:
-        a.fmu.setReal([a.vr["human.x"], a.vr["robot.y"]], [1.0, math.nan])
+        a.set_reals(["human.x", "robot.y"], [1.0, math.nan])
     assert e.value.status == 3
     assert any("`robot.y`" in m and "NaN" in m for m in log.errors()), log.messages
     # Error state: doStep is refused until reset.
     with pytest.raises(FMICallException):
-        a.fmu.doStep(0.1, 0.1)
+        a.do_step(0.1, 0.1)
     assert any("illegal call sequence" in m for m in log.errors())
-    a.fmu.reset()
-    a.initialize({})
+    a.reset()
     assert math.isfinite(a.step(scene(0))["u.x"])
     # A tunable parameter out of range.
     with pytest.raises(FMICallException):
         a.set({"d_min": -1.0})
     assert any("`d_min`" in m for m in log.errors())
     # A person's NaN is accepted when set (it may mean "nobody there") but refused at the step
-    # while the slot is present, naming the input and the presence flag.
-    a.fmu.reset()
-    a.initialize({})
-    a.fmu.setReal([a.vr["human[1].y"]], [math.nan])
+    # while the slot is present, naming the input and the presence flag (element 1 of FMI 3.0's
+    # arrays is named as FMI 2.0 names it).
+    a.reset()
+    a.set_person_field("human.y", [math.nan])
     with pytest.raises(FMICallException):
-        a.fmu.doStep(0.0, 0.1)
+        a.do_step(0.0, 0.1)
     assert any("`human[1].y`" in m and "human[1].present" in m for m in log.errors()), \
         log.messages
     a.fmu.freeInstance()
 
 
-def test_an_absent_person_with_nan_inputs_is_not_read_and_reports_an_infinite_distance(unzipdir):
-    # Two people; slot 2 marked absent (human[2].present = false) with NaN inputs for ten
-    # periods, then present again: no error, distance[2] = +inf and phi[2] = -inf while absent
-    # (docs/fmu.md), and the newcomer's model starts from the prior.
+def test_an_absent_person_with_nan_inputs_is_not_read_and_reports_an_infinite_distance(either):
+    # Two people; slot 2 marked absent (human[2].present, element 2 of FMI 3.0's human.present,
+    # = false) with NaN inputs for ten periods, then present again: no error, distance[2] = +inf
+    # and phi[2] = -inf while absent (docs/fmu.md), and the newcomer's model starts from the prior.
+    _, unzipdir = either
     log = CapturingCallbacks()
     a = SafeHri(unzipdir=unzipdir, name="presence", parameters={"humans": 2}, callbacks=log)
-    md = read_model_description(unzipdir)
-    v = {x.name: x for x in md.modelVariables}
-    present = v["human[2].present"]
+    v = {x.name: x for x in a.md.modelVariables}
+    present = v[a.person_names("human.present")[-1]]
     assert (present.type, present.causality, present.variability, present.start) == \
         ("Boolean", "input", "discrete", "true")
-    assert "human[32].present" in v and "distance[32]" in v and "human[33].x" not in v
-    assert a.get(["human[2].present"])["human[2].present"]
+    if a.version == 2:
+        assert "human[32].present" in v and "distance[32]" in v and "human[33].x" not in v
+    else:
+        assert [d.valueReference for d in present.dimensions] == [v["humans"].valueReference]
+    assert a.get_person_field("human.present") == [True, True]
     robot, goal = [-4.0, 0.0, 0.5, 0.0], [6.0, 0.0]
 
     def person1(k):
@@ -357,17 +385,17 @@ def test_an_absent_person_with_nan_inputs_is_not_read_and_reports_an_infinite_di
     for k in range(30):
         absent = 10 <= k < 20
         if k in (10, 20):
-            a.set({"human[2].present": not absent})
+            a.set_person_field("human.present", [True, not absent])
         out = a.step_people(robot, goal, [person1(k), nobody if absent else person2(k)])
         d1, d2 = out["distances"]
-        phi2, e1, e2 = (a.get([n])[n] for n in ("phi[2]", "prediction_error[1]",
-                                                "prediction_error[2]"))
+        phi1, phi2 = a.get_person_field("human.phi")
+        e1, e2 = a.get_person_field("prediction_error")
         assert math.isfinite(out["u.x"]) and math.isfinite(out["u.y"]), (k, out)
         assert d1 == pytest.approx(math.dist(robot[:2], person1(k)[:2]), abs=1e-12)
         if absent:
             assert (d2, phi2) == (math.inf, -math.inf), k
-            assert out["distance"] == d1 and out["phi"] == a.get(["phi[1]"])["phi[1]"]
-            assert not a.get(["human[2].present"])["human[2].present"]
+            assert out["distance"] == d1 and out["phi"] == phi1
+            assert not a.get_person_field("human.present")[1]
             seen_absent += 1
         else:
             assert d2 == pytest.approx(math.dist(robot[:2], person2(k)[:2]), abs=1e-12), k
@@ -379,49 +407,59 @@ def test_an_absent_person_with_nan_inputs_is_not_read_and_reports_an_infinite_di
     a.close()
 
 
-def test_an_unknown_goal_is_not_read_and_predicts_as_the_goal_where_the_person_stands(unzipdir):
-    # human_goal[2].known = false with NaN goal inputs: every step is accepted and equals the
-    # run given the person's own position as their goal (docs/fmu.md); a far goal differs.
+def test_an_unknown_goal_is_not_read_and_predicts_as_the_goal_where_the_person_stands(either):
+    # human_goal[2].known (element 2 of FMI 3.0's human_goal.known) = false with NaN goal
+    # inputs: every step is accepted and equals the run given the person's own position as
+    # their goal (docs/fmu.md); a far goal differs.
+    _, unzipdir = either
     md = read_model_description(unzipdir)
     v = {x.name: x for x in md.modelVariables}
-    known = v["human_goal[2].known"]
-    assert (known.type, known.causality, known.variability, known.start) == \
-        ("Boolean", "input", "discrete", "true")
-    assert "human_goal[32].known" in v and "human_goal[33].known" not in v
-    # Appended after every other variable.
-    assert min(v[f"human_goal[{i}].known"].valueReference for i in range(1, 33)) == \
-        max(x.valueReference for x in md.modelVariables if not x.name.endswith(".known")) + 1
     log = CapturingCallbacks()
     nominal = {"humans": 2, "config": "[estimator]\ninitial = { scaled = 1.0 }\n"}
     unknown, here, far = (SafeHri(unzipdir=unzipdir, name=n, parameters=nominal, callbacks=log)
                           for n in ("unknown", "here", "far"))
-    unknown.set({"human_goal[2].known": False})
-    assert not unknown.get(["human_goal[2].known"])["human_goal[2].known"]
-    assert here.get(["human_goal[2].known"])["human_goal[2].known"]
+    known = v[unknown.person_names("human_goal.known")[-1]]
+    assert (known.type, known.causality, known.variability, known.start) == \
+        ("Boolean", "input", "discrete", "true")
+    if unknown.version == 2:
+        assert "human_goal[32].known" in v and "human_goal[33].known" not in v
+        # Appended after every other variable.
+        assert min(v[f"human_goal[{i}].known"].valueReference for i in range(1, 33)) == \
+            max(x.valueReference for x in md.modelVariables if not x.name.endswith(".known")) + 1
+    else:
+        assert known.valueReference == max(x.valueReference for x in md.modelVariables)
+    unknown.set_person_field("human_goal.known", [True, False])
+    assert unknown.get_person_field("human_goal.known") == [True, False]
+    assert here.get_person_field("human_goal.known") == [True, True]
     robot, goal = [-4.0, 0.0, 0.5, 0.0], [6.0, 0.0]
+    pred = ["human_pred.x", "human_pred.y", "human_pred.vx", "human_pred.vy"]
+
+    def second(agent):
+        return [agent.get_person_field(f)[1] for f in pred]
+
     differs = 0
     for k in range(30):
         p1 = [1.0, 2.0 - 0.05 * k, 0.0, -0.5, 1.0, -6.0]
         p2 = [2.0 - 0.03 * k, -2.0 + 0.04 * k, -0.3, 0.4]
         a = unknown.step_people(robot, goal, [p1, p2 + [math.nan, math.inf]])
         b = here.step_people(robot, goal, [p1, p2 + p2[:2]])
-        c = far.step_people(robot, goal, [p1, p2 + [-9.0, -9.0]])
+        far.step_people(robot, goal, [p1, p2 + [-9.0, -9.0]])
         assert a == b, k
-        pred = [f"human_pred[2].{axis}" for axis in ("x", "y", "vx", "vy")]
-        assert unknown.get(pred) == here.get(pred), k
-        differs += unknown.get(pred) != far.get(pred)
+        assert second(unknown) == second(here), k
+        differs += second(unknown) != second(far)
     assert differs > 20, differs
     assert log.errors() == [], log.messages
     for agent in (unknown, here, far):
         agent.close()
 
 
-def test_declared_parameter_bounds_are_what_the_fmu_accepts(unzipdir):
+def test_declared_parameter_bounds_are_what_the_fmu_accepts(either):
     # Each Real parameter at its declared min and max is accepted; the next double outside is not.
+    _, unzipdir = either
     md = read_model_description(unzipdir)
     log = CapturingCallbacks()
     for v in md.modelVariables:
-        if v.causality != "parameter" or v.type != "Real":
+        if v.causality != "parameter" or v.type not in ("Real", "Float64"):
             continue
         for bound, outward in ((v.min, -math.inf), (v.max, math.inf)):
             assert bound is not None, v.name
@@ -429,25 +467,23 @@ def test_declared_parameter_bounds_are_what_the_fmu_accepts(unzipdir):
                         parameters={v.name: float(bound)})
             a.close()
             beyond = math.nextafter(float(bound), outward)
-            b = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier="SafeHri",
-                          instanceName="b")
-            b.instantiate(callbacks=log.struct)
+            b = SafeHri(unzipdir=unzipdir, name="b", callbacks=log, initialize=False)
             with pytest.raises(FMICallException):
-                b.setReal([v.valueReference], [beyond])
+                b.set({v.name: beyond})
             assert f"parameter `{v.name}`" in log.errors()[-1], log.errors()[-1]
-            b.freeInstance()
+            b.fmu.freeInstance()
 
 
-def test_step_size_must_divide_dt_and_time_must_match(unzipdir):
+def test_step_size_must_divide_dt_and_time_must_match(either):
+    _, unzipdir = either
     log = CapturingCallbacks()
     a = SafeHri(unzipdir=unzipdir, name="h", callbacks=log)
     with pytest.raises(FMICallException):
-        a.fmu.doStep(0.0, 0.03)
+        a.do_step(0.0, 0.03)
     assert any("must divide the control period dt = 0.1" in m for m in log.errors())
-    a.fmu.reset()
-    a.initialize({})
+    a.reset()
     with pytest.raises(FMICallException):
-        a.fmu.doStep(1.0, 0.1)
+        a.do_step(1.0, 0.1)
     assert any("does not match the FMU's time" in m for m in log.errors())
     a.fmu.freeInstance()
 

@@ -3,10 +3,16 @@ fmpy validates it, simulates it, and both FMUs give the same robot trajectory fo
 scene; FMU states round-trip bit-exactly; each binary carries its own SONAME and exports
 only its standard's functions."""
 
+import json
 import math
 import pathlib
+import re
 import shutil
 import subprocess
+import sys
+import zipfile
+
+import numpy as np
 
 import pytest
 from fmpy import extract, read_model_description, simulate_fmu
@@ -195,3 +201,87 @@ def test_each_binary_has_its_own_soname_and_exports_only_its_standard(fmu2, fmu3
     two, three = exported(binaries["SafeHri.so"]), exported(binaries["SafeHri3.so"])
     assert two and all(f.startswith("fmi2") for f in two), sorted(two)
     assert len(three) == 75 and all(f.startswith("fmi3") for f in three), sorted(three)
+
+
+# The demos with either FMU (`--fmu PATH`): fmu_util.SafeHri speaks FMI 2.0 and FMI 3.0, so the
+# same scene through SafeHri.fmu and SafeHri3.fmu gives the same robot (within 1e-12).
+
+def worst_difference(a, b):
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    assert a.shape == b.shape, (a.shape, b.shape)
+    return float(np.max(np.abs(a - b))) if a.size else 0.0
+
+
+def test_mujoco_demo_drives_the_same_robot_through_either_fmu(fmu2, fmu3):
+    import mujoco_demo
+
+    runs = {}
+    for name, (path, (_, unz)) in {"2": (fmu_util.FMU_PATH, fmu2), "3": (FMU3_PATH, fmu3)}.items():
+        runs[name] = mujoco_demo.run(0, True, steps=150, seed=1, fmu_path=path, unzipdir=unz)
+    two, three = runs["2"], runs["3"]
+    assert (two["fmu"], three["fmu"]) == ("SafeHri.fmu", "SafeHri3.fmu")
+    assert worst_difference(two["robot"], three["robot"]) <= 1e-12
+    assert worst_difference(two["distances"], three["distances"]) <= 1e-12
+    assert (two["active"] == three["active"]).all()
+    assert two["interventions"] == three["interventions"] > 0  # the monitor acted in both
+    assert np.ptp(two["robot"][:, 0]) > 2.0  # and the robot really travelled
+
+
+def test_fmpy_demo_gives_the_same_signals_through_either_fmu(tmp_path):
+    import fmpy_demo
+
+    _, two = fmpy_demo.main(["--out", str(tmp_path / "2.png"), "--fmu", str(fmu_util.FMU_PATH)])
+    _, three = fmpy_demo.main(["--out", str(tmp_path / "3.png"), "--fmu", str(FMU3_PATH)])
+    assert len(two) == len(three) == 121
+    for name in fmpy_demo.OUTPUTS:
+        # An FMI 3.0 array (`human_pred.x`, dimension humans = 1) is a column of one.
+        column = np.reshape(three[name], np.shape(two[name]))
+        assert worst_difference(two[name], column) <= 1e-12, name
+    assert two["intervention"].astype(bool).any()
+
+
+def run_sumo(fmu_path):
+    demo = pathlib.Path(__file__).resolve().parents[1] / "sumo_demo.py"
+    r = subprocess.run([sys.executable, str(demo), "--fmu", str(fmu_path), "--json", "--steps",
+                        "200", "--no-plot"], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    return json.loads(r.stdout.strip().splitlines()[-1])
+
+
+def test_sumo_demo_moves_the_same_robot_through_either_fmu():
+    two, three = run_sumo(fmu_util.FMU_PATH), run_sumo(FMU3_PATH)
+    assert len(two["runs"]) == len(three["runs"]) == 6
+    for a, b in zip(two["runs"], three["runs"]):
+        assert (a["strategy"], a["safety"]) == (b["strategy"], b["safety"])
+        assert worst_difference(a["robot_path"], b["robot_path"]) <= 1e-12, a["strategy"]
+        assert (a["interventions"], a["infeasible_steps"]) == (b["interventions"], b["infeasible_steps"])
+    assert any(r["interventions"] > 0 for r in two["runs"] if r["safety"])
+
+
+# fmu-manipulation-toolbox's checker (fmutool -check): the FMI schemas and its semantic checks.
+
+def fmutool_check(path):
+    fmutool = pathlib.Path(sys.executable).with_name("fmutool")
+    r = subprocess.run([str(fmutool), "-input", str(path), "-check"], capture_output=True,
+                       text=True, timeout=120)
+    return r.returncode, r.stdout + r.stderr
+
+
+@pytest.mark.parametrize("path, standard", [(fmu_util.FMU_PATH, "FMI-2.0"), (FMU3_PATH, "FMI-3.0")])
+def test_fmu_manipulation_toolbox_check_passes(path, standard):
+    rc, out = fmutool_check(path)
+    assert rc == 0, out
+    assert f"compliant with {standard}" in out and "ERROR" not in out, out
+
+
+def test_fmu_manipulation_toolbox_check_fails_an_fmu_without_its_token(tmp_path):
+    # The twin: the same FMU with the instantiation token removed does not pass.
+    broken = tmp_path / "broken.fmu"
+    with zipfile.ZipFile(FMU3_PATH) as src, zipfile.ZipFile(broken, "w") as dst:
+        for item in src.infolist():
+            data = src.read(item)
+            if item.filename == "modelDescription.xml":
+                data = re.sub(rb'instantiationToken="[^"]*"', b"", data)
+            dst.writestr(item, data)
+    rc, out = fmutool_check(broken)
+    assert rc != 0 and "instantiationToken" in out, out

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
-# The FMU's fmi2 glue under valgrind memcheck: the shared library target/fmu/SafeHri.fmu ships,
-# driven by fmu/tests/c/valgrind_driver.c through a run of steps, state round trips, a corrupted state and refused calls; any memory error or leak
-# fails. Installs valgrind if it is missing. About a minute.
+# The FMU glues under valgrind memcheck: the shared libraries target/fmu/SafeHri.fmu (fmi2) and
+# SafeHri3.fmu (fmi3) ship, driven by fmu/tests/c/valgrind_driver.c and valgrind_driver3.c
+# through a run of steps, state round trips, a corrupted state and refused calls; any memory
+# error or leak fails. Installs valgrind if it is missing. A few seconds.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 command -v valgrind > /dev/null || {
@@ -30,3 +31,17 @@ echo "-- valgrind $OUT/driver"
 valgrind -q --error-exitcode=97 --leak-check=full \
   --show-leak-kinds=definite,indirect,possible --errors-for-leak-kinds=definite,indirect,possible \
   "$OUT/driver" "$PWD/$OUT/fmu/binaries/linux64/SafeHri.so" "$guid" "$(vr robot.x)" "$(vr u.x)" "$(vr d_min)"
+
+# The fmi3 glue: SafeHri3.fmu's binary, by the FMI 3.0 table of docs/fmu.md.
+rm -rf "$OUT/fmu3"
+mkdir -p "$OUT/fmu3"
+python3 -m zipfile -e target/fmu/SafeHri3.fmu "$OUT/fmu3"
+token=$(sed -n 's/.*instantiationToken="\([^"]*\)".*/\1/p' "$OUT/fmu3/modelDescription.xml" | head -1)
+test -n "$token"
+vr3() { sed -n '/fmu3-variables:begin/,/fmu3-variables:end/p' docs/fmu.md | sed -n "s/^| \([0-9]*\) | \`$1\` |.*/\1/p" | head -1; }
+cc -std=c99 -Wall -Wextra -Werror -o "$OUT/driver3" fmu/tests/c/valgrind_driver3.c -ldl
+echo "-- valgrind $OUT/driver3"
+valgrind -q --error-exitcode=97 --leak-check=full \
+  --show-leak-kinds=definite,indirect,possible --errors-for-leak-kinds=definite,indirect,possible \
+  "$OUT/driver3" "$PWD/$OUT/fmu3/binaries/x86_64-linux/SafeHri3.so" "$token" \
+  "$(vr3 humans)" "$(vr3 human.x)" "$(vr3 u.x)" "$(vr3 d_min)" "$(vr3 config)"
