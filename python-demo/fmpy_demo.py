@@ -4,7 +4,10 @@ Open loop: the robot's state is scripted too (parked at its goal, the origin), s
 what SafeHri commands while a person walks past: the safe acceleration u against the reference,
 the safety index and distance, and the learned prediction of the person with its 1-sigma band.
 
-    python python-demo/fmpy_demo.py [--out fmpy_demo.png] [--fmu PATH] [--stop-time 12]
+    python python-demo/fmpy_demo.py [--out results/fmpy_demo.png] [--fmu PATH] [--stop-time 12]
+
+Every input of the FMU is a signal (the ones the scene does not script hold their start
+values: slot 1 present, its goal known), so fmpy warns about none.
 """
 
 import argparse
@@ -12,7 +15,7 @@ import pathlib
 import sys
 
 import numpy as np
-from fmpy import simulate_fmu
+from fmpy import read_model_description, simulate_fmu
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 import fmu_util  # noqa: E402
@@ -51,8 +54,31 @@ def scripted_inputs(stop_time, dt):
     return signals
 
 
+def with_every_input(signals, fmu_path):
+    """`signals` plus a column for every other input of the FMU, so that fmpy's simulate_fmu
+    warns about none: FMI 2.0's `human[1].x` gets the scripted `human.x` (both set slot 1,
+    the second is the first release's name), the rest (FMI 2.0 declares 32 slots'
+    `human[i].present`, `human_goal[i].known`, `human_id[i]`, ...) hold their start values."""
+    md = read_model_description(str(fmu_path))
+    given = set(signals.dtype.names)
+    extra = [v for v in md.modelVariables if v.causality == "input" and v.name not in given]
+    kinds = {"Boolean": np.bool_, "Integer": np.int32, "Int32": np.int32}
+    dtype = signals.dtype.descr + [(v.name, kinds.get(v.type, np.float64)) for v in extra]
+    out = np.zeros(len(signals), dtype=dtype)
+    for name in signals.dtype.names:
+        out[name] = signals[name]
+    for v in extra:
+        if v.name.replace("[1]", "") in given:
+            out[v.name] = signals[v.name.replace("[1]", "")]
+        elif v.type == "Boolean":
+            out[v.name] = v.start.lower() == "true"
+        else:
+            out[v.name] = float(v.start)
+    return out
+
+
 def simulate(fmu_path=fmu_util.FMU_PATH, stop_time=12.0, dt=0.1):
-    signals = scripted_inputs(stop_time, dt)
+    signals = with_every_input(scripted_inputs(stop_time, dt), fmu_path)
     result = simulate_fmu(str(fmu_path), stop_time=stop_time, output_interval=dt, input=signals,
                           output=OUTPUTS)
     return signals, result
@@ -107,13 +133,18 @@ def main(argv=None):
     ap.add_argument("--fmu", default=str(fmu_util.FMU_PATH),
                     help="SafeHri.fmu (FMI 2.0) or SafeHri3.fmu (FMI 3.0) (default: %(default)s)")
     ap.add_argument("--stop-time", type=float, default=12.0)
-    ap.add_argument("--out", default="fmpy_demo.png")
+    ap.add_argument("--out", default=str(fmu_util.ROOT / "results" / "fmpy_demo.png"),
+                    help="PNG of the run (default: %(default)s)")
     args = ap.parse_args(argv)
     signals, result = simulate(args.fmu, args.stop_time)
+    pathlib.Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     plot(signals, result, args.out, pathlib.Path(args.fmu).name)
     d = result["distance"][1:]
     print(f"{len(result)} samples, interventions {int(result['interventions'][-1])}, "
           f"closest approach {d.min():.2f} m, plot: {args.out}")
+    print("open loop: the robot stays parked at its goal whatever SafeHri commands (the plot "
+          "shows the commands), so the person walks into it; the MuJoCo and SUMO demos close "
+          "the loop")
     return signals, result
 
 

@@ -11,7 +11,7 @@ and out, no FMU): the same numbers, without FMI.
 Prints, for each strategy with safety on and off, the interventions, the minimum distance to
 any person (over every physics step) and the goals reached, and saves a trajectory plot.
 
-    python python-demo/mujoco_demo.py [--steps 400] [--people 3] [--out mujoco_demo.png] [--fmu PATH]
+    python python-demo/mujoco_demo.py [--steps 400] [--people 3] [--out results/mujoco_demo.png] [--fmu PATH]
                                       [--backend fmu|native]
 """
 
@@ -249,7 +249,8 @@ def main(argv=None):
     ap.add_argument("--steps", type=int, default=400)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--people", type=int, default=3, help="people in the scene (1 to 32, the FMU's slots)")
-    ap.add_argument("--out", default="mujoco_demo.png")
+    ap.add_argument("--out", default=str(fmu_util.ROOT / "results" / "mujoco_demo.png"),
+                    help="trajectory plot (default: %(default)s)")
     ap.add_argument("--backend", choices=BACKENDS, default="fmu",
                     help="fmu: SafeHri.fmu through fmpy; native: the safehri Python package")
     args = ap.parse_args(argv)
@@ -267,6 +268,7 @@ def main(argv=None):
             results.append(res)
             print(f"{res['strategy']:<14}{'on' if safety else 'off':<8}"
                   f"{res['interventions']:>14}{res['min_distance']:>18.3f}{res['goals_reached']:>7}")
+    pathlib.Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     plot(results, args.out)
     print(f"backend {args.backend}; d_min = {results[0]['d_min']} m; trajectory plot: {args.out}")
     return results

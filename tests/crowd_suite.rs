@@ -257,11 +257,41 @@ fn simulate(args: &[&str]) -> (bool, String, String) {
     )
 }
 
-/// The last line's JSON without the wall time.
+/// The JSON of `--json` without the wall time: stdout holds that one line and nothing else.
 fn json_line(stdout: &str) -> serde_json::Value {
-    let mut v: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap()).unwrap();
+    assert_eq!(stdout.lines().count(), 1, "stdout of --json: {stdout}");
+    let mut v: serde_json::Value = serde_json::from_str(stdout.trim_end()).unwrap();
     v.as_object_mut().unwrap().remove("wall_s");
     v
+}
+
+#[test]
+fn every_json_flag_prints_only_json_on_stdout_and_the_summary_on_stderr() {
+    // `safehri ... --json | jq` works: one line of JSON on stdout, the text on stderr.
+    let run = |args: &[&str]| {
+        let out = Command::new(env!("CARGO_BIN_EXE_safehri"))
+            .args(args)
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{args:?}");
+        let (stdout, stderr) = (
+            String::from_utf8(out.stdout).unwrap(),
+            String::from_utf8(out.stderr).unwrap(),
+        );
+        json_line(&stdout);
+        stderr
+    };
+    let one = ["simulate", "--episodes", "1", "--steps", "200", "--quiet", "--json"];
+    assert!(run(&one).contains("min distance"));
+    let crowd = ["simulate", "--person", "walkers", "--humans", "3", "--episodes", "1"];
+    assert!(run(&[&crowd[..], &["--quiet", "--json"]].concat()).contains("min distance"));
+    assert!(run(&["bench", "--steps", "200", "--json"]).contains("median"));
+    // Without --json the same summary is on stdout.
+    let out = Command::new(env!("CARGO_BIN_EXE_safehri"))
+        .args(&one[..one.len() - 1])
+        .output()
+        .unwrap();
+    assert!(String::from_utf8_lossy(&out.stdout).contains("min distance"));
 }
 
 #[test]

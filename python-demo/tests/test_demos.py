@@ -10,9 +10,13 @@ import fmpy_demo
 import fmu_util
 
 
-def test_fmpy_demo_simulates_and_plots(tmp_path, fmu_path):
+def test_fmpy_demo_simulates_and_plots(tmp_path, fmu_path, capfd):
     out = tmp_path / "fmpy_demo.png"
     signals, result = fmpy_demo.main(["--out", str(out), "--fmu", str(fmu_path)])
+    printed = capfd.readouterr()
+    # Every input has a signal (no fmpy warning), and the demo says the robot is parked.
+    assert "Warning" not in printed.out + printed.err, printed
+    assert "robot stays parked" in printed.out
     assert len(result) == len(signals) == 121
     assert result["u.x"][0] == 0.0 and result["u.y"][0] == 0.0  # start values before step 1
     active = result["intervention"].astype(bool)

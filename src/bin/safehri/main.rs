@@ -4,6 +4,18 @@
 #[cfg(feature = "capi")]
 mod capi_bench;
 
+/// A line of the human-readable report: on stdout, or on stderr with `--json`, where stdout
+/// carries only the JSON (so that `safehri ... --json | jq` works).
+macro_rules! report {
+    ($json:expr, $($arg:tt)*) => {
+        if $json {
+            eprintln!($($arg)*)
+        } else {
+            println!($($arg)*)
+        }
+    };
+}
+
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use safehri::config::{HumanModelKind, Strategy, Uncertainty, MAX_HUMANS};
@@ -195,7 +207,7 @@ struct SimulateArgs {
     /// Worker threads (results do not depend on it).
     #[arg(long, default_value_t = default_threads())]
     threads: usize,
-    /// Prints a last line of JSON with the results.
+    /// Prints only one line of JSON on stdout (the summary goes to stderr).
     #[arg(long)]
     json: bool,
     /// No progress bar.
@@ -205,7 +217,7 @@ struct SimulateArgs {
 
 #[derive(Args)]
 struct BenchArgs {
-    /// Prints a last line of JSON.
+    /// Prints only one line of JSON on stdout (the table goes to stderr).
     #[arg(long)]
     json: bool,
     /// Timed steps (risk-neutral; a quarter of that when exploring).
@@ -439,20 +451,29 @@ fn run_simulate(a: SimulateArgs) -> Result<(), String> {
     let t = &agg.total;
     let strategy = config.explore.strategy.name();
     let uncertainty = config.estimator.uncertainty.name();
-    println!(
+    report!(
+        a.json,
         "{person} person, {strategy}, {uncertainty} uncertainty, safety {}: {} episode(s) x {steps} steps in {wall:.1} s",
         if config.safety.enabled { "on" } else { "off" },
         agg.episodes,
     );
-    println!(
+    report!(
+        a.json,
         "  goals reached {}, interventions {}, infeasible steps {}, backstop steps {}",
-        t.goals_reached, t.interventions, t.infeasible_steps, t.backstop_steps
+        t.goals_reached,
+        t.interventions,
+        t.infeasible_steps,
+        t.backstop_steps
     );
-    println!(
+    report!(
+        a.json,
         "  min distance {:.3} m, steps below d_min {} (episodes {})",
-        t.min_distance, t.steps_below_d_min, agg.episodes_below_d_min
+        t.min_distance,
+        t.steps_below_d_min,
+        agg.episodes_below_d_min
     );
-    println!(
+    report!(
+        a.json,
         "  ||Sigma_theta|| first {:.3e} max {:.3e} final {:.3e}; lambda_SEA first {:.3} max {:.3} final {:.3}",
         t.sigma_theta_norm.first,
         t.sigma_theta_norm.max,
@@ -461,9 +482,11 @@ fn run_simulate(a: SimulateArgs) -> Result<(), String> {
         t.lambda_sea.max,
         t.lambda_sea.last
     );
-    println!(
+    report!(
+        a.json,
         "  held-out error (final) {:.5}, J gain over risk-neutral {:+.4}",
-        t.heldout_error_final, t.j_gain
+        t.heldout_error_final,
+        t.j_gain
     );
     if a.json {
         let mut v = serde_json::to_value(&agg).map_err(|e| e.to_string())?;
@@ -528,14 +551,16 @@ fn run_crowd(a: SimulateArgs, mut config: Config, kind: CrowdKind) -> Result<(),
     let agg = crowd::aggregate(&runs, d_min);
     let strategy = config.explore.strategy.name();
     let uncertainty = config.estimator.uncertainty.name();
-    println!(
+    report!(
+        a.json,
         "{kind} of {n}, {strategy}, {uncertainty} uncertainty, safety {}: {} episode(s) of at \
          most {} periods in {wall:.1} s",
         if config.safety.enabled { "on" } else { "off" },
         agg.episodes,
         settings.periods
     );
-    println!(
+    report!(
+        a.json,
         "  goal rate {:.3} ({} of {}), mean steps to goal {:.1}, frozen fraction {:.3} ({} of {} steps)",
         agg.goal_rate,
         agg.goals_reached,
@@ -545,7 +570,8 @@ fn run_crowd(a: SimulateArgs, mut config: Config, kind: CrowdKind) -> Result<(),
         agg.frozen_steps,
         agg.steps
     );
-    println!(
+    report!(
+        a.json,
         "  min distance {:.3} m (d_min {d_min}), steps below d_min {} (episodes {}, below 0.9 \
          d_min {}), collisions while moving {}",
         agg.min_distance,
@@ -554,9 +580,12 @@ fn run_crowd(a: SimulateArgs, mut config: Config, kind: CrowdKind) -> Result<(),
         agg.episodes_below_0_9_d_min,
         agg.collisions_moving
     );
-    println!(
+    report!(
+        a.json,
         "  interventions {}, infeasible steps {}, backstop steps {}",
-        agg.interventions, agg.infeasible_steps, agg.backstop_steps
+        agg.interventions,
+        agg.infeasible_steps,
+        agg.backstop_steps
     );
     // The command that replays the worst episode alone.
     let replay = agg.worst_episode.as_ref().map(|w| {
@@ -574,9 +603,11 @@ fn run_crowd(a: SimulateArgs, mut config: Config, kind: CrowdKind) -> Result<(),
         cmd
     });
     if let (Some(w), Some(cmd)) = (&agg.worst_episode, &replay) {
-        println!(
+        report!(
+            a.json,
             "  worst episode {} (min distance {:.3} m): {cmd}",
-            w.episode, w.min_distance
+            w.episode,
+            w.min_distance
         );
     }
     if a.json {
@@ -615,7 +646,8 @@ fn run_bench(a: BenchArgs) -> Result<(), String> {
     let mut parts = Vec::new();
     for (name, st, n) in strategies {
         let ns = safehri::lab::bench::step_ns(st, n.max(100));
-        println!(
+        report!(
+            a.json,
             "step {name:<13} median {:>10.0} ns  ({} steps)",
             ns,
             n.max(100)
@@ -627,7 +659,8 @@ fn run_bench(a: BenchArgs) -> Result<(), String> {
     let capi = {
         let n = a.steps.max(100);
         let ns = capi_bench::step_ns_capi(n);
-        println!(
+        report!(
+            a.json,
             "step {:<13} median {ns:>10.0} ns  ({n} steps, risk_neutral)",
             "via C ABI"
         );
@@ -639,7 +672,10 @@ fn run_bench(a: BenchArgs) -> Result<(), String> {
     for (name, st, n) in strategies {
         let n = (n / 4).max(100);
         let ns = safehri::lab::bench::step_ns_mlp(st, n);
-        println!("step {name:<13} median {ns:>10.0} ns  ({n} steps, network model)");
+        report!(
+            a.json,
+            "step {name:<13} median {ns:>10.0} ns  ({n} steps, network model)"
+        );
         mlp_parts.push(format!("\"{name}\": {}", ns.round() as u64));
     }
     // Crowds: one agent guarding 1 to 128 people (risk-neutral), and 16 exploring.
@@ -647,7 +683,8 @@ fn run_bench(a: BenchArgs) -> Result<(), String> {
     for n in [1usize, 4, 16, 64, 128] {
         let steps = (a.steps / 4).max(200);
         let ns = safehri::lab::bench::step_ns_humans(n, Strategy::RiskNeutral, steps);
-        println!(
+        report!(
+            a.json,
             "step {:<13} median {ns:>10.0} ns  ({steps} steps, risk_neutral)",
             format!("{n} people")
         );
@@ -655,7 +692,8 @@ fn run_bench(a: BenchArgs) -> Result<(), String> {
     }
     let steps = (a.steps / 20).max(100);
     let seeking16 = safehri::lab::bench::step_ns_humans(16, Strategy::RiskSeeking, steps);
-    println!(
+    report!(
+        a.json,
         "step {:<13} median {seeking16:>10.0} ns  ({steps} steps, risk_seeking)",
         "16 people"
     );
@@ -672,7 +710,8 @@ fn run_bench(a: BenchArgs) -> Result<(), String> {
         let steps = (a.steps / 100).max(30);
         let (median, max) = safehri::lab::bench::step_ns_config(&c, steps);
         let evals = (shape.humans * shape.candidates()) as f64;
-        println!(
+        report!(
+            a.json,
             "worst {name:<12} {} people, grid {}, {} samples, {} refine: predicted {:.2} ms, \
              measured median {:.2} ms, max {:.2} ms ({steps} steps; {:.0} ns per evaluation)",
             shape.humans,
