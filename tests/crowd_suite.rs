@@ -281,9 +281,25 @@ fn every_json_flag_prints_only_json_on_stdout_and_the_summary_on_stderr() {
         json_line(&stdout);
         stderr
     };
-    let one = ["simulate", "--episodes", "1", "--steps", "200", "--quiet", "--json"];
+    let one = [
+        "simulate",
+        "--episodes",
+        "1",
+        "--steps",
+        "200",
+        "--quiet",
+        "--json",
+    ];
     assert!(run(&one).contains("min distance"));
-    let crowd = ["simulate", "--person", "walkers", "--humans", "3", "--episodes", "1"];
+    let crowd = [
+        "simulate",
+        "--person",
+        "walkers",
+        "--humans",
+        "3",
+        "--episodes",
+        "1",
+    ];
     assert!(run(&[&crowd[..], &["--quiet", "--json"]].concat()).contains("min distance"));
     assert!(run(&["bench", "--steps", "200", "--json"]).contains("median"));
     // Without --json the same summary is on stdout.

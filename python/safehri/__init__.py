@@ -34,14 +34,20 @@ __all__ = [
 ]
 
 
-def fmu_path():
-    """Path of the SafeHri.fmu shipped in this package (FMI 2.0 co-simulation, the same agent
-    behind value references). Raises FileNotFoundError when this build has none (a package
-    built without copying target/fmu/SafeHri.fmu into python/safehri/ first)."""
-    path = _pathlib.Path(__file__).resolve().parent / "SafeHri.fmu"
+def fmu_path(fmi_version=2):
+    """Path of an FMU shipped in this package: SafeHri.fmu (`fmi_version=2`, FMI 2.0
+    co-simulation) or SafeHri3.fmu (`fmi_version=3`, FMI 3.0 co-simulation, the people as
+    arrays); the same agent behind value references. Raises ValueError for another version
+    and FileNotFoundError when this build has none (a package built from source without the
+    FMUs: `cargo xtask dist` builds the wheel that has them)."""
+    names = {2: "SafeHri.fmu", 3: "SafeHri3.fmu"}
+    if fmi_version not in names:
+        raise ValueError(f"fmi_version must be 2 or 3, got {fmi_version!r}")
+    path = _pathlib.Path(__file__).resolve().parent / names[fmi_version]
     if not path.is_file():
         raise FileNotFoundError(
-            f"{path} is missing: this safehri package was built without its FMU. Build it with "
-            "`cargo xtask fmu --portable`, copy target/fmu/SafeHri.fmu to python/safehri/ and "
-            "reinstall (scripts/test.d/40-python.sh does this)")
+            f"{path} is missing: this safehri package was built without its FMUs. Install the "
+            "wheel `cargo xtask dist` writes into dist/, or build the FMUs (`cargo xtask fmu "
+            "--portable`), copy target/fmu/SafeHri.fmu and SafeHri3.fmu to python/safehri/ and "
+            "reinstall")
     return path

@@ -53,9 +53,17 @@ fn read_array(
             None => format!("({len},)"),
             Some(r) => format!("({r}, {len})"),
         };
+        // A crowd of another size: say which setting decides the number of rows.
+        let people = match (rows, shape) {
+            (Some(r), [n, m]) if *m == len && *n != r => format!(
+                " ({n} people given, the agent guards `humans` = {r}: create it with \
+                 {{\"humans\": {n}}} in its configuration, 1 to {MAX_HUMANS})"
+            ),
+            _ => String::new(),
+        };
         return Err(input_error(
             name,
-            &format!("expected shape {want}, got {shape:?}"),
+            &format!("expected shape {want}, got {shape:?}{people}"),
         ));
     }
     if array.is_c_contiguous() {

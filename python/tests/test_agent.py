@@ -144,6 +144,24 @@ def test_bad_input_is_refused_by_name_and_the_agent_stays_usable(bad, field):
         same_output(step_crossing(agent, k), step_crossing(twin, k))
 
 
+def test_a_crowd_of_another_size_names_the_humans_setting():
+    agent = safehri.Agent()  # humans = 1
+    robot, goal, human, human_goal = crossing(0)
+    five = np.tile(human, (5, 1))
+    with pytest.raises(safehri.InputError) as e:
+        agent.step(robot, goal, five, np.tile(human_goal, (5, 1)))
+    assert e.value.field == "humans"
+    assert "`humans` = 1" in str(e.value) and '{"humans": 5}' in str(e.value), str(e.value)
+    # With the setting, the same call steps.
+    crowd = safehri.Agent({"humans": 5})
+    out = crowd.step(robot, goal, five, np.tile(human_goal, (5, 1)))
+    assert np.isfinite(out.u).all()
+    # A wrong width is not a crowd question: no advice about `humans`.
+    with pytest.raises(safehri.InputError) as e:
+        agent.step(robot, goal, human[None, :3], human_goal[None])
+    assert "guards" not in str(e.value), str(e.value)
+
+
 def test_the_external_strategy_needs_u_ref():
     agent = safehri.Agent({"explore": {"strategy": "external"}})
     robot, goal, human, human_goal = crossing(0)
@@ -396,3 +414,15 @@ def test_the_shipped_fmu_loads_in_fmpy(fmu):
     finally:
         ref.close()
     assert out["u.x"] == pytest.approx(step_crossing(safehri.Agent(), 0).u[0], rel=1e-12)
+
+
+def test_the_package_ships_both_fmus_and_refuses_other_versions(fmu):
+    from fmpy import read_model_description
+
+    three = safehri.fmu_path(3)
+    assert three.parent == fmu.parent and three.name == "SafeHri3.fmu"
+    md = read_model_description(str(three))
+    assert md.fmiVersion == "3.0" and md.coSimulation.modelIdentifier == "SafeHri3"
+    assert safehri.fmu_path(2) == fmu
+    with pytest.raises(ValueError, match="2 or 3"):
+        safehri.fmu_path(1)

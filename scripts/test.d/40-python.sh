@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Python package part (python/, PyO3 + maturin): on a fresh machine too. Reuses the .venv of
-# 30-fmu.sh (created here if missing), ships the FMU that 30-fmu.sh built into the package
-# (target/fmu/SafeHri.fmu -> python/safehri/, built here if missing), `pip install
-# "./python[campaign]"`, then pytest on python/tests, the native backend of the MuJoCo demo and
+# 30-fmu.sh (created here if missing), builds the release with `cargo xtask dist` (the wheel
+# ships both FMUs), installs the wheel with its extras [campaign,test], then pytest on
+# python/tests, the native backend of the MuJoCo demo and
 # the replay demo (it reads its recording with the package; exit code 5, "no tests
 # collected", is a failure). The campaign tests start one local Ray with 2 workers.
 set -euo pipefail
@@ -13,18 +13,18 @@ source scripts/venv.sh
 if ! "$PY" -c "import mujoco, fmpy" 2>/dev/null; then
   "$PY" -m pip install --quiet --disable-pip-version-check -r python-demo/requirements.txt
 fi
-if [ ! -f target/fmu/SafeHri.fmu ]; then
-  echo "== cargo xtask fmu (30-fmu.sh did not run)"
-  cargo xtask fmu
+# The release (cargo xtask dist: both FMUs, the C SDK, the wheel built by maturin with zig for
+# glibc 2.17, SHA256SUMS); maturin comes from fmu/requirements-build.txt (30-fmu.sh installs
+# it, here too if it did not run). The tests below run against the wheel a user installs.
+if ! command -v maturin > /dev/null; then
+  "$PY" -m pip install --quiet --disable-pip-version-check -r fmu/requirements-build.txt
 fi
-cp target/fmu/SafeHri.fmu python/safehri/SafeHri.fmu
-# The wheel's Rust build keeps its own target directory under target/ (kept between runs).
-# Not target/ itself: the core is also a cdylib, so its rlib has no hash in its file name,
-# and a root build (other features, another lock file) would overwrite the rlib this build
-# linked against.
-export CARGO_TARGET_DIR="$PWD/target/python"
-echo "== pip install ./python[campaign,test]"
-"$PY" -m pip install --quiet --disable-pip-version-check "./python[campaign,test]"
+echo "== cargo xtask dist"
+cargo xtask dist
+wheel=$(ls dist/safehri-*.whl)
+echo "== pip install $wheel[campaign,test]"
+"$PY" -m pip install --quiet --disable-pip-version-check --force-reinstall --no-deps "$wheel"
+"$PY" -m pip install --quiet --disable-pip-version-check "$wheel[campaign,test]"
 run_pytest() {
   set +e
   MPLBACKEND=Agg "$PY" -m pytest -q -p no:cacheprovider "$@"

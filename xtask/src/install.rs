@@ -52,12 +52,12 @@ fn symlink(_: &str, _: &Path) -> Result<(), String> {
     Err("install supports Linux only".into())
 }
 
-/// safehri.pc.
-pub fn pkg_config(prefix: &Path) -> String {
+/// safehri.pc with `prefix` (a path, or `${pcfiledir}/../..` for a relocatable file).
+pub fn pkg_config(prefix: &str) -> String {
     let private: Vec<String> = STATIC_LIBS.iter().map(|l| format!("-l{l}")).collect();
     format!(
         "# pkg-config file of safehri's C library (installed by cargo xtask install).\n\
-         prefix={}\n\
+         prefix={prefix}\n\
          exec_prefix=${{prefix}}\n\
          libdir=${{exec_prefix}}/lib\n\
          includedir=${{prefix}}/include\n\
@@ -68,7 +68,6 @@ pub fn pkg_config(prefix: &Path) -> String {
          Libs: -L${{libdir}} -lsafehri\n\
          Libs.private: {}\n\
          Cflags: -I${{includedir}}\n",
-        prefix.display(),
         private.join(" ")
     )
 }
@@ -180,7 +179,7 @@ pub fn install(args: &[String]) -> Result<PathBuf, String> {
     }
     write(
         &lib.join("pkgconfig").join("safehri.pc"),
-        pkg_config(&prefix),
+        pkg_config(&prefix.display().to_string()),
     )?;
     let cmake = lib.join("cmake").join("safehri");
     write(&cmake.join("safehriConfig.cmake"), cmake_config(&library))?;
@@ -226,7 +225,7 @@ mod tests {
 
     #[test]
     fn pkg_config_and_cmake_files_name_the_installed_files() {
-        let pc = pkg_config(Path::new("/opt/safehri"));
+        let pc = pkg_config("/opt/safehri");
         assert!(pc.contains("prefix=/opt/safehri\n"));
         assert!(pc.contains(&format!("Version: {VERSION}\n")));
         assert!(pc.contains("Libs: -L${libdir} -lsafehri\n"));

@@ -2,8 +2,11 @@
 //! - `cargo xtask fmu [--portable | --native]` builds and packs target/fmu/SafeHri.fmu
 //!   (module `fmu`);
 //! - `cargo xtask install --prefix DIR` installs the C library, its headers, pkg-config and
-//!   CMake files under DIR (module `install`).
+//!   CMake files under DIR (module `install`);
+//! - `cargo xtask dist [--out DIR]` writes the release into dist/: the wheel, both FMUs, the C
+//!   SDK tarball and SHA256SUMS (module `dist`).
 
+mod dist;
 mod fmu;
 mod install;
 
@@ -13,7 +16,8 @@ use std::process::{Command, ExitCode};
 
 const USAGE: &str = "usage:
   cargo xtask fmu [--portable | --native]    build and pack target/fmu/SafeHri.fmu
-  cargo xtask install --prefix DIR           install the C library, headers, pkg-config and CMake files";
+  cargo xtask install --prefix DIR           install the C library, headers, pkg-config and CMake files
+  cargo xtask dist [--out DIR]               the release in dist/: wheel, FMUs, C SDK tarball, SHA256SUMS";
 
 /// Runs `cmd`; its stdout, or an error naming the program (its stderr is passed on).
 pub(crate) fn run(cmd: &mut Command) -> Result<Vec<u8>, String> {
@@ -46,6 +50,7 @@ fn main() -> ExitCode {
     let result = match args.first().map(String::as_str) {
         Some("fmu") => fmu::fmu(&args[1..]).map(|p| p.display().to_string()),
         Some("install") => install::install(&args[1..]).map(|p| p.display().to_string()),
+        Some("dist") => dist::dist(&args[1..]).map(|p| p.display().to_string()),
         _ => {
             eprintln!("{USAGE}");
             return ExitCode::from(2);
