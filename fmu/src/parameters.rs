@@ -5,6 +5,7 @@
 //! every parameter set explicitly (before or after it) wins over the text.
 
 use crate::types::Value;
+use safehri::config::reference::accepted_end;
 use safehri::config::{Config, HumanModelKind, Strategy, Uncertainty};
 
 /// Person slots of the FMU (the `humans` parameter is 1 to this).
@@ -172,6 +173,33 @@ impl Param {
         }
     }
 
+    /// The configuration key this parameter sets (the settings reference's row:
+    /// `safehri::config::reference::SETTINGS`).
+    pub fn key(self) -> &'static str {
+        match self {
+            Param::Strategy => "explore.strategy",
+            Param::Uncertainty => "estimator.uncertainty",
+            Param::HumanModel => "model",
+            Param::Seed => "seed",
+            Param::SafetyEnabled => "safety.enabled",
+            Param::Dt => "dt",
+            Param::DMin => "safety.d_min",
+            Param::Eta => "safety.eta",
+            Param::Lambda0 => "safety.lambda0",
+            Param::KPhi => "safety.k_phi",
+            Param::UMax => "robot.u_max",
+            Param::Kp => "robot.k_p",
+            Param::Kv => "robot.k_v",
+            Param::Forgetting => "estimator.forgetting",
+            Param::WVar => "estimator.w_var",
+            Param::Humans => "humans",
+            Param::GoalAware => "explore.goal_aware",
+            Param::Trust => "explore.trust",
+            Param::Backstop => "safety.backstop",
+            Param::HumanVMax => "human.v_max",
+        }
+    }
+
     /// Sets the value, checking its range and the whole configuration; on error `p` is
     /// unchanged and the reason is returned.
     pub fn set(self, p: &mut Params, v: Value) -> Result<(), String> {
@@ -232,39 +260,6 @@ impl Param {
     }
 }
 
-/// A double's position in the total order of the finite doubles (-0.0 just below 0.0).
-fn order_key(x: f64) -> u64 {
-    let bits = x.to_bits();
-    if bits >> 63 == 1 {
-        !bits
-    } else {
-        bits | 1 << 63
-    }
-}
-
-fn from_order_key(k: u64) -> f64 {
-    f64::from_bits(if k >> 63 == 1 { k & !(1 << 63) } else { !k })
-}
-
-/// The end, towards `limit`, of the run of values starting at `start` that `accepts` takes
-/// (bisection over the doubles between them; `accepts(start)` holds).
-fn accepted_end(start: f64, limit: f64, accepts: impl Fn(f64) -> bool) -> Option<f64> {
-    if accepts(limit) {
-        return None;
-    }
-    let (mut inside, mut outside) = (order_key(start), order_key(limit));
-    while inside.abs_diff(outside) > 1 {
-        let mid = inside / 2 + outside / 2 + (inside % 2 + outside % 2) / 2;
-        if accepts(from_order_key(mid)) {
-            inside = mid;
-        } else {
-            outside = mid;
-        }
-    }
-    // -0.0 and 0.0 are the same bound.
-    Some(from_order_key(inside) + 0.0)
-}
-
 impl Param {
     /// The inclusive range of Real values this parameter accepts, with every other parameter
     /// at its start value: exactly the checks of `set` (that is, `Config::validate()`), found
@@ -308,6 +303,49 @@ mod tests {
         assert_eq!(accepted_end(-0.1, f64::MAX, inside), Some(0.75));
         assert_eq!(accepted_end(0.5, f64::MAX, |x| x <= 0.75), Some(0.75));
         assert_eq!(accepted_end(0.5, f64::MAX, |x| x > 0.0), None);
+    }
+
+    #[test]
+    fn the_settings_reference_names_every_fmu_parameter_under_its_key() {
+        use crate::variables::{Slot, VARIABLES};
+        use safehri::config::reference::{setting, SETTINGS};
+        for p in ALL {
+            let name = &VARIABLES
+                .iter()
+                .find(|v| v.slot == Slot::Param(p))
+                .expect("every parameter is a variable")
+                .name;
+            let row = setting(p.key()).unwrap_or_else(|| panic!("no settings row {}", p.key()));
+            assert_eq!(row.fmu, Some(name.as_str()), "{}", p.key());
+            // The key is the field the parameter really sets: a value set through the
+            // parameter reads back under the key.
+            let mut params = Params::default();
+            let before = safehri::config::reference::flatten(&params.config);
+            // Another accepted value: half (or 0.25 for 0), the next or the previous code, not.
+            let candidates = match p.get(&params) {
+                Value::Real(x) => vec![Value::Real(if x == 0.0 { 0.25 } else { x * 0.5 })],
+                Value::Integer(i) => vec![Value::Integer(i + 1), Value::Integer(i - 1)],
+                Value::Boolean(b) => vec![Value::Boolean(!b)],
+            };
+            let ok = candidates
+                .into_iter()
+                .any(|v| p.set(&mut params, v).is_ok());
+            assert!(ok, "{name}: no other value accepted");
+            let after = safehri::config::reference::flatten(&params.config);
+            let changed: Vec<&str> = before
+                .iter()
+                .zip(&after)
+                .filter(|(a, b)| a != b)
+                .map(|(a, _)| a.0.as_str())
+                .collect();
+            assert_eq!(changed, [p.key()], "{name}");
+        }
+        let named = SETTINGS.iter().filter(|s| s.fmu.is_some()).count();
+        assert_eq!(
+            named,
+            ALL.len(),
+            "a row names an FMU parameter that does not exist"
+        );
     }
 
     #[test]

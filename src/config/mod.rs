@@ -6,6 +6,7 @@
 //! decisions" section explains (time step, human gains, robot speed limit, k_phi, W).
 
 pub mod codes;
+pub mod reference;
 
 pub use codes::{
     CovNorm, Drift, Fallback, HumanModelKind, Objective, Pooling, Strategy, Uncertainty,

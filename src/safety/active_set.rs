@@ -330,7 +330,7 @@ impl<const D: usize> Problem<D> {
             self.b[k] + self.shift
         } else {
             let f = k - self.m;
-            if f % 2 == 0 {
+            if f.is_multiple_of(2) {
                 self.hi[f / 2]
             } else {
                 -self.lo[f / 2]
@@ -349,7 +349,7 @@ impl<const D: usize> Problem<D> {
         } else {
             let f = k - self.m;
             let mut g = [0.0; 4];
-            g[f / 2] = if f % 2 == 0 { 1.0 } else { -1.0 };
+            g[f / 2] = if f.is_multiple_of(2) { 1.0 } else { -1.0 };
             g
         }
     }
@@ -360,7 +360,7 @@ impl<const D: usize> Problem<D> {
             dot(&self.a[k], x, D)
         } else {
             let f = k - self.m;
-            if f % 2 == 0 {
+            if f.is_multiple_of(2) {
                 x[f / 2]
             } else {
                 -x[f / 2]

@@ -252,6 +252,10 @@ struct ConfigArgs {
     /// The service robot among pedestrians (configs/crowd.toml: what `predict` starts from).
     #[arg(long)]
     crowd: bool,
+    /// The settings reference instead (docs/settings.md's table: key, meaning, unit, default,
+    /// accepted values, FMU parameter).
+    #[arg(long, conflicts_with_all = ["paper", "crowd"])]
+    reference: bool,
 }
 
 /// `--person`: a person of the one-person suite or a crowd.
@@ -913,6 +917,10 @@ fn main() -> ExitCode {
         Command::TrainMlp(a) => run_train_mlp(a),
         Command::Predict(a) => run_predict(a),
         Command::Replay(a) => run_replay(a),
+        Command::Config(a) if a.reference => {
+            print!("{}", safehri::config::reference::markdown());
+            Ok(())
+        }
         Command::Config(a) => {
             let c = if a.paper {
                 Config::paper()

@@ -269,7 +269,7 @@ fn misaligned_buffer<T>(len: usize) -> (Vec<u8>, usize) {
     let bytes = vec![0x5a_u8; size * (len + 1)];
     let base = bytes.as_ptr() as usize;
     let offset = (1..size)
-        .find(|k| (base + k) % std::mem::align_of::<T>() != 0)
+        .find(|k| !(base + k).is_multiple_of(std::mem::align_of::<T>()))
         .unwrap();
     (bytes, offset)
 }
