@@ -426,3 +426,33 @@ def test_the_package_ships_both_fmus_and_refuses_other_versions(fmu):
     assert safehri.fmu_path(2) == fmu
     with pytest.raises(ValueError, match="2 or 3"):
         safehri.fmu_path(1)
+
+
+def test_the_type_stubs_ship_and_cover_the_native_module():
+    # The wheel carries _native.pyi and py.typed; every public name of the native module (and
+    # of its classes) has a stub, and every stub a name.
+    import ast
+    import pathlib
+
+    from safehri import _native
+
+    here = pathlib.Path(safehri.__file__).parent
+    assert (here / "py.typed").is_file()
+    tree = ast.parse((here / "_native.pyi").read_text())
+
+    def names(body):
+        out = set()
+        for node in body:
+            if isinstance(node, (ast.FunctionDef, ast.ClassDef)):
+                out.add(node.name)
+            elif isinstance(node, ast.AnnAssign):
+                out.add(node.target.id)
+        return out
+
+    helpers = {"ArrayLike", "ConfigLike"}  # type aliases of the stub itself
+    public = {n for n in dir(_native) if not n.startswith("_")} | {"__version__"}
+    assert names(tree.body) - helpers == public
+    classes = {node.name: node for node in tree.body if isinstance(node, ast.ClassDef)}
+    for cls in (_native.Agent, _native.StepResult, _native.Recording):
+        stubbed = names(classes[cls.__name__].body)
+        assert {n for n in dir(cls) if not n.startswith("_")} <= stubbed, cls.__name__
