@@ -28,9 +28,10 @@ pub const TOKEN_PLACEHOLDER: &str = "@GUID@";
 pub const DATE_PLACEHOLDER: &str = "@DATE@";
 
 /// The sections both model descriptions write alike, in their order after the interface
-/// element: UnitDefinitions (every unit the variables use, in SI base units), LogCategories
+/// element: UnitDefinitions (every unit the variables use, in SI base units), then
+/// `type_definitions` (a standard's own TypeDefinitions element, or nothing), LogCategories
 /// and DefaultExperiment (`Config::default().dt` as the step).
-pub fn write_shared_sections(s: &mut String) {
+pub fn write_shared_sections(s: &mut String, type_definitions: &str) {
     s.push_str("  <UnitDefinitions>\n");
     for (name, base) in UNITS {
         let exponents: String = base
@@ -43,7 +44,9 @@ pub fn write_shared_sections(s: &mut String) {
             xml_escape(name)
         );
     }
-    s.push_str("  </UnitDefinitions>\n  <LogCategories>\n");
+    s.push_str("  </UnitDefinitions>\n");
+    s.push_str(type_definitions);
+    s.push_str("  <LogCategories>\n");
     for (name, description) in LOG_CATEGORIES {
         let _ = writeln!(
             s,

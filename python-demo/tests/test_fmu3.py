@@ -107,6 +107,18 @@ def test_fmpy_validates_safehri3_and_its_arrays_have_the_humans_dimension(fmu3):
         dims = by_name[name].dimensions
         assert len(dims) == 1 and dims[0].valueReference == humans.valueReference, name
     assert not by_name["u.x"].dimensions and "safety_active" not in by_name
+    # Units through declared types, the same as FMI 2.0's for every scalar both have (and an
+    # array's as its elements').
+    two = {v.name: v for v in read_model_description(str(fmu_util.FMU_PATH)).modelVariables}
+    compared = 0
+    for name, v in by_name.items():
+        element = name if name in two else f"{name.replace('human.', '')}[1]"
+        element = element if element in two else name.replace(".", "[1].", 1)
+        if element in two:
+            unit = v.declaredType.unit if v.declaredType else None
+            assert unit == two[element].unit, (name, unit, two[element].unit)
+            compared += 1
+    assert compared > 50 and by_name["u.x"].declaredType.unit == "m/s2"
 
 
 def test_plain_simulate_fmu_runs_safehri3(fmu3):
@@ -285,3 +297,51 @@ def test_fmu_manipulation_toolbox_check_fails_an_fmu_without_its_token(tmp_path)
             dst.writestr(item, data)
     rc, out = fmutool_check(broken)
     assert rc != 0 and "instantiationToken" in out, out
+
+
+# rust-fmi's fmi-sim (a second, independent FMI 3.0 master, in Rust): it co-simulates
+# SafeHri3.fmu (and SafeHri.fmu) and gets the same outputs as fmpy. scripts/test.d/30-fmu.sh
+# installs it (cargo install fmi-sim, cached) and names it in SAFEHRI_FMI_SIM.
+
+def fmi_sim():
+    import os
+
+    found = os.environ.get("SAFEHRI_FMI_SIM") or shutil.which("fmi-sim")
+    cached = pathlib.Path.home() / ".cache" / "safehri-tools" / "bin" / "fmi-sim"
+    if not found and cached.is_file():
+        found = str(cached)
+    if not found:
+        pytest.fail("fmi-sim is missing: scripts/test.d/30-fmu.sh installs it "
+                    "(cargo install fmi-sim --version 0.7.0 --locked)")
+    return found
+
+
+def read_csv(path):
+    import csv
+
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert rows, path
+    return rows
+
+
+@pytest.mark.parametrize("path", [fmu_util.FMU_PATH, FMU3_PATH], ids=["fmi2", "fmi3"])
+def test_rust_fmi_sim_co_simulates_the_fmu_as_fmpy_does(path, tmp_path):
+    out = tmp_path / "fmi-sim.csv"
+    r = subprocess.run([fmi_sim(), "--model", str(path), "-o", str(out), "co-simulation",
+                        "--step", str(DT), "-f", "3.0", "-n", "0"],
+                       capture_output=True, text=True, timeout=120, env={"RUST_BACKTRACE": "0"})
+    assert r.returncode == 0, r.stderr[-3000:]
+    rows = read_csv(out)
+    assert len(rows) == 31 and float(rows[-1]["time"]) == pytest.approx(3.0)
+    names = ["u.x", "u.y", "phi", "distance"]
+    ref = simulate_fmu(str(path), stop_time=3.0, output_interval=DT, output=names)
+    assert len(ref) == len(rows)
+    moved = False
+    for k, row in enumerate(rows):
+        assert float(row["time"]) == pytest.approx(ref["time"][k], abs=1e-9)
+        for name in names:
+            assert float(row[name]) == pytest.approx(float(ref[name][k]), rel=1e-12, abs=1e-12), \
+                (k, name)
+        moved |= abs(float(row["u.x"])) > 1e-6
+    assert moved, "the robot was commanded"

@@ -2,7 +2,8 @@
 # FMU part: everything set up here on a fresh machine: a Python venv (.venv) with
 # python-demo/requirements.txt and the FMU's build tools (fmu/requirements-build.txt:
 # cargo-zigbuild and ziglang), the FMU built for glibc 2.17 and packed by
-# `cargo xtask fmu --portable`, `fmpy validate`, then pytest on the packed FMU and the demos
+# `cargo xtask fmu --portable`, `fmpy validate`, rust-fmi's fmi-sim, then pytest on the packed
+# FMUs and the demos
 # (exit code 5, "no tests collected", is a failure).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -16,6 +17,20 @@ if [ "$wanted" != "$(cat "$stamp" 2>/dev/null)" ]; then
     -r python-demo/requirements.txt -r fmu/requirements-build.txt
   printf '%s' "$wanted" > "$stamp"
 fi
+# rust-fmi's fmi-sim, a second FMI master for python-demo/tests/test_fmu3.py, built once into
+# ~/.cache/safehri-tools (SAFEHRI_TOOLS) and reused: the first time it takes about 10 minutes
+# on 2 cores (it builds arrow, and bindgen, which needs libclang), later runs none.
+TOOLS="${SAFEHRI_TOOLS:-$HOME/.cache/safehri-tools}"
+if ! RUST_BACKTRACE=0 "$TOOLS/bin/fmi-sim" --version 2>&1 | grep -q "fmi-sim 0.7.0"; then
+  if ! ldconfig -p | grep -q libclang; then
+    echo "== apt-get install libclang-dev (bindgen of fmi-sim)"
+    export DEBIAN_FRONTEND=noninteractive
+    apt-get install -y libclang-dev > /dev/null 2>&1 || { apt-get update > /dev/null && apt-get install -y libclang-dev > /dev/null; }
+  fi
+  echo "== cargo install fmi-sim 0.7.0 into $TOOLS"
+  cargo install fmi-sim --version 0.7.0 --locked --root "$TOOLS"
+fi
+export SAFEHRI_FMI_SIM="$TOOLS/bin/fmi-sim"
 echo "== cargo xtask fmu --portable"
 cargo xtask fmu --portable
 export SAFEHRI_FMU="$PWD/target/fmu/SafeHri.fmu"

@@ -339,8 +339,18 @@ fn metric_panel(
             }
         }
     }
+    // Strategies that give the same curve would hide each other: say so in the title.
+    // (With safety on and off alike: unguarded interventions are zero for every strategy.)
+    let overlap = [false, true].iter().all(|&on| {
+        let same: Vec<&Series> = series.iter().filter(|x| x.dashed == on).collect();
+        same.windows(2).all(|w| w[0].y == w[1].y)
+    }) && series.len() > 2;
     Panel {
-        title: title.into(),
+        title: if overlap {
+            format!("{title} (strategies equal)")
+        } else {
+            title.into()
+        },
         x_label: format!("step (t_s = {} s)", s.base.dt),
         y_label: y_label.into(),
         series,
@@ -458,7 +468,9 @@ pub fn fig_trajectories(s: &View<'_>, results: &[RunResult]) -> String {
                 ),
                 paths: vec![
                     Path {
-                        label: "robot".into(),
+                        // The legend explains the path markers (paths_cell draws them).
+                        label: "robot (hollow dot: start, filled dot: end; the person's too)"
+                            .into(),
                         points: pts(&log.robot_path),
                         color: 0,
                         dashed: false,
@@ -536,7 +548,7 @@ pub fn fig_influence(s: &View<'_>) -> String {
             u,
             map.gamma,
             &format!("reachable set, gamma = {}", map.gamma),
-            "volume [m^D (m/s)^D]",
+            "size (D-volume of states: m and m/s mixed)",
             &|r| (r.reachable_set.clone(), Some(r.reachable_set_se.clone())),
         )));
     }

@@ -22,11 +22,11 @@ const PALETTE: [&str; 10] = [
 /// Viridis anchor colours at t = 0, 0.25, 0.5, 0.75 and 1.
 const VIRIDIS: [u32; 5] = [0x440154, 0x3b528b, 0x21918c, 0x5ec962, 0xfde725];
 /// Plot-area margins inside a cell (pixels); heat maps add `BAR` on the right for the colour bar.
-const LEFT: f64 = 58.0;
+const LEFT: f64 = 66.0;
 const RIGHT: f64 = 14.0;
 const TOP: f64 = 28.0;
 const BOTTOM: f64 = 42.0;
-const BAR: f64 = 62.0;
+const BAR: f64 = 72.0;
 /// Height of one legend row (pixels).
 const LEGEND_ROW: f64 = 18.0;
 /// Data values are clamped to +-LIMIT when computing ranges, so spans stay finite.
@@ -34,6 +34,8 @@ const LIMIT: f64 = 1e300;
 /// Attribute fragments.
 const DASH: &str = " stroke-dasharray=\"6 4\"";
 const FONT: &str = "font-family=\"sans-serif\" font-size=\"11\"";
+/// Width of one character of FONT, generously (digits are about 6.1 px in DejaVu Sans at 11).
+const CHAR_W: f64 = 6.4;
 const MID: &str = " text-anchor=\"middle\"";
 const END: &str = " text-anchor=\"end\"";
 const FRAME: &str = " fill=\"none\" stroke=\"#333333\"";
@@ -535,9 +537,12 @@ fn colorbar(out: &mut String, fr: &Frame, (lo, hi): (f64, f64), label: &str) {
     }
     out.push_str("</g>\n");
     el(out, RECT, &[x, TOP, 12.0, fr.h], FRAME);
-    text(out, [x + 15.0, TOP + 8.0], "", &value_label(hi));
-    text(out, [x + 15.0, TOP + fr.h], "", &value_label(lo));
-    let at = [x + 50.0, TOP + fr.h / 2.0];
+    let (top, bottom) = (value_label(hi), value_label(lo));
+    text(out, [x + 15.0, TOP + 8.0], "", &top);
+    text(out, [x + 15.0, TOP + fr.h], "", &bottom);
+    // Past the widest tick label, so that the rotated label never runs into it.
+    let widest = top.chars().count().max(bottom.chars().count()) as f64 * CHAR_W;
+    let at = [x + 15.0 + widest + 10.0, TOP + fr.h / 2.0];
     text(out, at, &rotate(90, at), label);
 }
 
@@ -583,7 +588,9 @@ fn axes(fr: &Frame, xt: &Ticks, yt: &Ticks, xy: [&str; 2], grid: bool) -> String
     out.push_str("</g>\n");
     el(&mut out, RECT, &[LEFT, TOP, fr.w, fr.h], FRAME);
     text(&mut out, [LEFT + fr.w / 2.0, b + 33.0], MID, xy[0]);
-    let at = [14.0, TOP + fr.h / 2.0];
+    // Left of the widest tick label (as wide as the margin allows).
+    let widest = yt.iter().map(|(_, s)| s.chars().count()).max().unwrap_or(0) as f64 * CHAR_W;
+    let at = [(LEFT - 6.0 - widest - 8.0).max(8.0), TOP + fr.h / 2.0];
     text(&mut out, at, &rotate(-90, at), xy[1]);
     out
 }
@@ -899,10 +906,10 @@ mod tests {
 
     #[test]
     fn points_map_to_hand_computed_pixels() {
-        // Plot area: left 58, width 300 - 58 - 14 = 228; top 28, height 200 - 28 - 42 = 130.
+        // Plot area: left 66, width 300 - 66 - 14 = 220; top 28, height 200 - 28 - 42 = 130.
         let fr = Frame::new(300.0, 200.0, RIGHT, (0.0, 10.0), (0.0, 1.0));
-        assert_eq!(fr.pt([5.0, 0.25]), "172.00,125.50");
-        assert_eq!(fr.pt([0.0, 0.0]), "58.00,158.00");
+        assert_eq!(fr.pt([5.0, 0.25]), "176.00,125.50");
+        assert_eq!(fr.pt([0.0, 0.0]), "66.00,158.00");
         assert_eq!(n(-0.001), "0.00");
     }
 

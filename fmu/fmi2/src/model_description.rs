@@ -108,7 +108,7 @@ canHandleVariableCommunicationStepSize=\"false\" canInterpolateInputs=\"false\" 
 canRunAsynchronuously=\"false\" canBeInstantiatedOnlyOncePerProcess=\"false\" canNotUseMemoryManagementFunctions=\"true\" \
 canGetAndSetFMUstate=\"true\" canSerializeFMUstate=\"true\" providesDirectionalDerivative=\"false\"/>"
     );
-    write_shared_sections(&mut s);
+    write_shared_sections(&mut s, "");
     s.push_str("  <ModelVariables>\n");
     for (vr, v) in VARIABLES.iter().enumerate() {
         let _ = writeln!(s, "    <!-- index {} -->", vr + 1);

@@ -8,7 +8,7 @@ use safehri::config::Config;
 use safehri_fmu::description::*;
 use safehri_fmu::text::{bound_text, value_text, xml_escape};
 use safehri_fmu::types::Value;
-use safehri_fmu::variables::{start_value, Causality, Slot, Variability};
+use safehri_fmu::variables::{start_value, Causality, Slot, Variability, UNITS};
 use std::fmt::Write;
 
 /// modelIdentifier: the binary's name (SafeHri3.so) and the FMU's.
@@ -72,7 +72,7 @@ fn variable(out: &mut String, vr: usize, v: &Var3) {
     }
     if let Some(f) = v.first {
         if let Some(u) = f.unit {
-            let _ = write!(out, " unit=\"{}\"", xml_escape(u));
+            let _ = write!(out, " declaredType=\"{}\"", xml_escape(&unit_type(u)));
         }
         let (min, max) = f.bounds();
         if let Some(m) = min {
@@ -105,6 +105,28 @@ fn variable(out: &mut String, vr: usize, v: &Var3) {
     }
 }
 
+/// The Float64Type that carries unit `u` (units go through TypeDefinitions, as in the
+/// modelica Reference-FMUs: importers that read no `unit` on a variable, rust-fmi among them,
+/// take the declared type's).
+fn unit_type(u: &str) -> String {
+    format!("Float64 in {u}")
+}
+
+/// TypeDefinitions: one Float64Type per unit of UnitDefinitions.
+fn type_definitions() -> String {
+    let mut s = String::from("  <TypeDefinitions>\n");
+    for (unit, _) in UNITS {
+        let _ = writeln!(
+            s,
+            "    <Float64Type name=\"{}\" unit=\"{}\"/>",
+            xml_escape(&unit_type(unit)),
+            xml_escape(unit)
+        );
+    }
+    s.push_str("  </TypeDefinitions>\n");
+    s
+}
+
 fn render(token: &str, generated: &str) -> String {
     let mut s = String::with_capacity(64 * 1024);
     s.push_str("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
@@ -127,7 +149,7 @@ canHandleVariableCommunicationStepSize=\"false\" maxOutputDerivativeOrder=\"0\" 
 mightReturnEarlyFromDoStep=\"false\" canReturnEarlyAfterIntermediateUpdate=\"false\" hasEventMode=\"false\" \
 providesEvaluateDiscreteStates=\"false\"/>"
     );
-    write_shared_sections(&mut s);
+    write_shared_sections(&mut s, &type_definitions());
     s.push_str("  <ModelVariables>\n");
     for (vr, v) in VARIABLES3.iter().enumerate() {
         variable(&mut s, vr, v);

@@ -492,6 +492,15 @@ fn run_simulate(a: SimulateArgs) -> Result<(), String> {
         t.heldout_error_final,
         t.j_gain
     );
+    if matches!(person, PersonKind::Walker | PersonKind::Erratic) {
+        // The held-out set is rollouts of this person from other starts: a person outside the
+        // model class (no goal, or random stops and sprints) gives a large error there.
+        report!(
+            a.json,
+            "  (the {person} person is outside the model class: the held-out error measures how \
+             far the learned model is from it on other rollouts, not the run's safety)"
+        );
+    }
     if a.json {
         let mut v = serde_json::to_value(&agg).map_err(|e| e.to_string())?;
         let extra = serde_json::json!({
