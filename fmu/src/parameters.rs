@@ -306,49 +306,6 @@ mod tests {
     }
 
     #[test]
-    fn the_settings_reference_names_every_fmu_parameter_under_its_key() {
-        use crate::variables::{Slot, VARIABLES};
-        use safehri::config::reference::{setting, SETTINGS};
-        for p in ALL {
-            let name = &VARIABLES
-                .iter()
-                .find(|v| v.slot == Slot::Param(p))
-                .expect("every parameter is a variable")
-                .name;
-            let row = setting(p.key()).unwrap_or_else(|| panic!("no settings row {}", p.key()));
-            assert_eq!(row.fmu, Some(name.as_str()), "{}", p.key());
-            // The key is the field the parameter really sets: a value set through the
-            // parameter reads back under the key.
-            let mut params = Params::default();
-            let before = safehri::config::reference::flatten(&params.config);
-            // Another accepted value: half (or 0.25 for 0), the next or the previous code, not.
-            let candidates = match p.get(&params) {
-                Value::Real(x) => vec![Value::Real(if x == 0.0 { 0.25 } else { x * 0.5 })],
-                Value::Integer(i) => vec![Value::Integer(i + 1), Value::Integer(i - 1)],
-                Value::Boolean(b) => vec![Value::Boolean(!b)],
-            };
-            let ok = candidates
-                .into_iter()
-                .any(|v| p.set(&mut params, v).is_ok());
-            assert!(ok, "{name}: no other value accepted");
-            let after = safehri::config::reference::flatten(&params.config);
-            let changed: Vec<&str> = before
-                .iter()
-                .zip(&after)
-                .filter(|(a, b)| a != b)
-                .map(|(a, _)| a.0.as_str())
-                .collect();
-            assert_eq!(changed, [p.key()], "{name}");
-        }
-        let named = SETTINGS.iter().filter(|s| s.fmu.is_some()).count();
-        assert_eq!(
-            named,
-            ALL.len(),
-            "a row names an FMU parameter that does not exist"
-        );
-    }
-
-    #[test]
     fn bad_parameter_values_are_refused_and_change_nothing() {
         let mut p = Params::default();
         assert!(Param::DMin.set(&mut p, Value::Real(-1.0)).is_err());

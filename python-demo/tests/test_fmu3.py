@@ -345,3 +345,13 @@ def test_rust_fmi_sim_co_simulates_the_fmu_as_fmpy_does(path, tmp_path):
                 (k, name)
         moved |= abs(float(row["u.x"])) > 1e-6
     assert moved, "the robot was commanded"
+
+
+def test_the_fmi3_binary_needs_glibc_2_17_at_most(fmu3):
+    # Built by cargo-zigbuild for x86_64-unknown-linux-gnu.2.17, as SafeHri.fmu's.
+    so = pathlib.Path(fmu3[1]) / "binaries" / "x86_64-linux" / "SafeHri3.so"
+    out = subprocess.run(["objdump", "-T", str(so)], check=True, capture_output=True,
+                         text=True).stdout
+    versions = {tuple(int(p) for p in v.split(".")) for v in re.findall(r"GLIBC_([0-9.]+)", out)}
+    assert versions, "the binary links glibc"
+    assert max(versions) <= (2, 17), sorted(versions)

@@ -4,6 +4,7 @@
  * instance freed. Exit 0 when every call returned what it should; valgrind adds memory errors
  * and leaks. Usage: valgrind_driver LIBRARY GUID VR_ROBOT_X VR_U_X VR_D_MIN */
 #define _POSIX_C_SOURCE 200809L
+#include "driver.h"
 #include <dlfcn.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -47,35 +48,8 @@ typedef struct {
       (fmi2Component, const fmi2Byte *, size_t, fmi2FMUstate *))                               \
     X(fmi2Status, fmi2Reset, (fmi2Component))
 
-#define DECLARE(ret, name, args) static ret(*name) args;
 FMI2_FUNCTIONS(DECLARE)
-
-static int load(const char *path) {
-    void *lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
-    if (!lib) {
-        fprintf(stderr, "dlopen %s: %s\n", path, dlerror());
-        return 0;
-    }
-#define LOAD(ret, name, args)                                             \
-    *(void **)(&name) = dlsym(lib, #name);                               \
-    if (!name) {                                                          \
-        fprintf(stderr, "%s: no symbol %s\n", path, #name);               \
-        return 0;                                                         \
-    }
-    FMI2_FUNCTIONS(LOAD)
-    return 1;
-}
-
-static int failures = 0;
-#define EXPECT(call, want)                                                                  \
-    do {                                                                                    \
-        fmi2Status got_ = (call);                                                           \
-        if (got_ != (want)) {                                                               \
-            fprintf(stderr, "%s:%d: %s returned %d, expected %d\n", __FILE__, __LINE__, #call, \
-                    (int)got_, (int)(want));                                                \
-            failures++;                                                                     \
-        }                                                                                   \
-    } while (0)
+DEFINE_LOAD(FMI2_FUNCTIONS)
 
 static void logger(void *env, const char *name, fmi2Status status, const char *category,
                    const char *message, ...) {

@@ -7,6 +7,7 @@
  * memory errors and leaks.
  * Usage: valgrind_driver3 LIBRARY TOKEN VR_HUMANS VR_HUMAN_X VR_U_X VR_D_MIN VR_CONFIG */
 #define _POSIX_C_SOURCE 200809L
+#include "driver.h"
 #include <dlfcn.h>
 #include <stdbool.h>
 #include <stdint.h>
@@ -58,35 +59,8 @@ typedef void (*fmi3IntermediateUpdateCallback)(void *, fmi3Float64, fmi3Boolean,
     X(fmi3Status, fmi3DeserializeFMUState,                                                     \
       (fmi3Instance, const fmi3Byte *, size_t, fmi3FMUState *))
 
-#define DECLARE(ret, name, args) static ret(*name) args;
 FMI3_FUNCTIONS(DECLARE)
-
-static int load(const char *path) {
-    void *lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
-    if (!lib) {
-        fprintf(stderr, "dlopen %s: %s\n", path, dlerror());
-        return 0;
-    }
-#define LOAD(ret, name, args)                                             \
-    *(void **)(&name) = dlsym(lib, #name);                               \
-    if (!name) {                                                          \
-        fprintf(stderr, "%s: no symbol %s\n", path, #name);               \
-        return 0;                                                         \
-    }
-    FMI3_FUNCTIONS(LOAD)
-    return 1;
-}
-
-static int failures = 0;
-#define EXPECT(call, want)                                                                  \
-    do {                                                                                    \
-        fmi3Status got_ = (call);                                                           \
-        if (got_ != (want)) {                                                               \
-            fprintf(stderr, "%s:%d: %s returned %d, expected %d\n", __FILE__, __LINE__, #call, \
-                    (int)got_, (int)(want));                                                \
-            failures++;                                                                     \
-        }                                                                                   \
-    } while (0)
+DEFINE_LOAD(FMI3_FUNCTIONS)
 
 static int messages = 0;
 static void logger(void *env, fmi3Status status, fmi3String category, fmi3String message) {
