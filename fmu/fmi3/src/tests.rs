@@ -195,3 +195,185 @@ fn a_serialized_state_restores_bit_exactly_into_another_instance() {
         fmi3FreeInstance(b);
     }
 }
+
+/// Enters Step Mode with `humans` people.
+///
+/// # Safety
+/// `c` is a live, just instantiated instance.
+unsafe fn initialize(c: Fmi3Instance, humans: u64) {
+    // SAFETY: `c` is live; the value is a local.
+    unsafe {
+        assert_eq!(fmi3SetUInt64(c, &*HUMANS_VR, 1, &humans, 1), FMI3_OK);
+        assert_eq!(fmi3EnterInitializationMode(c, 0, 0.0, 0.0, 0, 0.0), FMI3_OK);
+        assert_eq!(fmi3ExitInitializationMode(c), FMI3_OK);
+    }
+}
+
+#[test]
+fn after_an_error_only_reset_free_and_set_state_are_accepted() {
+    // FMI 2.0's sequence of fmu/fmi2/src/tests/lifecycle.rs, through the fmi3 functions.
+    let mut log = Vec::new();
+    let c = instantiate(&mut log, false);
+    // SAFETY: `c` is live; the pointers are live locals; nothing freed is used afterwards.
+    unsafe {
+        initialize(c, 1);
+        let mut saved: Fmi3FmuState = ptr::null_mut();
+        assert_eq!(fmi3GetFMUState(c, &mut saved), FMI3_OK);
+        // h does not divide dt.
+        assert_eq!(step(c, 0.0, 0.03), FMI3_ERROR);
+        assert!(log
+            .last()
+            .unwrap()
+            .1
+            .contains("must divide the control period dt"));
+        assert_eq!(inst(c).unwrap().model.mode, Mode::Error);
+        let mut u = 0.0;
+        assert_eq!(fmi3GetFloat64(c, &vr("u.x"), 1, &mut u, 1), FMI3_ERROR);
+        assert_eq!(step(c, 0.0, 0.1), FMI3_ERROR);
+        assert_eq!(fmi3Terminate(c), FMI3_ERROR);
+        let mut other: Fmi3FmuState = ptr::null_mut();
+        assert_eq!(fmi3GetFMUState(c, &mut other), FMI3_ERROR);
+        assert!(other.is_null());
+        // SetFMUState leads out of Error.
+        assert_eq!(fmi3SetFMUState(c, saved), FMI3_OK);
+        assert_eq!(inst(c).unwrap().model.mode, Mode::Stepping);
+        // t must match the FMU's time.
+        assert_eq!(step(c, 0.5, 0.1), FMI3_ERROR);
+        assert!(log
+            .last()
+            .unwrap()
+            .1
+            .contains("does not match the FMU's time"));
+        // Reset too.
+        assert_eq!(fmi3Reset(c), FMI3_OK);
+        assert_eq!(inst(c).unwrap().model.mode, Mode::Instantiated);
+        assert_eq!(fmi3FreeFMUState(c, &mut saved), FMI3_OK);
+        assert!(saved.is_null());
+        assert_eq!(fmi3FreeFMUState(c, &mut saved), FMI3_OK);
+        fmi3FreeInstance(c);
+    }
+}
+
+#[test]
+fn a_null_logger_a_null_instance_and_a_wrong_token_are_tolerated() {
+    let name = CString::new("n").unwrap();
+    let token = CString::new(instantiation_token()).unwrap();
+    // SAFETY: NUL-terminated locals; no logger.
+    unsafe {
+        let c = fmi3InstantiateCoSimulation(
+            name.as_ptr(),
+            token.as_ptr(),
+            ptr::null(),
+            0,
+            0,
+            0,
+            0,
+            ptr::null(),
+            0,
+            ptr::null_mut(),
+            None,
+            None,
+        );
+        assert!(!c.is_null());
+        assert_eq!(step(c, 0.0, 0.1), FMI3_ERROR);
+        assert_eq!(fmi3Reset(c), FMI3_OK);
+        fmi3FreeInstance(c);
+        fmi3FreeInstance(ptr::null_mut());
+        assert_eq!(fmi3Reset(ptr::null_mut()), FMI3_ERROR);
+        assert_eq!(step(ptr::null_mut(), 0.0, 0.1), FMI3_ERROR);
+        let wrong = fmi3InstantiateCoSimulation(
+            name.as_ptr(),
+            c"{}".as_ptr(),
+            ptr::null(),
+            0,
+            0,
+            0,
+            0,
+            ptr::null(),
+            0,
+            ptr::null_mut(),
+            None,
+            None,
+        );
+        assert!(wrong.is_null());
+    }
+}
+
+#[test]
+fn every_humans_from_1_to_32_steps_with_its_arrays() {
+    // FMI 2.0's crowd sequence: one instance per size, every person's inputs as one array each,
+    // every person's distance read back as one array.
+    for humans in 1..=32u64 {
+        let mut log = Vec::new();
+        let c = instantiate(&mut log, false);
+        let n = humans as usize;
+        // SAFETY: `c` is live; the arrays are locals of length n.
+        unsafe {
+            initialize(c, humans);
+            let xs: Vec<f64> = (0..n).map(|i| 1.0 + i as f64).collect();
+            let ys = vec![3.0; n];
+            assert_eq!(
+                fmi3SetFloat64(c, &vr("human.x"), 1, xs.as_ptr(), n),
+                FMI3_OK
+            );
+            assert_eq!(
+                fmi3SetFloat64(c, &vr("human.y"), 1, ys.as_ptr(), n),
+                FMI3_OK
+            );
+            for k in 0..3 {
+                assert_eq!(
+                    step(c, k as f64 * 0.1, 0.1),
+                    FMI3_OK,
+                    "humans = {humans}: {log:?}"
+                );
+            }
+            let mut d = vec![0.0; n];
+            assert_eq!(
+                fmi3GetFloat64(c, &vr("human.distance"), 1, d.as_mut_ptr(), n),
+                FMI3_OK
+            );
+            // The robot starts at (-5, 0): person i at (1 + i, 3) is farther the larger i.
+            assert!(
+                d.windows(2).all(|w| w[0] < w[1]),
+                "humans = {humans}: {d:?}"
+            );
+            let mut nearest = 0.0;
+            assert_eq!(
+                fmi3GetFloat64(c, &vr("distance"), 1, &mut nearest, 1),
+                FMI3_OK
+            );
+            assert_eq!(nearest, d[0]);
+            fmi3FreeInstance(c);
+        }
+    }
+}
+
+#[test]
+fn debug_logging_categories_are_honoured() {
+    // FMI 2.0's logging sequence: events only when asked for, an unknown category a warning,
+    // errors silenced when their category is turned off.
+    let mut log = Vec::new();
+    let c = instantiate(&mut log, false);
+    let count =
+        |log: &Vec<(Fmi3Status, String)>, status| log.iter().filter(|e| e.0 == status).count();
+    // SAFETY: `c` is live; the category arrays are locals of the counts given.
+    unsafe {
+        let events = [c"logEvents".as_ptr()];
+        assert_eq!(fmi3SetDebugLogging(c, 1, 1, events.as_ptr()), FMI3_OK);
+        let before = log.len();
+        initialize(c, 1);
+        assert_eq!(step(c, 0.0, 0.1), FMI3_OK);
+        assert!(
+            log.len() >= before + 2,
+            "initialization and the step are logged: {log:?}"
+        );
+        let unknown = [c"logNothing".as_ptr()];
+        assert_eq!(fmi3SetDebugLogging(c, 1, 1, unknown.as_ptr()), FMI3_WARNING);
+        let errors = [c"logStatusError".as_ptr()];
+        assert_eq!(fmi3SetDebugLogging(c, 0, 1, errors.as_ptr()), FMI3_OK);
+        let n = count(&log, FMI3_ERROR);
+        assert_eq!(step(c, 9.0, 0.1), FMI3_ERROR);
+        assert_eq!(count(&log, FMI3_ERROR), n, "the error category is off");
+        fmi3FreeInstance(c);
+    }
+}
