@@ -160,8 +160,8 @@ fn channel_value<'py, T>(
     })
 }
 
-/// What one step produced: the step-level channels as attributes and keys (`out.u`,
-/// `out["phi"]`; names and meanings in `safehri.STEP_CHANNELS`), and per person the
+/// What one step produced: the step-level channels as attributes and keys (`out.u` in m/s^2,
+/// `out["phi"]` in m^2; names, units and meanings in `safehri.STEP_CHANNELS`), and per person the
 /// per-person channels (`out.humans[i]["distance"]`, `safehri.HUMAN_CHANNELS`). Values are
 /// converted when read.
 #[pyclass(module = "safehri", frozen)]
@@ -479,10 +479,10 @@ impl Agent {
         Ok(Agent::wrap(inner))
     }
 
-    /// One control period. `robot`: x_R = [position; velocity] (2D values); `robot_goal`:
-    /// D values; `humans`: one row per person, [position; velocity] (shape (H, 2D));
-    /// `human_goals`: one row per person (shape (H, D)); `u_ref`: D values, for the external
-    /// strategy; `present`: None (everyone) or one bool per person, False for an empty slot,
+    /// One control period, the states at its start (SI units: m, m/s, m/s^2). `robot`: x_R =
+    /// [position (m); velocity (m/s)] (2D values); `robot_goal`: D values (m); `humans`: one
+    /// row per person, [position (m); velocity (m/s)] (shape (H, 2D)); `human_goals`: one row
+    /// per person (m, shape (H, D)); `u_ref`: D values (m/s^2), for the external strategy; `present`: None (everyone) or one bool per person, False for an empty slot,
     /// whose rows of `humans` and `human_goals` are not read (NaN is fine) and which is
     /// neither guarded nor adapted on: it reports phi = -inf and distance = inf, and its
     /// model restarts from the prior, so whoever takes the slot next starts afresh;
