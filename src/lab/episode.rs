@@ -35,6 +35,10 @@ pub struct EpisodeLog {
     pub human_path: Vec<[f64; 3]>,
     /// Goal switches of the human.
     pub human_goal_switches: u64,
+    /// The robot's goals in order (the first, then each drawn when one was reached).
+    pub robot_goals: Vec<[f64; 3]>,
+    /// The human's goals in order.
+    pub human_goals: Vec<[f64; 3]>,
 }
 
 fn pos3<const N: usize>(x: &SVector<f64, N>, d: usize) -> [f64; 3] {
@@ -65,6 +69,8 @@ pub fn run_episode<const D: usize, const N: usize, const P: usize>(
     let mut log = EpisodeLog::default();
     log.robot_path.push(pos3(&x_r, D));
     log.human_path.push(pos3(&x_h, D));
+    log.robot_goals.push(pos3(&g_r, D));
+    log.human_goals.push(pos3(&g_h, D));
     for _ in 0..steps {
         let humans = [HumanObservation::new(x_h, g_h)];
         let obs = Observation {
@@ -92,9 +98,11 @@ pub fn run_episode<const D: usize, const N: usize, const P: usize>(
         if (x_h.fixed_rows::<D>(0) - g_h).norm() < settings.goal_radius {
             g_h = uniform_point(&mut rng, settings.world);
             log.human_goal_switches += 1;
+            log.human_goals.push(pos3(&g_h, D));
         }
         if (x_r.fixed_rows::<D>(0) - g_r).norm() < settings.goal_radius {
             g_r = uniform_point(&mut rng, settings.world);
+            log.robot_goals.push(pos3(&g_r, D));
         }
     }
     Ok(log)

@@ -458,6 +458,7 @@ pub fn figure(rec: &Recording, e: &ReplayEpisode, d_min: f64) -> String {
         title,
         paths,
         circles: vec![(e.closest.1, d_min), (e.closest.1, 0.5 * d_min)],
+        goals: Vec::new(),
         bounds: Some([lo[0] - 1.0, hi[0] + 1.0, lo[1] - 1.0, hi[1] + 1.0]),
     };
     figure("", 1, 1, 720.0, 560.0, &[Cell::Paths(panel)])

@@ -469,7 +469,7 @@ pub fn fig_trajectories(s: &View<'_>, results: &[RunResult]) -> String {
                 paths: vec![
                     Path {
                         // The legend explains the path markers (paths_cell draws them).
-                        label: "robot (hollow dot: start, filled dot: end; the person's too)"
+                        label: "robot (hollow dot: start, filled dot: end, cross: goals; the person's too)"
                             .into(),
                         points: pts(&log.robot_path),
                         color: 0,
@@ -483,6 +483,12 @@ pub fn fig_trajectories(s: &View<'_>, results: &[RunResult]) -> String {
                     },
                 ],
                 circles: vec![([hp[0], hp[1]], d_min)],
+                goals: log
+                    .robot_goals
+                    .iter()
+                    .map(|g| ([g[0], g[1]], 0))
+                    .chain(log.human_goals.iter().map(|g| ([g[0], g[1]], 3)))
+                    .collect(),
                 bounds: None,
             }));
         }

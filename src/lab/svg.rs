@@ -111,6 +111,8 @@ pub struct PathPanel {
     pub paths: Vec<Path>,
     /// Circles (centre, radius).
     pub circles: Vec<([f64; 2], f64)>,
+    /// Goals, drawn as crosses in the palette colour given.
+    pub goals: Vec<([f64; 2], usize)>,
     /// The region shown: [xmin, xmax, ymin, ymax] (None: fit the data).
     pub bounds: Option<[f64; 4]>,
 }
@@ -432,7 +434,11 @@ fn paths_cell(p: &PathPanel, cw: f64, ch: f64, id: usize) -> String {
     } else {
         let pts = tracks.iter().flatten().flatten().copied();
         let disc = |&&([x, y], r): &&([f64; 2], f64)| [[x - r, y - r], [x + r, y + r]];
-        let all: Vec<[f64; 2]> = pts.chain(circles.iter().flat_map(disc)).collect();
+        let goals = p.goals.iter().map(|g| g.0).filter(|g| finite(g));
+        let all: Vec<[f64; 2]> = pts
+            .chain(circles.iter().flat_map(disc))
+            .chain(goals)
+            .collect();
         let axis = |k: usize| widen(range(extent(all.iter().map(|p| p[k]))));
         (axis(0), axis(1))
     };
@@ -454,6 +460,24 @@ fn paths_cell(p: &PathPanel, cw: f64, ch: f64, id: usize) -> String {
     clip_open(&mut out, &fr, id);
     for &&(c, r) in &circles {
         ellipse(&mut out, &fr, c, r, SAFE);
+    }
+    for &([x, y], color) in &p.goals {
+        if finite(&[x, y]) {
+            let (cx, cy) = (fr.px(x), fr.py(y));
+            let style = format!(" stroke=\"{}\" stroke-width=\"2\"", pal(color));
+            el(
+                &mut out,
+                LINE,
+                &[cx - 5.0, cy - 5.0, cx + 5.0, cy + 5.0],
+                &style,
+            );
+            el(
+                &mut out,
+                LINE,
+                &[cx - 5.0, cy + 5.0, cx + 5.0, cy - 5.0],
+                &style,
+            );
+        }
     }
     for (q, runs) in p.paths.iter().zip(&tracks) {
         let color = pal(q.color);
@@ -902,6 +926,40 @@ mod tests {
             (range(None), range(Some((3.0, 3.0)))),
             ((0.0, 1.0), (2.7, 3.3))
         );
+    }
+
+    #[test]
+    fn goals_are_crosses_in_their_colour_and_count_in_the_extent() {
+        let panel = |goals| PathPanel {
+            paths: vec![Path {
+                points: vec![[0.0, 0.0], [1.0, 1.0]],
+                ..Path::default()
+            }],
+            goals,
+            ..PathPanel::default()
+        };
+        let count = |svg: &str, color: &str| {
+            svg.matches(&format!("stroke=\"{color}\" stroke-width=\"2\""))
+                .count()
+        };
+        let none = paths_cell(&panel(vec![]), 300.0, 300.0, 0);
+        let two = paths_cell(
+            &panel(vec![([0.5, 0.5], 1), ([9.0, 9.0], 3)]),
+            300.0,
+            300.0,
+            0,
+        );
+        // Two strokes per cross, in the palette colour of each goal.
+        assert_eq!(
+            (
+                count(&none, pal(1)),
+                count(&two, pal(1)),
+                count(&two, pal(3))
+            ),
+            (0, 2, 2)
+        );
+        // The far goal widens the axes: the tick labels reach 9.
+        assert!(!none.contains(">8<") && two.contains(">8<"), "{two}");
     }
 
     #[test]
