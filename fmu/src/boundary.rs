@@ -27,6 +27,31 @@ pub unsafe fn instance<'a>(c: *mut c_void) -> Option<&'a mut Instance> {
     }
 }
 
+/// A new instance as the handle the importer holds (freed by `free_instance`).
+pub fn into_handle(inst: Instance) -> *mut c_void {
+    Box::into_raw(Box::new(inst)) as *mut c_void
+}
+
+/// Frees the instance behind `c` (each standard's FreeInstance): NULL or a pointer that
+/// is not one of ours is a no-op; the tag is cleared first, so that a stale handle used later
+/// is refused rather than read; nothing panics out.
+///
+/// # Safety
+/// `c` is NULL or a handle of `into_handle` not yet freed, not used by another thread; it is
+/// not used after this call.
+pub unsafe fn free_instance(c: *mut c_void) {
+    // SAFETY: the contract above.
+    let Some(inst) = (unsafe { instance(c) }) else {
+        return;
+    };
+    let _ = catch_unwind(AssertUnwindSafe(|| {
+        inst.tag = 0;
+        // SAFETY: a live instance (its tag was checked), allocated by `into_handle` with
+        // Box::into_raw and not freed yet; `inst` is not used after this.
+        drop(unsafe { Box::from_raw(c as *mut Instance) });
+    }));
+}
+
 /// Runs one call on `inst`: `allowed` (the standard's allowed-state check) then `f`, behind
 /// the panic boundary. A status at or above `error` (an `Err`, a caught panic) moves the
 /// instance to the Error mode and logs the message, prefixed with the call's `name`.

@@ -1,12 +1,12 @@
 //! Inquiry, logging, instantiation, initialization, termination and reset.
 #![allow(non_snake_case, clippy::missing_safety_doc)]
 
-use super::{instance, log_with, opt_str, run, slice, Fmi2Sink};
+use super::{log_with, opt_str, run, slice, Fmi2Sink};
 use crate::calls::Call;
 use crate::types::*;
 use safehri_fmu::instance::Instance;
 use std::ffi::{c_char, c_int};
-use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::panic::catch_unwind;
 use std::ptr;
 
 /// fmi2GetTypesPlatform.
@@ -122,7 +122,7 @@ unsafe fn instantiate(
             .as_deref()
             .map_or_else(|| "none".to_string(), |p| p.display().to_string())
     ));
-    Box::into_raw(Box::new(inst)) as Fmi2Component
+    safehri_fmu::boundary::into_handle(inst) as Fmi2Component
 }
 
 /// fmi2Instantiate: NULL (and a log message) for a wrong GUID, a wrong fmuType or a NULL
@@ -157,17 +157,8 @@ pub unsafe extern "C" fn fmi2Instantiate(
 /// fmi2FreeInstance: NULL is a no-op.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2FreeInstance(c: Fmi2Component) {
-    // SAFETY: `c` is NULL or a live fmi2Component (the FMI 2.0 contract, see the `ffi`
-    // module's # Safety).
-    let Some(inst) = (unsafe { instance(c) }) else {
-        return;
-    };
-    let _ = catch_unwind(AssertUnwindSafe(|| {
-        inst.tag = 0;
-        // SAFETY: `c` is a live instance (its tag was checked), allocated by fmi2Instantiate
-        // with Box::into_raw and not freed yet; `inst` is not used after this.
-        drop(unsafe { Box::from_raw(c as *mut Instance) });
-    }));
+    // SAFETY: `c` is NULL or a live handle (the FMI 2.0 contract), not used after this call.
+    unsafe { safehri_fmu::boundary::free_instance(c) }
 }
 
 /// fmi2SetupExperiment: a defined stopTime before startTime is refused.

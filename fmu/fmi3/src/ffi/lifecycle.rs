@@ -1,13 +1,13 @@
 //! Inquiry, logging, instantiation, configuration, initialization, termination and reset.
 #![allow(non_snake_case, clippy::missing_safety_doc, clippy::too_many_arguments)]
 
-use super::{instance, log_with, opt_str, run, slice, Fmi3Sink};
+use super::{log_with, opt_str, run, slice, Fmi3Sink};
 use crate::calls::Call;
 use crate::types::*;
 use safehri_fmu::instance::Instance;
 use safehri_fmu::mode::Mode;
 use std::ffi::{c_char, CStr};
-use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::panic::catch_unwind;
 use std::path::PathBuf;
 use std::ptr;
 
@@ -125,7 +125,7 @@ unsafe fn instantiate(
             .as_deref()
             .map_or_else(|| "none".to_string(), |p| p.display().to_string())
     ));
-    Box::into_raw(Box::new(inst)) as Fmi3Instance
+    safehri_fmu::boundary::into_handle(inst) as Fmi3Instance
 }
 
 /// fmi3InstantiateCoSimulation: NULL (and a log message) for a wrong instantiationToken, a
@@ -209,16 +209,8 @@ pub extern "C" fn fmi3InstantiateScheduledExecution(
 /// fmi3FreeInstance: NULL is a no-op.
 #[no_mangle]
 pub unsafe extern "C" fn fmi3FreeInstance(instance_: Fmi3Instance) {
-    // SAFETY: `instance_` is NULL or a live fmi3Instance (the FMI 3.0 contract).
-    let Some(inst) = (unsafe { instance(instance_) }) else {
-        return;
-    };
-    let _ = catch_unwind(AssertUnwindSafe(|| {
-        inst.tag = 0;
-        // SAFETY: a live instance (its tag was checked), allocated by
-        // fmi3InstantiateCoSimulation with Box::into_raw and not freed yet; not used after.
-        drop(unsafe { Box::from_raw(instance_ as *mut Instance) });
-    }));
+    // SAFETY: `instance_` is NULL or a live handle (the FMI 3.0 contract), not used after this call.
+    unsafe { safehri_fmu::boundary::free_instance(instance_) }
 }
 
 /// fmi3EnterInitializationMode: the experiment's start (and stop) time; a defined stopTime
