@@ -41,12 +41,14 @@ Grid file (TOML; every key optional)::
 """
 
 import argparse
+import contextlib
 import copy
 import hashlib
 import itertools
 import json
 import os
 import pathlib
+import secrets
 import sys
 import time
 import uuid
@@ -338,6 +340,70 @@ def summarize(table, spec):
     return out
 
 
+#: The token of the local Ray sessions this process starts (one per process: Ray's token
+#: loader keeps the first token it reads).
+_LOCAL_TOKEN = None
+
+
+def start_local_ray(workers=None):
+    """Starts a Ray session for this process alone: every server of it (GCS, raylet, object
+    manager, agents, each worker) listens on 127.0.0.1 only, there is no dashboard, and every
+    call to it needs a token that is made here and never written to disk.
+
+    Loopback: Ray binds its gRPC servers to the wildcard address unless the node's address is
+    127.0.0.1 (see _loopback_node).
+    The token (``RAY_AUTH_MODE=token``, ``RAY_AUTH_TOKEN`` in the environment of Ray's
+    processes, which only this user can read): loopback is open to every user of a shared
+    machine, and Ray's control plane runs whatever a caller asks. A local campaign is meant to
+    be seen by nobody else; use ``address=`` for a cluster you run. python/tests/
+    test_campaign.py lists the session's listening sockets."""
+    global _LOCAL_TOKEN
+    if _LOCAL_TOKEN is None:
+        _LOCAL_TOKEN = os.environ.get("RAY_AUTH_TOKEN") or secrets.token_hex(32)
+    os.environ["RAY_AUTH_MODE"] = "token"
+    os.environ["RAY_AUTH_TOKEN"] = _LOCAL_TOKEN
+    ray = _need("ray")
+    with _loopback_node():
+        ray.init(num_cpus=workers or os.cpu_count() or 1, include_dashboard=False,
+                 log_to_driver=False, _node_ip_address="127.0.0.1")
+
+
+def join_ray(address):
+    """Joins the Ray cluster at `address` (``auto``, ``HOST:PORT``); a cluster on this
+    machine's loopback (a head started with ``--node-ip-address 127.0.0.1``, or another
+    process's start_local_ray) is joined as a loopback node too, or Ray would look for its
+    raylet at the machine's network address and wait forever."""
+    ray = _need("ray")
+    host = address.rsplit(":", 1)[0].strip("[]") if ":" in address else address
+    if host == "localhost" or host.startswith("127.") or host == "::1":
+        with _loopback_node():
+            ray.init(address=address, log_to_driver=False, _node_ip_address="127.0.0.1")
+    else:
+        ray.init(address=address, log_to_driver=False)
+
+
+@contextlib.contextmanager
+def _loopback_node():
+    """Ray keeps a requested 127.0.0.1 as the node's address only with clusters disabled
+    (``RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER=0``), which it reads once, when ray is imported:
+    set for the processes ray.init starts and for this one during the call, then put back
+    (this process may join another cluster later)."""
+    from ray._private import ray_constants
+
+    var = "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"
+    before, imported = os.environ.get(var), ray_constants.ENABLE_RAY_CLUSTER
+    os.environ[var] = "0"
+    ray_constants.ENABLE_RAY_CLUSTER = False
+    try:
+        yield
+    finally:
+        ray_constants.ENABLE_RAY_CLUSTER = imported
+        if before is None:
+            os.environ.pop(var, None)
+        else:
+            os.environ[var] = before
+
+
 def _progress(total, initial, enabled):
     if not enabled:
         return None
@@ -352,7 +418,8 @@ def _progress(total, initial, enabled):
 def run(config=None, *, episodes=None, workers=None, out="campaign", address=None,
         progress=True, _kill_marker=None):
     """Runs (or resumes) the campaign defined by `config` (a grid file or a dict, see the
-    module doc) into the directory `out`, on a local Ray with `workers` CPUs or on the cluster
+    module doc) into the directory `out`, on a local Ray with `workers` CPUs (start_local_ray:
+    loopback, token required) or on the cluster
     at `address` (with at most `workers` shards in flight). If Ray is already initialized
     (ray.init in the caller), that session is used and left running. Returns the result
     dict (what --json prints), with `summary` (per cell) and `table` (the canonical
@@ -386,10 +453,9 @@ def run(config=None, *, episodes=None, workers=None, out="campaign", address=Non
     started_here = not ray.is_initialized()
     if started_here:
         if address:
-            ray.init(address=address, log_to_driver=False)
+            join_ray(address)
         else:
-            ray.init(num_cpus=workers or os.cpu_count() or 1, include_dashboard=False,
-                     log_to_driver=False)
+            start_local_ray(workers)
     try:
         cluster_cpus = int(ray.cluster_resources().get("CPU", 1))
         workers = workers or cluster_cpus

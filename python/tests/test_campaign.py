@@ -1,6 +1,7 @@
 """Safety campaigns on a local Ray with 2 workers (one Ray session for the module: starting
 Ray is the slow part): the same digest for 1 and 2 workers and for shards run in any order,
-resume, a killed worker retried with nothing lost or counted twice, the summary's counts."""
+resume, a killed worker retried with nothing lost or counted twice, the summary's counts; and
+the local Ray's listening sockets, each of which must refuse a caller without the token."""
 
 import json
 import os
@@ -29,7 +30,7 @@ SPEC = {
 
 @pytest.fixture(scope="module", autouse=True)
 def ray_session():
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    campaign.start_local_ray(2)  # what run() starts without an address
     yield
     ray.shutdown()
 
@@ -218,3 +219,122 @@ def test_address_joins_an_existing_cluster(tmp_path):
     assert (last["engine"], last["episodes"], last["shards"], last["workers"]) == ("ray", 4, 2, 2)
     local = campaign.run(str(grid), episodes=4, workers=2, out=tmp_path / "local", progress=False)
     assert last["digest"] == local["digest"]
+
+
+def _listening_sockets_of_this_process_tree():
+    """(address, port, pid) of every TCP socket in LISTEN that this process or one of its
+    descendants (Ray's GCS, raylet, agents and workers) holds, from /proc."""
+    import glob
+
+    parents = {}
+    for stat in glob.glob("/proc/[0-9]*/stat"):
+        try:
+            fields = open(stat).read().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        parents[int(stat.split("/")[2])] = int(fields[1])
+    tree, grew = {os.getpid()}, True
+    while grew:
+        new = {pid for pid, ppid in parents.items() if ppid in tree} - tree
+        tree |= new
+        grew = bool(new)
+    inode_pid = {}
+    for pid in tree:
+        for fd in glob.glob(f"/proc/{pid}/fd/*"):
+            try:
+                link = os.readlink(fd)
+            except OSError:
+                continue
+            if link.startswith("socket:["):
+                inode_pid[link[8:-1]] = pid
+    found = []
+    for table, width in (("/proc/net/tcp", 4), ("/proc/net/tcp6", 16)):
+        for row in open(table).read().splitlines()[1:]:
+            cols = row.split()
+            if cols[3] != "0A" or cols[9] not in inode_pid:  # 0A: LISTEN
+                continue
+            hex_addr, hex_port = cols[1].split(":")
+            raw = bytes.fromhex(hex_addr)
+            # /proc prints the address as 32-bit words in host (little-endian) order.
+            raw = b"".join(raw[i:i + 4][::-1] for i in range(0, width, 4))
+            import ipaddress
+
+            found.append((ipaddress.ip_address(raw), int(hex_port, 16), inode_pid[cols[9]]))
+    return found
+
+
+# A harmless call for each of the services Ray's servers carry; a server refuses a caller
+# without the token on the services it has (a service it lacks is UNIMPLEMENTED either way).
+PROBES = ("/ray.rpc.NodeInfoGcsService/GetAllNodeInfo", "/ray.rpc.NodeManagerService/GetSystemConfig",
+          "/ray.rpc.CoreWorkerService/NumPendingTasks", "/ray.rpc.ReporterService/HealthCheck",
+          "/ray.rpc.ObjectManagerService/Pull")
+
+
+def _grpc_codes(host, port, metadata):
+    import grpc
+
+    codes = []
+    with grpc.insecure_channel(f"{host}:{port}") as channel:
+        for method in PROBES:
+            try:
+                channel.unary_unary(method)(b"", timeout=5, metadata=metadata)
+                codes.append(grpc.StatusCode.OK)
+            except grpc.RpcError as e:
+                codes.append(e.code())
+    return codes
+
+
+def _http_status(host, port, headers):
+    import urllib.error
+    import urllib.request
+
+    try:
+        return urllib.request.urlopen(urllib.request.Request(f"http://{host}:{port}/",
+                                                             headers=headers), timeout=5).status
+    except urllib.error.HTTPError as e:
+        return e.code
+
+
+def test_the_local_ray_listens_on_loopback_only_and_wants_the_token():
+    import grpc
+
+    assert {node["NodeManagerAddress"] for node in ray.nodes()} == {"127.0.0.1"}
+    assert ray.get_runtime_context().gcs_address.startswith("127.0.0.1:")
+    sockets = _listening_sockets_of_this_process_tree()
+    # GCS, raylet (node and object manager), this driver, the workers, the agents.
+    assert len(sockets) >= 5, sockets
+    exposed = [(str(addr), port, open(f"/proc/{pid}/cmdline").read().replace("\0", " ")[:80])
+               for addr, port, pid in sockets if not addr.is_loopback
+               and not (addr.version == 6 and addr.ipv4_mapped and addr.ipv4_mapped.is_loopback)]
+    assert exposed == []
+    # And a local caller without the token is refused by every server it reaches.
+    token = os.environ["RAY_AUTH_TOKEN"]
+    assert len(token) == 64
+    for addr, port, pid in sockets:
+        where = (str(addr), port, open(f"/proc/{pid}/cmdline").read().replace("\0", " ")[:80])
+        host = "[::1]" if addr.version == 6 and not addr.ipv4_mapped else "127.0.0.1"
+        if _speaks_http(host, port):
+            assert _http_status(host, port, {}) == 401, where
+            assert _http_status(host, port, {"Authorization": "Bearer " + token}) != 401, where
+            continue
+        without = _grpc_codes(host, port, None)
+        with_token = _grpc_codes(host, port, [("authorization", "Bearer " + token)])
+        refused = [i for i, c in enumerate(without) if c == grpc.StatusCode.UNAUTHENTICATED]
+        assert refused, (where, without)
+        assert all(c in (grpc.StatusCode.UNAUTHENTICATED, grpc.StatusCode.UNIMPLEMENTED)
+                   for c in without), (where, without)
+        for i in refused:
+            assert with_token[i] != grpc.StatusCode.UNAUTHENTICATED, (where, PROBES[i])
+
+
+def _speaks_http(host, port):
+    """True for an HTTP/1 server (Ray's metrics and agents), False for gRPC (HTTP/2 only: it
+    answers an HTTP/1 request with a non-HTTP/1 reply or closes)."""
+    import socket
+
+    with socket.create_connection((host.strip("[]"), port), timeout=5) as s:
+        s.sendall(b"GET / HTTP/1.0\r\nHost: x\r\n\r\n")
+        try:
+            return s.recv(8).startswith(b"HTTP/1.")
+        except OSError:
+            return False
