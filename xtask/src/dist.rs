@@ -107,8 +107,13 @@ pub fn dist(args: &[String]) -> Result<PathBuf, String> {
     let mut maturin = Command::new(program("MATURIN", "maturin"));
     maturin
         .current_dir(root.join("python"))
-        // Its own target directory (see scripts/test.d/40-python.sh): the core is a cdylib,
-        // its rlib has no hash in its name, and a build in target/release would overwrite it.
+        // Its own target directory (see scripts/test.d/40-python.sh). Not the FMU's
+        // target/x86_64-unknown-linux-gnu: the linker is part of cargo's fingerprint of every
+        // unit, host ones included (the target triple is the host's), and maturin's zig
+        // wrapper is another file than cargo-zigbuild's, so sharing the folder made each of
+        // the two builds recompile every unit the other had built (measured: 73 units, 3 min,
+        // then 50 units, 2 min, on every run). Not target/release: the core is a cdylib, its
+        // outputs have no hash in their names, and this build would overwrite them.
         .env("CARGO_TARGET_DIR", target.join("python"))
         .args(["build", "--release", "--zig", "--compatibility", MANYLINUX])
         .arg("--interpreter")
