@@ -15,8 +15,9 @@ use safehri::lab::people::PersonKind;
 /// Runs episodes `start .. start + count` of a run of `config` seeded `seed` against a
 /// person of `person` (model, noisy, erratic, walker), each `steps` periods long, without
 /// the GIL; returns one dict per episode: `episode` and the core's report (`steps`,
-/// `steps_below_d_min`, `min_distance`, `interventions`, `infeasible_steps`,
-/// `goals_reached`, `heldout_error_final`, ...; nested dicts for the extremes).
+/// `steps_below_d_min`, `min_distance` (m), `interventions`, `infeasible_steps`,
+/// `goals_reached`, `heldout_error_final`, ...; nested dicts for the extremes; the columns
+/// of docs/campaigns.md).
 /// `heldout_rollouts` > 0 measures the final model's held-out error.
 #[pyfunction]
 #[pyo3(signature = (config=None, *, person="model", steps=100, seed=0, start=0, count=1,

@@ -81,7 +81,7 @@ impl Recording {
         self.inner.people.iter().map(|p| p.id).collect()
     }
 
-    /// Bounding box of all positions as a (2, 2) array: [[min x, min y], [max x, max y]].
+    /// Bounding box of all positions as a (2, 2) array: [[min x, min y], [max x, max y]] (m).
     #[getter]
     fn bounds<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let (lo, hi) = self.inner.bounds();
@@ -89,7 +89,7 @@ impl Recording {
     }
 
     /// Person index `i`'s samples as an (n, 3) array of rows [k, x, y] (period index k,
-    /// time k * period), sorted by k. Negative `i` counts from the end.
+    /// time k * period; x, y in m), sorted by k. Negative `i` counts from the end.
     fn track<'py>(&self, py: Python<'py>, i: isize) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let n = self.inner.people.len();
         let j = if i < 0 { i + n as isize } else { i };
@@ -105,7 +105,7 @@ impl Recording {
         matrix(py, values, track.samples.len(), 3)
     }
 
-    /// Every sample as one (rows, 4) array of rows [t, person index, x, y] (t in seconds from
+    /// Every sample as one (rows, 4) array of rows [t, person index, x, y] (x, y in m; t in seconds from
     /// the first frame), sorted by time, then person index.
     #[getter]
     fn samples<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
@@ -127,7 +127,7 @@ impl Recording {
     }
 
     /// Everyone in view at time `t` (s, from the first frame): (person indices as an int64
-    /// array of m, an (m, 4) array of rows [x, y, vx, vy]). Positions are interpolated
+    /// array of m, an (m, 4) array of rows [x, y, vx, vy] in m and m/s). Positions are interpolated
     /// linearly between samples, velocities are the slope of the current interval; a gap in
     /// a track means the person left (the core's `Recording::states_at`, docs/python.md).
     fn states_at<'py>(&self, py: Python<'py>, t: f64) -> PyResult<Bound<'py, PyTuple>> {
