@@ -18,8 +18,8 @@ pub const STATE_MAGIC: &[u8; 4] = b"SHFM";
 /// Layout version of a serialized FMU state; bumped on any change. 5: the closing CRC-32;
 /// 6: `FMU_MAX_HUMANS` person slots (32, from 8) and their presence inputs; 7: the
 /// goal-known inputs (`human_goal[i].known`); 8: the version-neutral modes (FMI 2.0 and FMI
-/// 3.0 save the same model).
-pub const STATE_VERSION: u16 = 8;
+/// 3.0 save the same model); 9: the agent's configuration has `explore.horizon`.
+pub const STATE_VERSION: u16 = 9;
 /// Bytes of the closing checksum.
 const CHECKSUM: usize = 4;
 /// Tag of an in-memory FMU state (detects foreign pointers).

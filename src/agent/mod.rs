@@ -19,7 +19,7 @@ mod validity;
 pub use state::{StateHeader, STATE_CHECKSUM, STATE_HEADER, STATE_VERSION};
 pub use validity::{INPUT_LIMIT, SIGMA_THETA_LIMIT, THETA_LIMIT};
 
-use crate::config::{Config, HumanModelKind, Pooling, Strategy};
+use crate::config::{Config, HumanModelKind, Pooling, Strategy, MAX_HORIZON};
 use crate::dynamics::DoubleIntegrator;
 use crate::error::{Error, Result};
 use crate::estimate::model::ModelBackup;
@@ -205,6 +205,10 @@ struct Scratch<const D: usize, const N: usize, const P: usize> {
     halfspaces: Vec<Halfspace<D>>,
     next_cov: Vec<NextStep<P>>,
     features: Vec<SVector<f64, P>>,
+    /// `explore.objective = "predictive_variance"`: slot k's evaluation regressors are
+    /// `future[k * MAX_HORIZON ..][.. future_len[k]]`.
+    future: Vec<SVector<f64, P>>,
+    future_len: Vec<usize>,
     /// The slot of each packed belief (the people present this step).
     slots: Vec<usize>,
     /// The prior's track, to restart a slot without allocating (set by `build_scratch`).
@@ -348,6 +352,8 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
                 .map(|t| NextStep::new(t.model.cov.clone()))
                 .collect(),
             features: vec![SVector::zeros(); n],
+            future: vec![SVector::zeros(); n * MAX_HORIZON],
+            future_len: vec![0; n],
             slots: vec![0; n],
             prior: Some(self.template.backup()),
             crowd_backup: self

@@ -10,8 +10,8 @@ use crate::error::{Error, Result};
 /// Magic bytes and version of the saved state.
 const STATE_MAGIC: &[u8; 4] = b"SHRI";
 /// Version of the saved-state layout; bumped on any change. 3: a CRC-32 of everything before
-/// it closes the bytes.
-pub const STATE_VERSION: u16 = 4;
+/// it closes the bytes. 5: `explore.horizon` in the configuration.
+pub const STATE_VERSION: u16 = 5;
 /// Bytes before the payload: magic (4), version (2), D (1), P (1).
 pub const STATE_HEADER: usize = 8;
 /// Bytes after the payload: the CRC-32 (IEEE, little endian) of the header and the payload.

@@ -4,12 +4,12 @@
 
 use super::validity::{keep_within, INPUT_LIMIT};
 use super::{Agent, Observation, StepOutput};
-use crate::config::Strategy;
+use crate::config::{Objective, Strategy, MAX_HORIZON};
 use crate::dynamics::DoubleIntegrator;
 use crate::error::{Error, Result};
 use crate::estimate::plausible::bound_prediction_covariance;
 use crate::estimate::NextStep;
-use crate::explore::objective::{ObjectiveEvaluator, PersonAhead};
+use crate::explore::objective::{future_regressors, ObjectiveEvaluator, PersonAhead};
 use crate::explore::{optimize, risk_neutral};
 use crate::safety::monitor::{HumanBelief, SafetyMonitor};
 use crate::safety::reachable::reachable_set_size;
@@ -239,6 +239,30 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
                     self.scratch.next_cov[k] =
                         NextStep::new(model.covariance_after(&self.scratch.features[k]));
                 }
+                if cfg.explore.objective == Objective::PredictiveVariance {
+                    // Where each person is expected to go does not depend on u(k): once per
+                    // step, not per candidate.
+                    let horizon = cfg.explore.horizon;
+                    for &k in &self.scratch.slots[..present] {
+                        let track = &mut self.tracks[k];
+                        let model = match crowd.as_deref_mut() {
+                            Some(c) => &mut c.model,
+                            None => &mut track.model,
+                        };
+                        let out = &mut self.scratch.future[k * MAX_HORIZON..][..horizon];
+                        self.scratch.future_len[k] = future_regressors(
+                            model,
+                            &track.report.predicted,
+                            obs.humans[k].goal.as_ref(),
+                            &robot,
+                            &obs.robot,
+                            &obs.robot_goal,
+                            (cfg.robot.k_p, cfg.robot.k_v),
+                            (&lo, &hi),
+                            out,
+                        );
+                    }
+                }
                 let evaluator = ObjectiveEvaluator {
                     kind: cfg.explore.objective,
                     norm,
@@ -268,6 +292,7 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
                                 // Slot k's prediction (the beliefs are packed by presence).
                                 predicted: &track.report.predicted,
                                 goal: h.goal.as_ref(),
+                                future: &scratch.future[k * MAX_HORIZON..][..scratch.future_len[k]],
                             },
                         );
                     }

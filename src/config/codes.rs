@@ -131,6 +131,11 @@ pub enum Objective {
     /// The expected information gain of the next observation about theta,
     /// log det(I + Phi(k+1) Sigma_theta(k+1) Phi(k+1)^T W^-1): it always grows with excitation.
     InformationGain,
+    /// The expected reduction of the person's predictive variance, sum_j tr(Phi_j Sigma_theta
+    /// Phi_j^T), at the regressors of the next `explore.horizon` states the model predicts
+    /// for them (the robot on its risk-neutral path): a V-optimal design criterion aimed at
+    /// what the held-out error measures.
+    PredictiveVariance,
 }
 
 /// What the monitor applies when no control satisfies every constraint (several people whose
@@ -190,6 +195,7 @@ codes!(Uncertainty {
 codes!(Objective {
     SigmaNorm = 0, "sigma_norm";
     InformationGain = 1, "information_gain";
+    PredictiveVariance = 2, "predictive_variance";
 });
 
 codes!(Strategy {

@@ -163,7 +163,14 @@ pub struct ExploreConfig {
     /// Radius of the trust region relative to |u_neutral| (0: risk-neutral; below 1 the
     /// reference always keeps a component towards the goal).
     pub trust: f64,
+    /// `objective = "predictive_variance"`: how many predicted states ahead of the next one
+    /// the variance is evaluated at (1 ..= `MAX_HORIZON`; the network model uses the next
+    /// state's regressor alone, its history cannot be rolled forward without the person).
+    pub horizon: usize,
 }
+
+/// The largest `explore.horizon`.
+pub const MAX_HORIZON: usize = 10;
 
 /// The network human model (paper Section VIII). Its last layer is trained, so its prior is
 /// much tighter than the analytic model's `hold` guess: with F(0) = I a single sample would
@@ -292,6 +299,7 @@ impl Default for ExploreConfig {
             refine: 3,
             goal_aware: true,
             trust: 0.5,
+            horizon: 5,
         }
     }
 }
@@ -560,6 +568,12 @@ impl Config {
                 format!(
                     "the information gain needs a process noise: estimator.w_var >= {SETTING_MIN:e}"
                 ),
+            ));
+        }
+        if !(1..=MAX_HORIZON).contains(&x.horizon) {
+            return Err(Error::config(
+                "explore.horizon",
+                format!("must be in 1..={MAX_HORIZON}, got {}", x.horizon),
             ));
         }
         if x.refine > 16 {

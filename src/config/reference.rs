@@ -83,13 +83,14 @@ pub const SETTINGS: &[Setting] = &[
     row("human.v_max", "m/s", "Largest speed of any person (the backstop's assumption; below robot.v_max).", Some("human_v_max")),
     row("human.a_max", "m/s^2", "Largest acceleration of any person (bounds Sigma_H's one-period growth).", None),
     row("explore.strategy", "", "Reference strategy: `risk_neutral`, `risk_seeking` (argmax J), `risk_averse` (argmin J), `external` (the caller's u_ref).", Some("strategy")),
-    row("explore.objective", "", "What the exploring strategies optimize: `sigma_norm` (the paper's ||Sigma_theta(k+2)||) or `information_gain`.", None),
+    row("explore.objective", "", "What the exploring strategies optimize: `sigma_norm` (the paper's ||Sigma_theta(k+2)||), `information_gain` (log det of the next observation's information) or `predictive_variance` (the expected drop of the person's predictive variance over the next `explore.horizon` predicted states).", None),
     row("explore.norm", "", "Norm in J(u) for `sigma_norm`: `frobenius` or `trace`.", None),
     row("explore.grid", "", "Grid points per control axis of the coarse search.", None),
     row("explore.samples", "", "Seeded random candidates per step on top of the grid.", None),
     row("explore.refine", "", "Pattern-search refinement rounds around the best candidate.", None),
     row("explore.goal_aware", "", "The exploring reference stays within trust |u_neutral| of the risk-neutral one, so the robot still does its task (false: the paper's pure argmax / argmin).", Some("goal_aware")),
     row("explore.trust", "", "Radius of that trust region relative to |u_neutral|.", Some("trust")),
+    row("explore.horizon", "periods", "`predictive_variance`: predicted states ahead at which the variance is evaluated (the network model: the next one only).", None),
 ];
 
 /// The row of `key`.

@@ -315,6 +315,13 @@ impl<const D: usize, const N: usize, const P: usize> HumanModel<D, N, P> {
         }
     }
 
+    /// Whether `candidate_regressor` can be called along a predicted path (the analytic and
+    /// constant-velocity features are functions of the states alone; the network's read the
+    /// recorded history).
+    pub fn rolls_forward(&self) -> bool {
+        !matches!(self.features, FeatureMap::Network(_))
+    }
+
     /// x_H(k+1|k) = x_H(k) + m + s Phi(k) theta(k).
     pub fn predict(&self, x_h: &SVector<f64, N>, phi: &SVector<f64, P>) -> SVector<f64, N> {
         x_h + self.out_mean + (&self.theta * phi) * self.out_scale

@@ -268,6 +268,28 @@ impl<const P: usize> Covariance<P> {
         (n - 1.0) * (a / w).ln_1p() + ((a + n * b).max(0.0) / w).ln_1p()
     }
 
+    /// The expected reduction of the person's predictive variance at the evaluation
+    /// regressors `future` (psi_1 .. psi_H) by the observation with regressor varphi: with
+    /// Phi_j = I_N (x) psi_j^T,
+    ///   R(varphi) = sum_j tr(Phi_j Sigma_theta Phi_j^T) - tr(Phi_j Sigma_theta' Phi_j^T),
+    /// Sigma_theta' the statistics after `propagate(varphi)` (docs/design.md, "Predictive
+    /// variance"). tr(Phi_j (I_N (x) A + 1 1^T (x) B) Phi_j^T) = N psi_j^T (A + B) psi_j, and
+    /// the update is rank two in M = A + B:
+    ///   psi^T M' psi = psi^T M psi - 2 (v.psi)(g.psi) + s (g.psi)^2 + psi^T E psi,
+    /// v = M varphi, s = varphi^T v + w, E the drift's term (Q = diag(d_theta^2) for the
+    /// bounded drift, e' d^T + d e'^T - d d^T for the paper's); the cap S scales psi. So a
+    /// candidate costs two matrix-vector products (f varphi, M varphi) and O(P) per
+    /// evaluation regressor (two more products per regressor while the cap is active), never
+    /// a P x P update.
+    pub fn variance_reduction_after(
+        &self,
+        phi: &SVector<f64, P>,
+        params: &RlsParams<P>,
+        future: &[SVector<f64, P>],
+    ) -> f64 {
+        variance_reduction(self, &(&self.a + &self.b), phi, params, future)
+    }
+
     /// ||Sigma_theta|| of the current statistics.
     pub fn norm(&self, rows: usize, norm: CovNorm) -> f64 {
         let n = rows as f64;
@@ -407,6 +429,61 @@ fn cap_scale<const P: usize>(
     SVector::from_fn(|i, _| cap_factor(a[(i, i)] + b[(i, i)], cap[i]))
 }
 
+/// `Covariance::variance_reduction_after` with M = A + B given. Without an active cap
+/// psi^T M psi cancels: the drop is 2 (v.psi)(g.psi) - s (g.psi)^2 - psi^T E psi, O(P) per
+/// evaluation regressor after the two products f varphi and M varphi.
+fn variance_reduction<const P: usize>(
+    cov: &Covariance<P>,
+    m: &SMatrix<f64, P, P>,
+    phi: &SVector<f64, P>,
+    params: &RlsParams<P>,
+    future: &[SVector<f64, P>],
+) -> f64 {
+    let (g, _, _, _) = gain(&cov.f, phi, params);
+    let v = m * phi;
+    let s = phi.dot(&v) + params.w;
+    let d = &params.d_theta;
+    let e_next = match params.drift {
+        Drift::Paper => Some(cov.e - g * phi.dot(&cov.e) + d),
+        Drift::Bounded => None,
+    };
+    // The cap from the updated diagonal (bounded drift only, as `propagate`).
+    let mut capped = false;
+    let scale = SVector::<f64, P>::from_fn(|i, _| {
+        if e_next.is_some() {
+            return 1.0;
+        }
+        let diag = m[(i, i)] - 2.0 * v[i] * g[i] + s * g[i] * g[i] + d[i] * d[i];
+        let f = cap_factor(diag, params.cap[i]);
+        capped |= f < 1.0;
+        f
+    });
+    let mut reduction = 0.0;
+    for psi in future {
+        let p = if capped {
+            psi.component_mul(&scale)
+        } else {
+            *psi
+        };
+        let (vp, gp) = (v.dot(&p), g.dot(&p));
+        let drift = match &e_next {
+            Some(e) => {
+                let (ep, dp) = (e.dot(&p), d.dot(&p));
+                2.0 * ep * dp - dp * dp
+            }
+            None => p.component_mul(d).norm_squared(),
+        };
+        // psi^T M psi - p^T M p: zero without the cap.
+        let shrink = if capped {
+            psi.dot(&(m * psi)) - p.dot(&(m * p))
+        } else {
+            0.0
+        };
+        reduction += shrink + 2.0 * vp * gp - s * gp * gp - drift;
+    }
+    params.rows as f64 * reduction
+}
+
 /// The exploration objective's view of Sigma_theta(k+1): the statistics and, for the bounded
 /// drift's Frobenius norm, the sums that do not depend on the candidate, so that each candidate
 /// costs five P x P products instead of the entry-by-entry update.
@@ -438,6 +515,17 @@ impl<const P: usize> NextStep<P> {
     /// (`Covariance::information_after`).
     pub fn information_after(&self, phi: &SVector<f64, P>, params: &RlsParams<P>) -> f64 {
         self.cov.information_after(phi, params)
+    }
+
+    /// The expected reduction of the predictive variance at `future`
+    /// (`Covariance::variance_reduction_after`).
+    pub fn variance_reduction_after(
+        &self,
+        phi: &SVector<f64, P>,
+        params: &RlsParams<P>,
+        future: &[SVector<f64, P>],
+    ) -> f64 {
+        variance_reduction(&self.cov, &self.m, phi, params, future)
     }
 
     /// J = ||Sigma_theta(k+2)|| for the regressor varphi(k+1) (as `Covariance::norm_after`).
@@ -862,6 +950,75 @@ mod tests {
             cov = cov.propagate(&phi, &prm).0;
         }
         assert!(capped > 20, "the cap was active in {capped} candidates");
+    }
+
+    /// The predictive-variance reduction equals its definition computed with full matrices:
+    /// sum_j tr(Phi_j Sigma_theta Phi_j^T) before minus after `propagate`, Phi_j = I_N (x)
+    /// psi_j^T built entry by entry, for both drifts and with the cap active.
+    #[test]
+    fn variance_reduction_is_the_drop_of_the_dense_predictive_traces() {
+        const P: usize = 4;
+        let n = 3;
+        let trace_at = |cov: &Covariance<P>, psi: &SVector<f64, P>| {
+            let full = cov.sigma_theta_full(n);
+            let mut big = DMatrix::<f64>::zeros(n, n * P);
+            for r in 0..n {
+                for j in 0..P {
+                    big[(r, r * P + j)] = psi[j];
+                }
+            }
+            (&big * full * big.transpose()).trace()
+        };
+        let mut seed = 5u64;
+        let mut capped = 0;
+        for prm in [params::<P>(0.95, 1e-2, n), bounded::<P>(0.05, 0.02, n)] {
+            let mut cov = Covariance::<P>::initial(&SVector::from_element(1.0), 1.0, 0.02);
+            cov.b = SMatrix::from_element(0.002) + SMatrix::identity() * 0.002;
+            for _ in 0..25 {
+                let future: Vec<SVector<f64, P>> = (0..3)
+                    .map(|_| SVector::from_fn(|_, _| lcg(&mut seed) * 2.0))
+                    .collect();
+                let cand = SVector::<f64, P>::from_fn(|_, _| lcg(&mut seed) * 2.0);
+                let (after, _) = cov.propagate(&cand, &prm);
+                let want: f64 = future
+                    .iter()
+                    .map(|psi| trace_at(&cov, psi) - trace_at(&after, psi))
+                    .sum();
+                let got = NextStep::new(cov.clone()).variance_reduction_after(&cand, &prm, &future);
+                assert!(
+                    (got - want).abs() <= 1e-11 * want.abs().max(1e-3),
+                    "{got} vs {want}"
+                );
+                if (0..P).any(|i| (after.a[(i, i)] + after.b[(i, i)] - prm.cap[i]).abs() < 1e-15) {
+                    capped += 1;
+                }
+                let phi = SVector::<f64, P>::from_fn(|_, _| lcg(&mut seed));
+                cov = cov.propagate(&phi, &prm).0;
+            }
+        }
+        assert!(capped > 5, "the cap was active in {capped} candidates");
+    }
+
+    /// A regressor along the evaluation regressors reduces their variance more than one
+    /// orthogonal to them (what makes the objective choose informative controls).
+    #[test]
+    fn excitation_along_the_evaluation_regressors_reduces_their_variance_most() {
+        const P: usize = 3;
+        let prm = params::<P>(1.0, 0.0, 2);
+        let cov = Covariance::<P>::initial(&SVector::from_element(1.0), 1.0, 0.05);
+        let next = NextStep::new(cov);
+        let future = [SVector::<f64, P>::new(1.0, 0.0, 0.0)];
+        let along = next.variance_reduction_after(
+            &SVector::<f64, P>::from_column_slice(&[1.0, 0.0, 0.0]),
+            &prm,
+            &future,
+        );
+        let across = next.variance_reduction_after(
+            &SVector::<f64, P>::from_column_slice(&[0.0, 1.0, 0.0]),
+            &prm,
+            &future,
+        );
+        assert!(along > 0.0 && across.abs() < 1e-15, "{along} {across}");
     }
 
     /// The information gain by its definition: log det of the full N x N matrix, and it

@@ -2,7 +2,7 @@
 //! paper's scene (full uncertainty, safety on, one human), the robot and person moving.
 
 use crate::agent::{Agent, HumanObservation, Observation};
-use crate::config::{Config, HumanModelKind, Strategy};
+use crate::config::{Config, HumanModelKind, Objective, Strategy};
 use crate::dynamics::DoubleIntegrator;
 use crate::estimate::network::default_weights;
 use crate::lab::potential_field::PotentialFieldHuman;
@@ -28,6 +28,21 @@ pub fn step_ns_mlp(strategy: Strategy, steps: usize) -> f64 {
     config.explore.strategy = strategy;
     let weights = default_weights().expect("the built-in weights are valid");
     step_ns_with::<2, 4, { LAST_HIDDEN + 1 }>(&config, Some(&weights), steps)
+}
+
+/// Median nanoseconds of one risk-seeking step with `objective`, of the linear model's agent
+/// or (`network`) the network model's.
+pub fn step_ns_objective(objective: Objective, network: bool, steps: usize) -> f64 {
+    let mut config = Config::default();
+    config.explore.strategy = Strategy::RiskSeeking;
+    config.explore.objective = objective;
+    if network {
+        config.model = HumanModelKind::Mlp;
+        let weights = default_weights().expect("the built-in weights are valid");
+        step_ns_with::<2, 4, { LAST_HIDDEN + 1 }>(&config, Some(&weights), steps)
+    } else {
+        step_ns_with::<2, 4, 8>(&config, None, steps)
+    }
 }
 
 fn step_ns_with<const D: usize, const N: usize, const P: usize>(

@@ -11,6 +11,7 @@ pub mod crowd;
 pub mod dataset;
 pub mod episode;
 pub mod experiments;
+pub mod exploration;
 pub mod heldout;
 pub mod long_run;
 pub mod metrics;

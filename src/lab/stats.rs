@@ -197,6 +197,65 @@ pub fn clopper_pearson(k: u64, n: u64, confidence: f64) -> [f64; 2] {
     [lo, hi]
 }
 
+/// A paired comparison that does not lean on normality: the mean difference, its 95%
+/// bootstrap interval (percentile, `resamples` resamples of the pairs) and the two-sided
+/// p-value of the sign-flip permutation test (under "no difference" each pair's difference is
+/// as likely negated: `resamples` random sign patterns, p = (1 + #{|mean*| >= |mean|}) /
+/// (1 + resamples)). Both hold for heavy-tailed differences, where Student's t interval is
+/// too narrow or too wide. Seeded: the same `seed` gives the same numbers.
+pub fn paired_resampled(d: &[f64], resamples: usize, seed: u64) -> Paired {
+    use rand::{Rng, SeedableRng};
+    let n = d.len();
+    let mean = d.iter().sum::<f64>() / n.max(1) as f64;
+    if n < 2 || resamples == 0 {
+        return Paired {
+            n,
+            mean_diff: mean,
+            ci95: [f64::NEG_INFINITY, f64::INFINITY],
+            p_value: 1.0,
+        };
+    }
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let mut means: Vec<f64> = (0..resamples)
+        .map(|_| (0..n).map(|_| d[rng.random_range(0..n)]).sum::<f64>() / n as f64)
+        .collect();
+    means.sort_by(f64::total_cmp);
+    let at = |q: f64| means[((q * resamples as f64) as usize).min(resamples - 1)];
+    // Ties count as extreme (a tolerance for the rounding of equal sums).
+    let extreme = mean.abs() * (1.0 - 1e-12);
+    let hits = (0..resamples)
+        .filter(|_| {
+            let flipped: f64 = d
+                .iter()
+                .map(|x| if rng.random::<bool>() { *x } else { -*x })
+                .sum();
+            (flipped / n as f64).abs() >= extreme
+        })
+        .count();
+    Paired {
+        n,
+        mean_diff: mean,
+        ci95: [at(0.025), at(0.975)],
+        p_value: (1 + hits) as f64 / (1 + resamples) as f64,
+    }
+}
+
+/// Holm's step-down adjustment of the p-values of one family of tests: the family-wise
+/// error stays at most alpha when every test whose adjusted p is below alpha is called
+/// significant. p_(i) sorted ascending becomes max_{j <= i} min(1, (m - j + 1) p_(j)).
+pub fn holm(p: &[f64]) -> Vec<f64> {
+    let m = p.len();
+    let mut order: Vec<usize> = (0..m).collect();
+    order.sort_by(|&a, &b| p[a].total_cmp(&p[b]));
+    let mut adjusted = vec![1.0; m];
+    let mut running: f64 = 0.0;
+    for (rank, &i) in order.iter().enumerate() {
+        running = running.max(((m - rank) as f64 * p[i]).min(1.0));
+        adjusted[i] = running;
+    }
+    adjusted
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -264,5 +323,62 @@ mod tests {
         let tie = paired(&[0.0; 10]);
         assert_eq!((tie.ci95, tie.p_value), ([0.0, 0.0], 1.0));
         assert_eq!(tie.verdict(Expect::Negative), Verdict::Inconclusive);
+    }
+
+    /// Holm by hand: p = (0.01, 0.04, 0.03, 0.5), m = 4: sorted 0.01, 0.03, 0.04, 0.5 become
+    /// 0.04, max(0.04, 0.09), max(0.09, 0.08), max(0.09, 0.5).
+    #[test]
+    fn holm_multiplies_the_ordered_p_values_and_keeps_them_monotone() {
+        let adj = holm(&[0.01, 0.04, 0.03, 0.5]);
+        let want = [0.04, 0.09, 0.09, 0.5];
+        for (a, w) in adj.iter().zip(want) {
+            assert!((a - w).abs() < 1e-12, "{adj:?}");
+        }
+        assert_eq!(holm(&[0.6, 0.9]), vec![1.0, 1.0]);
+    }
+
+    /// On a near-normal sample the bootstrap interval is close to the t interval and both
+    /// tests reject "no difference"; the numbers are seeded; on a heavy-tailed sample (one
+    /// large negative difference among small positive ones) the bootstrap interval follows the
+    /// data's skew instead of the t interval's symmetric spread.
+    #[test]
+    fn resampled_comparison_agrees_with_t_on_normal_data_and_is_seeded() {
+        let mut seed = 11u64;
+        // Sums of uniforms: close to normal, mean 0.3.
+        let d: Vec<f64> = (0..200)
+            .map(|_| {
+                0.3 + (0..6)
+                    .map(|_| crate::test_support::lcg(&mut seed))
+                    .sum::<f64>()
+                    / 2.0
+            })
+            .collect();
+        let t = paired(&d);
+        let r = paired_resampled(&d, 4000, 1);
+        let width = t.ci95[1] - t.ci95[0];
+        assert!(
+            (r.ci95[0] - t.ci95[0]).abs() < 0.1 * width,
+            "{r:?} vs {t:?}"
+        );
+        assert!(
+            (r.ci95[1] - t.ci95[1]).abs() < 0.1 * width,
+            "{r:?} vs {t:?}"
+        );
+        assert!(t.p_value < 1e-4 && r.p_value <= 2.0 / 4001.0, "{t:?} {r:?}");
+        assert_eq!(r, paired_resampled(&d, 4000, 1));
+        // No difference: a large p.
+        let centred: Vec<f64> = d.iter().map(|x| x - t.mean_diff).collect();
+        assert!(paired_resampled(&centred, 4000, 2).p_value > 0.5);
+        // Heavy tail: 30 differences of 0.01 and one of -5: the t interval spans zero widely,
+        // the bootstrap's lower end is the bulk's when the outlier is left out often enough.
+        let mut heavy = vec![0.01; 30];
+        heavy.push(-5.0);
+        let t = paired(&heavy);
+        let r = paired_resampled(&heavy, 4000, 3);
+        assert!(t.ci95[0] < 0.0 && t.ci95[1] > 0.0);
+        assert!(
+            r.ci95[1] > t.mean_diff && r.ci95[1] <= 0.01 + 1e-12,
+            "{r:?}"
+        );
     }
 }

@@ -18,9 +18,10 @@ macro_rules! report {
 
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
-use safehri::config::{HumanModelKind, Strategy, Uncertainty, MAX_HUMANS};
+use safehri::config::{HumanModelKind, Objective, Strategy, Uncertainty, MAX_HUMANS};
 use safehri::lab::crowd::{self, CrowdKind, CrowdSettings};
 use safehri::lab::experiments::{ExperimentSettings, Regime};
+use safehri::lab::exploration::StudySettings as ExplorationStudy;
 use safehri::lab::long_run::{aggregate, run_episodes, RunSettings};
 use safehri::lab::people::PersonKind;
 use safehri::lab::predict::{predict, PredictSettings};
@@ -61,8 +62,40 @@ enum Command {
     /// A robot crosses a recorded scene among its people, who do not react to it: episodes
     /// from seeded start times, starts and goals; safety, goals, freezing, step times.
     Replay(ReplayArgs),
+    /// Exploration against risk-neutral: paired long runs per seed set, person and objective;
+    /// the final held-out error's gain with a bootstrap interval and Holm-adjusted p, and the
+    /// task's cost (docs/exploration.md).
+    ExploreStudy(ExploreStudyArgs),
     /// Prints the default configuration as TOML.
     Config(ConfigArgs),
+}
+
+#[derive(Args)]
+struct ExploreStudyArgs {
+    /// Agent configuration (its strategy and objective are set by the study).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Disjoint seed sets, comma-separated.
+    #[arg(long, value_delimiter = ',', default_values_t = ExplorationStudy::default().seeds)]
+    seeds: Vec<u64>,
+    /// Paired episodes per seed set, person and objective.
+    #[arg(long, default_value_t = ExplorationStudy::default().episodes)]
+    episodes: usize,
+    /// Control periods per episode.
+    #[arg(long, default_value_t = ExplorationStudy::default().steps)]
+    steps: usize,
+    /// The people (model, noisy, erratic, walker), comma-separated.
+    #[arg(long, value_delimiter = ',', default_values_t = ExplorationStudy::default().people)]
+    people: Vec<PersonKind>,
+    /// The exploring objectives, comma-separated [default: all].
+    #[arg(long, value_delimiter = ',')]
+    objectives: Vec<Objective>,
+    /// Worker threads (results do not depend on it).
+    #[arg(long, default_value_t = default_threads())]
+    threads: usize,
+    /// Prints only one line of JSON on stdout (the table goes to stderr).
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Args)]
@@ -650,6 +683,78 @@ fn run_crowd(a: SimulateArgs, mut config: Config, kind: CrowdKind) -> Result<(),
     Ok(())
 }
 
+fn run_explore_study(a: ExploreStudyArgs) -> Result<(), String> {
+    let config = match &a.config {
+        Some(path) => read_config(path)?,
+        None => safehri::Config::default(),
+    };
+    let defaults = ExplorationStudy::default();
+    let settings = ExplorationStudy {
+        seeds: a.seeds,
+        episodes: a.episodes.max(2),
+        steps: a.steps.max(1),
+        people: a.people,
+        objectives: if a.objectives.is_empty() {
+            defaults.objectives
+        } else {
+            a.objectives
+        },
+        threads: a.threads.max(1),
+        ..defaults
+    };
+    let t = std::time::Instant::now();
+    let rows = safehri::lab::exploration::study(&config, &settings).map_err(|e| e.to_string())?;
+    report!(
+        a.json,
+        "{:>6} {:<7} {:<20} {:>12} {:>12} {:>24} {:>9} {:>13} {:>6} {:>9}",
+        "seed",
+        "person",
+        "objective",
+        "neutral",
+        "seeking",
+        "diff (95% CI)",
+        "p (Holm)",
+        "verdict",
+        "goals",
+        "min d (m)"
+    );
+    for r in &rows {
+        report!(
+            a.json,
+            "{:>6} {:<7} {:<20} {:>12.3e} {:>12.3e} {:>+10.2e} ({:+.1e}, {:+.1e}) {:>9.3} {:>13} {:>5.1}% {:>9.2}",
+            r.seed,
+            r.person,
+            r.objective.name(),
+            r.heldout_neutral,
+            r.heldout_seeking,
+            r.mean_diff,
+            r.ci95[0],
+            r.ci95[1],
+            r.p_adjusted,
+            format!("{:?}", r.verdict).to_lowercase(),
+            100.0 * r.goals_ratio,
+            r.min_distance_seeking
+        );
+    }
+    report!(
+        a.json,
+        "{} ({:.0} s)",
+        safehri::lab::exploration::METHOD,
+        t.elapsed().as_secs_f64()
+    );
+    if a.json {
+        let v = serde_json::json!({
+            "episodes": settings.episodes,
+            "steps": settings.steps,
+            "seeds": settings.seeds,
+            "method": safehri::lab::exploration::METHOD,
+            "comparisons": rows,
+        });
+        println!("{v}");
+    }
+    Ok(())
+}
+
 fn run_bench(a: BenchArgs) -> Result<(), String> {
     let strategies = [
         ("risk_neutral", Strategy::RiskNeutral, a.steps),
@@ -690,6 +795,27 @@ fn run_bench(a: BenchArgs) -> Result<(), String> {
             "step {name:<13} median {ns:>10.0} ns  ({n} steps, network model)"
         );
         mlp_parts.push(format!("\"{name}\": {}", ns.round() as u64));
+    }
+    // The risk-seeking step per objective (one person), both models.
+    let mut objective_parts = Vec::new();
+    for (model, network) in [("linear", false), ("mlp", true)] {
+        let mut row = Vec::new();
+        for objective in [
+            Objective::SigmaNorm,
+            Objective::InformationGain,
+            Objective::PredictiveVariance,
+        ] {
+            let n = if network { a.steps / 16 } else { a.steps / 4 }.max(100);
+            let ns = safehri::lab::bench::step_ns_objective(objective, network, n);
+            let name = objective.name();
+            report!(
+                a.json,
+                "step {:<13} median {ns:>10.0} ns  ({n} steps, risk_seeking, {model} model)",
+                name
+            );
+            row.push(format!("\"{name}\": {}", ns.round() as u64));
+        }
+        objective_parts.push(format!("\"{model}\": {{{}}}", row.join(", ")));
     }
     // Crowds: one agent guarding 1 to 128 people (risk-neutral), and 16 exploring.
     let mut crowd_parts = Vec::new();
@@ -747,9 +873,10 @@ fn run_bench(a: BenchArgs) -> Result<(), String> {
     }
     if a.json {
         println!(
-            "{{\"step_ns\": {{{}}}{capi}, \"step_ns_mlp\": {{{}}}, \"step_ns_humans\": {{{}}}, \"step_ns_humans_seeking_16\": {}, \"worst_case\": {{{}}}}}",
+            "{{\"step_ns\": {{{}}}{capi}, \"step_ns_mlp\": {{{}}}, \"step_ns_objective\": {{{}}}, \"step_ns_humans\": {{{}}}, \"step_ns_humans_seeking_16\": {}, \"worst_case\": {{{}}}}}",
             parts.join(", "),
             mlp_parts.join(", "),
+            objective_parts.join(", "),
             crowd_parts.join(", "),
             seeking16.round() as u64,
             worst_parts.join(", ")
@@ -923,6 +1050,7 @@ fn main() -> ExitCode {
         Command::Reproduce(a) => run_reproduce(a),
         Command::Simulate(a) => run_simulate(a),
         Command::Bench(a) => run_bench(a),
+        Command::ExploreStudy(a) => run_explore_study(a),
         Command::TrainMlp(a) => run_train_mlp(a),
         Command::Predict(a) => run_predict(a),
         Command::Replay(a) => run_replay(a),
