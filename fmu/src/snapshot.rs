@@ -98,7 +98,9 @@ impl Instance {
         }
         let version = u16::from_le_bytes([bytes[4], bytes[5]]);
         if version < STATE_VERSION {
-            let what = if version == 7 {
+            let what = if version == 8 {
+                "version 8: no `explore.horizon` in the agent's configuration"
+            } else if version == 7 {
                 "version 7: FMI 2.0 modes"
             } else if version == 6 {
                 "version 6: no `human_goal[i].known` inputs"

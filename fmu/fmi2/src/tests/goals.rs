@@ -290,7 +290,10 @@ fn a_state_of_version_6_is_refused_clearly() {
     initialize(c);
     step(c, 0);
     let (mut s, mut bytes) = save(c);
-    assert_eq!(u16::from_le_bytes([bytes[4], bytes[5]]), 8);
+    assert_eq!(
+        u16::from_le_bytes([bytes[4], bytes[5]]),
+        safehri_fmu::snapshot::STATE_VERSION
+    );
     bytes[4..6].copy_from_slice(&6u16.to_le_bytes());
     let n = bytes.len() - 4;
     let crc = crc32fast::hash(&bytes[..n]);
@@ -299,7 +302,7 @@ fn a_state_of_version_6_is_refused_clearly() {
     let msg = log.last_error();
     assert!(
         msg.contains("version 6")
-            && msg.contains("reads 8")
+            && msg.contains(&format!("reads {}", safehri_fmu::snapshot::STATE_VERSION))
             && msg.contains("no `human_goal[i].known` inputs"),
         "{msg}"
     );
