@@ -225,6 +225,7 @@ def _listening_sockets_of_this_process_tree():
     """(address, port, pid) of every TCP socket in LISTEN that this process or one of its
     descendants (Ray's GCS, raylet, agents and workers) holds, from /proc."""
     import glob
+    import ipaddress
 
     parents = {}
     for stat in glob.glob("/proc/[0-9]*/stat"):
@@ -257,8 +258,6 @@ def _listening_sockets_of_this_process_tree():
             raw = bytes.fromhex(hex_addr)
             # /proc prints the address as 32-bit words in host (little-endian) order.
             raw = b"".join(raw[i:i + 4][::-1] for i in range(0, width, 4))
-            import ipaddress
-
             found.append((ipaddress.ip_address(raw), int(hex_port, 16), inode_pid[cols[9]]))
     return found
 

@@ -268,28 +268,6 @@ impl<const P: usize> Covariance<P> {
         (n - 1.0) * (a / w).ln_1p() + ((a + n * b).max(0.0) / w).ln_1p()
     }
 
-    /// The expected reduction of the person's predictive variance at the evaluation
-    /// regressors `future` (psi_1 .. psi_H) by the observation with regressor varphi: with
-    /// Phi_j = I_N (x) psi_j^T,
-    ///   R(varphi) = sum_j tr(Phi_j Sigma_theta Phi_j^T) - tr(Phi_j Sigma_theta' Phi_j^T),
-    /// Sigma_theta' the statistics after `propagate(varphi)` (docs/design.md, "Predictive
-    /// variance"). tr(Phi_j (I_N (x) A + 1 1^T (x) B) Phi_j^T) = N psi_j^T (A + B) psi_j, and
-    /// the update is rank two in M = A + B:
-    ///   psi^T M' psi = psi^T M psi - 2 (v.psi)(g.psi) + s (g.psi)^2 + psi^T E psi,
-    /// v = M varphi, s = varphi^T v + w, E the drift's term (Q = diag(d_theta^2) for the
-    /// bounded drift, e' d^T + d e'^T - d d^T for the paper's); the cap S scales psi. So a
-    /// candidate costs two matrix-vector products (f varphi, M varphi) and O(P) per
-    /// evaluation regressor (two more products per regressor while the cap is active), never
-    /// a P x P update.
-    pub fn variance_reduction_after(
-        &self,
-        phi: &SVector<f64, P>,
-        params: &RlsParams<P>,
-        future: &[SVector<f64, P>],
-    ) -> f64 {
-        variance_reduction(self, &(&self.a + &self.b), phi, params, future)
-    }
-
     /// ||Sigma_theta|| of the current statistics.
     pub fn norm(&self, rows: usize, norm: CovNorm) -> f64 {
         let n = rows as f64;
@@ -429,61 +407,6 @@ fn cap_scale<const P: usize>(
     SVector::from_fn(|i, _| cap_factor(a[(i, i)] + b[(i, i)], cap[i]))
 }
 
-/// `Covariance::variance_reduction_after` with M = A + B given. Without an active cap
-/// psi^T M psi cancels: the drop is 2 (v.psi)(g.psi) - s (g.psi)^2 - psi^T E psi, O(P) per
-/// evaluation regressor after the two products f varphi and M varphi.
-fn variance_reduction<const P: usize>(
-    cov: &Covariance<P>,
-    m: &SMatrix<f64, P, P>,
-    phi: &SVector<f64, P>,
-    params: &RlsParams<P>,
-    future: &[SVector<f64, P>],
-) -> f64 {
-    let (g, _, _, _) = gain(&cov.f, phi, params);
-    let v = m * phi;
-    let s = phi.dot(&v) + params.w;
-    let d = &params.d_theta;
-    let e_next = match params.drift {
-        Drift::Paper => Some(cov.e - g * phi.dot(&cov.e) + d),
-        Drift::Bounded => None,
-    };
-    // The cap from the updated diagonal (bounded drift only, as `propagate`).
-    let mut capped = false;
-    let scale = SVector::<f64, P>::from_fn(|i, _| {
-        if e_next.is_some() {
-            return 1.0;
-        }
-        let diag = m[(i, i)] - 2.0 * v[i] * g[i] + s * g[i] * g[i] + d[i] * d[i];
-        let f = cap_factor(diag, params.cap[i]);
-        capped |= f < 1.0;
-        f
-    });
-    let mut reduction = 0.0;
-    for psi in future {
-        let p = if capped {
-            psi.component_mul(&scale)
-        } else {
-            *psi
-        };
-        let (vp, gp) = (v.dot(&p), g.dot(&p));
-        let drift = match &e_next {
-            Some(e) => {
-                let (ep, dp) = (e.dot(&p), d.dot(&p));
-                2.0 * ep * dp - dp * dp
-            }
-            None => p.component_mul(d).norm_squared(),
-        };
-        // psi^T M psi - p^T M p: zero without the cap.
-        let shrink = if capped {
-            psi.dot(&(m * psi)) - p.dot(&(m * p))
-        } else {
-            0.0
-        };
-        reduction += shrink + 2.0 * vp * gp - s * gp * gp - drift;
-    }
-    params.rows as f64 * reduction
-}
-
 /// The exploration objective's view of Sigma_theta(k+1): the statistics and, for the bounded
 /// drift's Frobenius norm, the sums that do not depend on the candidate, so that each candidate
 /// costs five P x P products instead of the entry-by-entry update.
@@ -517,15 +440,70 @@ impl<const P: usize> NextStep<P> {
         self.cov.information_after(phi, params)
     }
 
-    /// The expected reduction of the predictive variance at `future`
-    /// (`Covariance::variance_reduction_after`).
+    /// The expected reduction of the person's predictive variance at the evaluation
+    /// regressors `future` (psi_1 .. psi_H) by the observation with regressor varphi: with
+    /// Phi_j = I_N (x) psi_j^T,
+    ///   R(varphi) = sum_j tr(Phi_j Sigma_theta Phi_j^T) - tr(Phi_j Sigma_theta' Phi_j^T),
+    /// Sigma_theta' the statistics after `propagate(varphi)` (docs/design.md, "Predictive
+    /// variance"). tr(Phi_j (I_N (x) A + 1 1^T (x) B) Phi_j^T) = N psi_j^T (A + B) psi_j, and
+    /// the update is rank two in M = A + B:
+    ///   psi^T M' psi = psi^T M psi - 2 (v.psi)(g.psi) + s (g.psi)^2 + psi^T E psi,
+    /// v = M varphi, s = varphi^T v + w, E the drift's term (Q = diag(d_theta^2) for the
+    /// bounded drift, e' d^T + d e'^T - d d^T for the paper's); the cap S scales psi. So a
+    /// candidate costs two matrix-vector products (f varphi, M varphi) and O(P) per
+    /// evaluation regressor (two more products per regressor while the cap is active), never
+    /// a P x P update: without an active cap psi^T M psi cancels, and the drop is
+    /// 2 (v.psi)(g.psi) - s (g.psi)^2 - psi^T E psi.
     pub fn variance_reduction_after(
         &self,
         phi: &SVector<f64, P>,
         params: &RlsParams<P>,
         future: &[SVector<f64, P>],
     ) -> f64 {
-        variance_reduction(&self.cov, &self.m, phi, params, future)
+        let (g, _, _, _) = gain(&self.cov.f, phi, params);
+        let m = &self.m;
+        let v = m * phi;
+        let s = phi.dot(&v) + params.w;
+        let d = &params.d_theta;
+        let e_next = match params.drift {
+            Drift::Paper => Some(self.cov.e - g * phi.dot(&self.cov.e) + d),
+            Drift::Bounded => None,
+        };
+        // The cap from the updated diagonal (bounded drift only, as `propagate`).
+        let mut capped = false;
+        let scale = SVector::<f64, P>::from_fn(|i, _| {
+            if e_next.is_some() {
+                return 1.0;
+            }
+            let diag = m[(i, i)] - 2.0 * v[i] * g[i] + s * g[i] * g[i] + d[i] * d[i];
+            let f = cap_factor(diag, params.cap[i]);
+            capped |= f < 1.0;
+            f
+        });
+        let mut reduction = 0.0;
+        for psi in future {
+            let p = if capped {
+                psi.component_mul(&scale)
+            } else {
+                *psi
+            };
+            let (vp, gp) = (v.dot(&p), g.dot(&p));
+            let drift = match &e_next {
+                Some(e) => {
+                    let (ep, dp) = (e.dot(&p), d.dot(&p));
+                    2.0 * ep * dp - dp * dp
+                }
+                None => p.component_mul(d).norm_squared(),
+            };
+            // psi^T M psi - p^T M p: zero without the cap.
+            let shrink = if capped {
+                psi.dot(&(m * psi)) - p.dot(&(m * p))
+            } else {
+                0.0
+            };
+            reduction += shrink + 2.0 * vp * gp - s * gp * gp - drift;
+        }
+        params.rows as f64 * reduction
     }
 
     /// J = ||Sigma_theta(k+2)|| for the regressor varphi(k+1) (as `Covariance::norm_after`).

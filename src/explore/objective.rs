@@ -9,6 +9,16 @@ use crate::dynamics::DoubleIntegrator;
 use crate::estimate::{HumanModel, NextStep};
 use nalgebra::SVector;
 
+/// The goal the features see for a person at `x_h`: theirs if known, else where they are (as
+/// `HumanObservation::model_goal` does).
+fn features_goal<const D: usize, const N: usize>(
+    goal: Option<&SVector<f64, D>>,
+    x_h: &SVector<f64, N>,
+) -> SVector<f64, D> {
+    goal.copied()
+        .unwrap_or_else(|| x_h.fixed_rows::<D>(0).into_owned())
+}
+
 /// The regressors psi_1 .. psi_H of `Objective::PredictiveVariance` for one person, written
 /// into `out` (its length is H; returns how many were written): the person's states
 /// x_H(k+2), x_H(k+3), ... predicted by their model from x_H(k+1|k), the robot following
@@ -37,10 +47,7 @@ pub fn future_regressors<const D: usize, const N: usize, const P: usize>(
             &SVector::<f64, D>::from_fn(|i, _| u[i].clamp(lo[i], hi[i])),
         )
     };
-    let goal_at = |x_h: &SVector<f64, N>| match goal {
-        Some(g) => *g,
-        None => x_h.fixed_rows::<D>(0).into_owned(),
-    };
+    let goal_at = |x_h: &SVector<f64, N>| features_goal(goal, x_h);
     let mut x_r_next = neutral_step(x_r);
     let phi = model.candidate_regressor(predicted, &x_r_next, &goal_at(predicted));
     if !model.rolls_forward() {
@@ -101,11 +108,9 @@ impl<const D: usize, const N: usize> ObjectiveEvaluator<D, N> {
         x_r_next: &SVector<f64, N>,
         p: PersonAhead<'_, D, N, P>,
     ) -> f64 {
-        let goal = match p.goal {
-            Some(g) => *g,
-            None => p.predicted.fixed_rows::<D>(0).into_owned(),
-        };
-        let phi = p.model.candidate_regressor(p.predicted, x_r_next, &goal);
+        let phi =
+            p.model
+                .candidate_regressor(p.predicted, x_r_next, &features_goal(p.goal, p.predicted));
         match self.kind {
             Objective::SigmaNorm => p.next.norm_after(&phi, &p.model.params, self.norm),
             Objective::InformationGain => p.next.information_after(&phi, &p.model.params),
