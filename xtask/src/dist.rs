@@ -59,13 +59,7 @@ pub fn dist(args: &[String]) -> Result<PathBuf, String> {
     }
     let (root, target) = workspace()?;
     let out = parse(args, &root)?;
-    let out = if out.is_absolute() {
-        out
-    } else {
-        std::env::current_dir()
-            .map_err(|e| e.to_string())?
-            .join(out)
-    };
+    let out = std::path::absolute(&out).map_err(|e| e.to_string())?;
     let epoch = source_date_epoch(&root)?;
     // For the builds this task starts (they inherit it); xtask runs no other thread.
     std::env::set_var("SOURCE_DATE_EPOCH", epoch.to_string());

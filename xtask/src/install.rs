@@ -132,13 +132,7 @@ pub fn install(args: &[String]) -> Result<PathBuf, String> {
         return Err("install supports Linux only".into());
     }
     let prefix = parse(args)?;
-    let prefix = if prefix.is_absolute() {
-        prefix
-    } else {
-        std::env::current_dir()
-            .map_err(|e| e.to_string())?
-            .join(prefix)
-    };
+    let prefix = std::path::absolute(&prefix).map_err(|e| e.to_string())?;
     let (root, target) = workspace()?;
     // A target directory of its own: the core is a cdylib, so its library files carry no
     // hash, and this build (other features) would overwrite the ones every other build of
