@@ -217,6 +217,21 @@ struct Scratch<const D: usize, const N: usize, const P: usize> {
     crowd_backup: Option<(ModelBackup<N, P>, ResidualCovariance<N>)>,
 }
 
+impl<const D: usize, const N: usize, const P: usize> Scratch<D, N, P> {
+    /// Slot k's evaluation regressors (`explore.objective = "predictive_variance"`).
+    fn future_of(&self, k: usize) -> &[SVector<f64, P>] {
+        &self.future[k * MAX_HORIZON..][..self.future_len[k]]
+    }
+
+    /// Slot k's room for them and their count.
+    fn future_mut(&mut self, k: usize) -> (&mut [SVector<f64, P>], &mut usize) {
+        (
+            &mut self.future[k * MAX_HORIZON..][..MAX_HORIZON],
+            &mut self.future_len[k],
+        )
+    }
+}
+
 /// The safehri agent for position dimension D (N = 2D states, P features per person).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Agent<const D: usize, const N: usize, const P: usize> {

@@ -9,7 +9,9 @@ use crate::dynamics::DoubleIntegrator;
 use crate::error::{Error, Result};
 use crate::estimate::plausible::bound_prediction_covariance;
 use crate::estimate::NextStep;
-use crate::explore::objective::{future_regressors, ObjectiveEvaluator, PersonAhead};
+use crate::explore::objective::{
+    future_regressors, risk_neutral_path, ObjectiveEvaluator, PersonAhead,
+};
 use crate::explore::{optimize, risk_neutral};
 use crate::safety::monitor::{HumanBelief, SafetyMonitor};
 use crate::safety::reachable::reachable_set_size;
@@ -240,26 +242,33 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
                         NextStep::new(model.covariance_after(&self.scratch.features[k]));
                 }
                 if cfg.explore.objective == Objective::PredictiveVariance {
-                    // Where each person is expected to go does not depend on u(k): once per
-                    // step, not per candidate.
+                    // Where the robot and each person are expected to go does not depend on
+                    // u(k): once per step, not per candidate.
                     let horizon = cfg.explore.horizon;
-                    for &k in &self.scratch.slots[..present] {
+                    let mut path = [SVector::<f64, N>::zeros(); MAX_HORIZON + 1];
+                    let path = &mut path[..=horizon];
+                    risk_neutral_path(
+                        &robot,
+                        &obs.robot,
+                        &obs.robot_goal,
+                        (cfg.robot.k_p, cfg.robot.k_v),
+                        (&lo, &hi),
+                        path,
+                    );
+                    for i in 0..present {
+                        let k = self.scratch.slots[i];
                         let track = &mut self.tracks[k];
                         let model = match crowd.as_deref_mut() {
                             Some(c) => &mut c.model,
                             None => &mut track.model,
                         };
-                        let out = &mut self.scratch.future[k * MAX_HORIZON..][..horizon];
-                        self.scratch.future_len[k] = future_regressors(
+                        let (future, len) = self.scratch.future_mut(k);
+                        *len = future_regressors(
                             model,
                             &track.report.predicted,
                             obs.humans[k].goal.as_ref(),
-                            &robot,
-                            &obs.robot,
-                            &obs.robot_goal,
-                            (cfg.robot.k_p, cfg.robot.k_v),
-                            (&lo, &hi),
-                            out,
+                            path,
+                            &mut future[..horizon],
                         );
                     }
                 }
@@ -292,7 +301,7 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
                                 // Slot k's prediction (the beliefs are packed by presence).
                                 predicted: &track.report.predicted,
                                 goal: h.goal.as_ref(),
-                                future: &scratch.future[k * MAX_HORIZON..][..scratch.future_len[k]],
+                                future: scratch.future_of(k),
                             },
                         );
                     }

@@ -19,52 +19,67 @@ fn features_goal<const D: usize, const N: usize>(
         .unwrap_or_else(|| x_h.fixed_rows::<D>(0).into_owned())
 }
 
-/// The regressors psi_1 .. psi_H of `Objective::PredictiveVariance` for one person, written
-/// into `out` (its length is H; returns how many were written): the person's states
-/// x_H(k+2), x_H(k+3), ... predicted by their model from x_H(k+1|k), the robot following
-/// its risk-neutral feedback (clamped to the control box) from x_R(k). These are the
-/// regressors of the predictions Sigma_theta(k+2) will serve; the candidate u(k) changes only
-/// the data varphi(k+1) that shapes Sigma_theta(k+2), not where the person is expected to
-/// go. The network model's features need the person's history, which cannot be rolled
-/// forward: it gets one regressor, varphi(k+1) with the robot on its risk-neutral step.
+/// The robot's states x_R(k+1) .. x_R(k+1+H) under its risk-neutral feedback from x_R(k),
+/// each control clamped to the box [lo, hi] of this step: where `future_regressors` puts the
+/// robot. The same for every person, so computed once per step; `out` holds H + 1 states.
 #[allow(clippy::too_many_arguments)]
-pub fn future_regressors<const D: usize, const N: usize, const P: usize>(
-    model: &mut HumanModel<D, N, P>,
-    predicted: &SVector<f64, N>,
-    goal: Option<&SVector<f64, D>>,
+pub fn risk_neutral_path<const D: usize, const N: usize>(
     robot: &DoubleIntegrator<D, N>,
     x_r: &SVector<f64, N>,
     robot_goal: &SVector<f64, D>,
     gains: (f64, f64),
     bounds: (&SVector<f64, D>, &SVector<f64, D>),
+    out: &mut [SVector<f64, N>],
+) {
+    let (lo, hi) = bounds;
+    let mut x = *x_r;
+    for slot in out.iter_mut() {
+        let u = crate::explore::risk_neutral::<D, N>(&x, robot_goal, gains.0, gains.1);
+        x = robot.step(
+            &x,
+            &SVector::<f64, D>::from_fn(|i, _| u[i].clamp(lo[i], hi[i])),
+        );
+        *slot = x;
+    }
+}
+
+/// The regressors psi_1 .. psi_H of `Objective::PredictiveVariance` for one person, written
+/// into `out` (its length is H; returns how many were written): the person's states
+/// x_H(k+2), x_H(k+3), ... predicted by their model from x_H(k+1|k), the robot at
+/// `robot_path` (x_R(k+1) .. x_R(k+1+H), `risk_neutral_path`). These are the regressors of
+/// the predictions Sigma_theta(k+2) will serve; the candidate u(k) changes only the data
+/// varphi(k+1) that shapes Sigma_theta(k+2), not where the person is expected to go. The
+/// network model's features need the person's history, which cannot be rolled forward: it
+/// gets one regressor, varphi(k+1) with the robot at x_R(k+1).
+pub fn future_regressors<const D: usize, const N: usize, const P: usize>(
+    model: &mut HumanModel<D, N, P>,
+    predicted: &SVector<f64, N>,
+    goal: Option<&SVector<f64, D>>,
+    robot_path: &[SVector<f64, N>],
     out: &mut [SVector<f64, P>],
 ) -> usize {
-    let (lo, hi) = bounds;
-    let neutral_step = |x: &SVector<f64, N>| {
-        let u = crate::explore::risk_neutral::<D, N>(x, robot_goal, gains.0, gains.1);
-        robot.step(
-            x,
-            &SVector::<f64, D>::from_fn(|i, _| u[i].clamp(lo[i], hi[i])),
-        )
-    };
-    let goal_at = |x_h: &SVector<f64, N>| features_goal(goal, x_h);
-    let mut x_r_next = neutral_step(x_r);
-    let phi = model.candidate_regressor(predicted, &x_r_next, &goal_at(predicted));
-    if !model.rolls_forward() {
-        if let Some(first) = out.first_mut() {
-            *first = phi;
-            return 1;
-        }
+    let Some((first, ahead)) = robot_path.split_first() else {
         return 0;
+    };
+    let mut phi = model.candidate_regressor(predicted, first, &features_goal(goal, predicted));
+    if !model.rolls_forward() {
+        return match out.first_mut() {
+            Some(slot) => {
+                *slot = phi;
+                1
+            }
+            None => 0,
+        };
     }
-    let (mut x_h, mut phi) = (*predicted, phi);
-    for slot in out.iter_mut() {
+    let mut x_h = *predicted;
+    let mut written = 0;
+    for (slot, x_r) in out.iter_mut().zip(ahead) {
         x_h = model.predict(&x_h, &phi);
-        x_r_next = neutral_step(&x_r_next);
-        phi = model.candidate_regressor(&x_h, &x_r_next, &goal_at(&x_h));
+        phi = model.candidate_regressor(&x_h, x_r, &features_goal(goal, &x_h));
         *slot = phi;
+        written += 1;
     }
-    out.len()
+    written
 }
 
 /// One person as the objective sees them at step k.
@@ -120,6 +135,58 @@ impl<const D: usize, const N: usize> ObjectiveEvaluator<D, N> {
                 s2 * p
                     .next
                     .variance_reduction_after(&phi, &p.model.params, p.future)
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::Config;
+    use crate::human::features::feature_vector;
+    use nalgebra::{Vector2, Vector4};
+
+    /// The evaluation regressors are the analytic features along the model's own predicted
+    /// path, the robot at the risk-neutral path's states; without a goal the features see the
+    /// person's predicted position.
+    #[test]
+    fn future_regressors_follow_the_models_predicted_path() {
+        let c = Config::default();
+        let mut model = HumanModel::<2, 4, 8>::new(&c.estimator, &c.human, c.dt).expect("valid");
+        let robot = DoubleIntegrator::<2, 4>::new(c.dt);
+        let x_r = Vector4::new(-3.0, 0.5, 0.4, 0.0);
+        let robot_goal = Vector2::new(4.0, 2.0);
+        let (lo, hi) = (Vector2::from_element(-2.0), Vector2::from_element(2.0));
+        let mut path = [Vector4::zeros(); 4];
+        risk_neutral_path(
+            &robot,
+            &x_r,
+            &robot_goal,
+            (c.robot.k_p, c.robot.k_v),
+            (&lo, &hi),
+            &mut path,
+        );
+        let mut x = x_r;
+        for p in &path {
+            let u = crate::explore::risk_neutral::<2, 4>(&x, &robot_goal, c.robot.k_p, c.robot.k_v);
+            x = robot.step(&x, &u.map(|v| v.clamp(-2.0, 2.0)));
+            assert_eq!(*p, x);
+        }
+        let predicted = Vector4::new(1.0, -0.5, 0.3, 0.2);
+        for goal in [Some(Vector2::new(5.0, 5.0)), None] {
+            let mut out = [SVector::<f64, 8>::zeros(); 3];
+            let n = future_regressors(&mut model, &predicted, goal.as_ref(), &path, &mut out);
+            assert_eq!(n, 3);
+            let at = |x_h: &Vector4<f64>, x_r: &Vector4<f64>| {
+                let g = goal.unwrap_or_else(|| x_h.fixed_rows::<2>(0).into_owned());
+                feature_vector::<2, 4, 8>(x_h, x_r, &g)
+            };
+            let (mut x_h, mut phi) = (predicted, at(&predicted, &path[0]));
+            for (j, psi) in out.iter().enumerate() {
+                x_h = model.predict(&x_h, &phi);
+                phi = at(&x_h, &path[j + 1]);
+                assert_eq!(*psi, phi, "psi_{}", j + 1);
             }
         }
     }
