@@ -47,12 +47,7 @@ pub fn paired(d: &[f64]) -> Paired {
     let n = d.len();
     let mean = d.iter().sum::<f64>() / n.max(1) as f64;
     if n < 2 {
-        return Paired {
-            n,
-            mean_diff: mean,
-            ci95: [f64::NEG_INFINITY, f64::INFINITY],
-            p_value: 1.0,
-        };
+        return Paired::undetermined(n, mean);
     }
     let var = d.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / (n - 1) as f64;
     let se = (var / n as f64).sqrt();
@@ -93,12 +88,7 @@ pub fn clustered_mean(sums: &[f64], counts: &[f64]) -> Paired {
     let total: f64 = clusters.iter().map(|c| c.1).sum();
     let mean = clusters.iter().map(|c| c.0).sum::<f64>() / total.max(f64::MIN_POSITIVE);
     if g < 2 {
-        return Paired {
-            n: g,
-            mean_diff: if g == 0 { 0.0 } else { mean },
-            ci95: [f64::NEG_INFINITY, f64::INFINITY],
-            p_value: 1.0,
-        };
+        return Paired::undetermined(g, if g == 0 { 0.0 } else { mean });
     }
     let gf = g as f64;
     let ss: f64 = clusters.iter().map(|(s, c)| (s - mean * c).powi(2)).sum();
@@ -122,6 +112,16 @@ pub fn clustered_mean(sums: &[f64], counts: &[f64]) -> Paired {
 }
 
 impl Paired {
+    /// Too few pairs to say anything: the whole line as the interval, p = 1.
+    fn undetermined(n: usize, mean_diff: f64) -> Paired {
+        Paired {
+            n,
+            mean_diff,
+            ci95: [f64::NEG_INFINITY, f64::INFINITY],
+            p_value: 1.0,
+        }
+    }
+
     /// The verdict for a claim that predicts `expect`.
     pub fn verdict(&self, expect: Expect) -> Verdict {
         let [lo, hi] = self.ci95;
@@ -208,12 +208,7 @@ pub fn paired_resampled(d: &[f64], resamples: usize, seed: u64) -> Paired {
     let n = d.len();
     let mean = d.iter().sum::<f64>() / n.max(1) as f64;
     if n < 2 || resamples == 0 {
-        return Paired {
-            n,
-            mean_diff: mean,
-            ci95: [f64::NEG_INFINITY, f64::INFINITY],
-            p_value: 1.0,
-        };
+        return Paired::undetermined(n, mean);
     }
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let mut means: Vec<f64> = (0..resamples)
