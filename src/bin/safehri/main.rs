@@ -78,12 +78,14 @@ struct ExploreStudyArgs {
     /// Disjoint seed sets, comma-separated.
     #[arg(long, value_delimiter = ',', default_values_t = ExplorationStudy::default().seeds)]
     seeds: Vec<u64>,
-    /// Paired episodes per seed set, person and objective.
-    #[arg(long, default_value_t = ExplorationStudy::default().episodes)]
-    episodes: usize,
+    /// Paired episodes per seed set, person and objective (at least 2).
+    #[arg(long, default_value_t = ExplorationStudy::default().episodes as u64,
+          value_parser = clap::value_parser!(u64).range(2..))]
+    episodes: u64,
     /// Control periods per episode.
-    #[arg(long, default_value_t = ExplorationStudy::default().steps)]
-    steps: usize,
+    #[arg(long, default_value_t = ExplorationStudy::default().steps as u64,
+          value_parser = clap::value_parser!(u64).range(1..))]
+    steps: u64,
     /// The people (model, noisy, erratic, walker), comma-separated.
     #[arg(long, value_delimiter = ',', default_values_t = ExplorationStudy::default().people)]
     people: Vec<PersonKind>,
@@ -691,8 +693,8 @@ fn run_explore_study(a: ExploreStudyArgs) -> Result<(), String> {
     let defaults = ExplorationStudy::default();
     let settings = ExplorationStudy {
         seeds: a.seeds,
-        episodes: a.episodes.max(2),
-        steps: a.steps.max(1),
+        episodes: a.episodes as usize,
+        steps: a.steps as usize,
         people: a.people,
         objectives: if a.objectives.is_empty() {
             defaults.objectives
