@@ -6,9 +6,9 @@ cd "$(dirname "$0")/.."
 export CARGO_TERM_COLOR="${CARGO_TERM_COLOR:-never}"
 echo "== cargo test (release: the 10^6-step soak and the safety sweep run in seconds)"
 # test-hooks: the C ABI's forced-panic hook (tests/capi.rs); nothing installed has it.
-cargo test --release --workspace --features safehri/test-hooks
+cargo test --release --workspace --exclude safehri-python --features safehri/test-hooks
 echo "== cargo doc (rustdoc warnings are errors: every link resolves)"
-RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --workspace --quiet
+RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --workspace --exclude safehri-python --quiet
 echo "== cargo test and doc took ${SECONDS} s"
 for part in scripts/test.d/*.sh; do
   [ -e "$part" ] || continue

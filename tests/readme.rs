@@ -30,7 +30,7 @@ fn readme_config_block_matches_the_defaults() {
     );
 }
 
-/// The `rust-version` of every crate (both workspaces: the repository's and python/'s) is
+/// The `rust-version` of every crate of the workspace (python/'s included) is
 /// exactly the newest one its locked dependencies state (normal and build dependencies, as
 /// cargo resolves them for x86_64 Linux), and the README says both numbers users meet: the
 /// crate's and the repository's. A dependency update that needs a newer Rust fails here, with
@@ -44,72 +44,70 @@ fn every_crate_states_the_rust_version_its_locked_dependencies_need() {
         Some((parts.next()?, parts.next().unwrap_or(0)))
     };
     let mut needed_by = std::collections::BTreeMap::new();
-    for manifest in ["Cargo.toml", "python/Cargo.toml"] {
-        let out = std::process::Command::new(env!("CARGO"))
-            .args(["metadata", "--format-version", "1", "--locked"])
-            .args([
-                "--filter-platform",
-                "x86_64-unknown-linux-gnu",
-                "--manifest-path",
-            ])
-            .arg(format!("{root}/{manifest}"))
-            .output()
-            .expect("cargo metadata runs");
-        assert!(
-            out.status.success(),
-            "cargo metadata for {manifest}: {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let meta: Value = serde_json::from_slice(&out.stdout).unwrap();
-        let package = |id: &str| {
-            meta["packages"]
-                .as_array()
-                .unwrap()
-                .iter()
-                .find(|p| p["id"] == id)
-                .unwrap()
-                .clone()
-        };
-        let nodes = meta["resolve"]["nodes"].as_array().unwrap();
-        let node = |id: &str| nodes.iter().find(|n| n["id"] == id).unwrap().clone();
-        for member in meta["workspace_members"].as_array().unwrap() {
-            let member = member.as_str().unwrap();
-            let (mut seen, mut stack) =
-                (std::collections::BTreeSet::new(), vec![member.to_owned()]);
-            while let Some(id) = stack.pop() {
-                for dep in node(&id)["deps"].as_array().unwrap() {
-                    let runtime = dep["dep_kinds"]
-                        .as_array()
-                        .unwrap()
-                        .iter()
-                        .any(|k| k["kind"] != "dev");
-                    let pkg = dep["pkg"].as_str().unwrap().to_owned();
-                    if runtime && seen.insert(pkg.clone()) {
-                        stack.push(pkg);
-                    }
+    let manifest = "Cargo.toml";
+    let out = std::process::Command::new(env!("CARGO"))
+        .args(["metadata", "--format-version", "1", "--locked"])
+        .args([
+            "--filter-platform",
+            "x86_64-unknown-linux-gnu",
+            "--manifest-path",
+        ])
+        .arg(format!("{root}/{manifest}"))
+        .output()
+        .expect("cargo metadata runs");
+    assert!(
+        out.status.success(),
+        "cargo metadata for {manifest}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let meta: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let package = |id: &str| {
+        meta["packages"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|p| p["id"] == id)
+            .unwrap()
+            .clone()
+    };
+    let nodes = meta["resolve"]["nodes"].as_array().unwrap();
+    let node = |id: &str| nodes.iter().find(|n| n["id"] == id).unwrap().clone();
+    for member in meta["workspace_members"].as_array().unwrap() {
+        let member = member.as_str().unwrap();
+        let (mut seen, mut stack) = (std::collections::BTreeSet::new(), vec![member.to_owned()]);
+        while let Some(id) = stack.pop() {
+            for dep in node(&id)["deps"].as_array().unwrap() {
+                let runtime = dep["dep_kinds"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .any(|k| k["kind"] != "dev");
+                let pkg = dep["pkg"].as_str().unwrap().to_owned();
+                if runtime && seen.insert(pkg.clone()) {
+                    stack.push(pkg);
                 }
             }
-            let needed = seen
-                .iter()
-                .filter_map(|id| {
-                    let p = package(id);
-                    version(&p["rust_version"]).map(|v| (v, p["name"].as_str().unwrap().to_owned()))
-                })
-                .max()
-                .expect("some dependency states a rust-version");
-            let me = package(member);
-            let name = me["name"].as_str().unwrap().to_owned();
-            assert_eq!(
-                version(&me["rust_version"]),
-                Some(needed.0),
-                "{name} ({manifest}) states rust-version {}, its dependency {} needs {}.{}",
-                me["rust_version"],
-                needed.1,
-                needed.0 .0,
-                needed.0 .1
-            );
-            needed_by.insert(name, needed.0);
         }
+        let needed = seen
+            .iter()
+            .filter_map(|id| {
+                let p = package(id);
+                version(&p["rust_version"]).map(|v| (v, p["name"].as_str().unwrap().to_owned()))
+            })
+            .max()
+            .expect("some dependency states a rust-version");
+        let me = package(member);
+        let name = me["name"].as_str().unwrap().to_owned();
+        assert_eq!(
+            version(&me["rust_version"]),
+            Some(needed.0),
+            "{name} ({manifest}) states rust-version {}, its dependency {} needs {}.{}",
+            me["rust_version"],
+            needed.1,
+            needed.0 .0,
+            needed.0 .1
+        );
+        needed_by.insert(name, needed.0);
     }
     let crate_version = needed_by["safehri"];
     let repository = needed_by.values().max().copied().unwrap();

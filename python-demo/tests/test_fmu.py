@@ -57,7 +57,7 @@ def test_binary_exports_exactly_the_34_fmi2_functions(unzipdir):
 
 
 def test_linux64_binary_needs_glibc_2_17_at_most(unzipdir, fmu_path):
-    # Built by cargo-zigbuild for x86_64-unknown-linux-gnu.2.17 (cargo xtask fmu --portable):
+    # Linked by zig (cargo-zigbuild's zig cc) for glibc 2.17 (cargo xtask fmu --portable):
     # no symbol version above GLIBC_2.17, so it loads on glibc 2.17 and newer.
     so = pathlib.Path(unzipdir, "binaries", "linux64", "SafeHri.so")
     out = subprocess.run(["objdump", "-T", str(so)], check=True, capture_output=True,

@@ -348,7 +348,7 @@ def test_rust_fmi_sim_co_simulates_the_fmu_as_fmpy_does(path, tmp_path):
 
 
 def test_the_fmi3_binary_needs_glibc_2_17_at_most(fmu3):
-    # Built by cargo-zigbuild for x86_64-unknown-linux-gnu.2.17, as SafeHri.fmu's.
+    # Linked by zig (cargo-zigbuild's zig cc) for glibc 2.17, as SafeHri.fmu's.
     so = pathlib.Path(fmu3[1]) / "binaries" / "x86_64-linux" / "SafeHri3.so"
     out = subprocess.run(["objdump", "-T", str(so)], check=True, capture_output=True,
                          text=True).stdout

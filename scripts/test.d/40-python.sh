@@ -41,7 +41,7 @@ run_pytest() {
 # cargo command (another package selection, no dev-dependencies) unifies the dependencies'
 # features differently and rebuilds the core.
 # (In target/, not the wheel's target directory.)
-env -u CARGO_TARGET_DIR cargo test --release --quiet --workspace --features safehri/test-hooks --no-run
+env -u CARGO_TARGET_DIR cargo test --release --quiet --workspace --exclude safehri-python --features safehri/test-hooks --no-run
 export SAFEHRI_CLI="$PWD/target/release/safehri"
 echo "== pytest python/tests"
 # From another directory: the installed package is tested, not the source tree.

@@ -10,7 +10,7 @@ mkdir -p "$OUT"
 # What scripts/test.sh's cargo test built (the example, and the static library in deps/): this
 # command is a no-op after it, where any other cargo command (other packages, no
 # dev-dependencies) would unify the dependencies' features differently and rebuild the core.
-cargo test --release --quiet --workspace --features safehri/test-hooks --no-run
+cargo test --release --quiet --workspace --exclude safehri-python --features safehri/test-hooks --no-run
 for s in risk_neutral risk_seeking risk_averse; do
   echo "-- target/release/examples/crossing $s"
   target/release/examples/crossing "$s" > "$OUT/rust-$s.txt"

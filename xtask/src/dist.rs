@@ -1,7 +1,8 @@
 //! `cargo xtask dist [--out DIR]`: what a user installs without a Rust toolchain, in DIR
 //! (default dist/):
 //! - `safehri-VERSION-cpXY-cpXY-manylinux_2_17_x86_64.manylinux2014_x86_64.whl`: the Python
-//!   package, its native module built by maturin with zig for glibc 2.17, and both FMUs;
+//!   package, its native module built by maturin and linked by zig for glibc 2.17 (in the
+//!   FMUs' portable build, see `fmu::portable_build`), and both FMUs;
 //! - `SafeHri.fmu` and `SafeHri3.fmu` (the portable builds of `cargo xtask fmu --portable`);
 //! - `safehri-VERSION-x86_64-linux-gnu.tar.gz`: the C SDK, the layout of `cargo xtask install`
 //!   (lib/, include/, lib/pkgconfig, lib/cmake, share/licenses) with a relocatable pkg-config
@@ -97,19 +98,20 @@ pub fn dist(args: &[String]) -> Result<PathBuf, String> {
     for name in fmus {
         copy(&target.join("fmu").join(name), &package.join(name))?;
     }
-    let python = program("PYTHON", "python3");
+    let python = fmu::WheelPython::find()?.executable;
     let mut maturin = Command::new(program("MATURIN", "maturin"));
     maturin
         .current_dir(root.join("python"))
-        // Its own target directory (see scripts/test.d/40-python.sh). Not the FMU's
-        // target/x86_64-unknown-linux-gnu: the linker is part of cargo's fingerprint of every
-        // unit, host ones included (the target triple is the host's), and maturin's zig
-        // wrapper is another file than cargo-zigbuild's, so sharing the folder made each of
-        // the two builds recompile every unit the other had built (measured: 73 units, 3 min,
-        // then 50 units, 2 min, on every run). Not target/release: the core is a cdylib, its
-        // outputs have no hash in their names, and this build would overwrite them.
-        .env("CARGO_TARGET_DIR", target.join("python"))
-        .args(["build", "--release", "--zig", "--compatibility", MANYLINUX])
+        // The portable build's folder, target and linker (zig through cargo-zigbuild for glibc
+        // 2.17, see fmu::portable_build): the FMU build above has built every unit but the
+        // Python glue, with the features this build gives them, so none is compiled again.
+        // (Not maturin's --zig: its wrapper is another linker, and the linker is part of
+        // cargo's fingerprint of every unit.) maturin still checks the glibc symbol versions
+        // against manylinux2014.
+        .env("CARGO_TARGET_DIR", fmu::portable_dir(&target))
+        .env(fmu::PORTABLE_LINKER_ENV, fmu::portable_linker(&target)?)
+        .args(["build", "--release", "--target", fmu::PORTABLE_TARGET])
+        .args(["--compatibility", MANYLINUX])
         .arg("--interpreter")
         .arg(&python)
         .arg("--out")

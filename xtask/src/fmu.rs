@@ -5,9 +5,14 @@
 //! `documentation/` (the variable table and the licenses) and resources/. Paths inside the
 //! archives use forward slashes only.
 //!
-//! On linux64 the binary is portable by default: built by cargo-zigbuild for glibc 2.17
-//! (`--portable`, an error when cargo-zigbuild is missing; without either flag it is used
-//! when found), or with the host toolchain (`--native`), which then needs the host's glibc.
+//! On linux64 the binary is portable by default: linked by zig (through cargo-zigbuild) for
+//! glibc 2.17 (`--portable`, an error when cargo-zigbuild is missing; without either flag it
+//! is used when found), or with the host toolchain (`--native`), which then needs the host's
+//! glibc.
+//!
+//! The portable build is the release's one build of native code: both FMUs and the wheel's
+//! module `safehri._native` (package `safehri-python`) in one cargo invocation, so that
+//! `cargo xtask dist`'s maturin finds every unit built (see [`portable_build`]).
 
 use crate::{run, workspace};
 use std::fs::File;
@@ -73,7 +78,7 @@ fn platform(s: &Standard) -> Result<(&'static str, String, String), String> {
 /// How the binary is built.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Build {
-    /// cargo-zigbuild for x86_64-unknown-linux-gnu.2.17.
+    /// zig (through cargo-zigbuild) for glibc 2.17: [`portable_build`].
     Portable,
     /// The host toolchain.
     Native,
@@ -131,24 +136,19 @@ pub fn fmu(args: &[String]) -> Result<PathBuf, String> {
     // cdylib: no hash in their names), and every other build of target/release would then
     // rebuild the core.
     let mut command = Command::new(&cargo);
-    command.current_dir(&root);
-    match build {
-        Build::Native => command.args(["build", "--release"]),
-        Build::Portable => command.args(["zigbuild", "--release"]),
-    };
+    command.current_dir(&root).args(["build", "--release"]);
     for s in &STANDARDS {
         command.args(["--package", s.package, "--bin", s.md_tool]);
     }
-    command.arg("--lib");
-    let triple = format!("x86_64-unknown-linux-gnu.{PORTABLE_GLIBC}");
     if build == Build::Portable {
-        command.args(["--target", &triple]);
+        portable_build(&mut command, &target)?;
     }
+    command.arg("--lib");
     eprintln!("xtask: {command:?}");
     run(&mut command)?;
     let tools = match build {
         Build::Native => target.join("release"),
-        Build::Portable => target.join("x86_64-unknown-linux-gnu").join("release"),
+        Build::Portable => portable_dir(&target).join(PORTABLE_TARGET).join("release"),
     };
     let mut first = None;
     for s in &STANDARDS {
@@ -156,6 +156,109 @@ pub fn fmu(args: &[String]) -> Result<PathBuf, String> {
         first.get_or_insert(path);
     }
     Ok(first.expect("two standards"))
+}
+
+/// The rustc target of the portable builds (the glibc version is the linker's business).
+pub const PORTABLE_TARGET: &str = "x86_64-unknown-linux-gnu";
+
+/// The environment variable that names the linker of [`PORTABLE_TARGET`] for cargo.
+pub const PORTABLE_LINKER_ENV: &str = "CARGO_TARGET_X86_64_UNKNOWN_LINUX_GNU_LINKER";
+
+/// The portable builds' target folder, `target/portable`.
+pub fn portable_dir(target: &std::path::Path) -> PathBuf {
+    target.join("portable")
+}
+
+/// Turns `command` (a `cargo build --release` of the FMU crates) into the portable build:
+/// target [`PORTABLE_TARGET`] in [`portable_dir`], linked by [`portable_linker`], and the
+/// wheel's module `safehri-python` selected too; `cargo xtask dist`'s maturin builds in the
+/// same folder with the same linker and environment.
+///
+/// Why one build for both, and why this linker: cargo's fingerprint of every unit holds the
+/// linker's path, and `cargo zigbuild` and `maturin --zig` each write a wrapper of their own
+/// (another file for each executable), so two zig builds in one folder rebuilt each other's
+/// units. And the core is a cdylib too, so its rlib has no hash in its file name: a build
+/// that gives it other features overwrites it. So both builds link through the one wrapper
+/// below, and the FMU build selects the Python module, which makes the features of every
+/// shared package (the core included) those of the wheel's own build: maturin then compiles
+/// only the Python glue. The folder is its own because this linker also links the build
+/// scripts and proc macros (target = host, and cargo applies a target's linker to the host
+/// then): in target/ they would be rebuilt by every host build and back (cargo-zigbuild
+/// avoids that with an unstable cargo setting forced on through a channel override; not
+/// this build).
+fn portable_build(command: &mut Command, target: &std::path::Path) -> Result<(), String> {
+    let linker = portable_linker(target)?;
+    let python = WheelPython::find()?;
+    command
+        .args(["--target", PORTABLE_TARGET, "--package", "safehri-python"])
+        .env("CARGO_TARGET_DIR", portable_dir(target))
+        .env(PORTABLE_LINKER_ENV, linker)
+        // What maturin 1.16 (fmu/requirements-build.txt) tells pyo3's build script, whose
+        // output depends on these variables: the same values, or maturin's build recompiles
+        // the pyo3 crates and this one then again.
+        .env("PYO3_PYTHON", &python.executable)
+        .env("PYO3_ENVIRONMENT_SIGNATURE", &python.signature)
+        .env("PYO3_BUILD_EXTENSION_MODULE", "1");
+    Ok(())
+}
+
+/// The Python interpreter the wheel is built for: `PYTHON`, default `python3` on PATH.
+pub struct WheelPython {
+    /// Its path as it reports it (`sys.executable`), which maturin is given.
+    pub executable: String,
+    /// Implementation, version and pointer width as maturin names them: `cpython-3.11-64bit`.
+    pub signature: String,
+}
+
+impl WheelPython {
+    /// Asks the interpreter.
+    pub fn find() -> Result<Self, String> {
+        let program = std::env::var_os("PYTHON").unwrap_or_else(|| "python3".into());
+        let out = run(Command::new(&program).args([
+            "-c",
+            "import struct, sys; v = sys.version_info; \
+             print(sys.executable); \
+             print(f'{sys.implementation.name}-{v[0]}.{v[1]}-{8 * struct.calcsize(\"P\")}bit')",
+        ]))
+        .map_err(|e| format!("{e} (the wheel's interpreter: set PYTHON)"))?;
+        let text = String::from_utf8_lossy(&out);
+        let mut lines = text.lines();
+        match (lines.next(), lines.next()) {
+            (Some(executable), Some(signature)) if !executable.is_empty() => Ok(Self {
+                executable: executable.to_string(),
+                signature: signature.to_string(),
+            }),
+            _ => Err(format!(
+                "{} did not report its executable: {text:?}",
+                program.to_string_lossy()
+            )),
+        }
+    }
+}
+
+/// Writes (when missing or different) and returns `target/portable/cc-x86_64-linux-gnu.2.17`: a
+/// linker that runs zig through cargo-zigbuild, as cargo-zigbuild's own wrapper does (its
+/// `zig cc` mends the arguments zig does not take), for glibc [`PORTABLE_GLIBC`].
+pub fn portable_linker(target: &std::path::Path) -> Result<PathBuf, String> {
+    let dir = portable_dir(target);
+    std::fs::create_dir_all(&dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    let path = dir.join(format!("cc-x86_64-linux-gnu.{PORTABLE_GLIBC}"));
+    let script = format!(
+        "#!/bin/sh\n# Written by cargo xtask: the linker of the portable builds (the FMUs and the \
+         wheel's module).\nexec cargo-zigbuild zig cc -- -g -fno-sanitize=all -target \
+         x86_64-linux-gnu.{PORTABLE_GLIBC} \"$@\"\n"
+    );
+    if std::fs::read_to_string(&path).ok().as_deref() != Some(script.as_str()) {
+        std::fs::write(&path, &script)
+            .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            std::fs::set_permissions(&path, std::fs::Permissions::from_mode(0o755))
+                .map_err(|e| e.to_string())?;
+        }
+    }
+    Ok(path)
 }
 
 /// Packs the FMU of standard `s` from the build in `tools`; returns its path.
