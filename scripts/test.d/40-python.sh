@@ -20,7 +20,16 @@ if ! command -v maturin > /dev/null; then
   "$PY" -m pip install --quiet --disable-pip-version-check -r fmu/requirements-build.txt
 fi
 echo "== cargo xtask dist"
-cargo xtask dist
+mkdir -p build
+log=build/dist.log
+cargo xtask dist 2> "$log" || { cat "$log" >&2; exit 1; }
+cat "$log" >&2
+# The wheel's native module is built by the FMUs' portable build (xtask/src/fmu.rs,
+# portable_build): maturin must find every unit built and compile none.
+if sed -n '/xtask: .*"maturin"/,$p' "$log" | grep -E '^ *Compiling '; then
+  echo "maturin compiled the units above: the wheel's build no longer reuses the portable build" >&2
+  exit 1
+fi
 wheel=$(ls dist/safehri-*.whl)
 echo "== pip install $wheel[campaign,test]"
 "$PY" -m pip install --quiet --disable-pip-version-check --force-reinstall --no-deps "$wheel"
