@@ -19,7 +19,7 @@ use crate::estimate::rls::{update_theta, Covariance, RlsParams};
 use crate::human::constant_velocity::{constant_velocity_theta, velocity_features};
 use crate::human::features::{feature_vector, FeatureLayout};
 use crate::human::nominal::nominal_theta;
-use crate::nn::{History, Mlp, MlpScratch, MlpWeights, LAST_HIDDEN};
+use crate::nn::{robot_columns, History, LocalAffine, Mlp, MlpScratch, MlpWeights, LAST_HIDDEN};
 use nalgebra::{SMatrix, SVector};
 use serde::{Deserialize, Serialize};
 
@@ -44,7 +44,17 @@ pub struct NetworkFeatures {
     /// The last H + 1 samples (x_H, x_R, goal).
     pub history: History,
     #[serde(skip)]
-    buffers: Option<(MlpScratch, Vec<f64>)>,
+    buffers: Option<Buffers>,
+}
+
+/// The buffers of [`NetworkFeatures`].
+#[derive(Clone, Debug)]
+struct Buffers {
+    scratch: MlpScratch,
+    input: Vec<f64>,
+    /// The candidates' map: affine in the last robot state of the window (cleared whenever
+    /// the window changes, so that a step's candidates do not depend on earlier steps).
+    candidates: LocalAffine,
 }
 
 impl PartialEq for NetworkFeatures {
@@ -54,20 +64,56 @@ impl PartialEq for NetworkFeatures {
 }
 
 impl NetworkFeatures {
-    /// varphi for the input window the caller writes with `fill`.
-    fn regressor<const P: usize>(
-        &mut self,
-        fill: impl FnOnce(&History, &mut [f64]),
-    ) -> SVector<f64, P> {
-        let mlp = &self.mlp;
-        let (scratch, input) = self
-            .buffers
-            .get_or_insert_with(|| (MlpScratch::new(mlp), vec![0.0; mlp.input_len()]));
-        fill(&self.history, input);
-        let mut hidden = [0.0; LAST_HIDDEN];
-        mlp.last_hidden(input, scratch, &mut hidden);
-        SVector::from_fn(|i, _| if i < LAST_HIDDEN { hidden[i] } else { 1.0 })
+    /// Allocates the buffers (once per model, and once after a restore).
+    fn buffers(mlp: &Mlp, history: &History, buffers: &mut Option<Buffers>) {
+        if buffers.is_none() {
+            *buffers = Some(Buffers {
+                scratch: MlpScratch::new(mlp),
+                input: vec![0.0; mlp.input_len()],
+                candidates: LocalAffine::new(mlp, robot_columns(history.dim(), history.history())),
+            });
+        }
     }
+
+    /// Forgets the candidates' map (the window changed).
+    fn window_changed(&mut self) {
+        if let Some(b) = self.buffers.as_mut() {
+            b.candidates.clear();
+        }
+    }
+
+    /// varphi of the current window (a forward pass).
+    fn observed<const P: usize>(&mut self) -> SVector<f64, P> {
+        Self::buffers(&self.mlp, &self.history, &mut self.buffers);
+        let b = self.buffers.as_mut().expect("allocated above");
+        self.history.write_input(&mut b.input);
+        let mut hidden = [0.0; LAST_HIDDEN];
+        self.mlp.last_hidden(&b.input, &mut b.scratch, &mut hidden);
+        with_bias(&hidden)
+    }
+
+    /// varphi of the window with its last sample replaced by (x_h, x_r, goal): through the
+    /// candidates' map, which is exact (`nn::local`), so a step's candidates, which differ in
+    /// x_r only, mostly cost a fraction of a forward pass.
+    fn candidate<const P: usize>(
+        &mut self,
+        x_h: &[f64],
+        x_r: &[f64],
+        goal: &[f64],
+    ) -> SVector<f64, P> {
+        Self::buffers(&self.mlp, &self.history, &mut self.buffers);
+        let b = self.buffers.as_mut().expect("allocated above");
+        self.history
+            .write_input_with_last(x_h, x_r, goal, &mut b.input);
+        let mut hidden = [0.0; LAST_HIDDEN];
+        b.candidates.last_hidden(&self.mlp, &b.input, &mut hidden);
+        with_bias(&hidden)
+    }
+}
+
+/// varphi = [h; 1].
+fn with_bias<const P: usize>(hidden: &[f64; LAST_HIDDEN]) -> SVector<f64, P> {
+    SVector::from_fn(|i, _| if i < LAST_HIDDEN { hidden[i] } else { 1.0 })
 }
 
 /// Human model with online adaptation, position dimension D, N = 2D states, P features.
@@ -268,9 +314,11 @@ impl<const D: usize, const N: usize, const P: usize> HumanModel<D, N, P> {
             mask,
             features: FeatureMap::Network(Box::new({
                 let mlp = weights.network();
-                let buffers = Some((MlpScratch::new(&mlp), vec![0.0; mlp.input_len()]));
+                let history = History::new(weights.dim, weights.history);
+                let mut buffers = None;
+                NetworkFeatures::buffers(&mlp, &history, &mut buffers);
                 NetworkFeatures {
-                    history: History::new(weights.dim, weights.history),
+                    history,
                     mlp,
                     buffers,
                 }
@@ -293,7 +341,8 @@ impl<const D: usize, const N: usize, const P: usize> HumanModel<D, N, P> {
             FeatureMap::Network(net) => {
                 net.history
                     .push(x_h.as_slice(), x_r.as_slice(), goal.as_slice());
-                net.regressor(|h, input| h.write_input(input))
+                net.window_changed();
+                net.observed()
             }
         }
     }
@@ -309,9 +358,9 @@ impl<const D: usize, const N: usize, const P: usize> HumanModel<D, N, P> {
         match &mut self.features {
             FeatureMap::Analytic => feature_vector::<D, N, P>(x_h, x_r, goal),
             FeatureMap::ConstantVelocity => velocity_features::<D, N, P>(x_h),
-            FeatureMap::Network(net) => net.regressor(|h, input| {
-                h.write_input_with_last(x_h.as_slice(), x_r.as_slice(), goal.as_slice(), input)
-            }),
+            FeatureMap::Network(net) => {
+                net.candidate(x_h.as_slice(), x_r.as_slice(), goal.as_slice())
+            }
         }
     }
 
@@ -378,7 +427,7 @@ impl<const D: usize, const N: usize, const P: usize> HumanModel<D, N, P> {
             // An empty window records no regressor (and has none to recompute).
             FeatureMap::Network(net) => {
                 !net.history.is_empty() && {
-                    let again: SVector<f64, P> = net.regressor(|h, input| h.write_input(input));
+                    let again: SVector<f64, P> = net.observed();
                     again == *phi
                 }
             }
@@ -569,6 +618,7 @@ impl<const D: usize, const N: usize, const P: usize> HumanModel<D, N, P> {
         self.cov.clone_from(&backup.cov);
         if let (FeatureMap::Network(net), Some(h)) = (&mut self.features, backup.history.as_ref()) {
             net.history.copy_from(h);
+            net.window_changed();
         }
     }
 }
@@ -749,6 +799,57 @@ mod tests {
             assert_eq!(&phi.as_slice()[..LAST_HIDDEN], &hidden[..]);
             assert_eq!(phi[LAST_HIDDEN], 1.0);
             assert!(hidden.iter().any(|h| *h != 0.0));
+        }
+    }
+
+    /// A step's candidates (the robot's next state varied, the person's prediction and goal
+    /// fixed) get the forward pass's varphi through the candidates' map, step after step:
+    /// the map is exact and follows the window as it moves.
+    #[test]
+    fn the_network_candidate_regressors_are_the_forward_passs_step_after_step() {
+        let w = default_weights().unwrap();
+        let mut m = network();
+        let mlp = w.network();
+        let mut history = History::new(2, w.history);
+        let mut scratch = MlpScratch::new(&mlp);
+        let mut input = vec![0.0; mlp.input_len()];
+        let goal = Vector2::new(4.0, 1.0);
+        let mut seed = 5;
+        for k in 0..6 {
+            let t = k as f64;
+            let xh = Vector4::new(0.3 * t, 0.1, 0.3, 0.0);
+            let xr = Vector4::new(2.0, 1.0 - 0.2 * t, 0.0, -0.2);
+            m.regressor(&xh, &xr, &goal);
+            history.push(xh.as_slice(), xr.as_slice(), goal.as_slice());
+            let next_h = Vector4::new(0.3 * t + 0.03, 0.1, 0.3, 0.0);
+            for scale in [0.0, 1e-4, 0.01, 0.1, 1.0] {
+                for _ in 0..20 {
+                    let du = Vector2::new(lcg(&mut seed), lcg(&mut seed)) * (10.0 * scale);
+                    // x_R(k+1) under a candidate, dt = 0.1.
+                    let next_r = Vector4::new(
+                        2.0 + 0.005 * du[0],
+                        1.0 - 0.2 * t - 0.02 + 0.005 * du[1],
+                        0.1 * du[0],
+                        -0.2 + 0.1 * du[1],
+                    );
+                    let phi = m.candidate_regressor(&next_h, &next_r, &goal);
+                    history.write_input_with_last(
+                        next_h.as_slice(),
+                        next_r.as_slice(),
+                        goal.as_slice(),
+                        &mut input,
+                    );
+                    let mut hidden = [0.0; LAST_HIDDEN];
+                    mlp.last_hidden(&input, &mut scratch, &mut hidden);
+                    for (a, b) in phi.iter().zip(&hidden) {
+                        assert!(
+                            (a - b).abs() <= 1e-12 * (1.0 + b.abs()),
+                            "step {k}: {a} against {b}"
+                        );
+                    }
+                    assert_eq!(phi[LAST_HIDDEN], 1.0);
+                }
+            }
         }
     }
 

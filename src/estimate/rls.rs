@@ -194,6 +194,18 @@ impl<const P: usize> Covariance<P> {
     /// exploration objective J(u) = ||Sigma_theta(k+2)|| (eqs. risk_seeking, risk_averse).
     pub fn norm_after(&self, phi: &SVector<f64, P>, params: &RlsParams<P>, norm: CovNorm) -> f64 {
         let (g, _, _, _) = gain(&self.f, phi, params);
+        self.norm_after_with_gain(phi, &g, params, norm)
+    }
+
+    /// `norm_after` with the gain g = f(k+1) varphi already computed.
+    fn norm_after_with_gain(
+        &self,
+        phi: &SVector<f64, P>,
+        g: &SVector<f64, P>,
+        params: &RlsParams<P>,
+        norm: CovNorm,
+    ) -> f64 {
+        let g = *g;
         let ua = &self.a * phi;
         let ub = &self.b * phi;
         let (sa, sb) = (phi.dot(&ua) + params.w, phi.dot(&ub));
@@ -513,11 +525,19 @@ impl<const P: usize> NextStep<P> {
         }
         let c = &self.cov;
         let (g, _, _, _) = gain(&c.f, phi, params);
-        let ub = &c.b * phi;
         let v = &self.m * phi;
-        let sb = phi.dot(&ub);
         let s = phi.dot(&v) + params.w;
         let q = params.d_theta.component_mul(&params.d_theta);
+        let x0_diag = |i: usize| self.m[(i, i)] - 2.0 * v[i] * g[i] + s * g[i] * g[i];
+        // The cap: S = diag(s_i) from the diagonal of X, correcting only the capped rows. Each
+        // costs about 20 P: past 0.4 P capped rows the entrywise sum is cheaper (both exact),
+        // decided before the products that only the corrections need.
+        let scale = SVector::<f64, P>::from_fn(|i, _| cap_factor(x0_diag(i) + q[i], params.cap[i]));
+        if 5 * scale.iter().filter(|s| **s < 1.0).count() > 2 * P {
+            return c.norm_after_with_gain(phi, &g, params, norm);
+        }
+        let ub = &c.b * phi;
+        let sb = phi.dot(&ub);
         let (mg, bg) = (&self.m * g, &c.b * g);
         let (gg, vg, ubg) = (g.norm_squared(), v.dot(&g), ub.dot(&g));
         // X0 = M - v g^T - g v^T + s g g^T; B' = B - ub g^T - g ub^T + sb g g^T.
@@ -528,16 +548,9 @@ impl<const P: usize> NextStep<P> {
         };
         let x0_2 = rank_two(self.m2, g.dot(&mg), mg.dot(&v), &v, vg, s);
         let b_2 = rank_two(self.b2, g.dot(&bg), bg.dot(&ub), &ub, ubg, sb);
-        let x0_diag = |i: usize| self.m[(i, i)] - 2.0 * v[i] * g[i] + s * g[i] * g[i];
         let mut x2 = x0_2;
         for i in 0..P {
             x2 += 2.0 * q[i] * x0_diag(i) + q[i] * q[i];
-        }
-        // The cap: S = diag(s_i) from the diagonal of X, correcting only the capped rows. Each
-        // costs about 20 P: past 0.4 P capped rows the entrywise sum is cheaper (both exact).
-        let scale = SVector::<f64, P>::from_fn(|i, _| cap_factor(x0_diag(i) + q[i], params.cap[i]));
-        if 5 * scale.iter().filter(|s| **s < 1.0).count() > 2 * P {
-            return c.norm_after(phi, params, norm);
         }
         let (mut dx, mut db) = (0.0, 0.0);
         let s2 = scale.component_mul(&scale);

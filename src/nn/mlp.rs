@@ -322,6 +322,16 @@ impl Mlp {
         sparse_affine(&self.transposed[i], &self.layers[i].bias, x, out, relu);
     }
 
+    /// W_i^T of layer `i`, `inputs` x `outputs` row-major.
+    pub(crate) fn transposed(&self, i: usize) -> &[f64] {
+        &self.transposed[i]
+    }
+
+    /// out = W_i x + b_i, layer `i`'s pre-activation (as `last_hidden` computes it).
+    pub(crate) fn affine(&self, i: usize, x: &[f64], out: &mut [f64]) {
+        self.dense(i, x, out, false);
+    }
+
     /// Input length.
     pub fn input_len(&self) -> usize {
         self.layers[0].inputs

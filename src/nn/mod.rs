@@ -9,11 +9,13 @@
 //! the last layer online: varphi = [`mlp::Mlp::last_hidden`] (32 values) plus a bias feature.
 
 pub mod input;
+pub mod local;
 pub mod mlp;
 pub mod normalize;
 pub mod weights;
 
 pub use input::{input_len, robot_columns, History, DEFAULT_HISTORY};
+pub use local::LocalAffine;
 pub use mlp::{Layer, Mlp, MlpScratch, LAST_HIDDEN};
 pub use normalize::Normalization;
 pub use weights::{MlpWeights, TrainingInfo};
