@@ -181,7 +181,8 @@ fn same_seed_same_bytes_and_documented_fields() {
         .unwrap();
     assert!((h1["mean_diff"].as_f64().unwrap() - by_hand).abs() <= 1e-15 + 1e-12 * by_hand.abs());
 
-    // Claims: the documented fields, every id, and verdicts that follow the interval.
+    // Claims: the documented fields, every id, and verdicts that follow the interval and the
+    // family-adjusted p.
     let claims = summary["claims"].as_array().unwrap();
     for id in ["H1", "H2", "H3", "table1_order", "nn_order", "influence"] {
         assert!(claims.iter().any(|c| c["id"] == id), "no claim {id}");
@@ -196,6 +197,8 @@ fn same_seed_same_bytes_and_documented_fields() {
             "mean_diff",
             "ci95",
             "p_value",
+            "p_adjusted",
+            "method",
             "verdict",
         ] {
             assert!(c.get(key).is_some(), "claim without {key}: {c}");
@@ -203,11 +206,17 @@ fn same_seed_same_bytes_and_documented_fields() {
         let lo = c["ci95"][0].as_f64().unwrap_or(f64::NEG_INFINITY);
         let hi = c["ci95"][1].as_f64().unwrap_or(f64::INFINITY);
         let excludes_zero = lo > 0.0 || hi < 0.0;
+        let (p, q) = (
+            c["p_value"].as_f64().unwrap(),
+            c["p_adjusted"].as_f64().unwrap(),
+        );
+        assert!(p <= q && q <= 1.0, "p {p}, adjusted {q}");
+        assert_eq!(c["method"], safehri::lab::claims::METHOD);
         let verdict = c["verdict"].as_str().unwrap();
         assert_eq!(
             verdict != "inconclusive",
-            excludes_zero,
-            "verdict {verdict} with interval [{lo}, {hi}]"
+            excludes_zero && q < 0.05,
+            "verdict {verdict} with interval [{lo}, {hi}], adjusted p {q}"
         );
         assert_eq!(c["n"], 2);
     }

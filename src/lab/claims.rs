@@ -1,6 +1,10 @@
 //! The paper's claims, checked on a reproduction: one entry per claim x regime x uncertainty x
-//! safety (and objective), each a paired comparison over the same episodes (`stats::paired`),
-//! with the verdict its 95% interval carries.
+//! safety (and objective), each a paired comparison over the same episodes: the percentile
+//! bootstrap interval of the mean difference and the sign-flip permutation p-value
+//! (`stats::paired_resampled`: both hold for the heavy-tailed differences of episodes where
+//! the paths cross or not), the p-values of one regime's claims adjusted as one family by
+//! Holm's method (`p_adjusted`, `method`). A claim holds or is contradicted only where its
+//! interval excludes zero and its adjusted p is below 0.05.
 //!
 //! - `H1` (risk-seeking improves the model): final held-out error, risk-seeking minus
 //!   risk-neutral, expected negative.
@@ -19,7 +23,14 @@
 
 use crate::config::{HumanModelKind, Objective, Strategy, Uncertainty};
 use crate::lab::experiments::{RunKey, RunSummary, Summary, UNCERTAINTIES};
-use crate::lab::stats::{paired, Claim, Expect};
+use crate::lab::stats::{holm, paired_resampled, Claim, Expect, Verdict};
+
+/// Resamples of the bootstrap and of the permutation test per claim.
+pub const RESAMPLES: usize = 10_000;
+
+/// How a claim's interval and p-values are obtained (`Claim::method`).
+pub const METHOD: &str = "percentile bootstrap 95% interval; sign-flip permutation p; holm over \
+                          the regime's claims";
 
 /// Table I of the paper (interventions, safety on), mean +- SD: (seeking, averse, neutral).
 pub const PAPER_TABLE_I: [(&str, [(f64, f64); 3]); 4] = [
@@ -69,7 +80,9 @@ impl<'a> Ctx<'a> {
         expected: Expect,
         d: Vec<f64>,
     ) {
-        let p = paired(&d);
+        // A seed of its own per claim of the regime, from its position (deterministic).
+        let seed = 0x5afe_0000 ^ self.out.len() as u64;
+        let p = paired_resampled(&d, RESAMPLES, seed);
         let note = if !d.is_empty() && d.iter().all(|x| *x == 0.0) {
             if uncertainty == "intrinsic" {
                 "identical runs: under intrinsic uncertainty Sigma_H does not depend on the \
@@ -95,6 +108,8 @@ impl<'a> Ctx<'a> {
             verdict: p.verdict(expected),
             ci95: p.ci95,
             p_value: p.p_value,
+            p_adjusted: f64::NAN,
+            method: METHOD.into(),
         });
     }
 }
@@ -126,6 +141,13 @@ pub fn check(s: &Summary) -> Vec<Claim> {
             out: Vec::new(),
         };
         regime_claims(&mut c);
+        let adjusted = holm(&c.out.iter().map(|c| c.p_value).collect::<Vec<_>>());
+        for (claim, q) in c.out.iter_mut().zip(adjusted) {
+            claim.p_adjusted = q;
+            if q.is_nan() || q >= 0.05 {
+                claim.verdict = Verdict::Inconclusive;
+            }
+        }
         out.extend(c.out);
     }
     out

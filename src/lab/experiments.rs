@@ -452,6 +452,7 @@ fn config_for(s: &ExperimentSettings, spec: &RunSpec) -> Config {
 }
 
 /// The held-out set a run is measured on (its regressors depend on the model).
+#[derive(Debug, PartialEq)]
 pub enum HeldOut {
     /// Analytic features.
     Linear(HeldOutSet<2, 4, 8>),
@@ -459,63 +460,53 @@ pub enum HeldOut {
     Network(HeldOutSet<2, 4, { LAST_HIDDEN + 1 }>),
 }
 
-/// Everything the runs share: held-out sets per (model, gamma) and the network's weights.
+/// Everything the runs share: the network's weights.
 pub struct Shared {
-    heldouts: Vec<((usize, HumanModelKind, u64), HeldOut)>,
     weights: Option<MlpWeights>,
 }
 
-/// The held-out set of a run: per regime, model and gamma.
-fn heldout_key(spec: &RunSpec) -> (usize, HumanModelKind, u64) {
-    (spec.regime, spec.model, spec.gamma.to_bits())
-}
-
 impl Shared {
-    /// Held-out sets for every (regime, model, gamma) of `specs`, and the weights if a run
-    /// needs them.
+    /// The weights if a run of `specs` needs them.
     pub fn new(s: &ExperimentSettings, specs: &[(RunSpec, &str)]) -> Result<Self> {
         let weights = match specs.iter().find(|(sp, _)| sp.model == HumanModelKind::Mlp) {
             Some((sp, _)) => Some(configured_weights(&s.regimes[sp.regime].base)?),
             None => None,
         };
-        let mut heldouts: Vec<((usize, HumanModelKind, u64), HeldOut)> = Vec::new();
-        for (spec, _) in specs {
-            let key = heldout_key(spec);
-            if heldouts.iter().any(|(k, _)| *k == key) {
-                continue;
-            }
-            let mut c = s.regimes[spec.regime].base.clone();
-            c.human.gamma = spec.gamma;
-            let person = s.person_with(spec.regime, spec.gamma);
-            let (r, n, seed) = (s.heldout_rollouts, s.heldout_steps, s.seed.wrapping_add(77));
-            let set = match (spec.model, &weights) {
-                (HumanModelKind::Mlp, Some(w)) => {
-                    let model = HumanModel::network(w, &c.estimator, &c.network)?;
-                    HeldOut::Network(HeldOutSet::generate(
-                        &c, &person, &s.scene, r, n, seed, &model,
-                    ))
-                }
-                _ => {
-                    let model = HumanModel::new(&c.estimator, &c.human, c.dt)?;
-                    HeldOut::Linear(HeldOutSet::generate(
-                        &c, &person, &s.scene, r, n, seed, &model,
-                    ))
-                }
-            };
-            heldouts.push((key, set));
-        }
-        Ok(Shared { heldouts, weights })
+        Ok(Shared { weights })
     }
+}
 
-    fn heldout(&self, spec: &RunSpec) -> &HeldOut {
-        let key = heldout_key(spec);
-        &self
-            .heldouts
-            .iter()
-            .find(|(k, _)| *k == key)
-            .expect("a held-out set per (regime, model, gamma) of the specs")
-            .1
-    }
+/// The held-out set of one episode of `spec`: `heldout_rollouts` rollouts of the person of its
+/// regime and gamma from `seed`, with the regressors of its model. Drawn per episode (from the
+/// episode's seed, so every run of the episode meets the same set): with one set for all the
+/// episodes of a seed set, the paired comparisons were conditional on those few rollouts, and
+/// verdicts that held on one seed set were contradicted on another (the set's own variation,
+/// which no within-set test sees).
+fn heldout_set(
+    s: &ExperimentSettings,
+    spec: &RunSpec,
+    weights: Option<&MlpWeights>,
+    seed: u64,
+) -> Result<HeldOut> {
+    let mut c = s.regimes[spec.regime].base.clone();
+    c.human.gamma = spec.gamma;
+    let person = s.person_with(spec.regime, spec.gamma);
+    let (r, n) = (s.heldout_rollouts, s.heldout_steps);
+    Ok(match (spec.model, weights) {
+        (HumanModelKind::Mlp, Some(w)) => {
+            let model = HumanModel::network(w, &c.estimator, &c.network)?;
+            HeldOut::Network(HeldOutSet::generate(
+                &c, &person, &s.scene, r, n, seed, &model,
+            ))
+        }
+        (HumanModelKind::Mlp, None) => return Err(Error::Weights("no weights loaded".into())),
+        _ => {
+            let model = HumanModel::new(&c.estimator, &c.human, c.dt)?;
+            HeldOut::Linear(HeldOutSet::generate(
+                &c, &person, &s.scene, r, n, seed, &model,
+            ))
+        }
+    })
 }
 
 /// Runs every episode of one spec. Episode i uses the same scene and noise in every run.
@@ -529,7 +520,13 @@ pub fn run_one(s: &ExperimentSettings, spec: &RunSpec, shared: &Shared) -> Resul
         c.seed = rng.random();
         let noise_seed: u64 = rng.random();
         let scene = Scene::<2, 4>::draw(&s.scene, &mut rng);
-        let log = match shared.heldout(spec) {
+        let heldout = heldout_set(
+            s,
+            spec,
+            shared.weights.as_ref(),
+            episode_seed(s.seed, i).wrapping_add(77),
+        )?;
+        let log = match &heldout {
             HeldOut::Network(h) => {
                 let w = shared
                     .weights
@@ -736,4 +733,29 @@ pub fn run_grid(
         claims: Vec::new(),
     };
     Ok((summary, results))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every run of an episode is measured on the same held-out rollouts (the pairing), and
+    /// another episode on other ones (the pairs are independent replicates).
+    #[test]
+    fn each_episode_has_its_own_held_out_set_and_its_runs_share_it() {
+        let s = ExperimentSettings::default();
+        let spec = |strategy| RunSpec {
+            regime: 0,
+            objective: Objective::SigmaNorm,
+            model: HumanModelKind::Linear,
+            uncertainty: Uncertainty::Full,
+            strategy,
+            safety: true,
+            gamma: s.gamma,
+        };
+        let seed = |i| episode_seed(s.seed, i).wrapping_add(77);
+        let set = |strategy, i| heldout_set(&s, &spec(strategy), None, seed(i)).unwrap();
+        assert_eq!(set(Strategy::RiskSeeking, 0), set(Strategy::RiskNeutral, 0));
+        assert_ne!(set(Strategy::RiskNeutral, 0), set(Strategy::RiskNeutral, 1));
+    }
 }

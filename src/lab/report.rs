@@ -213,8 +213,10 @@ pub fn table_md(s: &Summary) -> String {
     let _ = writeln!(
         t,
         "Every run of a regime uses the same episodes (seeds in summary.json `episode_seeds`), so the \
-         claims are paired comparisons: mean difference, its 95% interval (paired t) and p-value; a \
-         claim holds or is contradicted only where the interval excludes zero.\n"
+         claims are paired comparisons: mean difference, its 95% interval (percentile bootstrap), \
+         the sign-flip permutation p-value and that p adjusted by Holm's method over the regime's \
+         claims; a claim holds or is contradicted only where the interval excludes zero and the \
+         adjusted p is below 0.05.\n"
     );
     glance(&mut t, s);
     for (i, r) in s.regimes.iter().enumerate() {
@@ -232,13 +234,13 @@ pub fn table_md(s: &Summary) -> String {
         table_i(&mut t, &v);
         let _ = writeln!(
             t,
-            "\n| claim | uncertainty | safety | objective | compared | n | mean diff | 95% interval | p | verdict | paper | note |"
+            "\n| claim | uncertainty | safety | objective | compared | n | mean diff | 95% interval | p | p (Holm) | verdict | paper | note |"
         );
-        let _ = writeln!(t, "|---|---|---|---|---|---|---|---|---|---|---|---|");
+        let _ = writeln!(t, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
         for c in s.claims.iter().filter(|c| c.regime == r.name) {
             let _ = writeln!(
                 t,
-                "| {} | {} | {} | {} | {} | {} | {:+.3e} | [{:+.3e}, {:+.3e}] | {:.3} | {} | {} | {} |",
+                "| {} | {} | {} | {} | {} | {} | {:+.3e} | [{:+.3e}, {:+.3e}] | {:.3} | {:.3} | {} | {} | {} |",
                 c.id,
                 c.uncertainty,
                 c.safety,
@@ -249,6 +251,7 @@ pub fn table_md(s: &Summary) -> String {
                 c.ci95[0],
                 c.ci95[1],
                 c.p_value,
+                c.p_adjusted,
                 verdict_name(c.verdict),
                 c.paper,
                 c.note

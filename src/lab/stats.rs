@@ -159,14 +159,26 @@ pub struct Claim {
     pub n: usize,
     /// Mean paired difference.
     pub mean_diff: f64,
-    /// Its 95% confidence interval (paired t).
+    /// Its 95% confidence interval (the percentile bootstrap of the mean difference).
     pub ci95: [f64; 2],
-    /// Two-sided p-value.
+    /// Two-sided p-value (the sign-flip permutation test).
     pub p_value: f64,
-    /// `holds`, `contradicted` or `inconclusive`.
+    /// `p_value` adjusted for the family of the regime's claims (`method`).
+    #[serde(default = "not_adjusted")]
+    pub p_adjusted: f64,
+    /// How `ci95`, `p_value` and `p_adjusted` were obtained.
+    #[serde(default)]
+    pub method: String,
+    /// `holds`, `contradicted` or `inconclusive`: `holds` or `contradicted` only where the
+    /// interval excludes zero and `p_adjusted` is below 0.05.
     pub verdict: Verdict,
     /// Why a verdict is what it is where the numbers alone do not say (empty otherwise).
     pub note: String,
+}
+
+/// `p_adjusted` of a claim read from a summary written before it existed.
+fn not_adjusted() -> f64 {
+    f64::NAN
 }
 
 /// The exact (Clopper-Pearson) two-sided interval of a rate at `confidence` (for example
