@@ -21,7 +21,9 @@ fi
 # ~/.cache/safehri-tools (SAFEHRI_TOOLS) and reused: the first time it takes about 10 minutes
 # on 2 cores (it builds arrow, and bindgen, which needs libclang), later runs none.
 TOOLS="${SAFEHRI_TOOLS:-$HOME/.cache/safehri-tools}"
-if ! RUST_BACKTRACE=0 "$TOOLS/bin/fmi-sim" --version 2>&1 | grep -q "fmi-sim 0.7.0"; then
+# (fmi-sim 0.7.0 prints its version as an error and exits 1: read the text, not the status.)
+version=$(RUST_BACKTRACE=0 "$TOOLS/bin/fmi-sim" --version 2>&1 || true)
+if ! grep -q "fmi-sim 0.7.0" <<< "$version"; then
   if ! ldconfig -p | grep -q libclang; then
     echo "== apt-get install libclang-dev (bindgen of fmi-sim)"
     export DEBIAN_FRONTEND=noninteractive

@@ -1075,8 +1075,8 @@ mod tests {
     }
 
     /// The precomputed objective is the entry-by-entry one in every mode: the paper's drift
-    /// and the trace norm (which it hands over), no cap, and a cap on one parameter only
-    /// (the fast path with its row correction).
+    /// and the trace norm (which it hands over), no cap, a cap on one parameter only (the
+    /// fast path with its row correction) and caps on most (handed over too).
     #[test]
     fn the_precomputed_objective_agrees_in_every_mode() {
         const P: usize = 4;
@@ -1091,6 +1091,8 @@ mod tests {
             (bounded::<P>(0.05, 0.02, 3), CovNorm::Trace),
             (bounded::<P>(0.05, f64::INFINITY, 3), CovNorm::Frobenius),
             (one_cap, CovNorm::Frobenius),
+            // Every parameter capped soon: the entrywise sum it hands over to.
+            (bounded::<P>(0.05, 0.02, 3), CovNorm::Frobenius),
         ];
         for (prm, norm) in modes {
             let mut cov = Covariance::<P>::initial(&SVector::from_element(1.0), 1.0, 0.015);
