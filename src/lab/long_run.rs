@@ -200,6 +200,9 @@ pub struct StepRecord<'a, const D: usize, const N: usize> {
     pub next: (&'a SVector<f64, N>, &'a SVector<f64, N>),
 }
 
+/// The stream of a run's random generator its held-out rollouts are drawn from.
+const HELDOUT_STREAM: u64 = 0x4e1d;
+
 /// Runs `agent` for `settings.steps` periods in the scene drawn from `rng`, against a person
 /// of `settings.person`; `progress(done)` is called every 1000 steps.
 pub fn run<const D: usize, const N: usize, const P: usize>(
@@ -226,6 +229,12 @@ pub fn run_traced<const D: usize, const N: usize, const P: usize>(
         settings.gains.as_ref().unwrap_or(&c.human),
         c.dt,
     );
+    // The held-out rollouts from a stream of their own, fixed before the run: the run's
+    // draws (goals redrawn when reached, the person's noise) depend on the robot's path, so
+    // drawing them after the run gave the two arms of a paired comparison different held-out
+    // sets. (A stream of the same key: the run's own draws are unchanged.)
+    let mut heldout_rng = rng.clone();
+    heldout_rng.set_stream(HELDOUT_STREAM);
     let scene = Scene::<D, N>::draw(&settings.scene, rng);
     let (mut x_r, mut x_h) = (scene.robot, scene.human);
     let world = settings.scene.world;
@@ -295,7 +304,7 @@ pub fn run_traced<const D: usize, const N: usize, const P: usize>(
         report.j_gain = gain_sum / gain_n as f64;
     }
     if settings.heldout_rollouts > 0 {
-        let set = heldout_set(agent, settings.person, settings, rng);
+        let set = heldout_set(agent, settings.person, settings, &mut heldout_rng);
         if let Some(model) = agent.model(0) {
             report.heldout_error_final = set.error(model);
         }
