@@ -64,15 +64,17 @@ impl PartialEq for NetworkFeatures {
 }
 
 impl NetworkFeatures {
-    /// Allocates the buffers (once per model, and once after a restore).
-    fn buffers(mlp: &Mlp, history: &History, buffers: &mut Option<Buffers>) {
-        if buffers.is_none() {
-            *buffers = Some(Buffers {
-                scratch: MlpScratch::new(mlp),
-                input: vec![0.0; mlp.input_len()],
-                candidates: LocalAffine::new(mlp, robot_columns(history.dim(), history.history())),
-            });
-        }
+    /// The buffers, allocated the first time (once per model, and once after a restore).
+    fn buffers<'a>(
+        mlp: &Mlp,
+        history: &History,
+        buffers: &'a mut Option<Buffers>,
+    ) -> &'a mut Buffers {
+        buffers.get_or_insert_with(|| Buffers {
+            scratch: MlpScratch::new(mlp),
+            input: vec![0.0; mlp.input_len()],
+            candidates: LocalAffine::new(mlp, robot_columns(history.dim(), history.history())),
+        })
     }
 
     /// Forgets the candidates' map (the window changed).
@@ -84,8 +86,7 @@ impl NetworkFeatures {
 
     /// varphi of the current window (a forward pass).
     fn observed<const P: usize>(&mut self) -> SVector<f64, P> {
-        Self::buffers(&self.mlp, &self.history, &mut self.buffers);
-        let b = self.buffers.as_mut().expect("allocated above");
+        let b = Self::buffers(&self.mlp, &self.history, &mut self.buffers);
         self.history.write_input(&mut b.input);
         let mut hidden = [0.0; LAST_HIDDEN];
         self.mlp.last_hidden(&b.input, &mut b.scratch, &mut hidden);
@@ -101,8 +102,7 @@ impl NetworkFeatures {
         x_r: &[f64],
         goal: &[f64],
     ) -> SVector<f64, P> {
-        Self::buffers(&self.mlp, &self.history, &mut self.buffers);
-        let b = self.buffers.as_mut().expect("allocated above");
+        let b = Self::buffers(&self.mlp, &self.history, &mut self.buffers);
         self.history
             .write_input_with_last(x_h, x_r, goal, &mut b.input);
         let mut hidden = [0.0; LAST_HIDDEN];
@@ -776,26 +776,70 @@ mod tests {
         assert!(wrong_dim.unwrap_err().to_string().contains("D = 3"));
     }
 
+    /// The shipped network evaluated directly on an input window of its own: what a network
+    /// model's regressors are checked against, along a test walk.
+    struct DirectNetwork {
+        mlp: Mlp,
+        history: History,
+        scratch: MlpScratch,
+        input: Vec<f64>,
+    }
+
+    impl DirectNetwork {
+        const GOAL: Vector2<f64> = Vector2::new(4.0, 1.0);
+
+        fn new() -> Self {
+            let w = default_weights().unwrap();
+            let mlp = w.network();
+            DirectNetwork {
+                history: History::new(2, w.history),
+                scratch: MlpScratch::new(&mlp),
+                input: vec![0.0; mlp.input_len()],
+                mlp,
+            }
+        }
+
+        /// The person's and the robot's state at step k of the walk.
+        fn walk(k: usize) -> (Vector4<f64>, Vector4<f64>) {
+            let t = k as f64;
+            (
+                Vector4::new(0.3 * t, 0.1, 0.3, 0.0),
+                Vector4::new(2.0, 1.0 - 0.2 * t, 0.0, -0.2),
+            )
+        }
+
+        /// Records (x_h, x_r, GOAL) in the window, then `hidden(fill)`.
+        fn observe(
+            &mut self,
+            x_h: &Vector4<f64>,
+            x_r: &Vector4<f64>,
+            fill: impl FnOnce(&History, &mut [f64]),
+        ) -> [f64; LAST_HIDDEN] {
+            self.history
+                .push(x_h.as_slice(), x_r.as_slice(), Self::GOAL.as_slice());
+            self.hidden(fill)
+        }
+
+        /// The last hidden layer on the input `fill` writes from the window.
+        fn hidden(&mut self, fill: impl FnOnce(&History, &mut [f64])) -> [f64; LAST_HIDDEN] {
+            fill(&self.history, &mut self.input);
+            let mut hidden = [0.0; LAST_HIDDEN];
+            self.mlp
+                .last_hidden(&self.input, &mut self.scratch, &mut hidden);
+            hidden
+        }
+    }
+
     /// varphi of the network model is the network's last hidden layer on the input window,
     /// then a 1 (the bias feature), computed here from the window directly.
     #[test]
     fn the_network_regressor_is_the_last_hidden_layer_and_a_one() {
-        let w = default_weights().unwrap();
         let mut m = network();
-        let mlp = w.network();
-        let mut history = History::new(2, w.history);
-        let mut scratch = MlpScratch::new(&mlp);
-        let mut input = vec![0.0; mlp.input_len()];
-        let goal = Vector2::new(4.0, 1.0);
+        let mut direct = DirectNetwork::new();
         for k in 0..5 {
-            let t = k as f64;
-            let xh = Vector4::new(0.3 * t, 0.1, 0.3, 0.0);
-            let xr = Vector4::new(2.0, 1.0 - 0.2 * t, 0.0, -0.2);
-            let phi = m.regressor(&xh, &xr, &goal);
-            history.push(xh.as_slice(), xr.as_slice(), goal.as_slice());
-            history.write_input(&mut input);
-            let mut hidden = [0.0; LAST_HIDDEN];
-            mlp.last_hidden(&input, &mut scratch, &mut hidden);
+            let (xh, xr) = DirectNetwork::walk(k);
+            let phi = m.regressor(&xh, &xr, &DirectNetwork::GOAL);
+            let hidden = direct.observe(&xh, &xr, |h, input| h.write_input(input));
             assert_eq!(&phi.as_slice()[..LAST_HIDDEN], &hidden[..]);
             assert_eq!(phi[LAST_HIDDEN], 1.0);
             assert!(hidden.iter().any(|h| *h != 0.0));
@@ -807,20 +851,15 @@ mod tests {
     /// the map is exact and follows the window as it moves.
     #[test]
     fn the_network_candidate_regressors_are_the_forward_passs_step_after_step() {
-        let w = default_weights().unwrap();
         let mut m = network();
-        let mlp = w.network();
-        let mut history = History::new(2, w.history);
-        let mut scratch = MlpScratch::new(&mlp);
-        let mut input = vec![0.0; mlp.input_len()];
-        let goal = Vector2::new(4.0, 1.0);
+        let mut direct = DirectNetwork::new();
+        let goal = DirectNetwork::GOAL;
         let mut seed = 5;
         for k in 0..6 {
             let t = k as f64;
-            let xh = Vector4::new(0.3 * t, 0.1, 0.3, 0.0);
-            let xr = Vector4::new(2.0, 1.0 - 0.2 * t, 0.0, -0.2);
+            let (xh, xr) = DirectNetwork::walk(k);
             m.regressor(&xh, &xr, &goal);
-            history.push(xh.as_slice(), xr.as_slice(), goal.as_slice());
+            direct.observe(&xh, &xr, |h, input| h.write_input(input));
             let next_h = Vector4::new(0.3 * t + 0.03, 0.1, 0.3, 0.0);
             for scale in [0.0, 1e-4, 0.01, 0.1, 1.0] {
                 for _ in 0..20 {
@@ -833,14 +872,14 @@ mod tests {
                         -0.2 + 0.1 * du[1],
                     );
                     let phi = m.candidate_regressor(&next_h, &next_r, &goal);
-                    history.write_input_with_last(
-                        next_h.as_slice(),
-                        next_r.as_slice(),
-                        goal.as_slice(),
-                        &mut input,
-                    );
-                    let mut hidden = [0.0; LAST_HIDDEN];
-                    mlp.last_hidden(&input, &mut scratch, &mut hidden);
+                    let hidden = direct.hidden(|h, input| {
+                        h.write_input_with_last(
+                            next_h.as_slice(),
+                            next_r.as_slice(),
+                            goal.as_slice(),
+                            input,
+                        )
+                    });
                     for (a, b) in phi.iter().zip(&hidden) {
                         assert!(
                             (a - b).abs() <= 1e-12 * (1.0 + b.abs()),

@@ -23,7 +23,7 @@
 
 use crate::config::{HumanModelKind, Objective, Strategy, Uncertainty};
 use crate::lab::experiments::{RunKey, RunSummary, Summary, UNCERTAINTIES};
-use crate::lab::stats::{holm, paired_resampled, Claim, Expect, Verdict};
+use crate::lab::stats::{adjusted_verdict, holm, paired_resampled, Claim, Expect, Verdict};
 
 /// Resamples of the bootstrap and of the permutation test per claim.
 pub const RESAMPLES: usize = 10_000;
@@ -105,7 +105,8 @@ impl<'a> Ctx<'a> {
             expected,
             n: p.n,
             mean_diff: p.mean_diff,
-            verdict: p.verdict(expected),
+            // Set with `p_adjusted`, once the regime's family is known (`check`).
+            verdict: Verdict::Inconclusive,
             ci95: p.ci95,
             p_value: p.p_value,
             p_adjusted: f64::NAN,
@@ -144,9 +145,7 @@ pub fn check(s: &Summary) -> Vec<Claim> {
         let adjusted = holm(&c.out.iter().map(|c| c.p_value).collect::<Vec<_>>());
         for (claim, q) in c.out.iter_mut().zip(adjusted) {
             claim.p_adjusted = q;
-            if q.is_nan() || q >= 0.05 {
-                claim.verdict = Verdict::Inconclusive;
-            }
+            claim.verdict = adjusted_verdict(claim.ci95, claim.expected, q);
         }
         out.extend(c.out);
     }

@@ -476,6 +476,11 @@ impl Shared {
     }
 }
 
+/// The seed of episode `i`'s held-out rollouts (every run of the episode meets the same ones).
+fn heldout_seed(s: &ExperimentSettings, i: usize) -> u64 {
+    episode_seed(s.seed, i).wrapping_add(77)
+}
+
 /// The held-out set of one episode of `spec`: `heldout_rollouts` rollouts of the person of its
 /// regime and gamma from `seed`, with the regressors of its model. Drawn per episode (from the
 /// episode's seed, so every run of the episode meets the same set): with one set for all the
@@ -520,12 +525,7 @@ pub fn run_one(s: &ExperimentSettings, spec: &RunSpec, shared: &Shared) -> Resul
         c.seed = rng.random();
         let noise_seed: u64 = rng.random();
         let scene = Scene::<2, 4>::draw(&s.scene, &mut rng);
-        let heldout = heldout_set(
-            s,
-            spec,
-            shared.weights.as_ref(),
-            episode_seed(s.seed, i).wrapping_add(77),
-        )?;
+        let heldout = heldout_set(s, spec, shared.weights.as_ref(), heldout_seed(s, i))?;
         let log = match &heldout {
             HeldOut::Network(h) => {
                 let w = shared
@@ -753,8 +753,8 @@ mod tests {
             safety: true,
             gamma: s.gamma,
         };
-        let seed = |i| episode_seed(s.seed, i).wrapping_add(77);
-        let set = |strategy, i| heldout_set(&s, &spec(strategy), None, seed(i)).unwrap();
+        let set =
+            |strategy, i| heldout_set(&s, &spec(strategy), None, heldout_seed(&s, i)).unwrap();
         assert_eq!(set(Strategy::RiskSeeking, 0), set(Strategy::RiskNeutral, 0));
         assert_ne!(set(Strategy::RiskNeutral, 0), set(Strategy::RiskNeutral, 1));
     }

@@ -17,7 +17,7 @@ use crate::config::{Config, Objective, Strategy};
 use crate::error::Result;
 use crate::lab::long_run::{run_episode, run_indexed, RunReport, RunSettings};
 use crate::lab::people::PersonKind;
-use crate::lab::stats::{holm, paired_resampled, Verdict};
+use crate::lab::stats::{adjusted_verdict, holm, paired_resampled, Expect, Verdict};
 use serde::Serialize;
 
 /// What the study runs.
@@ -199,12 +199,8 @@ pub fn study(config: &Config, settings: &StudySettings) -> Result<Vec<Comparison
 /// `holds` where seeking lowers the error (interval below zero, adjusted p < 0.05),
 /// `contradicted` where it raises it, `inconclusive` otherwise.
 pub fn verdict(mean_diff: f64, ci95: [f64; 2], p_adjusted: f64) -> Verdict {
-    if p_adjusted >= 0.05 || !mean_diff.is_finite() {
-        Verdict::Inconclusive
-    } else if ci95[1] < 0.0 {
-        Verdict::Holds
-    } else if ci95[0] > 0.0 {
-        Verdict::Contradicted
+    if mean_diff.is_finite() {
+        adjusted_verdict(ci95, Expect::Negative, p_adjusted)
     } else {
         Verdict::Inconclusive
     }

@@ -122,17 +122,33 @@ impl Paired {
         }
     }
 
-    /// The verdict for a claim that predicts `expect`.
+    /// The verdict for a claim that predicts `expect` (`interval_verdict` of `ci95`).
     pub fn verdict(&self, expect: Expect) -> Verdict {
-        let [lo, hi] = self.ci95;
-        let (below, above) = (hi < 0.0, lo > 0.0);
-        match expect {
-            Expect::Negative if below => Verdict::Holds,
-            Expect::Negative if above => Verdict::Contradicted,
-            Expect::Positive if above => Verdict::Holds,
-            Expect::Positive if below => Verdict::Contradicted,
-            _ => Verdict::Inconclusive,
-        }
+        interval_verdict(self.ci95, expect)
+    }
+}
+
+/// The verdict of the interval `ci95` for a claim that predicts `expect`: `holds` or
+/// `contradicted` where it excludes zero on that side or the other, else `inconclusive`.
+pub fn interval_verdict(ci95: [f64; 2], expect: Expect) -> Verdict {
+    let [lo, hi] = ci95;
+    let (below, above) = (hi < 0.0, lo > 0.0);
+    match expect {
+        Expect::Negative if below => Verdict::Holds,
+        Expect::Negative if above => Verdict::Contradicted,
+        Expect::Positive if above => Verdict::Holds,
+        Expect::Positive if below => Verdict::Contradicted,
+        _ => Verdict::Inconclusive,
+    }
+}
+
+/// `interval_verdict` of a comparison in a family: `inconclusive` unless its p adjusted for
+/// the family is below 0.05 (NaN counts as not).
+pub fn adjusted_verdict(ci95: [f64; 2], expect: Expect, p_adjusted: f64) -> Verdict {
+    if p_adjusted.is_nan() || p_adjusted >= 0.05 {
+        Verdict::Inconclusive
+    } else {
+        interval_verdict(ci95, expect)
     }
 }
 
