@@ -233,10 +233,13 @@ fn config_errors_name_the_field() {
 
 #[test]
 fn several_humans_each_constrain_the_robot() {
-    let c = Config {
+    let mut c = Config {
         humans: 2,
         ..Config::default()
     };
+    // The paper's reference, as the one-person agent below uses: with two people near, the
+    // default's would go around them, and the two answers would differ by the reference.
+    c.explore.neutral = safehri::config::Neutral::Feedback;
     let mut agent = PlanarAgent::new(c.clone()).unwrap();
     // Robot between two people, moving fast toward the second one.
     let robot = Vector4::new(0.0, 0.0, 2.0, 0.0);

@@ -400,15 +400,17 @@ fn the_cli_refuses_crowds_it_cannot_run() {
 /// The default fallback earns its place: on the same episodes (a seed not used in tuning),
 /// keeping the most distance over the next second keeps the crowd farther and collides less
 /// while moving than the least violation of every row alike and than imminent-first, for both
-/// kinds of people.
+/// kinds of people. On the paper's reference, which drives into the crowd and leaves the
+/// fallback much to do (the detour avoids most of the conflicts: the next test).
 #[test]
 fn the_default_fallback_beats_the_others_on_the_same_episodes() {
-    use safehri::config::Fallback;
+    use safehri::config::{Fallback, Neutral};
     let d_min = Config::default().safety.d_min;
     for kind in CrowdKind::ALL {
         let s = CrowdSettings::new(kind);
         let run = |fallback: Fallback| {
             let mut c = crowd_config(8, Strategy::RiskNeutral);
+            c.explore.neutral = Neutral::Feedback;
             c.safety.fallback = fallback;
             run_crowd_episodes(&c, &s, 0, 60, 23, 2, &|_| {}).unwrap()
         };
@@ -439,6 +441,55 @@ fn the_default_fallback_beats_the_others_on_the_same_episodes() {
             "{kind}: {} vs {}",
             a.min_distance,
             b.min_distance
+        );
+    }
+}
+
+/// The default reference earns its place: on the same 60 episodes of 8 people (a seed not
+/// used in tuning), going around the people's predicted paths reaches at least as many goals
+/// among the crowd as driving straight at the goal (and about as many among walkers), with
+/// fewer infeasible steps and fewer interventions, for both kinds of people. (Steps below d_min are fewer too over 1000 episodes, docs/safety.md,
+/// but 60 episodes are too few to tell: one episode's approach dominates them.)
+#[test]
+fn the_detour_reaches_more_goals_with_fewer_conflicts_than_the_papers_reference() {
+    use safehri::config::Neutral;
+    let d_min = Config::default().safety.d_min;
+    assert_eq!(Config::default().explore.neutral, Neutral::Detour);
+    for kind in CrowdKind::ALL {
+        let s = CrowdSettings::new(kind);
+        let run = |neutral: Neutral| {
+            let mut c = crowd_config(8, Strategy::RiskNeutral);
+            c.explore.neutral = neutral;
+            aggregate(
+                &run_crowd_episodes(&c, &s, 0, 60, 23, 2, &|_| {}).unwrap(),
+                d_min,
+            )
+        };
+        let (detour, paper) = (run(Neutral::Detour), run(Neutral::Feedback));
+        // Among the crowd the detour gets through where the straight path is blocked; the
+        // walkers' stream leaves few gaps wide enough, so there the goals stay within noise
+        // (1000 episodes: +0.5%, interval -1.3 to +2.3%, docs/safety.md).
+        let slack = match kind {
+            CrowdKind::Crowd => 0,
+            CrowdKind::Walkers => 3,
+        };
+        assert!(
+            detour.goals_reached + slack >= paper.goals_reached,
+            "{kind}: goals {} vs {}",
+            detour.goals_reached,
+            paper.goals_reached
+        );
+        assert!(
+            detour.infeasible_steps < paper.infeasible_steps,
+            "{kind}: infeasible {} vs {}",
+            detour.infeasible_steps,
+            paper.infeasible_steps
+        );
+        assert!(
+            detour.interventions < paper.interventions,
+            "{kind}: interventions {} vs {}",
+            detour.interventions,
+            paper.interventions
         );
     }
 }

@@ -4,11 +4,12 @@
 
 use super::validity::{keep_within, INPUT_LIMIT};
 use super::{Agent, Observation, StepOutput};
-use crate::config::{Objective, Strategy, MAX_HORIZON};
+use crate::config::{Neutral, Objective, Strategy, MAX_HORIZON};
 use crate::dynamics::DoubleIntegrator;
 use crate::error::{Error, Result};
 use crate::estimate::plausible::bound_prediction_covariance;
 use crate::estimate::NextStep;
+use crate::explore::detour::Detour;
 use crate::explore::objective::{
     future_regressors, risk_neutral_path, ObjectiveEvaluator, PersonAhead,
 };
@@ -220,8 +221,28 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
         // 3: reference.
         let monitor = SafetyMonitor::<D, N>::from_config(cfg);
         let (lo, hi) = monitor.control_box(&obs.robot);
-        let neutral =
-            risk_neutral::<D, N>(&obs.robot, &obs.robot_goal, cfg.robot.k_p, cfg.robot.k_v);
+        let neutral = match cfg.explore.neutral {
+            Neutral::Feedback => {
+                risk_neutral::<D, N>(&obs.robot, &obs.robot_goal, cfg.robot.k_p, cfg.robot.k_v)
+            }
+            Neutral::Detour => {
+                let detour = Detour {
+                    k_p: cfg.robot.k_p,
+                    k_v: cfg.robot.k_v,
+                    top_speed: cfg.robot.v_max,
+                    clearance: cfg.safety.d_min + cfg.explore.detour_margin,
+                    horizon: cfg.explore.detour_horizon,
+                    crowd: crate::explore::detour::CROWD,
+                };
+                detour
+                    .choose(
+                        &obs.robot,
+                        &obs.robot_goal,
+                        &self.scratch.beliefs[..present],
+                    )
+                    .u
+            }
+        };
         let strategy = cfg.explore.strategy;
         let (reference, objective, objective_neutral) = match strategy {
             Strategy::RiskNeutral => (neutral, f64::NAN, f64::NAN),

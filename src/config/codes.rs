@@ -198,6 +198,22 @@ codes!(Objective {
     PredictiveVariance = 2, "predictive_variance";
 });
 
+/// The risk-neutral reference (`explore.neutral`), also the exploring strategies' anchor.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Neutral {
+    /// The paper's feedback u = -K (x_R - x_G^R), straight at the goal.
+    Feedback,
+    /// The same feedback towards a velocity target that keeps clear of the people's predicted
+    /// paths over `explore.detour_horizon` (`explore::detour`); the paper's where it is clear.
+    Detour,
+}
+
+codes!(Neutral {
+    Feedback = 0, "feedback";
+    Detour = 1, "detour";
+});
+
 codes!(Strategy {
     RiskNeutral = 0, "risk_neutral";
     RiskSeeking = 1, "risk_seeking";

@@ -9,7 +9,7 @@ pub mod codes;
 pub mod reference;
 
 pub use codes::{
-    CovNorm, Drift, Fallback, HumanModelKind, Objective, Pooling, Strategy, Uncertainty,
+    CovNorm, Drift, Fallback, HumanModelKind, Neutral, Objective, Pooling, Strategy, Uncertainty,
 };
 
 use crate::budget::StepShape;
@@ -167,6 +167,13 @@ pub struct ExploreConfig {
     /// the variance is evaluated at (1 ..= `MAX_HORIZON`; the network model uses the next
     /// state's regressor alone, its history cannot be rolled forward without the person).
     pub horizon: usize,
+    /// The risk-neutral reference: the paper's `feedback` or a `detour` around the people's
+    /// predicted paths (also the anchor the exploring strategies search around).
+    pub neutral: Neutral,
+    /// `neutral = "detour"`: how far ahead the paths are compared (s).
+    pub detour_horizon: f64,
+    /// `neutral = "detour"`: the clearance kept over the horizon beyond d_min (m).
+    pub detour_margin: f64,
 }
 
 /// The largest `explore.horizon`.
@@ -300,6 +307,9 @@ impl Default for ExploreConfig {
             goal_aware: true,
             trust: 0.5,
             horizon: 5,
+            neutral: Neutral::Detour,
+            detour_horizon: 3.0,
+            detour_margin: 0.5,
         }
     }
 }
@@ -335,6 +345,7 @@ impl Config {
         c.estimator.jump_distance = 0.0;
         c.safety.backstop = false;
         c.explore.goal_aware = false;
+        c.explore.neutral = Neutral::Feedback;
         c
     }
 
@@ -576,6 +587,13 @@ impl Config {
                 format!("must be in 1..={MAX_HORIZON}, got {}", x.horizon),
             ));
         }
+        if !(x.detour_horizon > 0.0 && x.detour_horizon <= 30.0) {
+            return Err(Error::config(
+                "explore.detour_horizon",
+                format!("must be in (0, 30] s, got {}", x.detour_horizon),
+            ));
+        }
+        non_negative("explore.detour_margin", x.detour_margin)?;
         if x.refine > 16 {
             return Err(Error::config(
                 "explore.refine",
@@ -704,6 +722,12 @@ mod tests {
             Pooling::code,
             Pooling::from_code,
             Pooling::name,
+        );
+        check(
+            Neutral::ALL,
+            Neutral::code,
+            Neutral::from_code,
+            Neutral::name,
         );
         assert_eq!(
             "risk_averse".parse::<Strategy>().unwrap(),

@@ -5,7 +5,7 @@
 //! docs/settings.md is this table as Markdown (`safehri config --reference`); a test keeps it
 //! fresh, another that every key has a row and every row a key.
 
-use super::{Config, Fallback, HumanModelKind, Objective, Pooling, Strategy, Uncertainty};
+use super::{Config, Fallback, HumanModelKind, Neutral, Objective, Pooling, Strategy, Uncertainty};
 use serde_json::Value;
 
 /// One configuration key.
@@ -91,6 +91,9 @@ pub const SETTINGS: &[Setting] = &[
     row("explore.goal_aware", "", "The exploring reference stays within trust |u_neutral| of the risk-neutral one, so the robot still does its task (false: the paper's pure argmax / argmin).", Some("goal_aware")),
     row("explore.trust", "", "Radius of that trust region relative to |u_neutral|.", Some("trust")),
     row("explore.horizon", "periods", "`predictive_variance`: predicted states ahead at which the variance is evaluated (the network model: the next one only).", None),
+    row("explore.neutral", "", "The risk-neutral reference (and the exploring strategies' anchor): `feedback` (the paper's u = -K (x_R - x_G^R)) or `detour` (the same feedback towards a velocity target that keeps d_min + `explore.detour_margin` from the people's predicted paths; the paper's where that is clear or fewer than two people are near).", None),
+    row("explore.detour_horizon", "s", "`neutral = \"detour\"`: how far ahead the robot's and the people's paths are compared.", None),
+    row("explore.detour_margin", "m", "`neutral = \"detour\"`: the clearance beyond d_min a path must keep over that horizon to count as clear.", None),
 ];
 
 /// The row of `key`.
@@ -162,6 +165,7 @@ fn spellings(key: &str) -> Option<Vec<&'static str>> {
         "estimator.pooling" => names(Pooling::ALL, Pooling::name),
         "explore.strategy" => names(Strategy::ALL, Strategy::name),
         "explore.objective" => names(Objective::ALL, Objective::name),
+        "explore.neutral" => names(Neutral::ALL, Neutral::name),
         // No code table (no front end sets them by number): checked against serde in the tests.
         "explore.norm" => vec!["frobenius", "trace"],
         "estimator.drift" => vec!["bounded", "paper"],

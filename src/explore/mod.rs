@@ -19,6 +19,7 @@
 //! over a weighted objective: J's scale changes by orders of magnitude over a run, so a fixed
 //! weight would be either ignored or dominant; a relative trust region has one meaning.
 
+pub mod detour;
 pub mod objective;
 
 use crate::config::ExploreConfig;
