@@ -84,7 +84,7 @@ pub struct DetourChoice<const D: usize> {
     /// The reference u = k_v (target - v_R).
     pub u: SVector<f64, D>,
     /// The chosen target's closest approach to anyone over the horizon, capped at the
-    /// clearance (m; NaN: not searched, k_v = 0).
+    /// clearance (m; NaN: not searched, with k_v = 0 or fewer than `crowd` people near).
     pub closest: f64,
     /// Whether the paper's reference was kept (its path was clear, too few people were near,
     /// or it scored best).
@@ -174,9 +174,8 @@ impl Detour {
             }
             Some(approach)
         };
-        let paper = closest(&star, f64::NEG_INFINITY).unwrap_or(f64::NEG_INFINITY);
         // Who can come within the clearance whatever the target (any target is at most
-        // `speed` <= |star| fast).
+        // `speed` <= |star| fast): with fewer than `crowd` of them, the paper's reference.
         let widest = star.norm() * self.horizon + (v.norm() + star.norm()) * lag_end;
         let in_reach = people
             .iter()
@@ -184,14 +183,19 @@ impl Detour {
             .filter(|&(i, _)| slack_of(i) - widest < self.clearance)
             .take(self.crowd)
             .count();
-        if paper >= self.clearance || in_reach < self.crowd {
-            return DetourChoice {
-                target: star,
-                // Written as `explore::risk_neutral` writes it: the same bits.
-                u: paper_u(),
-                closest: paper,
-                paper: true,
-            };
+        let keep_paper = |closest: f64| DetourChoice {
+            target: star,
+            // Written as `explore::risk_neutral` writes it: the same bits.
+            u: paper_u(),
+            closest,
+            paper: true,
+        };
+        if in_reach < self.crowd {
+            return keep_paper(f64::NAN);
+        }
+        let paper = closest(&star, f64::NEG_INFINITY).unwrap_or(f64::NEG_INFINITY);
+        if paper >= self.clearance {
+            return keep_paper(paper);
         }
         let to_goal = (goal - p).norm();
         // A target's score without its clearance deficit: an upper bound of its score.
@@ -351,6 +355,20 @@ mod tests {
         let goal = Vector2::new(9.0, 0.0);
         let far = [person([0.0, 40.0], [0.0, -1.0])];
         let c = detour().choose(&x_r, &goal, &far);
+        assert!(c.paper);
+        assert_eq!(c.u, risk_neutral::<2, 4>(&x_r, &goal, 1.5, 1.7));
+        // Not searched: nobody can come within the clearance.
+        assert!(c.closest.is_nan());
+        // People near but off the path: searched, clear, the paper's again.
+        let beside = [
+            person([-6.0, 6.0], [0.0, 0.0]),
+            person([-4.0, -6.0], [0.0, 0.0]),
+        ];
+        let c = Detour {
+            crowd: 2,
+            ..detour()
+        }
+        .choose(&x_r, &goal, &beside);
         assert!(c.paper);
         assert_eq!(c.u, risk_neutral::<2, 4>(&x_r, &goal, 1.5, 1.7));
         assert_eq!(c.closest, detour().clearance);
@@ -537,7 +555,7 @@ mod tests {
         };
         let blocking = person([0.0, 0.0], [0.0, 0.0]);
         let c = d.choose(&x_r, &goal, &[blocking]);
-        assert!(c.paper && c.closest < d.clearance);
+        assert!(c.paper && c.closest.is_nan());
         assert_eq!(c.u, risk_neutral::<2, 4>(&x_r, &goal, 1.5, 1.7));
         // A second person far behind is not near: still the paper's.
         let behind = person([-30.0, 0.0], [0.0, 0.0]);
