@@ -40,6 +40,19 @@ REAL_OUTPUTS = [
 BOOLEAN_OUTPUTS = ["intervention", "infeasible"]
 STRATEGIES = {0: "risk_neutral", 1: "risk_seeking", 2: "risk_averse", 3: "external"}
 
+# `explore.neutral`: the reference the robot tries to follow. The demos drive the paper's
+# `feedback` (straight at the goal) unless told otherwise, so that with the monitor off the
+# robot meets the people and with it on the monitor's work shows; the default `detour` goes
+# around them, and the monitor then has little to do.
+REFERENCES = ("feedback", "detour")
+
+
+def reference_config(reference):
+    """The FMU's `config` text (TOML) that selects `reference`."""
+    if reference not in REFERENCES:
+        raise ValueError(f"reference must be one of {REFERENCES}, got {reference!r}")
+    return f'[explore]\nneutral = "{reference}"\n'
+
 
 # fmpy's native logger proxy (addLoggerProxy) keeps the Python logger it forwards to in one
 # process-wide variable: the latest one registered serves every FMU instance, fmpy's default

@@ -12,7 +12,11 @@ Prints, for each strategy with safety on and off, the interventions, the minimum
 any person (over every physics step) and the goals reached, and saves a trajectory plot.
 
     python python-demo/mujoco_demo.py [--steps 400] [--people 3] [--out results/mujoco_demo.png] [--fmu PATH]
-                                      [--backend fmu|native]
+                                      [--backend fmu|native] [--reference feedback|detour]
+
+The robot follows the paper's reference straight at its goal (`--reference feedback`, the
+FMU's `config` text `explore.neutral = "feedback"`), so that the monitor's work shows; with
+`--reference detour` (the library's default) it goes around the people by itself.
 """
 
 import argparse
@@ -105,7 +109,8 @@ class NativeController:
 
         self.agent = safehri.Agent({
             "seed": int(parameters["seed"]), "humans": int(parameters["humans"]),
-            "explore": {"strategy": STRATEGIES[parameters["strategy"]]},
+            "explore": {"strategy": STRATEGIES[parameters["strategy"]],
+                        "neutral": parameters["reference"]},
             "safety": {"enabled": bool(parameters["safety_enabled"])},
         })
         config = self.agent.config
@@ -133,7 +138,7 @@ BACKENDS = ("fmu", "native")
 
 
 def run(strategy=0, safety=True, steps=400, seed=1, fmu_path=fmu_util.FMU_PATH, unzipdir=None,
-        people=3, guarded=None, backend="fmu"):
+        people=3, guarded=None, backend="fmu", reference="feedback"):
     """One episode; returns trajectories, the agent's interventions and the minimum distance to
     any person. `guarded` (default: all) is how many of the people the agent is told about;
     `backend` is "fmu" (SafeHri.fmu through fmpy) or "native" (the safehri Python package)."""
@@ -155,10 +160,11 @@ def run(strategy=0, safety=True, steps=400, seed=1, fmu_path=fmu_util.FMU_PATH, 
 
     parameters = {"strategy": strategy, "safety_enabled": safety, "seed": seed, "humans": guarded}
     if backend == "native":
-        ctrl = NativeController(parameters)
+        ctrl = NativeController({**parameters, "reference": reference})
     else:
+        config = fmu_util.reference_config(reference)
         ctrl = SafeHri(fmu_path, name=f"mujoco-{strategy}-{int(safety)}", unzipdir=unzipdir,
-                       parameters=parameters)
+                       parameters={"config": config, **parameters})
     d_min = ctrl.get(["d_min"])["d_min"]
     substeps = int(round(ctrl.dt / model.opt.timestep))
     assert abs(substeps * model.opt.timestep - ctrl.dt) < 1e-9, "dt must be a multiple of the timestep"
@@ -253,6 +259,8 @@ def main(argv=None):
                     help="trajectory plot (default: %(default)s)")
     ap.add_argument("--backend", choices=BACKENDS, default="fmu",
                     help="fmu: SafeHri.fmu through fmpy; native: the safehri Python package")
+    ap.add_argument("--reference", choices=fmu_util.REFERENCES, default="feedback",
+                    help="explore.neutral: the paper's straight reference or the default detour (default: %(default)s)")
     args = ap.parse_args(argv)
     unzipdir = None
     if args.backend == "fmu":
@@ -264,13 +272,14 @@ def main(argv=None):
     for strategy in (0, 1, 2):
         for safety in (True, False):
             res = run(strategy, safety, args.steps, args.seed, args.fmu, unzipdir, args.people,
-                      backend=args.backend)
+                      backend=args.backend, reference=args.reference)
             results.append(res)
             print(f"{res['strategy']:<14}{'on' if safety else 'off':<8}"
                   f"{res['interventions']:>14}{res['min_distance']:>18.3f}{res['goals_reached']:>7}")
     pathlib.Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     plot(results, args.out)
-    print(f"backend {args.backend}; d_min = {results[0]['d_min']} m; trajectory plot: {args.out}")
+    print(f"backend {args.backend}; reference {args.reference}; d_min = {results[0]['d_min']} m; "
+          f"trajectory plot: {args.out}")
     return results
 
 

@@ -16,6 +16,11 @@ Every strategy runs with the safety monitor on and off; the script prints a tabl
 of the trajectories and, with --json, prints a JSON summary as its last line.
 
     python python-demo/sumo_demo.py [--fmu PATH] [--json] [--steps N] [--safety both|on|off]
+                                    [--reference feedback|detour]
+
+The robot follows the paper's reference straight at its goal (`--reference feedback`, the FMU's
+`config` text `explore.neutral = "feedback"`), so that the monitor's work shows; with
+`--reference detour` (the library's default) it goes around the pedestrians by itself.
 """
 
 import argparse
@@ -352,6 +357,14 @@ def plot(path, d_min, runs, trajectories):
     return path
 
 
+def reference_config(reference):
+    """The FMU's `config` text selecting `explore.neutral` (fmu_util's one definition)."""
+    sys.path.insert(0, str(HERE))
+    import fmu_util
+
+    return fmu_util.reference_config(reference)
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--fmu", default=str(DEFAULT_FMU), help="path of SafeHri.fmu (FMI 2.0) or SafeHri3.fmu (FMI 3.0) (default: %(default)s)")
@@ -361,6 +374,8 @@ def main(argv=None):
     p.add_argument("--plot", default=str(DEFAULT_PLOT), help="PNG of the trajectories (default: %(default)s)")
     p.add_argument("--no-plot", action="store_true", help="do not save the PNG")
     p.add_argument("--seed", type=int, default=0, help="SUMO's random seed (default: %(default)s)")
+    p.add_argument("--reference", choices=["feedback", "detour"], default="feedback",
+                   help="explore.neutral: the paper's straight reference or the default detour (default: %(default)s)")
     a = p.parse_args(argv)
 
     try:
@@ -379,7 +394,8 @@ def main(argv=None):
         runs, trajectories = [], []
         for safety in safeties:
             for strategy in STRATEGIES:
-                run, traj = run_episode(traci, net, md, unzipdir, dt, strategy, safety, a.steps, a.seed)
+                run, traj = run_episode(traci, net, md, unzipdir, dt, strategy, safety, a.steps, a.seed,
+                                        {"config": reference_config(a.reference)})
                 runs.append(run)
                 trajectories.append(traj)
         print_table(d_min, runs, dt)
@@ -387,7 +403,7 @@ def main(argv=None):
             print(f"trajectories: {plot(a.plot, d_min, runs, trajectories)}")
         if a.json:
             print(json.dumps({
-                "d_min": d_min, "dt": dt, "fmu_instances": 1,
+                "d_min": d_min, "dt": dt, "fmu_instances": 1, "reference": a.reference,
                 "pedestrians": max(r["pedestrians"] for r in runs), "runs": runs,
             }))
     except DemoError as e:
