@@ -22,9 +22,10 @@
 //!   progress towards the goal over the horizon - `DEFICIT_WEIGHT` x (clearance - closest
 //!   approach to anyone)^+ - `CHANGE_WEIGHT` x |v_c - v_R|
 //!
-//! (the last term keeps the choice steady from step to step without state). No allocation;
-//! the cost is `CANDIDATES` x (people within reach) closest approaches, and none when the
-//! paper's target is clear.
+//! (the last term keeps the choice steady from step to step without state). With fewer than
+//! `CROWD` people within reach it is the paper's reference without a search. No allocation;
+//! at most `CANDIDATES` x (people within reach) closest approaches, far fewer by branch and
+//! bound (the same choice as the full search: a test compares them).
 
 use crate::safety::belief::HumanBelief;
 use nalgebra::SVector;
@@ -48,8 +49,9 @@ pub const CHANGE_WEIGHT: f64 = 0.3;
 /// People whose distance bound is kept per step (on the stack); any beyond are always
 /// evaluated exactly.
 pub const SLACK_PEOPLE: usize = 128;
-/// The largest number of candidate targets (in 3-D: two planes of headings).
-pub const CANDIDATES: usize = 2 + SPEEDS.len() * 2 * HEADINGS * 2;
+/// Targets one planar search scores at most: v*, standing still, and each speed straight at
+/// the goal and at `HEADINGS` turns on either side (in 3-D the turns lie in two planes).
+pub const CANDIDATES: usize = 2 + SPEEDS.len() * (1 + 2 * HEADINGS);
 
 /// What the detour search needs besides the states.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -70,9 +72,9 @@ pub struct Detour {
     pub crowd: usize,
 }
 
-/// The fewest people within reach for which the agent's detour engages: with one person the
-/// monitor's constraints never conflict and its projection is already the smallest safe change
-/// of the paper's reference; a detour then only lengthens the path (measured in
+/// The fewest people within reach for which the agent's detour engages: one person's
+/// constraints rarely conflict and the monitor's projection is already the smallest safe
+/// change of the paper's reference; a detour then only lengthens the path (measured in
 /// docs/safety.md, "Crowds").
 pub const CROWD: usize = 2;
 
@@ -231,9 +233,10 @@ impl Detour {
             for f in SPEEDS {
                 offer(ahead * (f * speed));
             }
+            let sides = perpendiculars(&ahead);
             for j in 1..=HEADINGS {
                 let (sin, cos) = (j as f64 * HEADING_STEP).sin_cos();
-                for side in perpendiculars(&ahead).iter().flatten() {
+                for side in sides.iter().flatten() {
                     for sign in [1.0, -1.0] {
                         let dir = ahead * cos + side * (sign * sin);
                         for f in SPEEDS {
