@@ -9,8 +9,8 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use safehri::config::{Config, Strategy};
 use safehri::lab::crowd::{
-    aggregate, run_crowd_episode, run_crowd_episodes, Crowd, CrowdKind, CrowdSettings, StepFlags,
-    Tally, FROZEN_SPEED, MAX_PERIODS,
+    aggregate, run_crowd_episode, run_crowd_episodes, Crowd, CrowdAggregate, CrowdKind,
+    CrowdSettings, StepFlags, Tally, FROZEN_SPEED, MAX_PERIODS,
 };
 use std::process::Command;
 
@@ -397,6 +397,15 @@ fn the_cli_refuses_crowds_it_cannot_run() {
     assert_eq!(json_line(&out)["person"], "walker");
 }
 
+/// The same 60 episodes of 8 risk-neutral people of `kind` (seed 23, not used in tuning) on
+/// the defaults changed by `edit`, aggregated: what the paired design tests compare.
+fn eight_people(kind: CrowdKind, edit: impl Fn(&mut Config)) -> CrowdAggregate {
+    let mut c = crowd_config(8, Strategy::RiskNeutral);
+    edit(&mut c);
+    let runs = run_crowd_episodes(&c, &CrowdSettings::new(kind), 0, 60, 23, 2, &|_| {}).unwrap();
+    aggregate(&runs, c.safety.d_min)
+}
+
 /// The default fallback earns its place: on the same episodes (a seed not used in tuning),
 /// keeping the most distance over the next second keeps the crowd farther and collides less
 /// while moving than the least violation of every row alike and than imminent-first, for both
@@ -405,24 +414,22 @@ fn the_cli_refuses_crowds_it_cannot_run() {
 #[test]
 fn the_default_fallback_beats_the_others_on_the_same_episodes() {
     use safehri::config::{Fallback, Neutral};
-    let d_min = Config::default().safety.d_min;
     for kind in CrowdKind::ALL {
-        let s = CrowdSettings::new(kind);
         let run = |fallback: Fallback| {
-            let mut c = crowd_config(8, Strategy::RiskNeutral);
-            c.explore.neutral = Neutral::Feedback;
-            c.safety.fallback = fallback;
-            run_crowd_episodes(&c, &s, 0, 60, 23, 2, &|_| {}).unwrap()
+            eight_people(kind, |c| {
+                c.explore.neutral = Neutral::Feedback;
+                c.safety.fallback = fallback;
+            })
         };
         assert_eq!(Config::default().safety.fallback, Fallback::MaxMinMargin);
-        let chosen = aggregate(&run(Fallback::MaxMinMargin), d_min);
-        let first = aggregate(&run(Fallback::ImminentFirst), d_min);
+        let chosen = run(Fallback::MaxMinMargin);
+        let first = run(Fallback::ImminentFirst);
         assert!(
             chosen.collisions_moving <= first.collisions_moving,
             "{kind}"
         );
         assert!(chosen.steps_below_d_min < first.steps_below_d_min, "{kind}");
-        let (a, b) = (chosen, aggregate(&run(Fallback::LeastViolation), d_min));
+        let (a, b) = (chosen, run(Fallback::LeastViolation));
         assert!(b.infeasible_steps > 0, "{kind}: the crowd's rows conflict");
         assert!(
             a.collisions_moving < b.collisions_moving,
@@ -448,23 +455,15 @@ fn the_default_fallback_beats_the_others_on_the_same_episodes() {
 /// The default reference earns its place: on the same 60 episodes of 8 people (a seed not
 /// used in tuning), going around the people's predicted paths reaches at least as many goals
 /// among the crowd as driving straight at the goal (and about as many among walkers), with
-/// fewer infeasible steps and fewer interventions, for both kinds of people. (Steps below d_min are fewer too over 1000 episodes, docs/safety.md,
-/// but 60 episodes are too few to tell: one episode's approach dominates them.)
+/// fewer infeasible steps and fewer interventions, for both kinds of people. (Steps below
+/// d_min are fewer too over 1000 episodes, docs/safety.md, but 60 episodes are too few to
+/// tell: one episode's approach dominates them.)
 #[test]
 fn the_detour_reaches_more_goals_with_fewer_conflicts_than_the_papers_reference() {
     use safehri::config::Neutral;
-    let d_min = Config::default().safety.d_min;
     assert_eq!(Config::default().explore.neutral, Neutral::Detour);
     for kind in CrowdKind::ALL {
-        let s = CrowdSettings::new(kind);
-        let run = |neutral: Neutral| {
-            let mut c = crowd_config(8, Strategy::RiskNeutral);
-            c.explore.neutral = neutral;
-            aggregate(
-                &run_crowd_episodes(&c, &s, 0, 60, 23, 2, &|_| {}).unwrap(),
-                d_min,
-            )
-        };
+        let run = |neutral: Neutral| eight_people(kind, |c| c.explore.neutral = neutral);
         let (detour, paper) = (run(Neutral::Detour), run(Neutral::Feedback));
         // Among the crowd the detour gets through where the straight path is blocked; the
         // walkers' stream leaves few gaps wide enough, so there the goals stay within noise

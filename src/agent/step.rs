@@ -226,15 +226,7 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
                 risk_neutral::<D, N>(&obs.robot, &obs.robot_goal, cfg.robot.k_p, cfg.robot.k_v)
             }
             Neutral::Detour => {
-                let detour = Detour {
-                    k_p: cfg.robot.k_p,
-                    k_v: cfg.robot.k_v,
-                    top_speed: cfg.robot.v_max,
-                    clearance: cfg.safety.d_min + cfg.explore.detour_margin,
-                    horizon: cfg.explore.detour_horizon,
-                    crowd: crate::explore::detour::CROWD,
-                };
-                detour
+                Detour::from_config(cfg)
                     .choose(
                         &obs.robot,
                         &obs.robot_goal,

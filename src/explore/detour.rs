@@ -27,6 +27,8 @@
 //! at most `CANDIDATES` x (people within reach) closest approaches, far fewer by branch and
 //! bound (the same choice as the full search: a test compares them).
 
+use super::risk_neutral;
+use crate::config::Config;
 use crate::safety::belief::HumanBelief;
 use nalgebra::SVector;
 
@@ -94,6 +96,19 @@ pub struct DetourChoice<const D: usize> {
 }
 
 impl Detour {
+    /// The search the configuration asks for: the robot's gains and speed limit, d_min +
+    /// `explore.detour_margin`, `explore.detour_horizon`, and `CROWD`.
+    pub fn from_config(c: &Config) -> Self {
+        Detour {
+            k_p: c.robot.k_p,
+            k_v: c.robot.k_v,
+            top_speed: c.robot.v_max,
+            clearance: c.safety.d_min + c.explore.detour_margin,
+            horizon: c.explore.detour_horizon,
+            crowd: CROWD,
+        }
+    }
+
     /// The paper's velocity target v* = (k_p / k_v)(x_G^R - p_R) and its reference.
     fn paper_target<const D: usize, const N: usize>(
         &self,
@@ -117,8 +132,7 @@ impl Detour {
     ) -> DetourChoice<D> {
         let p = SVector::<f64, D>::from_fn(|i, _| x_r[i]);
         let v = SVector::<f64, D>::from_fn(|i, _| x_r[D + i]);
-        let paper_u =
-            || SVector::from_fn(|i, _| -self.k_p * (x_r[i] - goal[i]) - self.k_v * x_r[D + i]);
+        let paper_u = || risk_neutral::<D, N>(x_r, goal, self.k_p, self.k_v);
         if self.k_v <= 0.0 || self.k_v.is_nan() {
             // Without a velocity gain the feedback has no velocity target to steer.
             return DetourChoice {
@@ -143,18 +157,17 @@ impl Detour {
         // cannot come closer than slack_i - reach(v_c) with slack_i = |p_R - p_H,i| - |v_H,i| T.
         let mut slack = [f64::NEG_INFINITY; SLACK_PEOPLE];
         for (s, h) in slack.iter_mut().zip(people) {
-            let ph = SVector::<f64, D>::from_fn(|i, _| h.state[i]);
-            let vh = SVector::<f64, D>::from_fn(|i, _| h.predicted[D + i]);
+            let (ph, vh) = walking::<D, N>(h);
             *s = (p - ph).norm() - vh.norm() * self.horizon;
         }
         let slack_of = |i: usize| slack.get(i).copied().unwrap_or(f64::NEG_INFINITY);
-        let reach =
-            |target: &SVector<f64, D>| target.norm() * self.horizon + (v - target).norm() * lag_end;
         // The closest approach to anyone along `target`'s path, capped at the clearance (only
         // a deficit counts); None as soon as someone comes within `floor`.
         let closest = |target: &SVector<f64, D>, floor: f64| -> Option<f64> {
-            let r = reach(target);
+            // How far the robot's part of the relative path can move: |v_R - v_c| (1 -
+            // e^{-k_v T}) / k_v from its lag, |v_c| T from the target itself.
             let bend = (v - target).norm() * lag_end;
+            let r = target.norm() * self.horizon + bend;
             let mut approach = self.clearance;
             for (i, h) in people.iter().enumerate() {
                 if slack_of(i) - r >= approach {
@@ -163,8 +176,7 @@ impl Detour {
                 // The same bound with this person's velocity relative to the target's: the
                 // relative path starts |p_R - p_H| away and drifts at most |v_c - v_H| T +
                 // |v_R - v_c| (1 - e^{-k_v T}) / k_v from there.
-                let ph = SVector::<f64, D>::from_fn(|k, _| h.state[k]);
-                let vh = SVector::<f64, D>::from_fn(|k, _| h.predicted[D + k]);
+                let (ph, vh) = walking::<D, N>(h);
                 let drift = (target - vh).norm() * self.horizon + bend;
                 if (p - ph).norm() - drift >= approach {
                     continue;
@@ -272,8 +284,7 @@ impl Detour {
         h: &HumanBelief<N>,
         lags: &[f64; KNOTS.len()],
     ) -> f64 {
-        let ph = SVector::<f64, D>::from_fn(|i, _| h.state[i]);
-        let vh = SVector::<f64, D>::from_fn(|i, _| h.predicted[D + i]);
+        let (ph, vh) = walking::<D, N>(h);
         let r0 = p - ph;
         let drift = target - vh;
         let bend = v - target;
@@ -287,6 +298,16 @@ impl Detour {
         }
         best.sqrt()
     }
+}
+
+/// Where person `h` is and the velocity the model predicts they walk on at.
+fn walking<const D: usize, const N: usize>(
+    h: &HumanBelief<N>,
+) -> (SVector<f64, D>, SVector<f64, D>) {
+    (
+        SVector::from_fn(|i, _| h.state[i]),
+        SVector::from_fn(|i, _| h.predicted[D + i]),
+    )
 }
 
 /// The squared distance from the origin to the segment from `a` to `b`.
@@ -329,7 +350,6 @@ fn perpendiculars<const D: usize>(ahead: &SVector<f64, D>) -> [Option<SVector<f6
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::explore::risk_neutral;
     use nalgebra::{Vector2, Vector4};
 
     fn detour() -> Detour {
