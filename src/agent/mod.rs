@@ -24,7 +24,9 @@ use crate::dynamics::DoubleIntegrator;
 use crate::error::{Error, Result};
 use crate::estimate::model::ModelBackup;
 use crate::estimate::network::default_weights;
-use crate::estimate::{CoverageCalibration, HumanModel, NextStep, ResidualCovariance};
+use crate::estimate::{
+    CoverageCalibration, EvaluationPoint, HumanModel, NextStep, ResidualCovariance,
+};
 use crate::nn::MlpWeights;
 use crate::safety::index::{Halfspace, SafetyEval};
 use crate::safety::monitor::{HumanBelief, SafetyMonitor};
@@ -207,7 +209,7 @@ struct Scratch<const D: usize, const N: usize, const P: usize> {
     features: Vec<SVector<f64, P>>,
     /// `explore.objective = "predictive_variance"`: slot k's evaluation regressors are
     /// `future[k * MAX_HORIZON ..][.. future_len[k]]`.
-    future: Vec<SVector<f64, P>>,
+    future: Vec<EvaluationPoint<P>>,
     future_len: Vec<usize>,
     /// The slot of each packed belief (the people present this step).
     slots: Vec<usize>,
@@ -219,13 +221,15 @@ struct Scratch<const D: usize, const N: usize, const P: usize> {
 
 impl<const D: usize, const N: usize, const P: usize> Scratch<D, N, P> {
     /// Slot k's evaluation regressors (`explore.objective = "predictive_variance"`).
-    fn future_of(&self, k: usize) -> &[SVector<f64, P>] {
+    fn future_of(&self, k: usize) -> &[EvaluationPoint<P>] {
         &self.future[k * MAX_HORIZON..][..self.future_len[k]]
     }
 
-    /// Slot k's room for them and their count.
-    fn future_mut(&mut self, k: usize) -> (&mut [SVector<f64, P>], &mut usize) {
+    /// Slot k's statistics of the next step, and room for its evaluation regressors and
+    /// their count.
+    fn future_mut(&mut self, k: usize) -> (&NextStep<P>, &mut [EvaluationPoint<P>], &mut usize) {
         (
+            &self.next_cov[k],
             &mut self.future[k * MAX_HORIZON..][..MAX_HORIZON],
             &mut self.future_len[k],
         )
@@ -367,7 +371,7 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
                 .map(|t| NextStep::new(t.model.cov.clone()))
                 .collect(),
             features: vec![SVector::zeros(); n],
-            future: vec![SVector::zeros(); n * MAX_HORIZON],
+            future: vec![EvaluationPoint::default(); n * MAX_HORIZON],
             future_len: vec![0; n],
             slots: vec![0; n],
             prior: Some(self.template.backup()),

@@ -275,14 +275,19 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
                             Some(c) => &mut c.model,
                             None => &mut track.model,
                         };
-                        let (future, len) = self.scratch.future_mut(k);
-                        *len = future_regressors(
+                        let mut psi = [SVector::<f64, P>::zeros(); MAX_HORIZON];
+                        let written = future_regressors(
                             model,
                             &track.report.predicted,
                             obs.humans[k].goal.as_ref(),
                             path,
-                            &mut future[..horizon],
+                            &mut psi[..horizon],
                         );
+                        let (next, future, len) = self.scratch.future_mut(k);
+                        for (point, psi) in future.iter_mut().zip(&psi[..written]) {
+                            *point = next.evaluation_point(psi);
+                        }
+                        *len = written;
                     }
                 }
                 let evaluator = ObjectiveEvaluator {

@@ -11,4 +11,4 @@ pub mod rls;
 pub use calibration::CoverageCalibration;
 pub use model::HumanModel;
 pub use residual::ResidualCovariance;
-pub use rls::{Covariance, NextStep, RlsParams};
+pub use rls::{Covariance, EvaluationPoint, NextStep, RlsParams};

@@ -65,12 +65,22 @@ fn gain<const P: usize>(
     phi: &SVector<f64, P>,
     params: &RlsParams<P>,
 ) -> (SVector<f64, P>, SVector<f64, P>, f64, f64) {
+    gain_with_trace(f, f.trace(), phi, params)
+}
+
+/// `gain` with trace(f) already known (the exploration's candidates share one f).
+fn gain_with_trace<const P: usize>(
+    f: &SMatrix<f64, P, P>,
+    f_trace: f64,
+    phi: &SVector<f64, P>,
+    params: &RlsParams<P>,
+) -> (SVector<f64, P>, SVector<f64, P>, f64, f64) {
     let fphi = f * phi;
     let s = phi.dot(&fphi);
     let mut lambda = params.lambda;
     if lambda < 1.0 {
         // trace of f(k+1) with forgetting; suspend forgetting (anti-windup) above the bound.
-        let tr = (f.trace() - fphi.norm_squared() / (lambda + s)) / lambda;
+        let tr = (f_trace - fphi.norm_squared() / (lambda + s)) / lambda;
         if tr > params.f_trace_max {
             lambda = 1.0;
         }
@@ -194,18 +204,24 @@ impl<const P: usize> Covariance<P> {
     /// exploration objective J(u) = ||Sigma_theta(k+2)|| (eqs. risk_seeking, risk_averse).
     pub fn norm_after(&self, phi: &SVector<f64, P>, params: &RlsParams<P>, norm: CovNorm) -> f64 {
         let (g, _, _, _) = gain(&self.f, phi, params);
-        self.norm_after_with_gain(phi, &g, params, norm)
+        self.norm_after_with_gain(phi, &g, None, params, norm)
     }
 
-    /// `norm_after` with the gain g = f(k+1) varphi already computed.
+    /// `norm_after` with the gain g = f(k+1) varphi already computed. `zero_b`: B = 0 and
+    /// A varphi is known (the bounded drift keeps B = 0 from its initial statistics), so the
+    /// B terms, all exactly zero, are skipped: the same value with a third of the work.
     fn norm_after_with_gain(
         &self,
         phi: &SVector<f64, P>,
         g: &SVector<f64, P>,
+        zero_b: Option<&SVector<f64, P>>,
         params: &RlsParams<P>,
         norm: CovNorm,
     ) -> f64 {
         let g = *g;
+        if let (Some(ua), CovNorm::Frobenius, Drift::Bounded) = (zero_b, norm, params.drift) {
+            return self.frobenius_after_without_b(phi, &g, ua, params);
+        }
         let ua = &self.a * phi;
         let ub = &self.b * phi;
         let (sa, sb) = (phi.dot(&ua) + params.w, phi.dot(&ub));
@@ -266,6 +282,40 @@ impl<const P: usize> Covariance<P> {
                 (n * sum_ab + (n * n - n) * sum_b).max(0.0).sqrt()
             }
         }
+    }
+
+    /// The Frobenius branch of `norm_after_with_gain` (bounded drift) for B = 0, with
+    /// ua = A varphi: entry by entry as there, without the B terms, each of which is zero.
+    fn frobenius_after_without_b(
+        &self,
+        phi: &SVector<f64, P>,
+        g: &SVector<f64, P>,
+        ua: &SVector<f64, P>,
+        params: &RlsParams<P>,
+    ) -> f64 {
+        let sa = phi.dot(ua) + params.w;
+        let d = &params.d_theta;
+        let n = params.rows as f64;
+        let entry = |i: usize, j: usize| {
+            let a = self.a[(i, j)] - ua[i] * g[j] - g[i] * ua[j] + sa * g[i] * g[j];
+            if i == j {
+                a + d[i] * d[i]
+            } else {
+                a
+            }
+        };
+        let scale = SVector::<f64, P>::from_fn(|i, _| cap_factor(entry(i, i), params.cap[i]));
+        let mut sum = 0.0;
+        for j in 0..P {
+            let mut col = 0.0;
+            for i in 0..j {
+                let a = entry(i, j) * (scale[i] * scale[j]);
+                col += a * a;
+            }
+            let a = entry(j, j) * (scale[j] * scale[j]);
+            sum += 2.0 * col + a * a;
+        }
+        (n * sum).max(0.0).sqrt()
     }
 
     /// The expected information gain about theta of the observation with regressor varphi,
@@ -436,6 +486,12 @@ pub struct NextStep<const P: usize> {
     m: SMatrix<f64, P, P>,
     m2: f64,
     b2: f64,
+    /// trace(f), the same for every candidate.
+    f_trace: f64,
+    /// B = 0 exactly, the bounded drift's case (its recursion maps B = 0 to B = 0 and the
+    /// statistics start there): every B term of a candidate is zero and is skipped, which
+    /// gives the same bits with two of the five products (and M = A).
+    zero_b: bool,
 }
 
 impl<const P: usize> NextStep<P> {
@@ -443,13 +499,28 @@ impl<const P: usize> NextStep<P> {
     pub fn new(cov: Covariance<P>) -> Self {
         let m = cov.a + cov.b;
         let (m2, b2) = (m.norm_squared(), cov.b.norm_squared());
-        NextStep { cov, m, m2, b2 }
+        let f_trace = cov.f.trace();
+        let zero_b = cov.b.iter().all(|&x| x == 0.0);
+        NextStep {
+            cov,
+            m,
+            m2,
+            b2,
+            f_trace,
+            zero_b,
+        }
     }
 
     /// The expected information gain of the observation with regressor varphi(k+1)
-    /// (`Covariance::information_after`).
+    /// (`Covariance::information_after`; with B = 0 its b term is zero and not computed).
     pub fn information_after(&self, phi: &SVector<f64, P>, params: &RlsParams<P>) -> f64 {
-        self.cov.information_after(phi, params)
+        if !self.zero_b {
+            return self.cov.information_after(phi, params);
+        }
+        let n = params.rows as f64;
+        let a = phi.dot(&(&self.cov.a * phi)).max(0.0);
+        let w = params.w;
+        (n - 1.0) * (a / w).ln_1p() + (a / w).ln_1p()
     }
 
     /// The expected reduction of the person's predictive variance at the evaluation
@@ -466,13 +537,16 @@ impl<const P: usize> NextStep<P> {
     /// evaluation regressor (two more products per regressor while the cap is active), never
     /// a P x P update: without an active cap psi^T M psi cancels, and the drop is
     /// 2 (v.psi)(g.psi) - s (g.psi)^2 - psi^T E psi.
+    ///
+    /// The evaluation regressors come as `EvaluationPoint`s (`evaluation_point`), which carry
+    /// psi^T M psi: the same for every candidate of the step, so computed once.
     pub fn variance_reduction_after(
         &self,
         phi: &SVector<f64, P>,
         params: &RlsParams<P>,
-        future: &[SVector<f64, P>],
+        future: &[EvaluationPoint<P>],
     ) -> f64 {
-        let (g, _, _, _) = gain(&self.cov.f, phi, params);
+        let (g, _, _, _) = gain_with_trace(&self.cov.f, self.f_trace, phi, params);
         let m = &self.m;
         let v = m * phi;
         let s = phi.dot(&v) + params.w;
@@ -493,7 +567,8 @@ impl<const P: usize> NextStep<P> {
             f
         });
         let mut reduction = 0.0;
-        for psi in future {
+        for point in future {
+            let psi = &point.psi;
             let p = if capped {
                 psi.component_mul(&scale)
             } else {
@@ -509,7 +584,7 @@ impl<const P: usize> NextStep<P> {
             };
             // psi^T M psi - p^T M p: zero without the cap.
             let shrink = if capped {
-                psi.dot(&(m * psi)) - p.dot(&(m * p))
+                point.m_psi - p.dot(&(m * p))
             } else {
                 0.0
             };
@@ -518,28 +593,37 @@ impl<const P: usize> NextStep<P> {
         params.rows as f64 * reduction
     }
 
+    /// The evaluation regressor psi of `variance_reduction_after` with its psi^T M psi.
+    pub fn evaluation_point(&self, psi: &SVector<f64, P>) -> EvaluationPoint<P> {
+        EvaluationPoint {
+            psi: *psi,
+            m_psi: psi.dot(&(&self.m * psi)),
+        }
+    }
+
     /// J = ||Sigma_theta(k+2)|| for the regressor varphi(k+1) (as `Covariance::norm_after`).
     pub fn norm_after(&self, phi: &SVector<f64, P>, params: &RlsParams<P>, norm: CovNorm) -> f64 {
         if params.drift != Drift::Bounded || norm != CovNorm::Frobenius {
             return self.cov.norm_after(phi, params, norm);
         }
         let c = &self.cov;
-        let (g, _, _, _) = gain(&c.f, phi, params);
+        let (g, _, _, _) = gain_with_trace(&c.f, self.f_trace, phi, params);
         let v = &self.m * phi;
         let s = phi.dot(&v) + params.w;
         let q = params.d_theta.component_mul(&params.d_theta);
-        let x0_diag = |i: usize| self.m[(i, i)] - 2.0 * v[i] * g[i] + s * g[i] * g[i];
+        let x0_diag =
+            SVector::<f64, P>::from_fn(|i, _| self.m[(i, i)] - 2.0 * v[i] * g[i] + s * g[i] * g[i]);
         // The cap: S = diag(s_i) from the diagonal of X, correcting only the capped rows. Each
         // costs about 20 P: past 0.4 P capped rows the entrywise sum is cheaper (both exact),
         // decided before the products that only the corrections need.
-        let scale = SVector::<f64, P>::from_fn(|i, _| cap_factor(x0_diag(i) + q[i], params.cap[i]));
+        let scale = SVector::<f64, P>::from_fn(|i, _| cap_factor(x0_diag[i] + q[i], params.cap[i]));
         if 5 * scale.iter().filter(|s| **s < 1.0).count() > 2 * P {
-            return c.norm_after_with_gain(phi, &g, params, norm);
+            // With B = 0, M = A (entry by entry: a + 0), so v is A varphi.
+            let ua = self.zero_b.then_some(&v);
+            return c.norm_after_with_gain(phi, &g, ua, params, norm);
         }
-        let ub = &c.b * phi;
-        let sb = phi.dot(&ub);
-        let (mg, bg) = (&self.m * g, &c.b * g);
-        let (gg, vg, ubg) = (g.norm_squared(), v.dot(&g), ub.dot(&g));
+        let mg = &self.m * g;
+        let (gg, vg) = (g.norm_squared(), v.dot(&g));
         // X0 = M - v g^T - g v^T + s g g^T; B' = B - ub g^T - g ub^T + sb g g^T.
         let rank_two = |y2: f64, yg: f64, gyu: f64, u: &SVector<f64, P>, ug: f64, s: f64| {
             y2 - 4.0 * gyu + 2.0 * s * yg + 2.0 * u.norm_squared() * gg + 2.0 * ug * ug
@@ -547,19 +631,14 @@ impl<const P: usize> NextStep<P> {
                 + s * s * gg * gg
         };
         let x0_2 = rank_two(self.m2, g.dot(&mg), mg.dot(&v), &v, vg, s);
-        let b_2 = rank_two(self.b2, g.dot(&bg), bg.dot(&ub), &ub, ubg, sb);
         let mut x2 = x0_2;
         for i in 0..P {
-            x2 += 2.0 * q[i] * x0_diag(i) + q[i] * q[i];
+            x2 += 2.0 * q[i] * x0_diag[i] + q[i] * q[i];
         }
-        let (mut dx, mut db) = (0.0, 0.0);
         let s2 = scale.component_mul(&scale);
-        for i in (0..P).filter(|&i| scale[i] < 1.0) {
-            // Row i of X and of B' as vectors, and the weight of each entry's correction:
-            // off the diagonal (i, j) and (j, i) both (2), a pair of capped rows once.
-            let x_row = self.m.row(i).transpose() - g * v[i] - v * g[i] + g * (s * g[i]);
-            let b_row = c.b.row(i).transpose() - g * ub[i] - ub * g[i] + g * (sb * g[i]);
-            let weight = SVector::<f64, P>::from_fn(|j, _| {
+        // Off the diagonal (i, j) and (j, i) both count (2), a pair of capped rows once.
+        let weight = |i: usize| {
+            SVector::<f64, P>::from_fn(|j, _| {
                 if j == i {
                     s2[i] * s2[i] - 1.0
                 } else if scale[j] < 1.0 && j < i {
@@ -567,14 +646,50 @@ impl<const P: usize> NextStep<P> {
                 } else {
                     2.0 * (s2[i] * s2[j] - 1.0)
                 }
-            });
-            let mut x_row = x_row;
+            })
+        };
+        let mut dx = 0.0;
+        for i in (0..P).filter(|&i| scale[i] < 1.0) {
+            // Row i of X as a vector, and the weight of each entry's correction.
+            let mut x_row = self.m.row(i).transpose() - g * v[i] - v * g[i] + g * (s * g[i]);
             x_row[i] += q[i];
-            dx += weight.dot(&x_row.component_mul(&x_row));
-            db += weight.dot(&b_row.component_mul(&b_row));
+            dx += weight(i).dot(&x_row.component_mul(&x_row));
         }
         let n = params.rows as f64;
-        (n * (x2 + dx) + (n * n - n) * (b_2 + db)).max(0.0).sqrt()
+        // B' = 0 when B = 0: its terms add exactly +0.
+        let b_part = if self.zero_b {
+            0.0
+        } else {
+            let ub = &c.b * phi;
+            let sb = phi.dot(&ub);
+            let bg = &c.b * g;
+            let b_2 = rank_two(self.b2, g.dot(&bg), bg.dot(&ub), &ub, ub.dot(&g), sb);
+            let mut db = 0.0;
+            for i in (0..P).filter(|&i| scale[i] < 1.0) {
+                let b_row = c.b.row(i).transpose() - g * ub[i] - ub * g[i] + g * (sb * g[i]);
+                db += weight(i).dot(&b_row.component_mul(&b_row));
+            }
+            (n * n - n) * (b_2 + db)
+        };
+        (n * (x2 + dx) + b_part).max(0.0).sqrt()
+    }
+}
+
+/// An evaluation regressor psi of the predictive-variance objective and psi^T (A + B) psi
+/// under the statistics it was made for (`NextStep::evaluation_point`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EvaluationPoint<const P: usize> {
+    /// psi.
+    pub psi: SVector<f64, P>,
+    m_psi: f64,
+}
+
+impl<const P: usize> Default for EvaluationPoint<P> {
+    fn default() -> Self {
+        EvaluationPoint {
+            psi: SVector::zeros(),
+            m_psi: 0.0,
+        }
     }
 }
 
@@ -975,7 +1090,12 @@ mod tests {
                     .iter()
                     .map(|psi| trace_at(&cov, psi) - trace_at(&after, psi))
                     .sum();
-                let got = NextStep::new(cov.clone()).variance_reduction_after(&cand, &prm, &future);
+                let next = NextStep::new(cov.clone());
+                let points: Vec<_> = future
+                    .iter()
+                    .map(|psi| next.evaluation_point(psi))
+                    .collect();
+                let got = next.variance_reduction_after(&cand, &prm, &points);
                 assert!(
                     (got - want).abs() <= 1e-11 * want.abs().max(1e-3),
                     "{got} vs {want}"
@@ -998,7 +1118,7 @@ mod tests {
         let prm = params::<P>(1.0, 0.0, 2);
         let cov = Covariance::<P>::initial(&SVector::from_element(1.0), 1.0, 0.05);
         let next = NextStep::new(cov);
-        let future = [SVector::<f64, P>::new(1.0, 0.0, 0.0)];
+        let future = [next.evaluation_point(&SVector::<f64, P>::new(1.0, 0.0, 0.0))];
         let along = next.variance_reduction_after(
             &SVector::<f64, P>::from_column_slice(&[1.0, 0.0, 0.0]),
             &prm,
@@ -1119,6 +1239,76 @@ mod tests {
                 cov = cov.propagate(&phi, &prm).0;
             }
         }
+    }
+
+    /// The bounded drift keeps B = 0 from the initial statistics, and there the objectives
+    /// skip every B term: the same bits as the general computation, with the cap inactive,
+    /// on one parameter (the fast path's row correction) and on most (the entrywise sum).
+    #[test]
+    fn without_b_the_objectives_give_the_same_bits() {
+        const P: usize = 6;
+        let mut seed = 57u64;
+        let one_cap = RlsParams {
+            cap: SVector::<f64, P>::from_fn(|i, _| if i == 0 { 0.02 } else { f64::INFINITY }),
+            ..bounded::<P>(0.05, 0.0, 2)
+        };
+        let modes = [
+            bounded::<P>(0.05, f64::INFINITY, 2),
+            one_cap,
+            bounded::<P>(0.05, 0.02, 2),
+        ];
+        let (mut fast, mut entrywise) = (0, 0);
+        for prm in modes {
+            let mut cov = Covariance::<P>::initial(&SVector::from_element(1.0), 1.0, 0.015);
+            for step in 0..40 {
+                assert_eq!(
+                    cov.b,
+                    SMatrix::<f64, P, P>::zeros(),
+                    "the recursion keeps B = 0"
+                );
+                let next = NextStep::new(cov.clone());
+                assert!(next.zero_b);
+                let general = NextStep {
+                    zero_b: false,
+                    ..next.clone()
+                };
+                for _ in 0..4 {
+                    let cand = SVector::<f64, P>::from_fn(|_, _| lcg(&mut seed) * 2.0);
+                    let got = next.norm_after(&cand, &prm, CovNorm::Frobenius);
+                    let want = general.norm_after(&cand, &prm, CovNorm::Frobenius);
+                    assert_eq!(got.to_bits(), want.to_bits(), "{got} vs {want}");
+                    let (g, _, _, _) = gain(&cov.f, &cand, &prm);
+                    let ua = &cov.a * cand;
+                    let got =
+                        cov.norm_after_with_gain(&cand, &g, Some(&ua), &prm, CovNorm::Frobenius);
+                    let want = cov.norm_after(&cand, &prm, CovNorm::Frobenius);
+                    assert_eq!(got.to_bits(), want.to_bits(), "{got} vs {want}");
+                    let (got, want) = (
+                        next.information_after(&cand, &prm),
+                        general.information_after(&cand, &prm),
+                    );
+                    assert_eq!(got.to_bits(), want.to_bits());
+                    let after = cov.propagate(&cand, &prm).0;
+                    let capped = (0..P).filter(|&i| after.a[(i, i)] >= prm.cap[i]).count();
+                    if 5 * capped > 2 * P {
+                        entrywise += 1;
+                    } else {
+                        fast += 1;
+                    }
+                }
+                let mut phi = SVector::<f64, P>::from_fn(|_, _| lcg(&mut seed));
+                if step % 2 == 0 {
+                    phi[0] = 0.0;
+                    phi[1] = 0.0;
+                    phi[2] = 0.0;
+                }
+                cov = cov.propagate(&phi, &prm).0;
+            }
+        }
+        assert!(
+            fast > 50 && entrywise > 20,
+            "{fast} fast, {entrywise} entrywise"
+        );
     }
 
     #[test]

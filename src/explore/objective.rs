@@ -6,7 +6,7 @@
 
 use crate::config::{CovNorm, Objective};
 use crate::dynamics::DoubleIntegrator;
-use crate::estimate::{HumanModel, NextStep};
+use crate::estimate::{EvaluationPoint, HumanModel, NextStep};
 use nalgebra::SVector;
 
 /// The goal the features see for a person at `x_h`: theirs if known, else where they are (as
@@ -94,8 +94,9 @@ pub struct PersonAhead<'a, const D: usize, const N: usize, const P: usize> {
     /// be, as `HumanObservation::model_goal` does).
     pub goal: Option<&'a SVector<f64, D>>,
     /// `Objective::PredictiveVariance`: the regressors of the states the person is predicted
-    /// to visit (`future_regressors`); empty for the other objectives.
-    pub future: &'a [SVector<f64, P>],
+    /// to visit (`future_regressors`, made `next.evaluation_point`s); empty for the other
+    /// objectives.
+    pub future: &'a [EvaluationPoint<P>],
 }
 
 /// Evaluates J(u) of one step: what the objective needs besides the people.
