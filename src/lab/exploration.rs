@@ -37,6 +37,8 @@ pub struct StudySettings {
     pub resamples: usize,
     /// Worker threads (the results do not depend on them).
     pub threads: usize,
+    /// The held-out error is also compared after every this many steps (0: only the final).
+    pub heldout_every: usize,
 }
 
 impl Default for StudySettings {
@@ -49,6 +51,7 @@ impl Default for StudySettings {
             objectives: Objective::ALL.to_vec(),
             resamples: 4000,
             threads: 2,
+            heldout_every: 1000,
         }
     }
 }
@@ -89,6 +92,24 @@ pub struct Comparison {
     pub min_distance_seeking: f64,
     /// Steps closer than d_min, risk-seeking (summed over the episodes).
     pub steps_below_d_min_seeking: u64,
+    /// The same paired comparison of the held-out error after every `heldout_every` steps
+    /// (descriptive: not part of the family, no verdict).
+    pub over_time: Vec<Checkpoint>,
+}
+
+/// The paired held-out comparison at one step of the runs.
+#[derive(Clone, Debug, Serialize)]
+pub struct Checkpoint {
+    /// Steps run.
+    pub step: usize,
+    /// Mean held-out error, risk-neutral.
+    pub heldout_neutral: f64,
+    /// Mean held-out error, risk-seeking.
+    pub heldout_seeking: f64,
+    /// Mean paired difference (seeking - neutral).
+    pub mean_diff: f64,
+    /// Its 95% percentile-bootstrap interval.
+    pub ci95: [f64; 2],
 }
 
 /// The family-wise correction used.
@@ -126,6 +147,7 @@ pub fn study(config: &Config, settings: &StudySettings) -> Result<Vec<Comparison
         let run = RunSettings {
             steps: settings.steps,
             person: settings.people[person],
+            heldout_every: settings.heldout_every,
             ..RunSettings::default()
         };
         run_episode(
@@ -154,6 +176,31 @@ pub fn study(config: &Config, settings: &StudySettings) -> Result<Vec<Comparison
                     .collect();
                 let test_seed = seed ^ ((pi as u64) << 32) ^ ((oi as u64) << 40);
                 let r = paired_resampled(&d, settings.resamples, test_seed);
+                let points = arm
+                    .iter()
+                    .chain(base)
+                    .map(|r| r.heldout_error_over_time.len())
+                    .min()
+                    .unwrap_or(0);
+                let over_time = (0..points)
+                    .map(|t| {
+                        let at = |r: &RunReport| r.heldout_error_over_time[t];
+                        let d: Vec<f64> =
+                            arm.iter().zip(base).map(|(x, y)| at(x) - at(y)).collect();
+                        let r =
+                            paired_resampled(&d, settings.resamples, test_seed ^ (t as u64 + 1));
+                        let mean = |runs: &[RunReport]| {
+                            runs.iter().map(at).sum::<f64>() / runs.len() as f64
+                        };
+                        Checkpoint {
+                            step: (t + 1) * settings.heldout_every,
+                            heldout_neutral: mean(base),
+                            heldout_seeking: mean(arm),
+                            mean_diff: r.mean_diff,
+                            ci95: r.ci95,
+                        }
+                    })
+                    .collect();
                 let mean = |runs: &[RunReport]| {
                     runs.iter().map(|r| r.heldout_error_final).sum::<f64>() / runs.len() as f64
                 };
@@ -183,6 +230,7 @@ pub fn study(config: &Config, settings: &StudySettings) -> Result<Vec<Comparison
                         .map(|r| r.min_distance)
                         .fold(f64::INFINITY, f64::min),
                     steps_below_d_min_seeking: arm.iter().map(|r| r.steps_below_d_min).sum(),
+                    over_time,
                 });
             }
         }
@@ -222,10 +270,24 @@ mod tests {
             objectives: vec![Objective::SigmaNorm, Objective::PredictiveVariance],
             resamples: 200,
             threads: 2,
+            heldout_every: 100,
         };
         let rows = study(&Config::default(), &settings).expect("valid");
         assert_eq!(rows.len(), 2);
         for r in &rows {
+            // Checkpoints at 100, 200 and 300 steps; the last is the final model's error (the
+            // same rollouts), so its comparison is the final one.
+            let steps: Vec<usize> = r.over_time.iter().map(|c| c.step).collect();
+            assert_eq!(steps, [100, 200, 300]);
+            let last = &r.over_time[2];
+            assert_eq!(
+                (last.heldout_neutral, last.heldout_seeking, last.mean_diff),
+                (r.heldout_neutral, r.heldout_seeking, r.mean_diff)
+            );
+            assert!(
+                r.over_time[0].heldout_neutral != last.heldout_neutral,
+                "the model learns"
+            );
             assert_eq!(r.n, 3);
             assert!(r.heldout_neutral.is_finite() && r.heldout_seeking.is_finite());
             assert!(r.p_adjusted >= r.p_value && r.p_adjusted <= 1.0);

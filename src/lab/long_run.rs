@@ -47,6 +47,9 @@ pub struct RunSettings {
     pub heldout_rollouts: usize,
     /// Steps per held-out rollout.
     pub heldout_steps: usize,
+    /// Also measure the held-out error after every this many steps (0: only at the end), on
+    /// the same rollouts as the final one (`RunReport::heldout_error_over_time`).
+    pub heldout_every: usize,
 }
 
 impl Default for RunSettings {
@@ -59,6 +62,7 @@ impl Default for RunSettings {
             goal_reach: 6.0,
             heldout_rollouts: 5,
             heldout_steps: 100,
+            heldout_every: 0,
         }
     }
 }
@@ -126,6 +130,11 @@ pub struct RunReport {
     /// Held-out error of the final model (mean 1-step error on rollouts of the same person
     /// kind from other scenes; NaN when not measured).
     pub heldout_error_final: f64,
+    /// The held-out error after steps `heldout_every`, 2 `heldout_every`, ... (the last one
+    /// at the end of the run when `heldout_every` divides the steps: then it is
+    /// `heldout_error_final`, the same rollouts); empty unless `heldout_every` > 0.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub heldout_error_over_time: Vec<f64>,
     /// Mean relative J gained by the exploring reference over the risk-neutral one,
     /// (J(u_ref) - J(u_neutral)) / J(u_neutral): positive when seeking, negative when averse;
     /// NaN for the other strategies.
@@ -251,6 +260,7 @@ pub fn run_traced<const D: usize, const N: usize, const P: usize>(
         sigma_theta_norm: Extremes::new(),
         lambda_sea: Extremes::new(),
         heldout_error_final: f64::NAN,
+        heldout_error_over_time: Vec::new(),
         j_gain: f64::NAN,
         robot_travel: 0.0,
     };
@@ -295,6 +305,17 @@ pub fn run_traced<const D: usize, const N: usize, const P: usize>(
         if (x_r.fixed_rows::<D>(0) - g_r).norm() < settings.scene.goal_radius {
             g_r = SVector::from_fn(|_, _| rng.random_range(-world..=world));
             report.goals_reached += 1;
+        }
+        if settings.heldout_rollouts > 0
+            && settings.heldout_every > 0
+            && (k + 1) % settings.heldout_every == 0
+        {
+            // A copy of the stream: every checkpoint, and the final error, see the same
+            // rollouts (with the linear model; the network's features also read the history).
+            let set = heldout_set(agent, settings.person, settings, &mut heldout_rng.clone());
+            if let Some(model) = agent.model(0) {
+                report.heldout_error_over_time.push(set.error(model));
+            }
         }
         if (k + 1) % 1000 == 0 {
             progress(k + 1);
@@ -373,6 +394,18 @@ pub fn aggregate(runs: &[RunReport], d_min: f64) -> RunAggregate {
             sigma_theta_norm: ext(|r| r.sigma_theta_norm),
             lambda_sea: ext(|r| r.lambda_sea),
             heldout_error_final: mean_finite(runs.iter().map(|r| r.heldout_error_final)),
+            heldout_error_over_time: (0..runs
+                .iter()
+                .map(|r| r.heldout_error_over_time.len())
+                .max()
+                .unwrap_or(0))
+                .map(|i| {
+                    mean_finite(
+                        runs.iter()
+                            .filter_map(|r| r.heldout_error_over_time.get(i).copied()),
+                    )
+                })
+                .collect(),
             j_gain: mean_finite(runs.iter().map(|r| r.j_gain)),
             robot_travel: runs.iter().map(|r| r.robot_travel).sum(),
         },
@@ -452,4 +485,42 @@ pub fn run_indexed<T: Send>(
                 .expect("every run ran")
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::Config;
+
+    /// Measuring the held-out error during a run does not change the run: the same report
+    /// with and without checkpoints, the checkpoints falling while the model learns, the
+    /// last one the final error (the same rollouts).
+    #[test]
+    fn checkpoints_measure_the_run_without_changing_it() {
+        let settings = RunSettings {
+            steps: 600,
+            ..RunSettings::default()
+        };
+        // Risk-seeking: the robot's path depends on the model (and j_gain is finite).
+        let mut config = Config::default();
+        config.explore.strategy = crate::config::Strategy::RiskSeeking;
+        let plain = run_episode(&config, &settings, 4, 1, &|_| {}).expect("valid");
+        let every = RunSettings {
+            heldout_every: 200,
+            ..settings
+        };
+        let mut measured = run_episode(&config, &every, 4, 1, &|_| {}).expect("valid");
+        let over_time = std::mem::take(&mut measured.heldout_error_over_time);
+        assert_eq!(measured, plain);
+        assert_eq!(over_time.len(), 3);
+        assert_eq!(over_time[2], plain.heldout_error_final);
+        assert!(over_time[0] > over_time[2], "{over_time:?}");
+        // Averaged over runs checkpoint by checkpoint.
+        let mut other = plain.clone();
+        other.heldout_error_over_time = vec![0.0, 1.0];
+        measured.heldout_error_over_time = over_time.clone();
+        let agg = aggregate(&[measured, other], 2.0);
+        let want = [over_time[0] / 2.0, (over_time[1] + 1.0) / 2.0, over_time[2]];
+        assert_eq!(agg.total.heldout_error_over_time, want);
+    }
 }

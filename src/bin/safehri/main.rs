@@ -92,6 +92,10 @@ struct ExploreStudyArgs {
     /// The exploring objectives, comma-separated [default: all].
     #[arg(long, value_delimiter = ',')]
     objectives: Vec<Objective>,
+    /// Also compare the held-out error after every this many steps (each comparison's
+    /// `over_time`; 0: only the final).
+    #[arg(long, default_value_t = ExplorationStudy::default().heldout_every as u64)]
+    heldout_every: u64,
     /// Worker threads (results do not depend on it).
     #[arg(long, default_value_t = default_threads())]
     threads: usize,
@@ -230,6 +234,11 @@ struct SimulateArgs {
     /// stands (the potential-field person walks faster the farther its goal).
     #[arg(long, default_value_t = RunSettings::default().goal_reach)]
     goal_reach: f64,
+    /// Also measure the held-out error every this many steps (the JSON's
+    /// `heldout_error_over_time`, averaged over the episodes; the last at the end of the run)
+    /// [default: only at the end]
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+    heldout_every: Option<u64>,
     /// Independent runs (each its own scene), aggregated.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
     episodes: u64,
@@ -475,6 +484,7 @@ fn run_simulate(a: SimulateArgs) -> Result<(), String> {
         steps: steps as usize,
         person,
         goal_reach: a.goal_reach,
+        heldout_every: a.heldout_every.unwrap_or(0) as usize,
         ..RunSettings::default()
     };
     let episodes = a.episodes as usize;
@@ -527,6 +537,22 @@ fn run_simulate(a: SimulateArgs) -> Result<(), String> {
         t.heldout_error_final,
         t.j_gain
     );
+    if let Some(every) = a
+        .heldout_every
+        .filter(|_| !t.heldout_error_over_time.is_empty())
+    {
+        let points: Vec<String> = t
+            .heldout_error_over_time
+            .iter()
+            .enumerate()
+            .map(|(i, e)| format!("{}: {e:.5}", (i as u64 + 1) * every))
+            .collect();
+        report!(
+            a.json,
+            "  held-out error over time (step: error) {}",
+            points.join(", ")
+        );
+    }
     if matches!(person, PersonKind::Walker | PersonKind::Erratic) {
         // The held-out set is rollouts of this person from other starts: a person outside the
         // model class (no goal, or random stops and sprints) gives a large error there.
@@ -702,6 +728,7 @@ fn run_explore_study(a: ExploreStudyArgs) -> Result<(), String> {
             a.objectives
         },
         threads: a.threads.max(1),
+        heldout_every: a.heldout_every as usize,
         ..defaults
     };
     let t = std::time::Instant::now();
@@ -737,6 +764,27 @@ fn run_explore_study(a: ExploreStudyArgs) -> Result<(), String> {
             100.0 * r.goals_ratio,
             r.min_distance_seeking
         );
+    }
+    if rows.iter().any(|r| !r.over_time.is_empty()) {
+        report!(
+            a.json,
+            "held-out error, seeking - neutral, over time (step: diff):"
+        );
+        for r in &rows {
+            let points: Vec<String> = r
+                .over_time
+                .iter()
+                .map(|c| format!("{}: {:+.1e}", c.step, c.mean_diff))
+                .collect();
+            report!(
+                a.json,
+                "{:>6} {:<7} {:<20} {}",
+                r.seed,
+                r.person,
+                r.objective.name(),
+                points.join(", ")
+            );
+        }
     }
     report!(
         a.json,
