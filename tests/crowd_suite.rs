@@ -205,6 +205,7 @@ fn an_episode_allocates_nothing_per_step() {
         let s = CrowdSettings {
             kind: CrowdKind::Crowd,
             periods,
+            heldout_steps: 0,
         };
         let before = allocations();
         let r = run_crowd_episode(&c, &s, 0, 0).unwrap();
@@ -489,6 +490,40 @@ fn the_detour_reaches_more_goals_with_fewer_conflicts_than_the_papers_reference(
             "{kind}: interventions {} vs {}",
             detour.interventions,
             paper.interventions
+        );
+    }
+}
+
+/// The held-out error of a crossing scores the final models on another crowd without
+/// disturbing the episode: the same episode with and without it, finite, and a function of
+/// the models (another after one period of learning), for both kinds.
+#[test]
+fn the_held_out_crossing_scores_the_models_without_changing_the_episode() {
+    for kind in CrowdKind::ALL {
+        let c = crowd_config(6, Strategy::RiskNeutral);
+        let plain = run_crowd_episode(&c, &CrowdSettings::new(kind), 3, 2).unwrap();
+        let measured = CrowdSettings {
+            heldout_steps: safehri::lab::crowd::HELDOUT_STEPS,
+            ..CrowdSettings::new(kind)
+        };
+        let mut r = run_crowd_episode(&c, &measured, 3, 2).unwrap();
+        let heldout = std::mem::replace(&mut r.heldout_error, f64::NAN);
+        assert!(plain.heldout_error.is_nan());
+        assert_eq!(format!("{r:?}"), format!("{plain:?}"), "{kind}");
+        assert!(heldout.is_finite() && heldout > 0.0, "{kind}: {heldout}");
+        // One period of learning only: the prior's error on the same held-out crossing.
+        let prior = CrowdSettings {
+            periods: 1,
+            ..measured
+        };
+        let early = run_crowd_episode(&c, &prior, 3, 2).unwrap().heldout_error;
+        // It reads the models: after one period (nearly the prior) it differs. (Not
+        // necessarily larger: a crowd is outside the model class, and slot i's model, adapted
+        // to one person among others' pushes, can predict a new person worse than the prior:
+        // docs/exploration.md.)
+        assert!(
+            (heldout - early).abs() > 1e-3 * early,
+            "{kind}: {heldout} vs {early}"
         );
     }
 }

@@ -28,12 +28,60 @@ use crate::dynamics::DoubleIntegrator;
 use crate::error::{Error, Result};
 use crate::gaussian::standard_normal;
 use crate::lab::long_run::{episode_rng, run_indexed};
+use crate::lab::people::PersonKind;
 use nalgebra::{SVector, Vector2, Vector4};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::str::FromStr;
+
+/// Who the robot meets in a run: one person of the long runs' kinds, or a crowd of the
+/// configuration's `humans` people (`--person` of `simulate` and `explore-study`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Subject {
+    /// One person (`long_run`).
+    One(PersonKind),
+    /// A crowd (this suite).
+    Crowd(CrowdKind),
+}
+
+impl Subject {
+    /// Its name, as parsed.
+    pub fn name(self) -> &'static str {
+        match self {
+            Subject::One(k) => k.name(),
+            Subject::Crowd(k) => k.name(),
+        }
+    }
+}
+
+impl FromStr for Subject {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        if let Ok(k) = s.parse::<PersonKind>() {
+            return Ok(Subject::One(k));
+        }
+        if let Ok(k) = s.parse::<CrowdKind>() {
+            return Ok(Subject::Crowd(k));
+        }
+        let names: Vec<_> = PersonKind::ALL
+            .iter()
+            .map(|k| k.name())
+            .chain(CrowdKind::ALL.iter().map(|k| k.name()))
+            .collect();
+        Err(format!(
+            "unknown person `{s}` (one of: {})",
+            names.join(", ")
+        ))
+    }
+}
+
+impl fmt::Display for Subject {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
 
 /// Half the area's length (m): it spans x in [-AREA_X, AREA_X].
 pub const AREA_X: f64 = 8.0;
@@ -319,6 +367,21 @@ impl Crowd {
         cap(a, CROWD_ACCEL)
     }
 
+    /// Person `i`'s state after one period without the crowd's noise (the robot at
+    /// `robot`): the held-out error's target.
+    pub fn next_mean(&self, i: usize, robot: Option<&Vector2<f64>>) -> Vector4<f64> {
+        let (x, dt) = (&self.states[i], self.dt);
+        match self.kind {
+            CrowdKind::Crowd => {
+                let a = self.acceleration(i, robot);
+                let p = position(x) + velocity(x) * dt + a * (0.5 * dt * dt);
+                let v = cap(velocity(x) + a * dt, CROWD_TOP_SPEED);
+                Vector4::new(p.x, p.y, v.x, v.y)
+            }
+            CrowdKind::Walkers => walker_next(x, dt),
+        }
+    }
+
     /// One period: every person moves (the crowd on the positions before anyone moved, pushed
     /// by the robot at `robot` when given; the walkers ignore it). Randomness from `rng`: the
     /// crowd's noise and new goals (the walkers draw nothing). Allocates nothing.
@@ -345,16 +408,7 @@ impl Crowd {
             }
             CrowdKind::Walkers => {
                 for x in self.states.iter_mut() {
-                    x[0] += dt * x[2];
-                    x[1] += dt * x[3];
-                    if x[1].abs() > WALKER_EDGE && x[3] * x[1] > 0.0 {
-                        // Mirrored at the edge, walking back the way it came.
-                        let edge = x[1].signum() * WALKER_EDGE;
-                        x[0] -= 2.0 * (x[1] - edge) * x[2] / x[3];
-                        x[1] = 2.0 * edge - x[1];
-                        x[2] = -x[2];
-                        x[3] = -x[3];
-                    }
+                    *x = walker_next(x, dt);
                 }
             }
         }
@@ -368,16 +422,40 @@ pub struct CrowdSettings {
     pub kind: CrowdKind,
     /// Control periods at most (the episode ends earlier at the goal).
     pub periods: usize,
+    /// Periods of the held-out crossing that scores the final models
+    /// (`CrowdEpisode::heldout_error`; 0: not measured).
+    #[serde(default)]
+    pub heldout_steps: usize,
 }
 
 impl CrowdSettings {
-    /// An episode of `kind` of at most MAX_PERIODS periods.
+    /// An episode of `kind` of at most MAX_PERIODS periods, no held-out error.
     pub fn new(kind: CrowdKind) -> Self {
         CrowdSettings {
             kind,
             periods: MAX_PERIODS,
+            heldout_steps: 0,
         }
     }
+}
+
+/// Periods of the held-out crossing `explore-study` scores crowd models on.
+pub const HELDOUT_STEPS: usize = 100;
+
+/// A walker one period on: straight on, mirrored at the band's edge (walking back the way it
+/// came).
+fn walker_next(x: &Vector4<f64>, dt: f64) -> Vector4<f64> {
+    let mut x = *x;
+    x[0] += dt * x[2];
+    x[1] += dt * x[3];
+    if x[1].abs() > WALKER_EDGE && x[3] * x[1] > 0.0 {
+        let edge = x[1].signum() * WALKER_EDGE;
+        x[0] -= 2.0 * (x[1] - edge) * x[2] / x[3];
+        x[1] = 2.0 * edge - x[1];
+        x[2] = -x[2];
+        x[3] = -x[3];
+    }
+    x
 }
 
 /// What one episode produced. Every count is over the steps run, each judged on the states
@@ -407,6 +485,20 @@ pub struct CrowdEpisode {
     pub collisions_moving: u64,
     /// Distance travelled by the robot (m).
     pub robot_travel: f64,
+    /// Mean 1-step error of the final models (slot i's on person i) on a held-out crossing:
+    /// another crowd of the same kind and size, the robot on its risk-neutral feedback from
+    /// the start towards the goal without the monitor, targets the noise-free next states
+    /// (as the long runs' held-out error); NaN (and not written) unless measured.
+    #[serde(default = "not_measured", skip_serializing_if = "is_not_measured")]
+    pub heldout_error: f64,
+}
+
+fn not_measured() -> f64 {
+    f64::NAN
+}
+
+fn is_not_measured(x: &f64) -> bool {
+    x.is_nan()
 }
 
 /// What the agent said about a step, for `Tally::record`.
@@ -459,6 +551,7 @@ impl Tally {
                 backstop_steps: 0,
                 collisions_moving: 0,
                 robot_travel: 0.0,
+                heldout_error: f64::NAN,
             },
         }
     }
@@ -529,6 +622,10 @@ pub fn run_crowd<const D: usize, const N: usize, const P: usize>(
     }
     let c = agent.config();
     let (dt, d_min, humans) = (c.dt, c.safety.d_min, c.humans);
+    // The held-out crowd from a stream of its own, fixed before the episode (whose draws
+    // depend on the robot's path), as the long runs' held-out rollouts.
+    let mut heldout_rng = rng.clone();
+    heldout_rng.set_stream(HELDOUT_STREAM);
     let mut crowd = Crowd::draw(settings.kind, humans, d_min, dt, rng)?;
     let robot = DoubleIntegrator::<D, N>::new(dt);
     let start = Vector4::new(ROBOT_START[0], ROBOT_START[1], 0.0, 0.0);
@@ -561,7 +658,52 @@ pub fn run_crowd<const D: usize, const N: usize, const P: usize>(
             break;
         }
     }
-    Ok(tally.into_report())
+    let mut report = tally.into_report();
+    if settings.heldout_steps > 0 {
+        report.heldout_error = heldout_error(agent, settings, &mut heldout_rng)?;
+    }
+    Ok(report)
+}
+
+/// The stream of an episode's generator its held-out crowd is drawn from.
+const HELDOUT_STREAM: u64 = 0x4e1d;
+
+/// `CrowdEpisode::heldout_error` of `agent`'s models now.
+fn heldout_error<const D: usize, const N: usize, const P: usize>(
+    agent: &Agent<D, N, P>,
+    settings: &CrowdSettings,
+    rng: &mut ChaCha8Rng,
+) -> Result<f64> {
+    let c = agent.config();
+    let (dt, humans) = (c.dt, c.humans);
+    let mut crowd = Crowd::draw(settings.kind, humans, c.safety.d_min, dt, rng)?;
+    // Each slot's model, cloned for its features (the network's read a history).
+    let mut models: Vec<_> = (0..humans)
+        .filter_map(|i| agent.model(i).cloned())
+        .collect();
+    let robot = DoubleIntegrator::<D, N>::new(dt);
+    let mut x_r = to_state::<N>(&Vector4::new(ROBOT_START[0], ROBOT_START[1], 0.0, 0.0));
+    let g_r = SVector::<f64, D>::from_fn(|i, _| ROBOT_GOAL[i]);
+    let (mut sum, mut n) = (0.0, 0usize);
+    for _ in 0..settings.heldout_steps {
+        let p_r = Vector2::new(x_r[0], x_r[1]);
+        for (i, model) in models.iter_mut().enumerate() {
+            let x_h = to_state::<N>(&crowd.states[i]);
+            let g = crowd.observed_goal(i);
+            let phi = model.regressor(&x_h, &x_r, &SVector::from_fn(|k, _| g[k]));
+            let next = to_state::<N>(&crowd.next_mean(i, Some(&p_r)));
+            sum += (next - model.predict(&x_h, &phi)).norm();
+            n += 1;
+        }
+        let u = crate::explore::risk_neutral::<D, N>(&x_r, &g_r, c.robot.k_p, c.robot.k_v);
+        let (lo, hi) = crate::dynamics::control_box::<D, N>(&x_r, dt, c.robot.u_max, c.robot.v_max);
+        crowd.step(Some(&p_r), rng);
+        x_r = robot.step(
+            &x_r,
+            &SVector::<f64, D>::from_fn(|i, _| u[i].clamp(lo[i], hi[i])),
+        );
+    }
+    Ok(if n > 0 { sum / n as f64 } else { f64::NAN })
 }
 
 /// Episode `episode` of a crowd run of `config` seeded `seed`, alone: the agent's seed, the

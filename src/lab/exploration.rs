@@ -15,6 +15,7 @@
 
 use crate::config::{Config, Objective, Strategy};
 use crate::error::Result;
+use crate::lab::crowd::{run_crowd_episode, CrowdEpisode, CrowdSettings, Subject, HELDOUT_STEPS};
 use crate::lab::long_run::{run_episode, run_indexed, RunReport, RunSettings};
 use crate::lab::people::PersonKind;
 use crate::lab::stats::{adjusted_verdict, holm, paired_resampled, Expect, Verdict};
@@ -29,8 +30,11 @@ pub struct StudySettings {
     pub episodes: usize,
     /// Control periods per episode (a long run: goals redrawn when reached).
     pub steps: usize,
-    /// The people.
-    pub people: Vec<PersonKind>,
+    /// The people: long-run people, or crowds of `humans` people (a crowd's episode is one
+    /// crossing of the crowd suite, its held-out error `CrowdEpisode::heldout_error`).
+    pub people: Vec<Subject>,
+    /// People of the crowd kinds.
+    pub humans: usize,
     /// The exploring objectives compared with risk-neutral.
     pub objectives: Vec<Objective>,
     /// Bootstrap and permutation resamples.
@@ -47,7 +51,11 @@ impl Default for StudySettings {
             seeds: vec![101, 202, 303, 404],
             episodes: 30,
             steps: 10_000,
-            people: vec![PersonKind::Model, PersonKind::Noisy],
+            people: vec![
+                Subject::One(PersonKind::Model),
+                Subject::One(PersonKind::Noisy),
+            ],
+            humans: 8,
             objectives: Objective::ALL.to_vec(),
             resamples: 4000,
             threads: 2,
@@ -112,6 +120,46 @@ pub struct Checkpoint {
     pub ci95: [f64; 2],
 }
 
+/// What the study reads of one episode, of a long run or of a crowd's crossing.
+#[derive(Clone, Debug)]
+struct Outcome {
+    heldout_error_final: f64,
+    heldout_error_over_time: Vec<f64>,
+    goals_reached: u64,
+    steps: usize,
+    interventions: u64,
+    min_distance: f64,
+    steps_below_d_min: u64,
+}
+
+impl From<RunReport> for Outcome {
+    fn from(r: RunReport) -> Self {
+        Outcome {
+            heldout_error_final: r.heldout_error_final,
+            heldout_error_over_time: r.heldout_error_over_time,
+            goals_reached: r.goals_reached,
+            steps: r.steps,
+            interventions: r.interventions,
+            min_distance: r.min_distance,
+            steps_below_d_min: r.steps_below_d_min,
+        }
+    }
+}
+
+impl From<CrowdEpisode> for Outcome {
+    fn from(r: CrowdEpisode) -> Self {
+        Outcome {
+            heldout_error_final: r.heldout_error,
+            heldout_error_over_time: Vec::new(),
+            goals_reached: r.goal_reached as u64,
+            steps: r.steps,
+            interventions: r.interventions,
+            min_distance: r.min_distance,
+            steps_below_d_min: r.steps_below_d_min,
+        }
+    }
+}
+
 /// The family-wise correction used.
 pub const METHOD: &str = "holm over the seed set's comparisons; sign-flip permutation p; \
                           percentile bootstrap 95% interval";
@@ -140,23 +188,33 @@ pub fn study(config: &Config, settings: &StudySettings) -> Result<Vec<Comparison
         settings.episodes,
     );
     // Job index -> (seed set, person, arm, episode).
-    let reports: Vec<RunReport> = run_indexed(s * p * a * e, settings.threads, &|job| {
+    let reports: Vec<Outcome> = run_indexed(s * p * a * e, settings.threads, &|job| {
         let (rest, episode) = (job / e, job % e);
         let (rest, arm) = (rest / a, rest % a);
         let (seed, person) = (rest / p, rest % p);
-        let run = RunSettings {
-            steps: settings.steps,
-            person: settings.people[person],
-            heldout_every: settings.heldout_every,
-            ..RunSettings::default()
-        };
-        run_episode(
-            &arms[arm],
-            &run,
-            settings.seeds[seed],
-            episode as u64,
-            &|_| {},
-        )
+        let (seed, episode) = (settings.seeds[seed], episode as u64);
+        match settings.people[person] {
+            Subject::One(kind) => {
+                let run = RunSettings {
+                    steps: settings.steps,
+                    person: kind,
+                    heldout_every: settings.heldout_every,
+                    ..RunSettings::default()
+                };
+                run_episode(&arms[arm], &run, seed, episode, &|_| {}).map(Outcome::from)
+            }
+            Subject::Crowd(kind) => {
+                let config = Config {
+                    humans: settings.humans,
+                    ..arms[arm].clone()
+                };
+                let run = CrowdSettings {
+                    heldout_steps: HELDOUT_STEPS,
+                    ..CrowdSettings::new(kind)
+                };
+                run_crowd_episode(&config, &run, seed, episode).map(Outcome::from)
+            }
+        }
     })?;
     let at = |seed: usize, person: usize, arm: usize| {
         let start = ((seed * p + person) * a + arm) * e;
@@ -184,14 +242,13 @@ pub fn study(config: &Config, settings: &StudySettings) -> Result<Vec<Comparison
                     .unwrap_or(0);
                 let over_time = (0..points)
                     .map(|t| {
-                        let at = |r: &RunReport| r.heldout_error_over_time[t];
+                        let at = |r: &Outcome| r.heldout_error_over_time[t];
                         let d: Vec<f64> =
                             arm.iter().zip(base).map(|(x, y)| at(x) - at(y)).collect();
                         let r =
                             paired_resampled(&d, settings.resamples, test_seed ^ (t as u64 + 1));
-                        let mean = |runs: &[RunReport]| {
-                            runs.iter().map(at).sum::<f64>() / runs.len() as f64
-                        };
+                        let mean =
+                            |runs: &[Outcome]| runs.iter().map(at).sum::<f64>() / runs.len() as f64;
                         Checkpoint {
                             step: (t + 1) * settings.heldout_every,
                             heldout_neutral: mean(base),
@@ -201,11 +258,11 @@ pub fn study(config: &Config, settings: &StudySettings) -> Result<Vec<Comparison
                         }
                     })
                     .collect();
-                let mean = |runs: &[RunReport]| {
+                let mean = |runs: &[Outcome]| {
                     runs.iter().map(|r| r.heldout_error_final).sum::<f64>() / runs.len() as f64
                 };
-                let goals = |runs: &[RunReport]| runs.iter().map(|r| r.goals_reached).sum::<u64>();
-                let per_1000 = |runs: &[RunReport]| {
+                let goals = |runs: &[Outcome]| runs.iter().map(|r| r.goals_reached).sum::<u64>();
+                let per_1000 = |runs: &[Outcome]| {
                     let steps: usize = runs.iter().map(|r| r.steps).sum();
                     1000.0 * runs.iter().map(|r| r.interventions).sum::<u64>() as f64
                         / steps.max(1) as f64
@@ -266,7 +323,8 @@ mod tests {
             seeds: vec![3],
             episodes: 3,
             steps: 300,
-            people: vec![PersonKind::Model],
+            people: vec![Subject::One(PersonKind::Model)],
+            humans: 8,
             objectives: vec![Objective::SigmaNorm, Objective::PredictiveVariance],
             resamples: 200,
             threads: 2,
@@ -296,6 +354,33 @@ mod tests {
         }
         // Same neutral arm for both objectives (the pairs' first member is shared).
         assert_eq!(rows[0].heldout_neutral, rows[1].heldout_neutral);
+    }
+
+    /// A crowd's episodes are crossings of the crowd suite, paired the same way, their
+    /// held-out error the final models' on a held-out crossing.
+    #[test]
+    fn a_crowd_is_studied_on_its_crossings() {
+        use crate::lab::crowd::CrowdKind;
+        let settings = StudySettings {
+            seeds: vec![5],
+            episodes: 3,
+            people: vec![Subject::Crowd(CrowdKind::Crowd)],
+            humans: 3,
+            objectives: vec![Objective::SigmaNorm],
+            resamples: 200,
+            ..StudySettings::default()
+        };
+        let rows = study(&Config::default(), &settings).expect("valid");
+        assert_eq!(rows.len(), 1);
+        let r = &rows[0];
+        assert_eq!((r.person, r.n), ("crowd", 3));
+        assert!(r.heldout_neutral > 0.0 && r.heldout_seeking > 0.0);
+        assert!(
+            r.heldout_neutral != r.heldout_seeking,
+            "the arms learn differently"
+        );
+        assert!(r.over_time.is_empty());
+        assert!(r.goals_ratio > 0.0 && r.min_distance_seeking > 0.0);
     }
 
     #[test]

@@ -19,7 +19,7 @@ macro_rules! report {
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use safehri::config::{HumanModelKind, Objective, Strategy, Uncertainty, MAX_HUMANS};
-use safehri::lab::crowd::{self, CrowdKind, CrowdSettings};
+use safehri::lab::crowd::{self, CrowdKind, CrowdSettings, Subject};
 use safehri::lab::experiments::{ExperimentSettings, Regime};
 use safehri::lab::exploration::StudySettings as ExplorationStudy;
 use safehri::lab::long_run::{aggregate, run_episodes, RunSettings};
@@ -32,10 +32,8 @@ use safehri::lab::replay::{
 use safehri::lab::report;
 use safehri::lab::reproduce;
 use safehri::Config;
-use std::fmt;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::str::FromStr;
 
 /// Safe exploration of human models during human-robot interaction (Pandya & Liu).
 #[derive(Parser)]
@@ -86,9 +84,15 @@ struct ExploreStudyArgs {
     #[arg(long, default_value_t = ExplorationStudy::default().steps as u64,
           value_parser = clap::value_parser!(u64).range(1..))]
     steps: u64,
-    /// The people (model, noisy, erratic, walker), comma-separated.
+    /// The people, comma-separated: model, noisy, erratic, walker (long runs), or crowd,
+    /// walkers (crossings of the crowd suite among `--humans` people, each episode at most
+    /// 300 periods; `--steps` and `--heldout-every` are the long runs').
     #[arg(long, value_delimiter = ',', default_values_t = ExplorationStudy::default().people)]
-    people: Vec<PersonKind>,
+    people: Vec<Subject>,
+    /// People of the crowd kinds.
+    #[arg(long, default_value_t = ExplorationStudy::default().humans as u64,
+          value_parser = clap::value_parser!(u64).range(1..=128))]
+    humans: u64,
     /// The exploring objectives, comma-separated [default: all].
     #[arg(long, value_delimiter = ',')]
     objectives: Vec<Objective>,
@@ -218,7 +222,7 @@ struct SimulateArgs {
     /// (social-force people crossing the robot's way) or walkers (straight across, reacting
     /// to nobody).
     #[arg(long, default_value = "model")]
-    person: PersonArg,
+    person: Subject,
     /// People of the crowd kinds (1 to 128) [default: the configuration's `humans`]; the other
     /// kinds are one person.
     #[arg(long)]
@@ -300,43 +304,6 @@ struct ConfigArgs {
     /// accepted values, FMU parameter).
     #[arg(long, conflicts_with_all = ["paper", "crowd"])]
     reference: bool,
-}
-
-/// `--person`: a person of the one-person suite or a crowd.
-#[derive(Clone, Copy, Debug)]
-enum PersonArg {
-    One(PersonKind),
-    Crowd(CrowdKind),
-}
-
-impl FromStr for PersonArg {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        if let Ok(k) = s.parse::<PersonKind>() {
-            return Ok(PersonArg::One(k));
-        }
-        if let Ok(k) = s.parse::<CrowdKind>() {
-            return Ok(PersonArg::Crowd(k));
-        }
-        let names: Vec<_> = PersonKind::ALL
-            .iter()
-            .map(|k| k.name())
-            .chain(CrowdKind::ALL.iter().map(|k| k.name()))
-            .collect();
-        Err(format!(
-            "unknown person `{s}` (one of: {})",
-            names.join(", ")
-        ))
-    }
-}
-
-impl fmt::Display for PersonArg {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            PersonArg::One(k) => k.fmt(f),
-            PersonArg::Crowd(k) => k.fmt(f),
-        }
-    }
 }
 
 fn default_threads() -> usize {
@@ -457,8 +424,8 @@ fn run_simulate(a: SimulateArgs) -> Result<(), String> {
         return Err("simulate has no external reference: choose another --strategy".into());
     }
     let person = match a.person {
-        PersonArg::One(k) => k,
-        PersonArg::Crowd(k) => return run_crowd(a, config, k),
+        Subject::One(k) => k,
+        Subject::Crowd(k) => return run_crowd(a, config, k),
     };
     if let Some(n) = a.humans.filter(|n| *n != 1) {
         return Err(format!(
@@ -604,6 +571,7 @@ fn run_crowd(a: SimulateArgs, mut config: Config, kind: CrowdKind) -> Result<(),
     let settings = CrowdSettings {
         kind,
         periods: a.steps.map_or(crowd::MAX_PERIODS, |s| s as usize),
+        heldout_steps: 0,
     };
     let first = a.first_episode.unwrap_or(0);
     let episodes = a.episodes as usize;
@@ -722,6 +690,7 @@ fn run_explore_study(a: ExploreStudyArgs) -> Result<(), String> {
         episodes: a.episodes as usize,
         steps: a.steps as usize,
         people: a.people,
+        humans: a.humans as usize,
         objectives: if a.objectives.is_empty() {
             defaults.objectives
         } else {
