@@ -100,6 +100,10 @@ pub struct Comparison {
     pub min_distance_seeking: f64,
     /// Steps closer than d_min, risk-seeking (summed over the episodes).
     pub steps_below_d_min_seeking: u64,
+    /// The same two for risk-neutral's episodes (in a crowd it too can come closer).
+    pub min_distance_neutral: f64,
+    /// See `min_distance_neutral`.
+    pub steps_below_d_min_neutral: u64,
     /// The same paired comparison of the held-out error after every `heldout_every` steps
     /// (descriptive: not part of the family, no verdict).
     pub over_time: Vec<Checkpoint>,
@@ -262,6 +266,12 @@ pub fn study(config: &Config, settings: &StudySettings) -> Result<Vec<Comparison
                     runs.iter().map(|r| r.heldout_error_final).sum::<f64>() / runs.len() as f64
                 };
                 let goals = |runs: &[Outcome]| runs.iter().map(|r| r.goals_reached).sum::<u64>();
+                let closest = |runs: &[Outcome]| {
+                    runs.iter()
+                        .map(|r| r.min_distance)
+                        .fold(f64::INFINITY, f64::min)
+                };
+                let below = |runs: &[Outcome]| runs.iter().map(|r| r.steps_below_d_min).sum();
                 let per_1000 = |runs: &[Outcome]| {
                     let steps: usize = runs.iter().map(|r| r.steps).sum();
                     1000.0 * runs.iter().map(|r| r.interventions).sum::<u64>() as f64
@@ -282,11 +292,10 @@ pub fn study(config: &Config, settings: &StudySettings) -> Result<Vec<Comparison
                     verdict: Verdict::Inconclusive,
                     goals_ratio: goals(arm) as f64 / goals(base).max(1) as f64,
                     interventions_per_1000: [per_1000(base), per_1000(arm)],
-                    min_distance_seeking: arm
-                        .iter()
-                        .map(|r| r.min_distance)
-                        .fold(f64::INFINITY, f64::min),
-                    steps_below_d_min_seeking: arm.iter().map(|r| r.steps_below_d_min).sum(),
+                    min_distance_seeking: closest(arm),
+                    steps_below_d_min_seeking: below(arm),
+                    min_distance_neutral: closest(base),
+                    steps_below_d_min_neutral: below(base),
                     over_time,
                 });
             }

@@ -704,7 +704,7 @@ fn run_explore_study(a: ExploreStudyArgs) -> Result<(), String> {
     let rows = safehri::lab::exploration::study(&config, &settings).map_err(|e| e.to_string())?;
     report!(
         a.json,
-        "{:>6} {:<7} {:<20} {:>12} {:>12} {:>24} {:>9} {:>13} {:>6} {:>9}",
+        "{:>6} {:<7} {:<20} {:>12} {:>12} {:>24} {:>9} {:>13} {:>6} {:>15} {:>13}",
         "seed",
         "person",
         "objective",
@@ -714,12 +714,13 @@ fn run_explore_study(a: ExploreStudyArgs) -> Result<(), String> {
         "p (Holm)",
         "verdict",
         "goals",
-        "min d (m)"
+        "min d (m) n/s",
+        "< d_min n/s"
     );
     for r in &rows {
         report!(
             a.json,
-            "{:>6} {:<7} {:<20} {:>12.3e} {:>12.3e} {:>+10.2e} ({:+.1e}, {:+.1e}) {:>9.3} {:>13} {:>5.1}% {:>9.2}",
+            "{:>6} {:<7} {:<20} {:>12.3e} {:>12.3e} {:>+10.2e} ({:+.1e}, {:+.1e}) {:>9.3} {:>13} {:>5.1}% {:>7.2} / {:<5.2} {:>6} / {:<6}",
             r.seed,
             r.person,
             r.objective.name(),
@@ -731,7 +732,10 @@ fn run_explore_study(a: ExploreStudyArgs) -> Result<(), String> {
             r.p_adjusted,
             format!("{:?}", r.verdict).to_lowercase(),
             100.0 * r.goals_ratio,
-            r.min_distance_seeking
+            r.min_distance_neutral,
+            r.min_distance_seeking,
+            r.steps_below_d_min_neutral,
+            r.steps_below_d_min_seeking
         );
     }
     if rows.iter().any(|r| !r.over_time.is_empty()) {
