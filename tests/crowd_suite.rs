@@ -507,16 +507,19 @@ fn the_held_out_crossing_scores_the_models_without_changing_the_episode() {
             ..CrowdSettings::new(kind)
         };
         let mut r = run_crowd_episode(&c, &measured, 3, 2).unwrap();
-        let heldout = std::mem::replace(&mut r.heldout_error, f64::NAN);
-        assert!(plain.heldout_error.is_nan());
-        assert_eq!(format!("{r:?}"), format!("{plain:?}"), "{kind}");
+        let heldout = r.heldout_error.take().expect("measured");
+        assert_eq!(plain.heldout_error, None);
+        assert_eq!(r, plain, "{kind}");
         assert!(heldout.is_finite() && heldout > 0.0, "{kind}: {heldout}");
         // One period of learning only: the prior's error on the same held-out crossing.
         let prior = CrowdSettings {
             periods: 1,
             ..measured
         };
-        let early = run_crowd_episode(&c, &prior, 3, 2).unwrap().heldout_error;
+        let early = run_crowd_episode(&c, &prior, 3, 2)
+            .unwrap()
+            .heldout_error
+            .expect("measured");
         // It reads the models: after one period (nearly the prior) it differs. (Not
         // necessarily larger: a crowd is outside the model class, and slot i's model, adapted
         // to one person among others' pushes, can predict a new person worse than the prior:

@@ -488,17 +488,9 @@ pub struct CrowdEpisode {
     /// Mean 1-step error of the final models (slot i's on person i) on a held-out crossing:
     /// another crowd of the same kind and size, the robot on its risk-neutral feedback from
     /// the start towards the goal without the monitor, targets the noise-free next states
-    /// (as the long runs' held-out error); NaN (and not written) unless measured.
-    #[serde(default = "not_measured", skip_serializing_if = "is_not_measured")]
-    pub heldout_error: f64,
-}
-
-fn not_measured() -> f64 {
-    f64::NAN
-}
-
-fn is_not_measured(x: &f64) -> bool {
-    x.is_nan()
+    /// (as the long runs' held-out error); None (and not written) unless measured.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub heldout_error: Option<f64>,
 }
 
 /// What the agent said about a step, for `Tally::record`.
@@ -551,7 +543,7 @@ impl Tally {
                 backstop_steps: 0,
                 collisions_moving: 0,
                 robot_travel: 0.0,
-                heldout_error: f64::NAN,
+                heldout_error: None,
             },
         }
     }
@@ -660,7 +652,7 @@ pub fn run_crowd<const D: usize, const N: usize, const P: usize>(
     }
     let mut report = tally.into_report();
     if settings.heldout_steps > 0 {
-        report.heldout_error = heldout_error(agent, settings, &mut heldout_rng)?;
+        report.heldout_error = Some(heldout_error(agent, settings, &mut heldout_rng)?);
     }
     Ok(report)
 }

@@ -153,7 +153,7 @@ impl From<RunReport> for Outcome {
 impl From<CrowdEpisode> for Outcome {
     fn from(r: CrowdEpisode) -> Self {
         Outcome {
-            heldout_error_final: r.heldout_error,
+            heldout_error_final: r.heldout_error.unwrap_or(f64::NAN),
             heldout_error_over_time: Vec::new(),
             goals_reached: r.goal_reached as u64,
             steps: r.steps,
