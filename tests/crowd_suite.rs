@@ -508,6 +508,11 @@ fn the_held_out_crossing_scores_the_models_without_changing_the_episode() {
         };
         let mut r = run_crowd_episode(&c, &measured, 3, 2).unwrap();
         let heldout = r.heldout_error.take().expect("measured");
+        let same = r.heldout_error_same.take().expect("measured with it");
+        assert!(
+            same.is_finite() && same > 0.0 && same != heldout,
+            "{kind}: {same}"
+        );
         assert_eq!(plain.heldout_error, None);
         assert_eq!(r, plain, "{kind}");
         assert!(heldout.is_finite() && heldout > 0.0, "{kind}: {heldout}");

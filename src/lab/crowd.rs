@@ -491,6 +491,11 @@ pub struct CrowdEpisode {
     /// (as the long runs' held-out error); None (and not written) unless measured.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub heldout_error: Option<f64>,
+    /// The same people continuing: the final models on this episode's crowd over the next
+    /// `heldout_steps` periods after it ended, the robot on its feedback from where it
+    /// stopped (measured with `heldout_error`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub heldout_error_same: Option<f64>,
 }
 
 /// What the agent said about a step, for `Tally::record`.
@@ -544,6 +549,7 @@ impl Tally {
                 collisions_moving: 0,
                 robot_travel: 0.0,
                 heldout_error: None,
+                heldout_error_same: None,
             },
         }
     }
@@ -652,7 +658,23 @@ pub fn run_crowd<const D: usize, const N: usize, const P: usize>(
     }
     let mut report = tally.into_report();
     if settings.heldout_steps > 0 {
-        report.heldout_error = Some(heldout_error(agent, settings, &mut heldout_rng)?);
+        let mut other = Crowd::draw(settings.kind, humans, d_min, dt, &mut heldout_rng)?;
+        let start = to_state::<N>(&Vector4::new(ROBOT_START[0], ROBOT_START[1], 0.0, 0.0));
+        let steps = settings.heldout_steps;
+        report.heldout_error = Some(score_models(
+            agent,
+            &mut other,
+            start,
+            steps,
+            &mut heldout_rng,
+        ));
+        report.heldout_error_same = Some(score_models(
+            agent,
+            &mut crowd,
+            x_r,
+            steps,
+            &mut heldout_rng,
+        ));
     }
     Ok(report)
 }
@@ -660,24 +682,26 @@ pub fn run_crowd<const D: usize, const N: usize, const P: usize>(
 /// The stream of an episode's generator its held-out crowd is drawn from.
 const HELDOUT_STREAM: u64 = 0x4e1d;
 
-/// `CrowdEpisode::heldout_error` of `agent`'s models now.
-fn heldout_error<const D: usize, const N: usize, const P: usize>(
+/// Mean 1-step error of `agent`'s models now (slot i's on person i of `crowd`) over `steps`
+/// periods of `crowd` from the robot state `x_r`, the robot on its risk-neutral feedback
+/// towards its goal without the monitor; targets the noise-free next states.
+fn score_models<const D: usize, const N: usize, const P: usize>(
     agent: &Agent<D, N, P>,
-    settings: &CrowdSettings,
+    crowd: &mut Crowd,
+    mut x_r: SVector<f64, N>,
+    steps: usize,
     rng: &mut ChaCha8Rng,
-) -> Result<f64> {
+) -> f64 {
     let c = agent.config();
     let (dt, humans) = (c.dt, c.humans);
-    let mut crowd = Crowd::draw(settings.kind, humans, c.safety.d_min, dt, rng)?;
     // Each slot's model, cloned for its features (the network's read a history).
     let mut models: Vec<_> = (0..humans)
         .filter_map(|i| agent.model(i).cloned())
         .collect();
     let robot = DoubleIntegrator::<D, N>::new(dt);
-    let mut x_r = to_state::<N>(&Vector4::new(ROBOT_START[0], ROBOT_START[1], 0.0, 0.0));
     let g_r = SVector::<f64, D>::from_fn(|i, _| ROBOT_GOAL[i]);
     let (mut sum, mut n) = (0.0, 0usize);
-    for _ in 0..settings.heldout_steps {
+    for _ in 0..steps {
         let p_r = Vector2::new(x_r[0], x_r[1]);
         for (i, model) in models.iter_mut().enumerate() {
             let x_h = to_state::<N>(&crowd.states[i]);
@@ -695,7 +719,11 @@ fn heldout_error<const D: usize, const N: usize, const P: usize>(
             &SVector::<f64, D>::from_fn(|i, _| u[i].clamp(lo[i], hi[i])),
         );
     }
-    Ok(if n > 0 { sum / n as f64 } else { f64::NAN })
+    if n > 0 {
+        sum / n as f64
+    } else {
+        f64::NAN
+    }
 }
 
 /// Episode `episode` of a crowd run of `config` seeded `seed`, alone: the agent's seed, the

@@ -35,6 +35,9 @@ pub struct StudySettings {
     pub people: Vec<Subject>,
     /// People of the crowd kinds.
     pub humans: usize,
+    /// A crowd's models are scored on the same people continuing after the crossing
+    /// (`CrowdEpisode::heldout_error_same`) instead of on a new crowd.
+    pub same_people: bool,
     /// The exploring objectives compared with risk-neutral.
     pub objectives: Vec<Objective>,
     /// Bootstrap and permutation resamples.
@@ -56,6 +59,7 @@ impl Default for StudySettings {
                 Subject::One(PersonKind::Noisy),
             ],
             humans: 8,
+            same_people: false,
             objectives: Objective::ALL.to_vec(),
             resamples: 4000,
             threads: 2,
@@ -216,7 +220,12 @@ pub fn study(config: &Config, settings: &StudySettings) -> Result<Vec<Comparison
                     heldout_steps: HELDOUT_STEPS,
                     ..CrowdSettings::new(kind)
                 };
-                run_crowd_episode(&config, &run, seed, episode).map(Outcome::from)
+                run_crowd_episode(&config, &run, seed, episode).map(|mut r| {
+                    if settings.same_people {
+                        r.heldout_error = r.heldout_error_same;
+                    }
+                    Outcome::from(r)
+                })
             }
         }
     })?;
@@ -334,6 +343,7 @@ mod tests {
             steps: 300,
             people: vec![Subject::One(PersonKind::Model)],
             humans: 8,
+            same_people: false,
             objectives: vec![Objective::SigmaNorm, Objective::PredictiveVariance],
             resamples: 200,
             threads: 2,

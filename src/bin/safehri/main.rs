@@ -93,6 +93,10 @@ struct ExploreStudyArgs {
     #[arg(long, default_value_t = ExplorationStudy::default().humans as u64,
           value_parser = clap::value_parser!(u64).range(1..=128))]
     humans: u64,
+    /// The crowd kinds: score the final models on the same people continuing after the
+    /// crossing instead of on a new crowd.
+    #[arg(long)]
+    same_people: bool,
     /// The exploring objectives, comma-separated [default: all].
     #[arg(long, value_delimiter = ',')]
     objectives: Vec<Objective>,
@@ -691,6 +695,7 @@ fn run_explore_study(a: ExploreStudyArgs) -> Result<(), String> {
         steps: a.steps as usize,
         people: a.people,
         humans: a.humans as usize,
+        same_people: a.same_people,
         objectives: if a.objectives.is_empty() {
             defaults.objectives
         } else {
