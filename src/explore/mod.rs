@@ -40,6 +40,19 @@ pub fn risk_neutral<const D: usize, const N: usize>(
     SVector::from_fn(|i, _| -k_p * (x_r[i] - goal[i]) - k_v * x_r[D + i])
 }
 
+/// The risk-neutral reference clamped to this step's control box, with no monitor: how the
+/// held-out rollouts drive the robot.
+pub fn risk_neutral_in_box<const D: usize, const N: usize>(
+    x_r: &SVector<f64, N>,
+    goal: &SVector<f64, D>,
+    robot: &crate::config::RobotConfig,
+    dt: f64,
+) -> SVector<f64, D> {
+    let u = risk_neutral::<D, N>(x_r, goal, robot.k_p, robot.k_v);
+    let (lo, hi) = crate::dynamics::control_box::<D, N>(x_r, dt, robot.u_max, robot.v_max);
+    SVector::from_fn(|i, _| u[i].clamp(lo[i], hi[i]))
+}
+
 /// Best candidate so far, with the tie rule.
 struct Best<const D: usize> {
     u: SVector<f64, D>,

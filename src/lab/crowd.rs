@@ -711,13 +711,9 @@ fn score_models<const D: usize, const N: usize, const P: usize>(
             sum += (next - model.predict(&x_h, &phi)).norm();
             n += 1;
         }
-        let u = crate::explore::risk_neutral::<D, N>(&x_r, &g_r, c.robot.k_p, c.robot.k_v);
-        let (lo, hi) = crate::dynamics::control_box::<D, N>(&x_r, dt, c.robot.u_max, c.robot.v_max);
+        let u = crate::explore::risk_neutral_in_box::<D, N>(&x_r, &g_r, &c.robot, dt);
         crowd.step(Some(&p_r), rng);
-        x_r = robot.step(
-            &x_r,
-            &SVector::<f64, D>::from_fn(|i, _| u[i].clamp(lo[i], hi[i])),
-        );
+        x_r = robot.step(&x_r, &u);
     }
     if n > 0 {
         sum / n as f64

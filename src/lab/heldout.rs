@@ -46,19 +46,12 @@ impl<const D: usize, const N: usize, const P: usize> HeldOutSet<D, N, P> {
             let (mut x_r, mut x_h) = (s.robot, s.human);
             let mut features = model.clone();
             for _ in 0..steps {
-                let u = crate::explore::risk_neutral::<D, N>(
+                let u = crate::explore::risk_neutral_in_box::<D, N>(
                     &x_r,
                     &s.robot_goal,
-                    config.robot.k_p,
-                    config.robot.k_v,
-                );
-                let (lo, hi) = crate::dynamics::control_box::<D, N>(
-                    &x_r,
+                    &config.robot,
                     config.dt,
-                    config.robot.u_max,
-                    config.robot.v_max,
                 );
-                let u = SVector::<f64, D>::from_fn(|i, _| u[i].clamp(lo[i], hi[i]));
                 let phi = features.regressor(&x_h, &x_r, &s.human_goal);
                 // Target: the noise-free next state, so that the error measures the model
                 // (the irreducible noise would add the same floor to every strategy).

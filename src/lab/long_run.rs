@@ -7,7 +7,7 @@ use crate::any_agent::{with_agent, AnyAgent};
 use crate::config::HumanParams;
 use crate::dynamics::DoubleIntegrator;
 use crate::error::Result;
-use crate::explore::risk_neutral;
+use crate::explore::risk_neutral_in_box;
 use crate::lab::heldout::HeldOutSet;
 use crate::lab::people::{Person, PersonKind};
 use crate::lab::scene::{Scene, SceneSettings};
@@ -180,10 +180,7 @@ pub fn heldout_set<const D: usize, const N: usize, const P: usize>(
         let (mut x_r, mut x_h) = (s.robot, s.human);
         let mut features = model.clone();
         for _ in 0..settings.heldout_steps {
-            let u = risk_neutral::<D, N>(&x_r, &s.robot_goal, c.robot.k_p, c.robot.k_v);
-            let (lo, hi) =
-                crate::dynamics::control_box::<D, N>(&x_r, c.dt, c.robot.u_max, c.robot.v_max);
-            let u = SVector::<f64, D>::from_fn(|i, _| u[i].clamp(lo[i], hi[i]));
+            let u = risk_neutral_in_box::<D, N>(&x_r, &s.robot_goal, &c.robot, c.dt);
             let goal = person.observed_goal(&s.human_goal, &x_r);
             let phi = features.regressor(&x_h, &x_r, &goal);
             let (mean, next) = person.step(&x_h, &x_r, &s.human_goal, rng);
