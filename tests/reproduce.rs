@@ -226,3 +226,65 @@ fn same_seed_same_bytes_and_documented_fields() {
     assert!(a[2].1.starts_with(b"<svg"));
     std::fs::remove_dir_all(&base).ok();
 }
+
+/// `confirm` checks exactly the unsettled claims again, on more episodes whose first ones
+/// are the first pass's, each against the same comparison; with too few episodes it refuses.
+#[test]
+fn the_confirmation_reruns_the_unsettled_claims_on_more_episodes() {
+    use safehri::lab::reproduction::{confirm, unsettled};
+    let s = ExperimentSettings {
+        episodes: 4,
+        steps: 25,
+        heldout_rollouts: 2,
+        heldout_steps: 30,
+        threads: 2,
+        seed: 5,
+        regimes: vec![safehri::lab::experiments::Regime::default_regime()],
+        ..Default::default()
+    };
+    let (first, _) = reproduce(&s, &|_, _, _| {}).unwrap();
+    let open: Vec<_> = first.claims.iter().filter(|c| unsettled(c)).collect();
+    assert!(!open.is_empty(), "4 episodes settle nothing");
+    for c in &open {
+        assert_eq!(c.verdict, safehri::lab::stats::Verdict::Inconclusive);
+        assert!(c.p_value < 0.2 && c.note.is_empty());
+    }
+    let c = confirm(&s, &first, 8, &|_, _, _| {}).unwrap();
+    assert_eq!((c.episodes_before, c.episodes), (4, 8));
+    assert_eq!(c.regimes, ["default"]);
+    assert_eq!(c.claims.len(), open.len());
+    for (x, before) in c.claims.iter().zip(&open) {
+        assert_eq!(&x.before, *before);
+        assert_eq!(
+            (
+                &x.after.id,
+                &x.after.compared,
+                &x.after.uncertainty,
+                &x.after.safety
+            ),
+            (
+                &x.before.id,
+                &x.before.compared,
+                &x.before.uncertainty,
+                &x.before.safety
+            )
+        );
+        assert_eq!(x.after.n, 8);
+    }
+    // The first four of the eight episodes are the first pass's (seeded by index).
+    let again = ExperimentSettings {
+        episodes: 8,
+        ..s.clone()
+    };
+    let (longer, _) = reproduce(&again, &|_, _, _| {}).unwrap();
+    for (a, b) in first.runs.iter().zip(&longer.runs) {
+        assert_eq!(
+            a.episode_final_heldout_error[..],
+            b.episode_final_heldout_error[..4]
+        );
+    }
+    let refused = confirm(&s, &first, 4, &|_, _, _| {})
+        .unwrap_err()
+        .to_string();
+    assert!(refused.contains("more episodes"), "{refused}");
+}

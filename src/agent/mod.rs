@@ -25,7 +25,8 @@ use crate::error::{Error, Result};
 use crate::estimate::model::ModelBackup;
 use crate::estimate::network::default_weights;
 use crate::estimate::{
-    CoverageCalibration, EvaluationPoint, HumanModel, NextStep, ResidualCovariance,
+    AffineCandidates, CoverageCalibration, EvaluationPoint, HumanModel, NextStep,
+    ResidualCovariance,
 };
 use crate::nn::MlpWeights;
 use crate::safety::index::{Halfspace, SafetyEval};
@@ -211,6 +212,9 @@ struct Scratch<const D: usize, const N: usize, const P: usize> {
     /// `future[k * MAX_HORIZON ..][.. future_len[k]]`.
     future: Vec<EvaluationPoint<P>>,
     future_len: Vec<usize>,
+    /// Slot k's products of the candidates' affine map (the network model's exploring fast
+    /// path, `estimate::candidates`); empty for the other models.
+    candidates: Vec<AffineCandidates<N, P>>,
     /// The slot of each packed belief (the people present this step).
     slots: Vec<usize>,
     /// The prior's track, to restart a slot without allocating (set by `build_scratch`).
@@ -373,6 +377,11 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
             features: vec![SVector::zeros(); n],
             future: vec![EvaluationPoint::default(); n * MAX_HORIZON],
             future_len: vec![0; n],
+            candidates: if self.template.model.rolls_forward() {
+                Vec::new()
+            } else {
+                vec![AffineCandidates::new(); n]
+            },
             slots: vec![0; n],
             prior: Some(self.template.backup()),
             crowd_backup: self

@@ -8,10 +8,9 @@ use crate::config::{Neutral, Objective, Strategy, MAX_HORIZON};
 use crate::dynamics::DoubleIntegrator;
 use crate::error::{Error, Result};
 use crate::estimate::plausible::bound_prediction_covariance;
-use crate::estimate::NextStep;
 use crate::explore::detour::Detour;
 use crate::explore::objective::{
-    future_regressors, risk_neutral_path, ObjectiveEvaluator, PersonAhead,
+    candidate_map, future_regressors, risk_neutral_path, ObjectiveEvaluator, PersonAhead,
 };
 use crate::explore::{optimize, risk_neutral};
 use crate::safety::monitor::{HumanBelief, SafetyMonitor};
@@ -246,13 +245,29 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
             Strategy::RiskSeeking | Strategy::RiskAverse => {
                 // Sigma_theta(k+1) does not depend on u(k); Sigma_theta(k+2) does, through
                 // varphi(k+1) at the predicted human state and the robot state u(k) leads to.
+                // The search's anchor: its first candidate, where the candidates' map is
+                // anchored (the network model's fast path).
+                let anchor = SVector::<f64, D>::from_fn(|i, _| neutral[i].clamp(lo[i], hi[i]));
+                let x_r_anchor = robot.step(&obs.robot, &anchor);
                 for &k in &self.scratch.slots[..present] {
-                    let model = match crowd.as_deref() {
-                        Some(c) => &c.model,
-                        None => &self.tracks[k].model,
+                    let track = &mut self.tracks[k];
+                    let model = match crowd.as_deref_mut() {
+                        Some(c) => &mut c.model,
+                        None => &mut track.model,
                     };
-                    self.scratch.next_cov[k] =
-                        NextStep::new(model.covariance_after(&self.scratch.features[k]));
+                    let next = &mut self.scratch.next_cov[k];
+                    next.set_after(&model.cov, &self.scratch.features[k], &model.params);
+                    if let Some(products) = self.scratch.candidates.get_mut(k) {
+                        match candidate_map(
+                            model,
+                            &track.report.predicted,
+                            obs.humans[k].goal.as_ref(),
+                            &x_r_anchor,
+                        ) {
+                            Some(map) => products.build(next, &map, &model.params),
+                            None => products.clear(),
+                        }
+                    }
                 }
                 if cfg.explore.objective == Objective::PredictiveVariance {
                     // Where the robot and each person are expected to go does not depend on
@@ -320,6 +335,7 @@ impl<const D: usize, const N: usize, const P: usize> Agent<D, N, P> {
                                 predicted: &track.report.predicted,
                                 goal: h.goal.as_ref(),
                                 future: scratch.future_of(k),
+                                candidates: scratch.candidates.get(k),
                             },
                         );
                     }

@@ -2,6 +2,7 @@
 //! parameter-error covariance (paper Section V), and the linear human model built on it.
 
 pub mod calibration;
+pub mod candidates;
 pub mod model;
 pub mod network;
 pub mod plausible;
@@ -9,6 +10,7 @@ pub mod residual;
 pub mod rls;
 
 pub use calibration::CoverageCalibration;
+pub use candidates::{AffineCandidates, CandidateMap};
 pub use model::HumanModel;
 pub use residual::ResidualCovariance;
-pub use rls::{Covariance, EvaluationPoint, NextStep, RlsParams};
+pub use rls::{CandidateProducts, Covariance, EvaluationPoint, NextStep, RlsParams};

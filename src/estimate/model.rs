@@ -10,6 +10,7 @@
 // first (26 kB for the network model's P = 33, measured as 45% of an exploring step).
 #![allow(clippy::op_ref)]
 
+use super::candidates::CandidateMap;
 use crate::config::{
     Config, CovNorm, EstimatorConfig, HumanModelKind, HumanParams, InitialGuess, NetworkConfig,
     Uncertainty,
@@ -55,6 +56,16 @@ struct Buffers {
     /// The candidates' map: affine in the last robot state of the window (cleared whenever
     /// the window changes, so that a step's candidates do not depend on earlier steps).
     candidates: LocalAffine,
+    /// (x_H, goal) of the last candidate written in full, whose input outside the robot
+    /// columns the map's anchor has (valid while `keyed`, until the window changes): a
+    /// candidate with the same ones needs only its robot columns.
+    key: Vec<f64>,
+    /// The window the key was made with (`history` is public: a window changed from
+    /// outside must not reuse the anchor).
+    key_window: History,
+    keyed: bool,
+    /// The robot columns of a candidate.
+    moved: Vec<f64>,
 }
 
 impl PartialEq for NetworkFeatures {
@@ -74,6 +85,10 @@ impl NetworkFeatures {
             scratch: MlpScratch::new(mlp),
             input: vec![0.0; mlp.input_len()],
             candidates: LocalAffine::new(mlp, robot_columns(history.dim(), history.history())),
+            key: vec![0.0; 3 * history.dim()],
+            key_window: history.clone(),
+            keyed: false,
+            moved: vec![0.0; 2 * history.dim()],
         })
     }
 
@@ -81,6 +96,7 @@ impl NetworkFeatures {
     fn window_changed(&mut self) {
         if let Some(b) = self.buffers.as_mut() {
             b.candidates.clear();
+            b.keyed = false;
         }
     }
 
@@ -102,12 +118,44 @@ impl NetworkFeatures {
         x_r: &[f64],
         goal: &[f64],
     ) -> SVector<f64, P> {
+        self.candidate_with_offset(x_h, x_r, goal).0
+    }
+
+    /// `candidate`, and whether it came from the map (then `LocalAffine::offset` is its
+    /// offset from the anchor). A candidate with the last full one's x_h and goal (a step's
+    /// candidates differ in x_r only) writes only its robot columns, as `write_entry` does:
+    /// p_R - p_H and v_R.
+    fn candidate_with_offset<const P: usize>(
+        &mut self,
+        x_h: &[f64],
+        x_r: &[f64],
+        goal: &[f64],
+    ) -> (SVector<f64, P>, bool) {
+        let d = self.history.dim();
         let b = Self::buffers(&self.mlp, &self.history, &mut self.buffers);
-        self.history
-            .write_input_with_last(x_h, x_r, goal, &mut b.input);
         let mut hidden = [0.0; LAST_HIDDEN];
-        b.candidates.last_hidden(&self.mlp, &b.input, &mut hidden);
-        with_bias(&hidden)
+        let same = b.keyed
+            && b.key[..2 * d] == x_h[..2 * d]
+            && b.key[2 * d..] == goal[..d]
+            && b.key_window == self.history;
+        let on_map = if same && b.candidates.anchor().is_some() {
+            for i in 0..d {
+                b.moved[i] = x_r[i] - x_h[i];
+                b.moved[d + i] = x_r[d + i];
+            }
+            b.candidates
+                .last_hidden_moved(&self.mlp, &b.moved, &mut hidden)
+        } else {
+            self.history
+                .write_input_with_last(x_h, x_r, goal, &mut b.input);
+            let on_map = b.candidates.last_hidden(&self.mlp, &b.input, &mut hidden);
+            b.key[..2 * d].copy_from_slice(&x_h[..2 * d]);
+            b.key[2 * d..].copy_from_slice(&goal[..d]);
+            b.key_window.copy_from(&self.history);
+            b.keyed = true;
+            on_map
+        };
+        (with_bias(&hidden), on_map)
     }
 }
 
@@ -364,6 +412,66 @@ impl<const D: usize, const N: usize, const P: usize> HumanModel<D, N, P> {
         }
     }
 
+    /// The candidates' regressors of this step as an affine map of the robot columns
+    /// (`estimate::candidates`), anchored at the candidate (x_h, x_r, goal) or at the map's
+    /// anchor when that candidate lies near it: the network features only (None for the
+    /// analytic and constant-velocity ones, which are cheap as they are).
+    pub fn candidate_map(
+        &mut self,
+        x_h: &SVector<f64, N>,
+        x_r: &SVector<f64, N>,
+        goal: &SVector<f64, D>,
+    ) -> Option<CandidateMap<N, P>> {
+        let FeatureMap::Network(net) = &mut self.features else {
+            return None;
+        };
+        net.candidate_with_offset::<P>(x_h.as_slice(), x_r.as_slice(), goal.as_slice());
+        let b = net.buffers.as_mut()?;
+        let anchor = b.candidates.anchor()?;
+        let (z3, m3) = b.candidates.slopes(&net.mlp)?;
+        let units = z3.len();
+        let mut map = CandidateMap {
+            c: SVector::zeros(),
+            l: SMatrix::zeros(),
+            anchor,
+        };
+        for (i, &z) in z3.iter().enumerate().take(P.min(LAST_HIDDEN)) {
+            if z > 0.0 {
+                map.c[i] = z;
+                for col in 0..N {
+                    map.l[(i, col)] = m3[col * units + i];
+                }
+            }
+        }
+        if P > LAST_HIDDEN {
+            map.c[LAST_HIDDEN] = 1.0;
+        }
+        Some(map)
+    }
+
+    /// `candidate_regressor`, with the candidate's offset from the map's anchor when it came
+    /// from the map (`candidate_map`): (anchor, dx).
+    pub fn candidate_regressor_on_map(
+        &mut self,
+        x_h: &SVector<f64, N>,
+        x_r: &SVector<f64, N>,
+        goal: &SVector<f64, D>,
+    ) -> (SVector<f64, P>, Option<(u64, SVector<f64, N>)>) {
+        let FeatureMap::Network(net) = &mut self.features else {
+            return (self.candidate_regressor(x_h, x_r, goal), None);
+        };
+        let (phi, on_map) =
+            net.candidate_with_offset::<P>(x_h.as_slice(), x_r.as_slice(), goal.as_slice());
+        let offset = match (on_map, net.buffers.as_ref()) {
+            (true, Some(b)) => b
+                .candidates
+                .anchor()
+                .map(|a| (a, SVector::from_column_slice(b.candidates.offset()))),
+            _ => None,
+        };
+        (phi, offset)
+    }
+
     /// Whether `candidate_regressor` can be called along a predicted path (the analytic and
     /// constant-velocity features are functions of the states alone; the network's read the
     /// recorded history).
@@ -606,7 +714,7 @@ impl<const D: usize, const N: usize, const P: usize> HumanModel<D, N, P> {
     /// from `backup()` of a model of the same shape.
     pub fn save_into(&self, backup: &mut ModelBackup<N, P>) {
         backup.theta = self.theta;
-        backup.cov.clone_from(&self.cov);
+        backup.cov.copy_from(&self.cov);
         if let (FeatureMap::Network(net), Some(h)) = (&self.features, backup.history.as_mut()) {
             h.copy_from(&net.history);
         }
@@ -615,7 +723,7 @@ impl<const D: usize, const N: usize, const P: usize> HumanModel<D, N, P> {
     /// Puts back what `save_into` saved (no allocation).
     pub fn restore(&mut self, backup: &ModelBackup<N, P>) {
         self.theta = backup.theta;
-        self.cov.clone_from(&backup.cov);
+        self.cov.copy_from(&backup.cov);
         if let (FeatureMap::Network(net), Some(h)) = (&mut self.features, backup.history.as_ref()) {
             net.history.copy_from(h);
             net.window_changed();
@@ -890,6 +998,63 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The candidates' map of a step is the regressor near its anchor: a candidate from the
+    /// map carries its offset, and c + L dx is its varphi; the regressor's values are those
+    /// of `candidate_regressor`; a new window is a new anchor, whose offsets the old map
+    /// does not take.
+    #[test]
+    fn the_candidates_map_is_the_regressor_near_its_anchor() {
+        let mut m = network();
+        let goal = DirectNetwork::GOAL;
+        let (mut seed, mut on_map, mut previous) = (9, 0, None);
+        for k in 0..6 {
+            let t = k as f64;
+            let (xh, xr) = DirectNetwork::walk(k);
+            m.regressor(&xh, &xr, &goal);
+            let next_h = Vector4::new(0.3 * t + 0.03, 0.1, 0.3, 0.0);
+            let robot = |du: Vector2<f64>| {
+                Vector4::new(
+                    2.0 + 0.005 * du[0],
+                    1.0 - 0.2 * t - 0.02 + 0.005 * du[1],
+                    0.1 * du[0],
+                    -0.2 + 0.1 * du[1],
+                )
+            };
+            let map = m
+                .candidate_map(&next_h, &robot(Vector2::zeros()), &goal)
+                .expect("a network model has a map");
+            assert_ne!(
+                Some(map.anchor),
+                previous,
+                "step {k}: a new window, a new anchor"
+            );
+            previous = Some(map.anchor);
+            for scale in [1e-3, 0.1, 1.0] {
+                for _ in 0..20 {
+                    let du = Vector2::new(lcg(&mut seed), lcg(&mut seed)) * (10.0 * scale);
+                    let (phi, offset) = m.candidate_regressor_on_map(&next_h, &robot(du), &goal);
+                    assert_eq!(phi, m.candidate_regressor(&next_h, &robot(du), &goal));
+                    if let Some((anchor, dx)) = offset {
+                        assert_eq!(anchor, map.anchor);
+                        let affine = map.c + map.l * dx;
+                        for (a, b) in affine.iter().zip(phi.iter()) {
+                            assert!((a - b).abs() <= 1e-12 * (1.0 + b.abs()), "{a} against {b}");
+                        }
+                        on_map += 1;
+                    }
+                }
+            }
+        }
+        assert!(on_map > 150, "{on_map} of 360 candidates from the map");
+        let mut planar = Planar::new(&est(), &HumanParams::default(), 0.1).unwrap();
+        let x = Vector4::new(1.0, 0.0, 0.5, 0.0);
+        assert!(
+            planar.candidate_map(&x, &x, &goal).is_none(),
+            "the analytic features have none"
+        );
+        assert!(planar.candidate_regressor_on_map(&x, &x, &goal).1.is_none());
     }
 
     /// Two network models are equal when their networks and input windows are: a copy is,

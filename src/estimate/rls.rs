@@ -76,7 +76,18 @@ fn gain_with_trace<const P: usize>(
     params: &RlsParams<P>,
 ) -> (SVector<f64, P>, SVector<f64, P>, f64, f64) {
     let fphi = f * phi;
-    let s = phi.dot(&fphi);
+    let (g, s, lambda) = gain_of(&fphi, phi, f_trace, params);
+    (g, fphi, s, lambda)
+}
+
+/// `gain_with_trace` with f varphi already known: (g, varphi^T f varphi, lambda).
+fn gain_of<const P: usize>(
+    fphi: &SVector<f64, P>,
+    phi: &SVector<f64, P>,
+    f_trace: f64,
+    params: &RlsParams<P>,
+) -> (SVector<f64, P>, f64, f64) {
+    let s = phi.dot(fphi);
     let mut lambda = params.lambda;
     if lambda < 1.0 {
         // trace of f(k+1) with forgetting; suspend forgetting (anti-windup) above the bound.
@@ -86,7 +97,7 @@ fn gain_with_trace<const P: usize>(
         }
     }
     let g = fphi / (lambda + s);
-    (g, fphi, s, lambda)
+    (g, s, lambda)
 }
 
 /// Symmetric rank-two update m <- post(m - u g^T - g u^T + c g g^T + extra(i, j)) in place:
@@ -111,6 +122,19 @@ fn joseph_in_place<const P: usize>(
 }
 
 impl<const P: usize> Covariance<P> {
+    /// Becomes a copy of `other` in place (`clone_from` of a derived `Clone` builds the copy
+    /// and moves it: three passes over 35 kB for the network model's statistics). B is not
+    /// written when it is zero in both (the bounded drift's case): the same values.
+    pub fn copy_from(&mut self, other: &Self) {
+        self.f.copy_from(&other.f);
+        self.a.copy_from(&other.a);
+        let zero = |m: &SMatrix<f64, P, P>| m.iter().all(|&x| x == 0.0);
+        if !(zero(&other.b) && zero(&self.b)) {
+            self.b.copy_from(&other.b);
+        }
+        self.e = other.e;
+    }
+
     /// F(0) = f0 I, Sigma_theta(0) = sigma0 I, E[theta_tilde(0)] = 0, on the features where
     /// `mask` is 1 (zero elsewhere: those parameters are known).
     pub fn initial(mask: &SVector<f64, P>, f0: f64, sigma0: f64) -> Self {
@@ -148,16 +172,16 @@ impl<const P: usize> Covariance<P> {
     ) -> SVector<f64, P> {
         let (g, fphi, s, lambda) = gain(&self.f, phi, params);
         let zero = SVector::zeros();
-        joseph_in_place(
-            &mut self.f,
-            &zero,
-            &fphi,
-            -1.0 / (lambda + s),
-            |_, _| 0.0,
-            |v| v / lambda,
-        );
+        let c = -1.0 / (lambda + s);
+        if lambda == 1.0 {
+            // v / 1 = v: the same bits without a division per entry (forgetting suspended).
+            joseph_in_place(&mut self.f, &zero, &fphi, c, |_, _| 0.0, |v| v);
+        } else {
+            joseph_in_place(&mut self.f, &zero, &fphi, c, |_, _| 0.0, |v| v / lambda);
+        }
+        let zero_b = self.b.iter().all(|&x| x == 0.0);
         let ua = &self.a * phi;
-        let ub = &self.b * phi;
+        let ub = if zero_b { zero } else { &self.b * phi };
         let (sa, sb) = (phi.dot(&ua) + params.w, phi.dot(&ub));
         let d = &params.d_theta;
         let keep = |v: f64| v;
@@ -181,17 +205,26 @@ impl<const P: usize> Covariance<P> {
                 self.e -= g * phi.dot(&self.e);
                 let q = |i: usize, j: usize| if i == j { d[i] * d[i] } else { 0.0 };
                 joseph_in_place(&mut self.a, &ua, &g, sa, q, keep);
-                joseph_in_place(&mut self.b, &ub, &g, sb, |_, _| 0.0, keep);
+                // B = 0 stays exactly +0 (every term of its update is a signed zero added to
+                // +0): skipped, the same bits.
+                if !zero_b {
+                    joseph_in_place(&mut self.b, &ub, &g, sb, |_, _| 0.0, keep);
+                }
                 let scale = cap_scale(&self.a, &self.b, &params.cap);
-                // Only the parameters above their cap are scaled (their rows and columns).
+                // Only the parameters above their cap are scaled (their rows and columns);
+                // B = 0 stays +0.
                 for i in (0..P).filter(|&i| scale[i] < 1.0) {
                     for j in 0..P {
                         let k = if j == i { scale[i] } else { 1.0 };
                         self.a[(i, j)] *= scale[i] * k;
-                        self.b[(i, j)] *= scale[i] * k;
+                        if !zero_b {
+                            self.b[(i, j)] *= scale[i] * k;
+                        }
                         if j != i {
                             self.a[(j, i)] *= scale[i];
-                            self.b[(j, i)] *= scale[i];
+                            if !zero_b {
+                                self.b[(j, i)] *= scale[i];
+                            }
                         }
                     }
                 }
@@ -336,8 +369,13 @@ impl<const P: usize> Covariance<P> {
         match norm {
             CovNorm::Trace => n * (self.a.trace() + self.b.trace()),
             CovNorm::Frobenius => {
-                let ab = (self.a + self.b).norm_squared();
-                (n * ab + (n * n - n) * self.b.norm_squared()).sqrt()
+                // With B = 0, A + B is A entry by entry: the same sums without the copy.
+                let (ab, b2) = if self.b.iter().all(|&x| x == 0.0) {
+                    (self.a.norm_squared(), 0.0)
+                } else {
+                    ((self.a + self.b).norm_squared(), self.b.norm_squared())
+                };
+                (n * ab + (n * n - n) * b2).sqrt()
             }
         }
     }
@@ -511,16 +549,186 @@ impl<const P: usize> NextStep<P> {
         }
     }
 
+    /// Becomes `NextStep::new(cov.propagate(phi, params).0)`, the same values, in place: no
+    /// P x P statistics are moved (26 kB for the network model's, per person and step).
+    pub fn set_after(&mut self, cov: &Covariance<P>, phi: &SVector<f64, P>, params: &RlsParams<P>) {
+        self.cov.copy_from(cov);
+        self.cov.propagate_in_place(phi, params);
+        self.zero_b = self.cov.b.iter().all(|&x| x == 0.0);
+        if !self.zero_b {
+            // With B = 0, M is A (`m`): not copied.
+            self.m.copy_from(&self.cov.a);
+            self.m += &self.cov.b;
+        }
+        self.m2 = self.m().norm_squared();
+        self.b2 = if self.zero_b {
+            0.0
+        } else {
+            self.cov.b.norm_squared()
+        };
+        self.f_trace = self.cov.f.trace();
+    }
+
+    /// Whether B = 0 (then M = A): the bounded drift's case.
+    pub fn b_is_zero(&self) -> bool {
+        self.zero_b
+    }
+
+    /// M = A + B, whose quadratic forms are the person's predictive variances (A itself when
+    /// B = 0: A + 0 is A entry by entry).
+    pub fn m(&self) -> &SMatrix<f64, P, P> {
+        if self.zero_b {
+            &self.cov.a
+        } else {
+            &self.m
+        }
+    }
+
+    /// The products of a candidate regressor with f and M, by two P x P products
+    /// (`estimate::candidates::AffineCandidates` makes them from an affine map instead).
+    pub fn products(&self, phi: &SVector<f64, P>) -> CandidateProducts<P> {
+        CandidateProducts {
+            phi: *phi,
+            fphi: &self.cov.f * phi,
+            m_phi: self.m() * phi,
+            ahat_fphi: None,
+        }
+    }
+
+    /// `information_after` from the candidate's products (a = varphi^T M varphi; with B = 0
+    /// that is varphi^T A varphi, otherwise the B term is taken as there).
+    pub fn information_after_products(
+        &self,
+        c: &CandidateProducts<P>,
+        params: &RlsParams<P>,
+    ) -> f64 {
+        if !self.zero_b {
+            return self.cov.information_after(&c.phi, params);
+        }
+        information_gain(c.phi.dot(&c.m_phi).max(0.0), params)
+    }
+
+    /// `variance_reduction_after` from the candidate's products.
+    pub fn variance_reduction_products(
+        &self,
+        c: &CandidateProducts<P>,
+        params: &RlsParams<P>,
+        future: &[EvaluationPoint<P>],
+    ) -> f64 {
+        let (g, _, _) = gain_of(&c.fphi, &c.phi, self.f_trace, params);
+        let s = c.phi.dot(&c.m_phi) + params.w;
+        self.variance_reduction_from(&c.phi, &g, &c.m_phi, s, params, future)
+    }
+
+    /// J = ||Sigma_theta(k+2)||_F under the bounded drift with B = 0 (`b_is_zero`), from the
+    /// candidate's products and the step's `SquaredEntries`: the entrywise sum of
+    /// `norm_after` expanded so that a candidate costs O(P K + P n_c) (K the map's columns,
+    /// n_c the capped parameters) instead of the P^2 / 2 entries of the update
+    /// (docs/design.md, "The network model's exploring step"). With Ahat = A + Q,
+    /// Q = diag(d_theta^2), v = A varphi, s = varphi^T v + w, the update
+    /// X = Ahat - v g^T - g v^T + s g g^T, the cap's S = diag(sigma_i) and omega_i = sigma_i^2,
+    ///   ||S X S||^2 = omega^T H omega - 4 (omega o v)^T Ahat (omega o g)
+    ///     + 2 s (omega o g)^T Ahat (omega o g) + 2 <v,v> <g,g> + 2 <v,g>^2
+    ///     - 4 s <v,g> <g,g> + s^2 <g,g>^2,
+    /// H = Ahat o Ahat, <a,b> = sum_i omega_i a_i b_i. Only the capped parameters have
+    /// omega_i < 1: with e = 1 - omega, omega^T H omega = 1^T H 1 - 2 e^T H 1 + e^T H e and
+    /// Ahat (omega o g) = Ahat g - Ahat (e o g), sums over the capped columns only. The cap
+    /// shrinks a variance that one step raised by q_i at most, so e_i is small (about 1e-4 on
+    /// the bench's scene) and these differences lose nothing; past e_i = 1/2 the weighted
+    /// products are taken directly.
+    pub fn frobenius_after_expanded(
+        &self,
+        c: &CandidateProducts<P>,
+        sums: &SquaredEntries<P>,
+        params: &RlsParams<P>,
+    ) -> f64 {
+        debug_assert!(self.zero_b && params.drift == Drift::Bounded);
+        let (g, s_f, lambda) = gain_of(&c.fphi, &c.phi, self.f_trace, params);
+        let v = &c.m_phi;
+        let s = c.phi.dot(v) + params.w;
+        let a = &self.cov.a;
+        let d = &params.d_theta;
+        // omega_i = cap_factor^2 = cap_i / X_ii where capped (no square root needed), and
+        // e_i = 1 - omega_i = (X_ii - cap_i) / X_ii.
+        let (mut capped, mut n_c, mut e_max) = ([0usize; P], 0, 0.0f64);
+        let mut e = SVector::<f64, P>::zeros();
+        let omega = SVector::<f64, P>::from_fn(|i, _| {
+            let x = a[(i, i)] + d[i] * d[i] - 2.0 * v[i] * g[i] + s * g[i] * g[i];
+            let cap = params.cap[i];
+            if x > cap {
+                capped[n_c] = i;
+                n_c += 1;
+                let r = 1.0 / x;
+                e[i] = (x - cap) * r;
+                e_max = e_max.max(e[i]);
+                cap * r
+            } else {
+                1.0
+            }
+        });
+        let wg = omega.component_mul(&g);
+        let wv = omega.component_mul(v);
+        let (w_h_w, y) = if e_max <= 0.5 {
+            // Ahat g = Ahat f varphi / (lambda + s_f).
+            let a_fphi = match &c.ahat_fphi {
+                Some(x) => *x,
+                None => ahat_times(a, d, &c.fphi),
+            };
+            let mut y = a_fphi * (1.0 / (lambda + s_f));
+            // Column sums over the capped j (fixed-length arrays: the loops vectorise).
+            let (mut h_e, mut a_eg) = ([0.0; P], [0.0; P]);
+            let (h, a_cols) = (sums.h.as_slice(), a.as_slice());
+            for &j in &capped[..n_c] {
+                let (ej, egj) = (e[j], e[j] * g[j]);
+                let hj: &[f64; P] = h[j * P..][..P].try_into().expect("a column");
+                let aj: &[f64; P] = a_cols[j * P..][..P].try_into().expect("a column");
+                for i in 0..P {
+                    h_e[i] += ej * hj[i];
+                    a_eg[i] += egj * aj[i];
+                }
+                a_eg[j] += d[j] * d[j] * egj;
+            }
+            let (h_e, a_eg) = (SVector::from(h_e), SVector::from(a_eg));
+            y -= a_eg;
+            (sums.total - 2.0 * e.dot(&sums.row_sums) + e.dot(&h_e), y)
+        } else {
+            (omega.dot(&(&sums.h * &omega)), ahat_times(a, d, &wg))
+        };
+        let (vv, gg, vg) = (wv.dot(v), wg.dot(&g), wv.dot(&g));
+        let sum = w_h_w - 4.0 * wv.dot(&y) + 2.0 * s * wg.dot(&y) + 2.0 * vv * gg + 2.0 * vg * vg
+            - 4.0 * s * vg * gg
+            + s * s * gg * gg;
+        (params.rows as f64 * sum).max(0.0).sqrt()
+    }
+
+    /// The step's `SquaredEntries` into `out` (in place: P x P).
+    pub fn squared_entries(&self, params: &RlsParams<P>, out: &mut SquaredEntries<P>) {
+        let d = &params.d_theta;
+        for (h, &a) in out.h.iter_mut().zip(self.cov.a.iter()) {
+            *h = a * a;
+        }
+        for i in 0..P {
+            let x = self.cov.a[(i, i)] + d[i] * d[i];
+            out.h[(i, i)] = x * x;
+        }
+        // H is symmetric: its row sums are its column sums (contiguous).
+        for (r, col) in out
+            .row_sums
+            .iter_mut()
+            .zip(out.h.as_slice().chunks_exact(P))
+        {
+            *r = col.iter().sum();
+        }
+        out.total = out.row_sums.sum();
+    }
+
     /// The expected information gain of the observation with regressor varphi(k+1)
     /// (`Covariance::information_after`; with B = 0 its b term is zero and not computed).
     pub fn information_after(&self, phi: &SVector<f64, P>, params: &RlsParams<P>) -> f64 {
         if !self.zero_b {
             return self.cov.information_after(phi, params);
         }
-        let n = params.rows as f64;
-        let a = phi.dot(&(&self.cov.a * phi)).max(0.0);
-        let w = params.w;
-        (n - 1.0) * (a / w).ln_1p() + (a / w).ln_1p()
+        information_gain(phi.dot(&(&self.cov.a * phi)).max(0.0), params)
     }
 
     /// The expected reduction of the person's predictive variance at the evaluation
@@ -547,9 +755,23 @@ impl<const P: usize> NextStep<P> {
         future: &[EvaluationPoint<P>],
     ) -> f64 {
         let (g, _, _, _) = gain_with_trace(&self.cov.f, self.f_trace, phi, params);
-        let m = &self.m;
-        let v = m * phi;
+        let v = self.m() * phi;
         let s = phi.dot(&v) + params.w;
+        self.variance_reduction_from(phi, &g, &v, s, params, future)
+    }
+
+    /// The body of `variance_reduction_after` for the gain g, v = M varphi and
+    /// s = varphi^T v + w.
+    fn variance_reduction_from(
+        &self,
+        phi: &SVector<f64, P>,
+        g: &SVector<f64, P>,
+        v: &SVector<f64, P>,
+        s: f64,
+        params: &RlsParams<P>,
+        future: &[EvaluationPoint<P>],
+    ) -> f64 {
+        let m = self.m();
         let d = &params.d_theta;
         let e_next = match params.drift {
             Drift::Paper => Some(self.cov.e - g * phi.dot(&self.cov.e) + d),
@@ -597,7 +819,7 @@ impl<const P: usize> NextStep<P> {
     pub fn evaluation_point(&self, psi: &SVector<f64, P>) -> EvaluationPoint<P> {
         EvaluationPoint {
             psi: *psi,
-            m_psi: psi.dot(&(&self.m * psi)),
+            m_psi: psi.dot(&(self.m() * psi)),
         }
     }
 
@@ -608,11 +830,12 @@ impl<const P: usize> NextStep<P> {
         }
         let c = &self.cov;
         let (g, _, _, _) = gain_with_trace(&c.f, self.f_trace, phi, params);
-        let v = &self.m * phi;
+        let v = self.m() * phi;
         let s = phi.dot(&v) + params.w;
         let q = params.d_theta.component_mul(&params.d_theta);
-        let x0_diag =
-            SVector::<f64, P>::from_fn(|i, _| self.m[(i, i)] - 2.0 * v[i] * g[i] + s * g[i] * g[i]);
+        let x0_diag = SVector::<f64, P>::from_fn(|i, _| {
+            self.m()[(i, i)] - 2.0 * v[i] * g[i] + s * g[i] * g[i]
+        });
         // The cap: S = diag(s_i) from the diagonal of X, correcting only the capped rows. Each
         // costs about 20 P: past 0.4 P capped rows the entrywise sum is cheaper (both exact),
         // decided before the products that only the corrections need.
@@ -622,7 +845,7 @@ impl<const P: usize> NextStep<P> {
             let ua = self.zero_b.then_some(&v);
             return c.norm_after_with_gain(phi, &g, ua, params, norm);
         }
-        let mg = &self.m * g;
+        let mg = self.m() * g;
         let (gg, vg) = (g.norm_squared(), v.dot(&g));
         // X0 = M - v g^T - g v^T + s g g^T; B' = B - ub g^T - g ub^T + sb g g^T.
         let rank_two = |y2: f64, yg: f64, gyu: f64, u: &SVector<f64, P>, ug: f64, s: f64| {
@@ -651,7 +874,7 @@ impl<const P: usize> NextStep<P> {
         let mut dx = 0.0;
         for i in (0..P).filter(|&i| scale[i] < 1.0) {
             // Row i of X as a vector, and the weight of each entry's correction.
-            let mut x_row = self.m.row(i).transpose() - g * v[i] - v * g[i] + g * (s * g[i]);
+            let mut x_row = self.m().row(i).transpose() - g * v[i] - v * g[i] + g * (s * g[i]);
             x_row[i] += q[i];
             dx += weight(i).dot(&x_row.component_mul(&x_row));
         }
@@ -691,6 +914,56 @@ impl<const P: usize> Default for EvaluationPoint<P> {
             m_psi: 0.0,
         }
     }
+}
+
+/// (A + Q) x, Q = diag(d_theta^2).
+fn ahat_times<const P: usize>(
+    a: &SMatrix<f64, P, P>,
+    d: &SVector<f64, P>,
+    x: &SVector<f64, P>,
+) -> SVector<f64, P> {
+    a * x + d.component_mul(d).component_mul(x)
+}
+
+/// H = (A + Q) o (A + Q) of one step's statistics, its row sums H 1 and 1^T H 1: what
+/// `NextStep::frobenius_after_expanded` needs besides the candidate.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SquaredEntries<const P: usize> {
+    h: SMatrix<f64, P, P>,
+    row_sums: SVector<f64, P>,
+    total: f64,
+}
+
+impl<const P: usize> Default for SquaredEntries<P> {
+    fn default() -> Self {
+        SquaredEntries {
+            h: SMatrix::zeros(),
+            row_sums: SVector::zeros(),
+            total: 0.0,
+        }
+    }
+}
+
+/// A candidate regressor with its products with the step's statistics, f varphi and
+/// M varphi (M = A + B): what every objective takes from a candidate.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CandidateProducts<const P: usize> {
+    /// varphi(k+1).
+    pub phi: SVector<f64, P>,
+    /// f varphi.
+    pub fphi: SVector<f64, P>,
+    /// M varphi.
+    pub m_phi: SVector<f64, P>,
+    /// (A + Q) f varphi when known (`estimate::candidates`; else computed where needed).
+    pub ahat_fphi: Option<SVector<f64, P>>,
+}
+
+/// The information gain with B = 0: (N - 1) ln(1 + a / w) + ln(1 + a / w), a = varphi^T A
+/// varphi (`Covariance::information_after`).
+fn information_gain<const P: usize>(a: f64, params: &RlsParams<P>) -> f64 {
+    let n = params.rows as f64;
+    let w = params.w;
+    (n - 1.0) * (a / w).ln_1p() + (a / w).ln_1p()
 }
 
 /// Applies the theta update C <- C + x_tilde g^T (row i of C is theta block i); returns x_tilde.
@@ -1309,6 +1582,109 @@ mod tests {
             fast > 50 && entrywise > 20,
             "{fast} fast, {entrywise} entrywise"
         );
+    }
+
+    /// Statistics of a P = 33 bounded-drift recursion (the network model's size) after
+    /// `steps` steps in which the first `excited` features are excited and the rest reach
+    /// their cap, with B = 0 as the bounded drift keeps it.
+    fn network_sized(
+        steps: usize,
+        excited: usize,
+        seed: &mut u64,
+    ) -> (Covariance<33>, RlsParams<33>) {
+        let prm = RlsParams {
+            d_theta: SVector::from_element(0.01),
+            ..bounded::<33>(0.01, 0.02, 4)
+        };
+        let mut cov = Covariance::<33>::initial(&SVector::from_element(1.0), 1.0, 0.015);
+        for _ in 0..steps {
+            let phi = SVector::<f64, 33>::from_fn(|i, _| if i < excited { lcg(seed) } else { 0.0 });
+            cov.propagate_in_place(&phi, &prm);
+        }
+        (cov, prm)
+    }
+
+    /// The expanded Frobenius norm is the entrywise one of `Covariance::norm_after` (the
+    /// definition: the norm of what `propagate` returns) with no parameter capped, with about
+    /// half of them capped (the network model's usual case) and with most, and on the
+    /// direct branch (a cap far below the variances: e_i > 1/2).
+    #[test]
+    fn the_expanded_norm_is_the_entrywise_one() {
+        let mut seed = 71u64;
+        let mut capped_seen = 0;
+        for (steps, excited) in [(0, 33), (60, 33), (200, 16), (300, 3)] {
+            let (cov, prm) = network_sized(steps, excited, &mut seed);
+            let mut sums = SquaredEntries::default();
+            for (tight, prm) in [
+                (false, prm.clone()),
+                (
+                    true,
+                    RlsParams {
+                        cap: SVector::from_element(1e-4),
+                        ..prm
+                    },
+                ),
+            ] {
+                let next = NextStep::new(cov.clone());
+                assert!(next.b_is_zero());
+                next.squared_entries(&prm, &mut sums);
+                for _ in 0..20 {
+                    let phi = SVector::<f64, 33>::from_fn(|_, _| lcg(&mut seed) * 1.5);
+                    let want = cov.norm_after(&phi, &prm, CovNorm::Frobenius);
+                    let got = next.frobenius_after_expanded(&next.products(&phi), &sums, &prm);
+                    assert!(
+                        (got - want).abs() <= 1e-12 * want,
+                        "{steps} steps, tight {tight}: {got} vs {want}"
+                    );
+                    let after = cov.propagate(&phi, &prm).0;
+                    capped_seen += (0..33)
+                        .filter(|&i| after.a[(i, i)] >= prm.cap[i] * (1.0 - 1e-12))
+                        .count();
+                }
+            }
+        }
+        assert!(
+            capped_seen > 1000,
+            "the cap was active on {capped_seen} parameters"
+        );
+    }
+
+    /// The objectives computed from a candidate's products are the objectives of its
+    /// regressor, bit for bit, and `set_after` is `new` of the propagated statistics.
+    #[test]
+    fn products_and_set_after_give_the_same_bits() {
+        let mut seed = 73u64;
+        let (cov, prm) = network_sized(120, 20, &mut seed);
+        let phi_k = SVector::<f64, 33>::from_fn(|_, _| lcg(&mut seed));
+        let want = NextStep::new(cov.propagate(&phi_k, &prm).0);
+        let mut next = NextStep::new(Covariance::initial(&SVector::from_element(1.0), 2.0, 0.5));
+        next.set_after(&cov, &phi_k, &prm);
+        assert_eq!(next.cov, want.cov);
+        assert_eq!(
+            (next.m(), next.m2, next.b2, next.f_trace),
+            (want.m(), want.m2, want.b2, want.f_trace)
+        );
+        let future: Vec<_> = (0..3)
+            .map(|_| next.evaluation_point(&SVector::from_fn(|_, _| lcg(&mut seed))))
+            .collect();
+        for _ in 0..10 {
+            let phi = SVector::<f64, 33>::from_fn(|_, _| lcg(&mut seed));
+            let c = next.products(&phi);
+            assert_eq!(
+                next.information_after_products(&c, &prm),
+                next.information_after(&phi, &prm)
+            );
+            assert_eq!(
+                next.variance_reduction_products(&c, &prm, &future),
+                next.variance_reduction_after(&phi, &prm, &future)
+            );
+        }
+        let mut copy = Covariance::initial(&SVector::from_element(1.0), 3.0, 0.1);
+        copy.copy_from(&cov);
+        assert_eq!(copy, cov);
+        copy.b[(1, 2)] = 0.5;
+        copy.copy_from(&cov);
+        assert_eq!(copy, cov, "a non-zero B of the copy is overwritten");
     }
 
     #[test]

@@ -6,7 +6,7 @@
 
 use crate::config::{CovNorm, Objective};
 use crate::dynamics::DoubleIntegrator;
-use crate::estimate::{EvaluationPoint, HumanModel, NextStep};
+use crate::estimate::{AffineCandidates, CandidateMap, EvaluationPoint, HumanModel, NextStep};
 use nalgebra::SVector;
 
 /// The goal the features see for a person at `x_h`: theirs if known, else where they are (as
@@ -97,6 +97,21 @@ pub struct PersonAhead<'a, const D: usize, const N: usize, const P: usize> {
     /// to visit (`future_regressors`, made `next.evaluation_point`s); empty for the other
     /// objectives.
     pub future: &'a [EvaluationPoint<P>],
+    /// The products of the candidates' affine map (the network model's fast path,
+    /// `estimate::candidates`), when built this step.
+    pub candidates: Option<&'a AffineCandidates<N, P>>,
+}
+
+/// The map of a step's candidate regressors for one person (`HumanModel::candidate_map`),
+/// anchored at the robot's next state `x_r_next` (the search's anchor), with the goal the
+/// features see.
+pub fn candidate_map<const D: usize, const N: usize, const P: usize>(
+    model: &mut HumanModel<D, N, P>,
+    predicted: &SVector<f64, N>,
+    goal: Option<&SVector<f64, D>>,
+    x_r_next: &SVector<f64, N>,
+) -> Option<CandidateMap<N, P>> {
+    model.candidate_map(predicted, x_r_next, &features_goal(goal, predicted))
 }
 
 /// Evaluates J(u) of one step: what the objective needs besides the people.
@@ -124,6 +139,25 @@ impl<const D: usize, const N: usize> ObjectiveEvaluator<D, N> {
         x_r_next: &SVector<f64, N>,
         p: PersonAhead<'_, D, N, P>,
     ) -> f64 {
+        if let Some(map) = p.candidates.filter(|m| m.is_live()) {
+            let goal = features_goal(p.goal, p.predicted);
+            let (phi, offset) = p
+                .model
+                .candidate_regressor_on_map(p.predicted, x_r_next, &goal);
+            let c = map.products(p.next, &phi, offset);
+            let params = &p.model.params;
+            return match self.kind {
+                Objective::SigmaNorm if self.norm == CovNorm::Frobenius => {
+                    p.next.frobenius_after_expanded(&c, map.sums(), params)
+                }
+                Objective::SigmaNorm => p.next.norm_after(&phi, params, self.norm),
+                Objective::InformationGain => p.next.information_after_products(&c, params),
+                Objective::PredictiveVariance => {
+                    let s2 = p.model.out_scale * p.model.out_scale;
+                    s2 * p.next.variance_reduction_products(&c, params, p.future)
+                }
+            };
+        }
         let phi =
             p.model
                 .candidate_regressor(p.predicted, x_r_next, &features_goal(p.goal, p.predicted));

@@ -32,6 +32,6 @@ pub use dataset::{generate, Dataset, DatasetConfig};
 pub use episode::{run_episode, EpisodeLog};
 pub use experiments::{ExperimentSettings, Summary};
 pub use potential_field::PotentialFieldHuman;
-pub use reproduction::reproduce;
+pub use reproduction::{confirm, reproduce};
 pub use scene::{Scene, SceneSettings};
 pub use train::{displacement_mse, hold_mse, train, train_on, TrainConfig};

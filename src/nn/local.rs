@@ -44,7 +44,18 @@ pub struct LocalAffine {
     m: [Vec<f64>; 3],
     /// x_c - x0_c of the candidate.
     dx: Vec<f64>,
+    /// For the first two layers: the units in increasing order of their reach
+    /// |z_l(x0)_i| / sum_c |M_l[i, c]|, and those reaches. A unit whose reach exceeds
+    /// max_c |dx_c| cannot change sign, so a candidate tests only the units below it.
+    order: [Vec<usize>; 2],
+    reach: [Vec<f64>; 2],
+    /// A candidate's input (the anchor's outside the columns), for `last_hidden_moved`'s
+    /// forward pass outside the region.
+    moved: Vec<f64>,
     state: State,
+    /// Counts the anchors: products made from one anchor's slopes (`slopes`) are valid for
+    /// the offsets of that anchor only.
+    anchor: u64,
 }
 
 impl LocalAffine {
@@ -64,8 +75,12 @@ impl LocalAffine {
             spare: vec![0.0; w1.max(w2).max(w3)],
             m: [vec![0.0; w1 * k], vec![0.0; w2 * k], vec![0.0; w3 * k]],
             dx: vec![0.0; k],
+            moved: vec![0.0; mlp.input_len()],
+            order: [(0..w1).collect(), (0..w2).collect()],
+            reach: [vec![0.0; w1], vec![0.0; w2]],
             cols,
             state: State::Empty,
+            anchor: 0,
         }
     }
 
@@ -87,18 +102,12 @@ impl LocalAffine {
             if self.state == State::Anchored {
                 self.linearize(mlp);
             }
-            if self.evaluate(input, out) {
+            self.set_offset(&input[self.cols.clone()]);
+            if self.evaluate(out) {
                 return true;
             }
             // Outside the region: a forward pass, the anchor kept.
-            let [w1, w2, w3] = mlp.widths();
-            let (z, h) = (&mut self.spare, &mut self.h);
-            mlp.affine(0, input, &mut z[..w1]);
-            relu(&z[..w1], &mut h[0]);
-            mlp.affine(1, &h[0], &mut z[..w2]);
-            relu(&z[..w2], &mut h[1]);
-            mlp.affine(2, &h[1], &mut z[..w3]);
-            relu(&z[..w3], out);
+            forward(mlp, input, &mut self.spare, &mut self.h, out);
             return false;
         }
         self.input.copy_from_slice(input);
@@ -110,7 +119,58 @@ impl LocalAffine {
         mlp.affine(2, &h[1], &mut z[2]);
         relu(&z[2], out);
         self.state = State::Anchored;
+        self.anchor += 1;
         false
+    }
+
+    /// `last_hidden` of the anchor's input with its columns set to `moved` (the caller knows
+    /// that the rest is the anchor's: it saves writing and comparing the whole input). The
+    /// same values as `last_hidden` of that input; false (a forward pass) outside the region.
+    /// Panics without an anchor.
+    pub fn last_hidden_moved(
+        &mut self,
+        mlp: &Mlp,
+        moved: &[f64],
+        out: &mut [f64; LAST_HIDDEN],
+    ) -> bool {
+        assert!(
+            self.state != State::Empty,
+            "LocalAffine::last_hidden_moved without an anchor"
+        );
+        if self.state == State::Anchored {
+            self.linearize(mlp);
+        }
+        self.set_offset(moved);
+        if self.evaluate(out) {
+            return true;
+        }
+        self.moved.copy_from_slice(&self.input);
+        self.moved[self.cols.clone()].copy_from_slice(moved);
+        forward(mlp, &self.moved, &mut self.spare, &mut self.h, out);
+        false
+    }
+
+    /// The anchor this map is at (a new number at every anchor), None without one.
+    pub fn anchor(&self) -> Option<u64> {
+        (self.state != State::Empty).then_some(self.anchor)
+    }
+
+    /// x_c - x0_c of the last candidate that `last_hidden` or `last_hidden_moved` took from
+    /// the map (when they returned true).
+    pub fn offset(&self) -> &[f64] {
+        &self.dx
+    }
+
+    /// The last hidden layer's pre-activation at the anchor, z_3(x0), and its slope M_3,
+    /// column-major (`widths()[2]` rows, one column per input column of the map): on the
+    /// anchor's region varphi = relu(z_3(x0)) + D_3 M_3 (x_c - x0_c). None without an anchor.
+    pub fn slopes(&mut self, mlp: &Mlp) -> Option<(&[f64], &[f64])> {
+        match self.state {
+            State::Empty => return None,
+            State::Anchored => self.linearize(mlp),
+            State::Linear => {}
+        }
+        Some((&self.z[2], &self.m[2]))
     }
 
     /// Whether `input` equals the anchor's outside the columns.
@@ -132,19 +192,68 @@ impl LocalAffine {
         let (m1, m2) = rest.split_at_mut(1);
         propagate(mlp.transposed(1), &self.z[0], &m0[0], &mut m1[0], w2, k);
         propagate(mlp.transposed(2), &self.z[1], &m1[0], &mut m2[0], w3, k);
+        for l in 0..2 {
+            let (z0, m) = (&self.z[l], &self.m[l]);
+            let n = z0.len();
+            let reach = &mut self.reach[l];
+            for (i, r) in reach.iter_mut().enumerate() {
+                let slope: f64 = (0..k).map(|c| m[c * n + i].abs()).sum();
+                *r = z0[i].abs() / slope;
+            }
+            // 0 / 0 (a unit at zero that does not move) is NaN: tested, as any unit at zero.
+            for r in reach.iter_mut().filter(|r| r.is_nan()) {
+                *r = 0.0;
+            }
+            let order = &mut self.order[l];
+            order.sort_unstable_by(|&a, &b| reach[a].total_cmp(&reach[b]));
+            for (slot, &i) in order.iter().enumerate() {
+                self.spare[slot] = reach[i];
+            }
+            reach.copy_from_slice(&self.spare[..n]);
+        }
         self.state = State::Linear;
     }
 
-    /// The map at `input` (near the anchor); false when a unit changes sign there.
-    fn evaluate(&mut self, input: &[f64], out: &mut [f64; LAST_HIDDEN]) -> bool {
-        for (d, (x, x0)) in self.dx.iter_mut().zip(
-            input[self.cols.clone()]
-                .iter()
-                .zip(&self.input[self.cols.clone()]),
-        ) {
+    /// dx = x_c - x0_c for the columns' values `moved`.
+    fn set_offset(&mut self, moved: &[f64]) {
+        for (d, (x, x0)) in self
+            .dx
+            .iter_mut()
+            .zip(moved.iter().zip(&self.input[self.cols.clone()]))
+        {
             *d = x - x0;
         }
-        for l in 0..3 {
+    }
+
+    /// The map at the offset `dx`; false when a unit changes sign there. In the first two
+    /// layers only the units whose reach (`order`) is within max_c |dx_c| are evaluated: the
+    /// others keep their sign by |z_l(x) - z_l(x0)| <= sum_c |M_l[i, c]| |dx_c|, with a
+    /// relative margin of 1e-9 that rounding (about 1e-15 here) cannot cross, so the test
+    /// decides as evaluating every unit would, and the same units' values come out.
+    fn evaluate(&mut self, out: &mut [f64; LAST_HIDDEN]) -> bool {
+        let size: f64 = self.dx.iter().map(|d| d.abs()).sum();
+        if !size.is_finite() {
+            return false;
+        }
+        let limit = self.dx.iter().fold(0.0, |m: f64, d| m.max(d.abs())) * (1.0 + 1e-9);
+        for l in 0..2 {
+            let (z0, m) = (&self.z[l], &self.m[l]);
+            let n = z0.len();
+            for (&i, &reach) in self.order[l].iter().zip(&self.reach[l]) {
+                if reach > limit {
+                    break;
+                }
+                let mut z = z0[i];
+                for (c, &d) in self.dx.iter().enumerate() {
+                    z += d * m[c * n + i];
+                }
+                if (z > 0.0) != (z0[i] > 0.0) {
+                    return false;
+                }
+            }
+        }
+        {
+            let l = 2;
             let z0 = &self.z[l];
             let n = z0.len();
             let z = &mut self.spare[..n];
@@ -159,6 +268,24 @@ impl LocalAffine {
         relu(&self.spare[..LAST_HIDDEN], out);
         true
     }
+}
+
+/// `out` = `Mlp::last_hidden(input)` by a forward pass through the scratch `z` (the widest
+/// layer) and `h` (the first two layers' activations).
+fn forward(
+    mlp: &Mlp,
+    input: &[f64],
+    z: &mut [f64],
+    h: &mut [Vec<f64>; 2],
+    out: &mut [f64; LAST_HIDDEN],
+) {
+    let [w1, w2, w3] = mlp.widths();
+    mlp.affine(0, input, &mut z[..w1]);
+    relu(&z[..w1], &mut h[0]);
+    mlp.affine(1, &h[0], &mut z[..w2]);
+    relu(&z[..w2], &mut h[1]);
+    mlp.affine(2, &h[1], &mut z[..w3]);
+    relu(&z[..w3], out);
 }
 
 /// y += a x.
@@ -279,5 +406,71 @@ mod tests {
         // Cleared, the next input is an anchor again, even the same one.
         map.clear();
         assert!(!map.last_hidden(&mlp, &near_other, &mut out));
+    }
+
+    /// `last_hidden_moved` with the columns' values is `last_hidden` of the whole input, bit
+    /// for bit, on the map and off it; and its region test (units beyond their reach
+    /// skipped) decides as testing every unit of every layer does.
+    #[test]
+    fn moved_columns_give_the_whole_inputs_bits_and_decisions() {
+        let (mlp, cols, anchor) = scene();
+        let (mut full, mut moved) = (
+            LocalAffine::new(&mlp, cols.clone()),
+            LocalAffine::new(&mlp, cols.clone()),
+        );
+        let (mut a, mut b) = ([0.0; LAST_HIDDEN], [0.0; LAST_HIDDEN]);
+        full.last_hidden(&mlp, &anchor, &mut a);
+        moved.last_hidden(&mlp, &anchor, &mut b);
+        let first = moved.anchor();
+        let (mut seed, mut outside) = (23, 0);
+        for scale in [1e-6, 1e-2, 0.1, 0.5, 2.0] {
+            for _ in 0..200 {
+                let mut x = anchor.clone();
+                for j in cols.clone() {
+                    x[j] += scale * lcg(&mut seed);
+                }
+                let on_full = full.last_hidden(&mlp, &x, &mut a);
+                let on_moved = moved.last_hidden_moved(&mlp, &x[cols.clone()], &mut b);
+                assert_eq!((on_full, a), (on_moved, b));
+                // Every unit's sign at the map's z_l against the anchor's.
+                let mut keeps = true;
+                for l in 0..3 {
+                    let n = moved.z[l].len();
+                    for i in 0..n {
+                        let mut z = moved.z[l][i];
+                        for (c, &d) in moved.dx.iter().enumerate() {
+                            z += d * moved.m[l][c * n + i];
+                        }
+                        keeps &= (z > 0.0) == (moved.z[l][i] > 0.0);
+                    }
+                }
+                assert_eq!(on_moved, keeps, "the region test at scale {scale}");
+                if on_moved {
+                    let off: Vec<f64> = cols.clone().map(|j| x[j] - anchor[j]).collect();
+                    assert_eq!(moved.offset(), &off[..]);
+                } else {
+                    outside += 1;
+                }
+            }
+        }
+        assert!(
+            outside > 50 && outside < 900,
+            "{outside} of 1000 outside the region"
+        );
+        assert_eq!(moved.anchor(), first, "moving the columns keeps the anchor");
+        // The slopes are the last layer's: relu(z_3 + M_3 dx) is the output on the region.
+        let (z3, m3) = moved.slopes(&mlp).expect("anchored");
+        let (z3, m3) = (z3.to_vec(), m3.to_vec());
+        let mut x = anchor.clone();
+        x[cols.start] += 1e-4;
+        assert!(moved.last_hidden_moved(&mlp, &x[cols.clone()], &mut b));
+        for (i, &out) in b.iter().enumerate() {
+            let z = z3[i] + 1e-4 * m3[i];
+            assert!((z.max(0.0) - out).abs() <= 1e-12 * (1.0 + out.abs()));
+        }
+        moved.clear();
+        assert_eq!(moved.anchor(), None);
+        moved.last_hidden(&mlp, &anchor, &mut b);
+        assert_ne!(moved.anchor(), first, "a new anchor has a new number");
     }
 }

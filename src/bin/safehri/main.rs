@@ -205,6 +205,11 @@ struct ReproduceArgs {
     /// the file, in place of the three built-in regimes (default, noise_dominated, paper).
     #[arg(long)]
     config: Option<PathBuf>,
+    /// Checks the claims the episodes did not settle (inconclusive, p before adjustment below
+    /// 0.2) again on this many episodes: their regimes run again, the first episodes the
+    /// same; written to confirm.json.
+    #[arg(long, value_parser = clap::value_parser!(u64).range(2..))]
+    confirm: Option<u64>,
     /// No progress output.
     #[arg(long)]
     quiet: bool,
@@ -402,8 +407,45 @@ fn run_reproduce(a: ReproduceArgs) -> Result<(), String> {
     };
     let (summary, results) = reproduce(&s, &progress).map_err(|e| e.to_string())?;
     bar.finish_and_clear();
-    let files = report::write_all(&a.out, &summary, &results)
+    let mut files = report::write_all(&a.out, &summary, &results)
         .map_err(|e| format!("{}: {e}", a.out.display()))?;
+    if let Some(n) = a.confirm {
+        let bar = progress_bar(0, a.quiet, "runs");
+        let progress = |done: usize, total: usize, label: &str| {
+            bar.set_length(total as u64);
+            bar.set_position(done as u64);
+            bar.set_message(format!("confirming: {label}"));
+        };
+        let c = safehri::lab::confirm(&s, &summary, n as usize, &progress)
+            .map_err(|e| e.to_string())?;
+        bar.finish_and_clear();
+        let path = a.out.join("confirm.json");
+        let text = serde_json::to_string_pretty(&c).map_err(|e| e.to_string())? + "\n";
+        std::fs::write(&path, text).map_err(|e| format!("{}: {e}", path.display()))?;
+        if !a.quiet {
+            eprintln!(
+                "{} unsettled claims of {} checked again on {n} episodes:",
+                c.claims.len(),
+                summary.claims.len()
+            );
+            for x in &c.claims {
+                let (b, f) = (&x.before, &x.after);
+                eprintln!(
+                    "  {} {} {} {} ({}): {} (p {:.3}) -> {} (p adjusted {:.3})",
+                    b.id,
+                    b.regime,
+                    b.uncertainty,
+                    b.safety,
+                    b.objective,
+                    b.verdict.name(),
+                    b.p_value,
+                    f.verdict.name(),
+                    f.p_adjusted
+                );
+            }
+        }
+        files.push(path);
+    }
     if !a.quiet {
         eprintln!("done in {:.1} s", start.elapsed().as_secs_f64());
     }
