@@ -431,12 +431,12 @@ fn run_reproduce(a: ReproduceArgs) -> Result<(), String> {
             for x in &c.claims {
                 let (b, f) = (&x.before, &x.after);
                 eprintln!(
-                    "  {} {} {} {} ({}): {} (p {:.3}) -> {} (p adjusted {:.3})",
+                    "  {} {} {}, safety {}: {}: {} (p {:.3}) -> {} (p adjusted {:.3})",
                     b.id,
                     b.regime,
                     b.uncertainty,
                     b.safety,
-                    b.objective,
+                    b.compared,
                     b.verdict.name(),
                     b.p_value,
                     f.verdict.name(),
