@@ -75,9 +75,30 @@ impl<const K: usize, const P: usize> AffineCandidates<K, P> {
         }
         let (f, m) = (&next.cov.f, next.m());
         self.fc = f * &map.c;
-        self.fl = f * &map.l;
         self.mc = m * &map.c;
-        self.ml = m * &map.l;
+        // f L and M L from L's non-zero rows only (the active units: about half).
+        self.fl.fill(0.0);
+        self.ml.fill(0.0);
+        let (f_cols, m_cols) = (f.as_slice(), m.as_slice());
+        for i in (0..P).filter(|&i| map.l.row(i).iter().any(|x| *x != 0.0)) {
+            let fi: &[f64; P] = f_cols[i * P..][..P].try_into().expect("a column");
+            let mi: &[f64; P] = m_cols[i * P..][..P].try_into().expect("a column");
+            for c in 0..K {
+                let l = map.l[(i, c)];
+                let fl: &mut [f64; P] = (&mut self.fl.as_mut_slice()[c * P..][..P])
+                    .try_into()
+                    .expect("a column");
+                for r in 0..P {
+                    fl[r] += l * fi[r];
+                }
+                let ml: &mut [f64; P] = (&mut self.ml.as_mut_slice()[c * P..][..P])
+                    .try_into()
+                    .expect("a column");
+                for r in 0..P {
+                    ml[r] += l * mi[r];
+                }
+            }
+        }
         let q = params.d_theta.component_mul(&params.d_theta);
         self.ahat_fc = m * &self.fc + q.component_mul(&self.fc);
         self.ahat_fl = m * &self.fl;

@@ -100,6 +100,12 @@ fn gain_of<const P: usize>(
     (g, s, lambda)
 }
 
+/// Whether every entry of `m` is +0 or -0 (== 0.0), by or-ing the bits without the sign: no
+/// early exit, so the loop vectorises (this runs on P x P matrices several times a step).
+fn all_zero<const P: usize>(m: &SMatrix<f64, P, P>) -> bool {
+    m.as_slice().iter().fold(0u64, |acc, x| acc | x.to_bits()) & !(1u64 << 63) == 0
+}
+
 /// Symmetric rank-two update m <- post(m - u g^T - g u^T + c g g^T + extra(i, j)) in place:
 /// each upper-triangle entry is read once and written to both triangles, so the result is
 /// exactly symmetric (and no matrix is copied: this is the estimator's inner loop).
@@ -126,10 +132,9 @@ impl<const P: usize> Covariance<P> {
     /// and moves it: three passes over 35 kB for the network model's statistics). B is not
     /// written when it is zero in both (the bounded drift's case): the same values.
     pub fn copy_from(&mut self, other: &Self) {
-        self.f.copy_from(&other.f);
-        self.a.copy_from(&other.a);
-        let zero = |m: &SMatrix<f64, P, P>| m.iter().all(|&x| x == 0.0);
-        if !(zero(&other.b) && zero(&self.b)) {
+        self.f.as_mut_slice().copy_from_slice(other.f.as_slice());
+        self.a.as_mut_slice().copy_from_slice(other.a.as_slice());
+        if !(all_zero(&other.b) && all_zero(&self.b)) {
             self.b.copy_from(&other.b);
         }
         self.e = other.e;
@@ -179,7 +184,7 @@ impl<const P: usize> Covariance<P> {
         } else {
             joseph_in_place(&mut self.f, &zero, &fphi, c, |_, _| 0.0, |v| v / lambda);
         }
-        let zero_b = self.b.iter().all(|&x| x == 0.0);
+        let zero_b = all_zero(&self.b);
         let ua = &self.a * phi;
         let ub = if zero_b { zero } else { &self.b * phi };
         let (sa, sb) = (phi.dot(&ua) + params.w, phi.dot(&ub));
@@ -370,7 +375,7 @@ impl<const P: usize> Covariance<P> {
             CovNorm::Trace => n * (self.a.trace() + self.b.trace()),
             CovNorm::Frobenius => {
                 // With B = 0, A + B is A entry by entry: the same sums without the copy.
-                let (ab, b2) = if self.b.iter().all(|&x| x == 0.0) {
+                let (ab, b2) = if all_zero(&self.b) {
                     (self.a.norm_squared(), 0.0)
                 } else {
                     ((self.a + self.b).norm_squared(), self.b.norm_squared())
@@ -538,7 +543,7 @@ impl<const P: usize> NextStep<P> {
         let m = cov.a + cov.b;
         let (m2, b2) = (m.norm_squared(), cov.b.norm_squared());
         let f_trace = cov.f.trace();
-        let zero_b = cov.b.iter().all(|&x| x == 0.0);
+        let zero_b = all_zero(&cov.b);
         NextStep {
             cov,
             m,
@@ -554,7 +559,7 @@ impl<const P: usize> NextStep<P> {
     pub fn set_after(&mut self, cov: &Covariance<P>, phi: &SVector<f64, P>, params: &RlsParams<P>) {
         self.cov.copy_from(cov);
         self.cov.propagate_in_place(phi, params);
-        self.zero_b = self.cov.b.iter().all(|&x| x == 0.0);
+        self.zero_b = all_zero(&self.cov.b);
         if !self.zero_b {
             // With B = 0, M is A (`m`): not copied.
             self.m.copy_from(&self.cov.a);
@@ -704,21 +709,22 @@ impl<const P: usize> NextStep<P> {
     /// The step's `SquaredEntries` into `out` (in place: P x P).
     pub fn squared_entries(&self, params: &RlsParams<P>, out: &mut SquaredEntries<P>) {
         let d = &params.d_theta;
-        for (h, &a) in out.h.iter_mut().zip(self.cov.a.iter()) {
+        for (h, &a) in out.h.as_mut_slice().iter_mut().zip(self.cov.a.as_slice()) {
             *h = a * a;
         }
         for i in 0..P {
             let x = self.cov.a[(i, i)] + d[i] * d[i];
             out.h[(i, i)] = x * x;
         }
-        // H is symmetric: its row sums are its column sums (contiguous).
-        for (r, col) in out
-            .row_sums
-            .iter_mut()
-            .zip(out.h.as_slice().chunks_exact(P))
-        {
-            *r = col.iter().sum();
+        // H 1: the columns added up (fixed-length arrays: the loop vectorises).
+        let mut sums = [0.0; P];
+        for col in out.h.as_slice().chunks_exact(P) {
+            let col: &[f64; P] = col.try_into().expect("a column");
+            for i in 0..P {
+                sums[i] += col[i];
+            }
         }
+        out.row_sums = SVector::from(sums);
         out.total = out.row_sums.sum();
     }
 
