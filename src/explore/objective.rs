@@ -139,13 +139,16 @@ impl<const D: usize, const N: usize> ObjectiveEvaluator<D, N> {
         x_r_next: &SVector<f64, N>,
         p: PersonAhead<'_, D, N, P>,
     ) -> f64 {
+        let goal = features_goal(p.goal, p.predicted);
+        // In the person's units (m^2, (m/s)^2): the network model predicts scaled outputs.
+        let s2 = p.model.out_scale * p.model.out_scale;
         if let Some(map) = p.candidates.filter(|m| m.is_live()) {
-            let goal = features_goal(p.goal, p.predicted);
+            // The network model's fast path: the candidate's products from the map.
             let (phi, offset) = p
                 .model
                 .candidate_regressor_on_map(p.predicted, x_r_next, &goal);
-            let c = map.products(p.next, &phi, offset);
             let params = &p.model.params;
+            let c = map.products(p.next, &phi, offset);
             return match self.kind {
                 Objective::SigmaNorm if self.norm == CovNorm::Frobenius => {
                     p.next.frobenius_after_expanded(&c, map.sums(), params)
@@ -153,23 +156,17 @@ impl<const D: usize, const N: usize> ObjectiveEvaluator<D, N> {
                 Objective::SigmaNorm => p.next.norm_after(&phi, params, self.norm),
                 Objective::InformationGain => p.next.information_after_products(&c, params),
                 Objective::PredictiveVariance => {
-                    let s2 = p.model.out_scale * p.model.out_scale;
                     s2 * p.next.variance_reduction_products(&c, params, p.future)
                 }
             };
         }
-        let phi =
-            p.model
-                .candidate_regressor(p.predicted, x_r_next, &features_goal(p.goal, p.predicted));
+        let phi = p.model.candidate_regressor(p.predicted, x_r_next, &goal);
+        let params = &p.model.params;
         match self.kind {
-            Objective::SigmaNorm => p.next.norm_after(&phi, &p.model.params, self.norm),
-            Objective::InformationGain => p.next.information_after(&phi, &p.model.params),
-            // In the person's units (m^2, (m/s)^2): the network model predicts scaled outputs.
+            Objective::SigmaNorm => p.next.norm_after(&phi, params, self.norm),
+            Objective::InformationGain => p.next.information_after(&phi, params),
             Objective::PredictiveVariance => {
-                let s2 = p.model.out_scale * p.model.out_scale;
-                s2 * p
-                    .next
-                    .variance_reduction_after(&phi, &p.model.params, p.future)
+                s2 * p.next.variance_reduction_after(&phi, params, p.future)
             }
         }
     }
