@@ -24,7 +24,8 @@ TOOLS="${SAFEHRI_TOOLS:-$HOME/.cache/safehri-tools}"
 # (fmi-sim 0.7.0 prints its version as an error and exits 1: read the text, not the status.)
 version=$(RUST_BACKTRACE=0 "$TOOLS/bin/fmi-sim" --version 2>&1 || true)
 if ! grep -q "fmi-sim 0.7.0" <<< "$version"; then
-  if ! ldconfig -p | grep -q libclang; then
+  # libclang itself (libclang.so, libclang-14.so.1), not libclang-cpp, which bindgen cannot load.
+  if ! ldconfig -p | grep -qE 'libclang(-[0-9.]+)?\.so'; then
     echo "== apt-get install libclang-dev (bindgen of fmi-sim)"
     export DEBIAN_FRONTEND=noninteractive
     apt-get install -y libclang-dev > /dev/null 2>&1 || { apt-get update > /dev/null && apt-get install -y libclang-dev > /dev/null; }
