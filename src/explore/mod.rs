@@ -30,6 +30,10 @@ use rand_chacha::ChaCha8Rng;
 /// Relative difference in J under which two candidates count as tied.
 pub const TIE_TOL: f64 = 1e-12;
 
+/// How many of a step's latest candidates `optimize` remembers, to take the J of a candidate
+/// met again instead of evaluating it twice (a step of the defaults has 46 candidates).
+const RECENT: usize = 64;
+
 /// Risk-neutral reference u = -K (x_R - x_G^R), K = [k_p I, k_v I].
 pub fn risk_neutral<const D: usize, const N: usize>(
     x_r: &SVector<f64, N>,
@@ -134,9 +138,28 @@ pub fn optimize<const D: usize>(
         };
         SVector::<f64, D>::from_fn(|i, _| u[i].clamp(lo[i], hi[i]))
     };
+    // The region maps several grid points, and refinement steps at the box's edge, to a
+    // candidate already evaluated (about 5% of a step's candidates on the bench's scene): its
+    // J is taken again, the same bits, from the last `RECENT` candidates.
+    let mut recent = [(SVector::<f64, D>::zeros(), 0.0); RECENT];
+    let mut evaluated = 0usize;
     let mut objective = |u: SVector<f64, D>| {
         let u = region(u);
-        (u, objective(&u))
+        let same = |v: &SVector<f64, D>| {
+            v.iter()
+                .zip(u.iter())
+                .all(|(a, b)| a.to_bits() == b.to_bits())
+        };
+        if let Some(&(_, j)) = recent[..evaluated.min(RECENT)]
+            .iter()
+            .find(|(v, _)| same(v))
+        {
+            return (u, j);
+        }
+        let j = objective(&u);
+        recent[evaluated % RECENT] = (u, j);
+        evaluated += 1;
+        (u, j)
     };
     let mut best = Best {
         u: anchor,
@@ -362,6 +385,46 @@ mod tests {
     /// The search as documented, candidate by candidate: the anchor, the grid^D points from
     /// lo to hi, the random samples inside the box, then pattern search from the best point
     /// with steps of half the grid spacing, halving each round.
+    /// A candidate met again (grid points the ball maps to one point, refinement at the box's
+    /// edge) takes its J again instead of a second evaluation; the search decides as before.
+    #[test]
+    fn a_candidate_met_again_is_not_evaluated_again() {
+        let (lo, hi) = (Vector2::new(-2.0, -2.0), Vector2::new(2.0, 2.0));
+        let f = |u: &Vector2<f64>| -(u - Vector2::new(3.0, 0.4)).norm_squared();
+        let mut seen: Vec<Vector2<f64>> = Vec::new();
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let e = optimize(
+            &search(5, 8, 6),
+            &mut rng,
+            true,
+            &lo,
+            &hi,
+            &Vector2::new(1.5, 0.0),
+            0.4,
+            |u| {
+                seen.push(*u);
+                f(u)
+            },
+        );
+        for (i, u) in seen.iter().enumerate() {
+            assert!(!seen[..i].contains(u), "{u} evaluated twice");
+        }
+        // 1 + 25 + 8 + 2 * 2 * 6 candidates, some of them the same point.
+        assert!(
+            seen.len() < 58,
+            "{} evaluations: the ball merged none",
+            seen.len()
+        );
+        // The best of the distinct candidates, as the search without the memory finds it.
+        let best = seen
+            .iter()
+            .copied()
+            .max_by(|a, b| f(a).total_cmp(&f(b)))
+            .unwrap();
+        assert_eq!(e.u, best);
+        assert_eq!(e.objective, f(&best));
+    }
+
     #[test]
     fn the_search_visits_the_anchor_the_grid_the_samples_and_the_pattern() {
         let lo = Vector2::new(0.0, -4.0);
