@@ -20,7 +20,9 @@ use crate::estimate::rls::{update_theta, Covariance, RlsParams};
 use crate::human::constant_velocity::{constant_velocity_theta, velocity_features};
 use crate::human::features::{feature_vector, FeatureLayout};
 use crate::human::nominal::nominal_theta;
-use crate::nn::{robot_columns, History, LocalAffine, Mlp, MlpScratch, MlpWeights, LAST_HIDDEN};
+use crate::nn::{
+    robot_columns, write_robot_part, History, LocalAffine, Mlp, MlpScratch, MlpWeights, LAST_HIDDEN,
+};
 use nalgebra::{SMatrix, SVector};
 use serde::{Deserialize, Serialize};
 
@@ -123,8 +125,7 @@ impl NetworkFeatures {
 
     /// `candidate`, and whether it came from the map (then `LocalAffine::offset` is its
     /// offset from the anchor). A candidate with the last full one's x_h and goal (a step's
-    /// candidates differ in x_r only) writes only its robot columns, as `write_entry` does:
-    /// p_R - p_H and v_R.
+    /// candidates differ in x_r only) writes only its robot columns (`write_robot_part`).
     fn candidate_with_offset<const P: usize>(
         &mut self,
         x_h: &[f64],
@@ -139,10 +140,7 @@ impl NetworkFeatures {
             && b.key[2 * d..] == goal[..d]
             && b.key_window == self.history;
         let on_map = if same && b.candidates.anchor().is_some() {
-            for i in 0..d {
-                b.moved[i] = x_r[i] - x_h[i];
-                b.moved[d + i] = x_r[d + i];
-            }
+            write_robot_part(d, x_r, &x_h[..d], &mut b.moved);
             b.candidates
                 .last_hidden_moved(&self.mlp, &b.moved, &mut hidden)
         } else {

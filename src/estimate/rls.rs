@@ -540,18 +540,16 @@ pub struct NextStep<const P: usize> {
 impl<const P: usize> NextStep<P> {
     /// The view of `cov`.
     pub fn new(cov: Covariance<P>) -> Self {
-        let m = cov.a + cov.b;
-        let (m2, b2) = (m.norm_squared(), cov.b.norm_squared());
-        let f_trace = cov.f.trace();
-        let zero_b = all_zero(&cov.b);
-        NextStep {
+        let mut next = NextStep {
             cov,
-            m,
-            m2,
-            b2,
-            f_trace,
-            zero_b,
-        }
+            m: SMatrix::zeros(),
+            m2: 0.0,
+            b2: 0.0,
+            f_trace: 0.0,
+            zero_b: false,
+        };
+        next.derive();
+        next
     }
 
     /// Becomes `NextStep::new(cov.propagate(phi, params).0)`, the same values, in place: no
@@ -559,9 +557,14 @@ impl<const P: usize> NextStep<P> {
     pub fn set_after(&mut self, cov: &Covariance<P>, phi: &SVector<f64, P>, params: &RlsParams<P>) {
         self.cov.copy_from(cov);
         self.cov.propagate_in_place(phi, params);
+        self.derive();
+    }
+
+    /// What the view keeps besides the statistics, from them: whether B = 0, M = A + B (not
+    /// stored when B = 0: `m` is A then), ||M||^2, ||B||^2 and trace(f).
+    fn derive(&mut self) {
         self.zero_b = all_zero(&self.cov.b);
         if !self.zero_b {
-            // With B = 0, M is A (`m`): not copied.
             self.m.copy_from(&self.cov.a);
             self.m += &self.cov.b;
         }
@@ -1547,8 +1550,10 @@ mod tests {
                 );
                 let next = NextStep::new(cov.clone());
                 assert!(next.zero_b);
+                // The general path's view: M = A + B stored (a view with B = 0 keeps none).
                 let general = NextStep {
                     zero_b: false,
+                    m: cov.a + cov.b,
                     ..next.clone()
                 };
                 for _ in 0..4 {

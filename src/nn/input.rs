@@ -253,9 +253,17 @@ fn write_entry(
     for i in 0..d {
         out[i] = x_h[i] - reference[i];
         out[d + i] = x_h[d + i];
-        out[2 * d + i] = x_r[i] - reference[i];
-        out[3 * d + i] = x_r[d + i];
         out[4 * d + i] = goal[i] - reference[i];
+    }
+    write_robot_part(d, x_r, reference, &mut out[2 * d..4 * d]);
+}
+
+/// An entry's robot part [p_R - ref, v_R] (2 D values, the `robot_columns` of the newest
+/// entry): what a step's candidates change.
+pub fn write_robot_part(d: usize, x_r: &[f64], reference: &[f64], out: &mut [f64]) {
+    for i in 0..d {
+        out[i] = x_r[i] - reference[i];
+        out[d + i] = x_r[d + i];
     }
 }
 

@@ -252,18 +252,16 @@ impl LocalAffine {
                 }
             }
         }
-        {
-            let l = 2;
-            let z0 = &self.z[l];
-            let n = z0.len();
-            let z = &mut self.spare[..n];
-            z.copy_from_slice(z0);
-            for (c, &d) in self.dx.iter().enumerate() {
-                axpy(d, &self.m[l][c * n..(c + 1) * n], z);
-            }
-            if z.iter().zip(z0).any(|(a, b)| (*a > 0.0) != (*b > 0.0)) {
-                return false;
-            }
+        // The last layer in full: its values are the output.
+        let z0 = &self.z[2];
+        let n = z0.len();
+        let z = &mut self.spare[..n];
+        z.copy_from_slice(z0);
+        for (c, &d) in self.dx.iter().enumerate() {
+            axpy(d, &self.m[2][c * n..(c + 1) * n], z);
+        }
+        if z.iter().zip(z0).any(|(a, b)| (*a > 0.0) != (*b > 0.0)) {
+            return false;
         }
         relu(&self.spare[..LAST_HIDDEN], out);
         true

@@ -14,7 +14,7 @@ pub mod mlp;
 pub mod normalize;
 pub mod weights;
 
-pub use input::{input_len, robot_columns, History, DEFAULT_HISTORY};
+pub use input::{input_len, robot_columns, write_robot_part, History, DEFAULT_HISTORY};
 pub use local::LocalAffine;
 pub use mlp::{Layer, Mlp, MlpScratch, LAST_HIDDEN};
 pub use normalize::Normalization;

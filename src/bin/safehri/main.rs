@@ -351,6 +351,19 @@ fn progress_bar(total: u64, quiet: bool, unit: &str) -> ProgressBar {
     bar
 }
 
+/// The grid's progress callback (`reproduce`, `confirm`): `bar` at run `done` of `total`, the
+/// run's label after `prefix`.
+fn run_progress<'a>(
+    bar: &'a ProgressBar,
+    prefix: &'a str,
+) -> impl Fn(usize, usize, &str) + Sync + 'a {
+    move |done, total, label| {
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+        bar.set_message(format!("{prefix}{label}"));
+    }
+}
+
 fn run_reproduce(a: ReproduceArgs) -> Result<(), String> {
     let mut s = ExperimentSettings {
         seed: a.seed,
@@ -400,22 +413,13 @@ fn run_reproduce(a: ReproduceArgs) -> Result<(), String> {
     }
     let start = std::time::Instant::now();
     let bar = progress_bar(0, a.quiet, "runs");
-    let progress = |done: usize, total: usize, label: &str| {
-        bar.set_length(total as u64);
-        bar.set_position(done as u64);
-        bar.set_message(label.to_string());
-    };
-    let (summary, results) = reproduce(&s, &progress).map_err(|e| e.to_string())?;
+    let (summary, results) = reproduce(&s, &run_progress(&bar, "")).map_err(|e| e.to_string())?;
     bar.finish_and_clear();
     let mut files = report::write_all(&a.out, &summary, &results)
         .map_err(|e| format!("{}: {e}", a.out.display()))?;
     if let Some(n) = a.confirm {
         let bar = progress_bar(0, a.quiet, "runs");
-        let progress = |done: usize, total: usize, label: &str| {
-            bar.set_length(total as u64);
-            bar.set_position(done as u64);
-            bar.set_message(format!("confirming: {label}"));
-        };
+        let progress = run_progress(&bar, "confirming: ");
         let c = safehri::lab::confirm(&s, &summary, n as usize, &progress)
             .map_err(|e| e.to_string())?;
         bar.finish_and_clear();
