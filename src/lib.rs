@@ -9,7 +9,7 @@
 //!
 //! Layers (data flows one way, each layer knows only the ones below it):
 //! - **core**: `estimate`, `safety`, `explore`, `dynamics`, `human`, `nn` (inference) are pure
-//!   math; `agent` is the per-step pipeline over them and `any_agent` the same agent with the
+//!   math (`wide`: their kernels' AVX2 clones, the same bits); `agent` is the per-step pipeline over them and `any_agent` the same agent with the
 //!   dimension chosen at run time; `config` and `error` are shared by all. No file I/O, no
 //!   threads, no plotting (`tests/layers.rs` checks the sources).
 //! - **front ends**: `capi` (the C ABI; the FMUs are the `safehri-fmu` crate, version-neutral,
@@ -41,6 +41,7 @@ pub mod output;
 pub mod safety;
 #[cfg(test)]
 mod test_support;
+pub mod wide;
 
 pub use agent::{
     Agent, HumanObservation, HumanReport, Observation, PlanarAgent, SpatialAgent, StepOutput,

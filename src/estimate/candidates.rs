@@ -15,6 +15,7 @@
 #![allow(clippy::op_ref)]
 
 use super::rls::{CandidateProducts, NextStep, RlsParams, SquaredEntries};
+use crate::wide::wide_or_portable;
 use nalgebra::{SMatrix, SVector};
 
 /// varphi = c + L dx on the anchor's activation region, for the anchor numbered `anchor`
@@ -69,6 +70,24 @@ impl<const K: usize, const P: usize> AffineCandidates<K, P> {
     /// The products for `next` (the statistics Sigma_theta(k+1)) and `map`; under the bounded
     /// drift with B = 0 only (`NextStep::b_is_zero`: the expanded norm's case), else empty.
     pub fn build(&mut self, next: &NextStep<P>, map: &CandidateMap<K, P>, params: &RlsParams<P>) {
+        wide_or_portable!(
+            self.build_wide(next, map, params),
+            self.build_portable(next, map, params)
+        )
+    }
+
+    #[cfg_attr(target_arch = "x86_64", target_feature(enable = "avx2,fma"))]
+    fn build_wide(&mut self, next: &NextStep<P>, map: &CandidateMap<K, P>, params: &RlsParams<P>) {
+        self.build_portable(next, map, params)
+    }
+
+    #[inline(always)]
+    fn build_portable(
+        &mut self,
+        next: &NextStep<P>,
+        map: &CandidateMap<K, P>,
+        params: &RlsParams<P>,
+    ) {
         if !next.b_is_zero() || params.drift != crate::config::Drift::Bounded {
             self.anchor = None;
             return;
@@ -129,6 +148,29 @@ impl<const K: usize, const P: usize> AffineCandidates<K, P> {
     /// The candidate's products: from the map when `offset` is of this map's anchor, else
     /// by the P x P products.
     pub fn products(
+        &self,
+        next: &NextStep<P>,
+        phi: &SVector<f64, P>,
+        offset: Option<(u64, SVector<f64, K>)>,
+    ) -> CandidateProducts<P> {
+        wide_or_portable!(
+            self.products_wide(next, phi, offset),
+            self.products_portable(next, phi, offset)
+        )
+    }
+
+    #[cfg_attr(target_arch = "x86_64", target_feature(enable = "avx2,fma"))]
+    fn products_wide(
+        &self,
+        next: &NextStep<P>,
+        phi: &SVector<f64, P>,
+        offset: Option<(u64, SVector<f64, K>)>,
+    ) -> CandidateProducts<P> {
+        self.products_portable(next, phi, offset)
+    }
+
+    #[inline(always)]
+    fn products_portable(
         &self,
         next: &NextStep<P>,
         phi: &SVector<f64, P>,

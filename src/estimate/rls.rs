@@ -24,6 +24,7 @@
 #![allow(clippy::op_ref)]
 
 use crate::config::{CovNorm, Drift};
+use crate::wide::wide_or_portable;
 use nalgebra::{SMatrix, SVector};
 use serde::{Deserialize, Serialize};
 
@@ -59,7 +60,30 @@ pub struct Covariance<const P: usize> {
     pub e: SVector<f64, P>,
 }
 
+/// m x as nalgebra's product computes it, column by column (x_0 m_0, then + x_j m_j), so the
+/// same bits; inlined always, so that the kernels' wide clones (`crate::wide`) compile it with
+/// their registers (nalgebra's product is a call that the compiler does not inline there).
+#[inline(always)]
+fn mat_vec<const P: usize>(m: &SMatrix<f64, P, P>, x: &SVector<f64, P>) -> SVector<f64, P> {
+    let cols = m.as_slice();
+    let mut y = [0.0; P];
+    for j in 0..P {
+        let (c, xj): (&[f64; P], f64) = (cols[j * P..][..P].try_into().expect("a column"), x[j]);
+        if j == 0 {
+            for i in 0..P {
+                y[i] = xj * c[i];
+            }
+        } else {
+            for i in 0..P {
+                y[i] += xj * c[i];
+            }
+        }
+    }
+    SVector::from(y)
+}
+
 /// Gain vector g = f(k+1) varphi and the effective forgetting factor of one step.
+#[inline]
 fn gain<const P: usize>(
     f: &SMatrix<f64, P, P>,
     phi: &SVector<f64, P>,
@@ -69,18 +93,20 @@ fn gain<const P: usize>(
 }
 
 /// `gain` with trace(f) already known (the exploration's candidates share one f).
+#[inline]
 fn gain_with_trace<const P: usize>(
     f: &SMatrix<f64, P, P>,
     f_trace: f64,
     phi: &SVector<f64, P>,
     params: &RlsParams<P>,
 ) -> (SVector<f64, P>, SVector<f64, P>, f64, f64) {
-    let fphi = f * phi;
+    let fphi = mat_vec(f, phi);
     let (g, s, lambda) = gain_of(&fphi, phi, f_trace, params);
     (g, fphi, s, lambda)
 }
 
 /// `gain_with_trace` with f varphi already known: (g, varphi^T f varphi, lambda).
+#[inline(always)]
 fn gain_of<const P: usize>(
     fphi: &SVector<f64, P>,
     phi: &SVector<f64, P>,
@@ -102,6 +128,7 @@ fn gain_of<const P: usize>(
 
 /// Whether every entry of `m` is +0 or -0 (== 0.0), by or-ing the bits without the sign: no
 /// early exit, so the loop vectorises (this runs on P x P matrices several times a step).
+#[inline]
 fn all_zero<const P: usize>(m: &SMatrix<f64, P, P>) -> bool {
     m.as_slice().iter().fold(0u64, |acc, x| acc | x.to_bits()) & !(1u64 << 63) == 0
 }
@@ -175,6 +202,27 @@ impl<const P: usize> Covariance<P> {
         phi: &SVector<f64, P>,
         params: &RlsParams<P>,
     ) -> SVector<f64, P> {
+        wide_or_portable!(
+            self.propagate_in_place_wide(phi, params),
+            self.propagate_in_place_portable(phi, params)
+        )
+    }
+
+    #[cfg_attr(target_arch = "x86_64", target_feature(enable = "avx2,fma"))]
+    fn propagate_in_place_wide(
+        &mut self,
+        phi: &SVector<f64, P>,
+        params: &RlsParams<P>,
+    ) -> SVector<f64, P> {
+        self.propagate_in_place_portable(phi, params)
+    }
+
+    #[inline(always)]
+    fn propagate_in_place_portable(
+        &mut self,
+        phi: &SVector<f64, P>,
+        params: &RlsParams<P>,
+    ) -> SVector<f64, P> {
         let (g, fphi, s, lambda) = gain(&self.f, phi, params);
         let zero = SVector::zeros();
         let c = -1.0 / (lambda + s);
@@ -185,7 +233,7 @@ impl<const P: usize> Covariance<P> {
             joseph_in_place(&mut self.f, &zero, &fphi, c, |_, _| 0.0, |v| v / lambda);
         }
         let zero_b = all_zero(&self.b);
-        let ua = &self.a * phi;
+        let ua = mat_vec(&self.a, phi);
         let ub = if zero_b { zero } else { &self.b * phi };
         let (sa, sb) = (phi.dot(&ua) + params.w, phi.dot(&ub));
         let d = &params.d_theta;
@@ -248,6 +296,7 @@ impl<const P: usize> Covariance<P> {
     /// `norm_after` with the gain g = f(k+1) varphi already computed. `zero_b`: B = 0 and
     /// A varphi is known (the bounded drift keeps B = 0 from its initial statistics), so the
     /// B terms, all exactly zero, are skipped: the same value with a third of the work.
+    #[inline]
     fn norm_after_with_gain(
         &self,
         phi: &SVector<f64, P>,
@@ -324,6 +373,7 @@ impl<const P: usize> Covariance<P> {
 
     /// The Frobenius branch of `norm_after_with_gain` (bounded drift) for B = 0, with
     /// ua = A varphi: entry by entry as there, without the B terms, each of which is zero.
+    #[inline]
     fn frobenius_after_without_b(
         &self,
         phi: &SVector<f64, P>,
@@ -504,6 +554,7 @@ fn cap_factor(var: f64, cap: f64) -> f64 {
 
 /// S = diag(cap_factor(A_ii + B_ii, cap_i)): the diagonal of Sigma_theta is A_ii + B_ii in
 /// every block, so one S for all blocks keeps the structured form.
+#[inline]
 fn cap_scale<const P: usize>(
     a: &SMatrix<f64, P, P>,
     b: &SMatrix<f64, P, P>,
@@ -595,10 +646,20 @@ impl<const P: usize> NextStep<P> {
     /// The products of a candidate regressor with f and M, by two P x P products
     /// (`estimate::candidates::AffineCandidates` makes them from an affine map instead).
     pub fn products(&self, phi: &SVector<f64, P>) -> CandidateProducts<P> {
+        wide_or_portable!(self.products_wide(phi), self.products_portable(phi))
+    }
+
+    #[cfg_attr(target_arch = "x86_64", target_feature(enable = "avx2,fma"))]
+    fn products_wide(&self, phi: &SVector<f64, P>) -> CandidateProducts<P> {
+        self.products_portable(phi)
+    }
+
+    #[inline(always)]
+    fn products_portable(&self, phi: &SVector<f64, P>) -> CandidateProducts<P> {
         CandidateProducts {
             phi: *phi,
-            fphi: &self.cov.f * phi,
-            m_phi: self.m() * phi,
+            fphi: mat_vec(&self.cov.f, phi),
+            m_phi: mat_vec(self.m(), phi),
             ahat_fphi: None,
         }
     }
@@ -645,6 +706,29 @@ impl<const P: usize> NextStep<P> {
     /// the bench's scene) and these differences lose nothing; past e_i = 1/2 the weighted
     /// products are taken directly.
     pub fn frobenius_after_expanded(
+        &self,
+        c: &CandidateProducts<P>,
+        sums: &SquaredEntries<P>,
+        params: &RlsParams<P>,
+    ) -> f64 {
+        wide_or_portable!(
+            self.frobenius_after_expanded_wide(c, sums, params),
+            self.frobenius_after_expanded_portable(c, sums, params)
+        )
+    }
+
+    #[cfg_attr(target_arch = "x86_64", target_feature(enable = "avx2,fma"))]
+    fn frobenius_after_expanded_wide(
+        &self,
+        c: &CandidateProducts<P>,
+        sums: &SquaredEntries<P>,
+        params: &RlsParams<P>,
+    ) -> f64 {
+        self.frobenius_after_expanded_portable(c, sums, params)
+    }
+
+    #[inline(always)]
+    fn frobenius_after_expanded_portable(
         &self,
         c: &CandidateProducts<P>,
         sums: &SquaredEntries<P>,
@@ -710,6 +794,7 @@ impl<const P: usize> NextStep<P> {
     }
 
     /// The step's `SquaredEntries` into `out` (in place: P x P).
+    #[inline]
     pub fn squared_entries(&self, params: &RlsParams<P>, out: &mut SquaredEntries<P>) {
         let d = &params.d_theta;
         for (h, &a) in out.h.as_mut_slice().iter_mut().zip(self.cov.a.as_slice()) {
@@ -764,7 +849,7 @@ impl<const P: usize> NextStep<P> {
         future: &[EvaluationPoint<P>],
     ) -> f64 {
         let (g, _, _, _) = gain_with_trace(&self.cov.f, self.f_trace, phi, params);
-        let v = self.m() * phi;
+        let v = mat_vec(self.m(), phi);
         let s = phi.dot(&v) + params.w;
         self.variance_reduction_from(phi, &g, &v, s, params, future)
     }
@@ -772,6 +857,35 @@ impl<const P: usize> NextStep<P> {
     /// The body of `variance_reduction_after` for the gain g, v = M varphi and
     /// s = varphi^T v + w.
     fn variance_reduction_from(
+        &self,
+        phi: &SVector<f64, P>,
+        g: &SVector<f64, P>,
+        v: &SVector<f64, P>,
+        s: f64,
+        params: &RlsParams<P>,
+        future: &[EvaluationPoint<P>],
+    ) -> f64 {
+        wide_or_portable!(
+            self.variance_reduction_from_wide(phi, g, v, s, params, future),
+            self.variance_reduction_from_portable(phi, g, v, s, params, future)
+        )
+    }
+
+    #[cfg_attr(target_arch = "x86_64", target_feature(enable = "avx2,fma"))]
+    fn variance_reduction_from_wide(
+        &self,
+        phi: &SVector<f64, P>,
+        g: &SVector<f64, P>,
+        v: &SVector<f64, P>,
+        s: f64,
+        params: &RlsParams<P>,
+        future: &[EvaluationPoint<P>],
+    ) -> f64 {
+        self.variance_reduction_from_portable(phi, g, v, s, params, future)
+    }
+
+    #[inline(always)]
+    fn variance_reduction_from_portable(
         &self,
         phi: &SVector<f64, P>,
         g: &SVector<f64, P>,
@@ -834,12 +948,30 @@ impl<const P: usize> NextStep<P> {
 
     /// J = ||Sigma_theta(k+2)|| for the regressor varphi(k+1) (as `Covariance::norm_after`).
     pub fn norm_after(&self, phi: &SVector<f64, P>, params: &RlsParams<P>, norm: CovNorm) -> f64 {
+        wide_or_portable!(
+            self.norm_after_wide(phi, params, norm),
+            self.norm_after_portable(phi, params, norm)
+        )
+    }
+
+    #[cfg_attr(target_arch = "x86_64", target_feature(enable = "avx2,fma"))]
+    fn norm_after_wide(&self, phi: &SVector<f64, P>, params: &RlsParams<P>, norm: CovNorm) -> f64 {
+        self.norm_after_portable(phi, params, norm)
+    }
+
+    #[inline(always)]
+    fn norm_after_portable(
+        &self,
+        phi: &SVector<f64, P>,
+        params: &RlsParams<P>,
+        norm: CovNorm,
+    ) -> f64 {
         if params.drift != Drift::Bounded || norm != CovNorm::Frobenius {
             return self.cov.norm_after(phi, params, norm);
         }
         let c = &self.cov;
         let (g, _, _, _) = gain_with_trace(&c.f, self.f_trace, phi, params);
-        let v = self.m() * phi;
+        let v = mat_vec(self.m(), phi);
         let s = phi.dot(&v) + params.w;
         let q = params.d_theta.component_mul(&params.d_theta);
         let x0_diag = SVector::<f64, P>::from_fn(|i, _| {
@@ -854,7 +986,7 @@ impl<const P: usize> NextStep<P> {
             let ua = self.zero_b.then_some(&v);
             return c.norm_after_with_gain(phi, &g, ua, params, norm);
         }
-        let mg = self.m() * g;
+        let mg = mat_vec(self.m(), &g);
         let (gg, vg) = (g.norm_squared(), v.dot(&g));
         // X0 = M - v g^T - g v^T + s g g^T; B' = B - ub g^T - g ub^T + sb g g^T.
         let rank_two = |y2: f64, yg: f64, gyu: f64, u: &SVector<f64, P>, ug: f64, s: f64| {
@@ -926,6 +1058,7 @@ impl<const P: usize> Default for EvaluationPoint<P> {
 }
 
 /// (A + Q) x, Q = diag(d_theta^2).
+#[inline(always)]
 fn ahat_times<const P: usize>(
     a: &SMatrix<f64, P, P>,
     d: &SVector<f64, P>,
@@ -1658,6 +1791,80 @@ mod tests {
             capped_seen > 1000,
             "the cap was active on {capped_seen} parameters"
         );
+    }
+
+    /// `mat_vec` is nalgebra's matrix-vector product bit for bit (entries of every sign and
+    /// scale, zeros among them), at the linear and the network model's sizes.
+    #[test]
+    fn mat_vec_is_nalgebras_product() {
+        fn check<const P: usize>(seed: &mut u64) {
+            for _ in 0..50 {
+                let scale = |seed: &mut u64| {
+                    let x = lcg(seed);
+                    if x.abs() < 0.1 {
+                        0.0
+                    } else {
+                        x * 10f64.powi((lcg(seed) * 8.0) as i32)
+                    }
+                };
+                let m = SMatrix::<f64, P, P>::from_fn(|_, _| scale(seed));
+                let x = SVector::<f64, P>::from_fn(|_, _| scale(seed));
+                let (got, want) = (mat_vec(&m, &x), &m * &x);
+                assert!(got
+                    .iter()
+                    .zip(want.iter())
+                    .all(|(a, b)| a.to_bits() == b.to_bits()));
+            }
+        }
+        let mut seed = 83u64;
+        check::<8>(&mut seed);
+        check::<33>(&mut seed);
+    }
+
+    /// The wide clones of this module's kernels (`crate::wide`) give the portable clones'
+    /// bits: the expanded norm (both of its branches: caps active on some or most
+    /// parameters), the products and the propagation, on the network model's size.
+    #[test]
+    fn the_wide_kernels_give_the_portable_bits() {
+        use crate::wide::tests::portable_only;
+        let mut seed = 79u64;
+        for (steps, excited) in [(0, 33), (200, 16), (300, 3)] {
+            let (cov, prm) = network_sized(steps, excited, &mut seed);
+            for cap in [prm.cap, SVector::from_element(1e-4)] {
+                let prm = RlsParams { cap, ..prm.clone() };
+                let next = NextStep::new(cov.clone());
+                let mut sums = SquaredEntries::default();
+                next.squared_entries(&prm, &mut sums);
+                for _ in 0..20 {
+                    let phi = SVector::<f64, 33>::from_fn(|_, _| lcg(&mut seed) * 1.5);
+                    let norm = |next: &NextStep<33>| {
+                        let c = next.products(&phi);
+                        let j = next.frobenius_after_expanded(&c, &sums, &prm);
+                        (c.fphi, c.m_phi, j.to_bits())
+                    };
+                    assert_eq!(norm(&next), portable_only(|| norm(&next)));
+                    let propagate = || {
+                        let mut after = cov.clone();
+                        let g = after.propagate_in_place(&phi, &prm);
+                        (after, g)
+                    };
+                    let (wide, portable) = (propagate(), portable_only(propagate));
+                    assert_eq!(wide.1, portable.1);
+                    assert!(wide
+                        .0
+                        .f
+                        .iter()
+                        .zip(portable.0.f.iter())
+                        .all(|(a, b)| a.to_bits() == b.to_bits()));
+                    assert!(wide
+                        .0
+                        .a
+                        .iter()
+                        .zip(portable.0.a.iter())
+                        .all(|(a, b)| a.to_bits() == b.to_bits()));
+                }
+            }
+        }
     }
 
     /// The objectives computed from a candidate's products are the objectives of its

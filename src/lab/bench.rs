@@ -1,7 +1,7 @@
 //! Timing of the per-step pipeline for `safehri bench`: medians of `Agent::step` on the
 //! paper's scene (full uncertainty, safety on, one human), the robot and person moving.
 
-use crate::agent::{Agent, HumanObservation, Observation};
+use crate::agent::{Agent, HumanObservation, Observation, StepOutput};
 use crate::config::{Config, HumanModelKind, Objective, Strategy};
 use crate::dynamics::DoubleIntegrator;
 use crate::estimate::network::default_weights;
@@ -50,6 +50,20 @@ fn step_ns_with<const D: usize, const N: usize, const P: usize>(
     weights: Option<&MlpWeights>,
     steps: usize,
 ) -> f64 {
+    let mut times = Vec::with_capacity(steps);
+    bench_scene::<D, N, P>(config, weights, steps, |_, ns| times.push(ns));
+    median(&mut times)
+}
+
+/// The bench's scene: `steps` steps of the agent of `config` (and `weights`) with one
+/// potential-field person, a new agent and scene every 100 steps (seeded); `on_step` sees
+/// every step's output and its wall time in nanoseconds.
+fn bench_scene<const D: usize, const N: usize, const P: usize>(
+    config: &Config,
+    weights: Option<&MlpWeights>,
+    steps: usize,
+    mut on_step: impl FnMut(&StepOutput<D, N>, f64),
+) {
     let make = || {
         match weights {
             Some(w) => Agent::<D, N, P>::with_network(config.clone(), w),
@@ -62,7 +76,6 @@ fn step_ns_with<const D: usize, const N: usize, const P: usize>(
     let human =
         PotentialFieldHuman::<D, N>::new(config.human.clone(), config.dt, settings.human_noise_var);
     let mut rng = ChaCha8Rng::seed_from_u64(7);
-    let mut times = Vec::with_capacity(steps);
     let episode = 100;
     let mut agent = make();
     let mut scene = Scene::<D, N>::draw(&settings, &mut rng);
@@ -82,11 +95,10 @@ fn step_ns_with<const D: usize, const N: usize, const P: usize>(
         let out = agent
             .step(std::hint::black_box(&obs))
             .expect("valid observation");
-        times.push(t.elapsed().as_nanos() as f64);
+        on_step(&out, t.elapsed().as_nanos() as f64);
         scene.human = human.step(&scene.human, &scene.robot, &scene.human_goal, &mut rng);
         scene.robot = robot.step(&scene.robot, &out.u);
     }
-    median(&mut times)
 }
 
 /// Median of a slice (sorted in place).
@@ -246,4 +258,57 @@ pub fn largest_allowed(model: HumanModelKind, dim: usize) -> Config {
         }
     }
     best.expect("the defaults are allowed").1
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every bit a step reports (the control, the reference, the prediction and its
+    /// covariance, phi, the uncertainty) over `steps` steps of the bench's scene.
+    fn bits_of_run<const P: usize>(
+        config: &Config,
+        weights: Option<&MlpWeights>,
+        steps: usize,
+    ) -> Vec<u64> {
+        let mut bits = Vec::new();
+        bench_scene::<2, 4, P>(config, weights, steps, |out, _| {
+            let values = out.u.iter().chain(&out.reference).chain(&out.predicted);
+            bits.extend(values.chain(out.covariance.iter()).map(|x| x.to_bits()));
+            bits.extend([out.phi, out.theta_uncertainty, out.lambda_sea].map(f64::to_bits));
+        });
+        bits
+    }
+
+    /// The kernels' wide clones (`crate::wide`) change no bit of a run: exploring agents with
+    /// each objective, the network model's and the linear one's, with and without them (on a
+    /// CPU without AVX2 both runs are portable and this compares nothing new). The runs explore:
+    /// the risk-seeking reference differs from the risk-neutral one, so the candidates' search
+    /// and every kernel under it decided the controls.
+    #[test]
+    fn runs_with_the_wide_kernels_have_the_portable_bits() {
+        let weights = default_weights().unwrap();
+        for objective in [
+            Objective::SigmaNorm,
+            Objective::InformationGain,
+            Objective::PredictiveVariance,
+        ] {
+            let mut config = Config::default();
+            config.explore.strategy = Strategy::RiskSeeking;
+            config.explore.objective = objective;
+            let linear = bits_of_run::<8>(&config, None, 200);
+            let portable =
+                crate::wide::tests::portable_only(|| bits_of_run::<8>(&config, None, 200));
+            assert_eq!(linear, portable, "linear model, {objective:?}");
+            config.model = HumanModelKind::Mlp;
+            let network = bits_of_run::<{ LAST_HIDDEN + 1 }>(&config, Some(&weights), 200);
+            let portable = crate::wide::tests::portable_only(|| {
+                bits_of_run::<{ LAST_HIDDEN + 1 }>(&config, Some(&weights), 200)
+            });
+            assert_eq!(network, portable, "network model, {objective:?}");
+            config.explore.strategy = Strategy::RiskNeutral;
+            let neutral = bits_of_run::<{ LAST_HIDDEN + 1 }>(&config, Some(&weights), 200);
+            assert_ne!(network, neutral, "the run explored ({objective:?})");
+        }
+    }
 }

@@ -12,6 +12,7 @@
 //! On the bench's scene about 80% of an exploring step's candidates share the anchor's region.
 
 use super::mlp::{Mlp, LAST_HIDDEN};
+use crate::wide::wide_or_portable;
 use std::ops::Range;
 
 /// What the map knows.
@@ -231,6 +232,16 @@ impl LocalAffine {
     /// relative margin of 1e-9 that rounding (about 1e-15 here) cannot cross, so the test
     /// decides as evaluating every unit would, and the same units' values come out.
     fn evaluate(&mut self, out: &mut [f64; LAST_HIDDEN]) -> bool {
+        wide_or_portable!(self.evaluate_wide(out), self.evaluate_portable(out))
+    }
+
+    #[cfg_attr(target_arch = "x86_64", target_feature(enable = "avx2,fma"))]
+    fn evaluate_wide(&mut self, out: &mut [f64; LAST_HIDDEN]) -> bool {
+        self.evaluate_portable(out)
+    }
+
+    #[inline(always)]
+    fn evaluate_portable(&mut self, out: &mut [f64; LAST_HIDDEN]) -> bool {
         let size: f64 = self.dx.iter().map(|d| d.abs()).sum();
         if !size.is_finite() {
             return false;
@@ -297,6 +308,26 @@ fn axpy(a: f64, x: &[f64], y: &mut [f64]) {
 /// m_out = W D(z) m_in (both column-major, `units` rows out, k columns), from W^T row-major
 /// in `t`: each active unit j adds m_in[j, c] times row j of W^T to column c.
 fn propagate(t: &[f64], z: &[f64], m_in: &[f64], m_out: &mut [f64], units: usize, k: usize) {
+    wide_or_portable!(
+        propagate_wide(t, z, m_in, m_out, units, k),
+        propagate_portable(t, z, m_in, m_out, units, k)
+    )
+}
+
+#[cfg_attr(target_arch = "x86_64", target_feature(enable = "avx2,fma"))]
+fn propagate_wide(t: &[f64], z: &[f64], m_in: &[f64], m_out: &mut [f64], units: usize, k: usize) {
+    propagate_portable(t, z, m_in, m_out, units, k)
+}
+
+#[inline(always)]
+fn propagate_portable(
+    t: &[f64],
+    z: &[f64],
+    m_in: &[f64],
+    m_out: &mut [f64],
+    units: usize,
+    k: usize,
+) {
     let n_in = z.len();
     m_out[..units * k].fill(0.0);
     for (j, _) in z.iter().enumerate().filter(|(_, &zj)| zj > 0.0) {
