@@ -100,11 +100,10 @@ fn crowd_with(
 }
 
 /// People walking straight at the robot from both sides (the walkers, at 1.5 m/s), erratic
-/// people and model-class people: with imminent-first's fallback nobody comes closer than
-/// d_min; the default max-min margin, which gives the rows up for the most distance over the
-/// next second, lets the walkers closer (down to 1.1 m here) but never within d_min / 2 (it is
-/// the better of the two on the crowd suite, docs/safety.md, "Crowds"); without the monitor
-/// people come closer than d_min.
+/// people and model-class people: with imminent-first's fallback and with the default max-min
+/// margin nobody comes closer than d_min (the max-min margin let the walkers to 1.1 m while
+/// its candidates were held for one period only, docs/safety.md, "Crowds"); without the
+/// monitor people come closer than d_min.
 #[test]
 fn nobody_in_a_crowd_comes_closer_than_d_min_and_without_the_monitor_they_do() {
     let d_min = Config::default().safety.d_min;
@@ -128,17 +127,17 @@ fn nobody_in_a_crowd_comes_closer_than_d_min_and_without_the_monitor_they_do() {
                 );
                 assert!(d >= d_min, "{n} {kind} {strategy} seed {seed}: {d}");
                 let (d, _) = crowd(n, kind, strategy, true, seed, false);
-                assert!(d >= 0.5 * d_min, "{n} {kind} {strategy} seed {seed}: {d}");
+                assert!(
+                    d >= d_min,
+                    "default: {n} {kind} {strategy} seed {seed}: {d}"
+                );
                 default_closest = default_closest.min(d);
             }
             unguarded_closest =
                 unguarded_closest.min(crowd(n, kind, Strategy::RiskNeutral, false, seed, false).0);
         }
     }
-    assert!(
-        default_closest < d_min,
-        "the trade-off the doc states: {default_closest}"
-    );
+    assert!(default_closest >= d_min, "{default_closest}");
     assert!(unguarded_closest < d_min, "{unguarded_closest}");
 }
 

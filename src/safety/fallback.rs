@@ -6,9 +6,9 @@
 //! closing in first (docs/safety.md, "Crowds", compares them on the crowd suite).
 //!
 //! - [`Fallback::MaxMinMargin`] (the default): the control, of a grid over the box and the
-//!   clamped reference, whose smallest distance to anyone over the next second is largest: u
-//!   held for one period, then coasting; each person walking on at the velocity the model
-//!   predicts and at the one observed, whichever comes closer. It gives up the rows (the step
+//!   clamped reference, whose smallest distance to anyone over the next 2 s is largest: u
+//!   held for 0.3 s (within the speed limit), then coasting; each person walking on at the
+//!   velocity the model predicts and at the one observed, whichever comes closer. It gives up the rows (the step
 //!   is infeasible anyway) for what they stand for: distance from the people closing in.
 //! - [`Fallback::ImminentFirst`]: order the people by time to collision (the gap to d_min over
 //!   the closing speed, the larger of the observed one and the one the model predicts; people
@@ -31,9 +31,14 @@ use crate::safety::qp::Projection;
 use nalgebra::SVector;
 
 /// `MaxMinMargin`: the horizon (s) over which the smallest distance is taken.
-const MARGIN_HORIZON_S: f64 = 1.0;
+const MARGIN_HORIZON_S: f64 = 2.0;
+/// `MaxMinMargin`: how long (s) the robot holds a candidate control before coasting.
+const MARGIN_HOLD_S: f64 = 0.3;
 /// `MaxMinMargin`: the horizon's sampling period (s).
 const MARGIN_DT: f64 = 0.1;
+/// `MaxMinMargin`: room for the horizon's samples.
+const MARGIN_STEPS_MAX: usize = 32;
+const _: () = assert!(((MARGIN_HORIZON_S / MARGIN_DT) as usize) < MARGIN_STEPS_MAX);
 /// `MaxMinMargin`: grid points per control axis in 2D (121 controls) and in 3D (125): about
 /// 2 x 10 x 125 distances per person, some 2 us, inside the budget's cost per person.
 const MARGIN_GRID_2D: usize = 11;
@@ -64,6 +69,8 @@ pub struct Conflict<'a, const D: usize, const N: usize> {
     pub per_person: usize,
     /// d_min.
     pub d_min: f64,
+    /// The robot's speed limit per axis (`robot.v_max`).
+    pub v_max: f64,
 }
 
 impl<const D: usize, const N: usize> Conflict<'_, D, N> {
@@ -201,39 +208,78 @@ fn imminent_first<const D: usize, const N: usize>(c: &Conflict<'_, D, N>) -> Pro
 }
 
 /// The control of a grid over the box (and the clamped reference) whose smallest distance to
-/// anyone over the next MARGIN_HORIZON_S is largest.
+/// anyone over the next MARGIN_HORIZON_S is largest, the one nearest the reference among ties.
+/// The robot holds u for MARGIN_HOLD_S (an escape, not a one-period nudge: held for one period
+/// and then coasting, every control looked alike over the horizon and u = 0 often won while
+/// two people closed in from opposite sides), each axis within the speed limit, then coasts;
+/// each person walks on at the velocity the model predicts and at the one observed, whichever
+/// comes closer. People who cannot come closer than the smallest distance found so far (their
+/// distance now less what they and the robot can cover in the horizon) are skipped: the same
+/// answer, with only the few nearby people evaluated in a large crowd.
 fn max_min_margin<const D: usize, const N: usize>(c: &Conflict<'_, D, N>) -> SVector<f64, D> {
     let (clamped, lo, hi, x_r) = (&c.clamped, &c.lo, &c.hi, &c.x_r);
-    // u held for one period, then coasting; each person walking on at the velocity the
-    // model predicts and at the one observed (whichever comes closer): the control of a
-    // grid over the box (and the clamped reference) whose smallest distance to anyone
-    // over the next MARGIN_HORIZON_S is largest, the one nearest the reference among ties.
     let dt = MARGIN_DT;
     let steps = (MARGIN_HORIZON_S / dt).round() as usize;
+    let hold = (MARGIN_HOLD_S / dt).round() as usize;
     let g = if D == 2 {
         MARGIN_GRID_2D
     } else {
         MARGIN_GRID_3D
     };
+    // The people nearest first, with the distance they cannot come within over the horizon.
+    let n = c.people();
+    let mut robot_speed = 0.0;
+    for i in 0..D {
+        robot_speed += x_r[D + i].abs().max(c.v_max).powi(2);
+    }
+    let robot_reach = robot_speed.sqrt() * MARGIN_HORIZON_S;
+    let mut near = [(0.0f64, 0usize); MAX_HUMANS];
+    for (k, (slot, h)) in near.iter_mut().zip(c.humans).enumerate() {
+        let (mut d2, mut vp, mut vo) = (0.0, 0.0, 0.0);
+        for i in 0..D {
+            d2 += (x_r[i] - h.state[i]).powi(2);
+            vp += h.predicted[D + i].powi(2);
+            vo += h.state[D + i].powi(2);
+        }
+        let reach = robot_reach + vp.max(vo).sqrt() * MARGIN_HORIZON_S;
+        // A relative margin far above rounding: skipping is decided conservatively.
+        *slot = ((d2.sqrt() - reach) * (1.0 - 1e-9) - 1e-9, k);
+    }
+    let near = &mut near[..n];
+    near.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
+    let mut path = [[0.0f64; 3]; MARGIN_STEPS_MAX];
     let mut best = (f64::NEG_INFINITY, f64::INFINITY, *clamped);
     let mut consider = |u: SVector<f64, D>| {
-        let mut p = SVector::<f64, D>::zeros();
-        let mut v = SVector::<f64, D>::zeros();
+        let (mut p, mut v) = ([0.0f64; 3], [0.0f64; 3]);
         for i in 0..D {
-            v[i] = x_r[D + i] + dt * u[i];
-            p[i] = x_r[i] + dt * x_r[D + i] + 0.5 * dt * dt * u[i];
+            (p[i], v[i]) = (x_r[i], x_r[D + i]);
+        }
+        for (s, at) in path.iter_mut().enumerate().take(steps) {
+            for i in 0..D {
+                let a = if s < hold {
+                    u[i].clamp((-c.v_max - v[i]) / dt, (c.v_max - v[i]) / dt)
+                } else {
+                    0.0
+                };
+                p[i] += dt * v[i] + 0.5 * dt * dt * a;
+                v[i] += dt * a;
+            }
+            *at = p;
         }
         let mut worst = f64::INFINITY;
-        for h in c.humans {
-            for s in 1..=steps {
-                let t = s as f64 * dt;
+        for &(bound, k) in near.iter() {
+            if bound > 0.0 && bound * bound > worst {
+                break;
+            }
+            let h = &c.humans[k];
+            for (s, at) in path.iter().enumerate().take(steps) {
+                let t = (s + 1) as f64 * dt;
                 let (mut d2, mut e2) = (0.0, 0.0);
-                for i in 0..D {
-                    let pr = p[i] + (t - dt) * v[i];
+                for (i, &r) in at.iter().enumerate().take(D) {
                     let ph = h.state[i] + t * h.predicted[D + i];
                     let po = h.state[i] + t * h.state[D + i];
-                    d2 += (pr - ph) * (pr - ph);
-                    e2 += (pr - po) * (pr - po);
+                    d2 += (r - ph) * (r - ph);
+                    e2 += (r - po) * (r - po);
                 }
                 worst = worst.min(d2.min(e2));
             }
@@ -384,6 +430,87 @@ pub(crate) mod tests {
             residual: Matrix4::zeros(),
             w: 1e-4,
         }
+    }
+
+    /// The smallest distance to `people` over 2 s of a robot from `x_r` that accelerates at
+    /// `u` for 0.3 s (each axis' speed within 2 m/s) and then coasts, each person walking on
+    /// at their velocity.
+    fn closest_over_horizon(
+        x_r: &Vector4<f64>,
+        u: &Vector2<f64>,
+        people: &[HumanBelief<4>],
+    ) -> f64 {
+        let (mut p, mut v) = (Vector2::new(x_r[0], x_r[1]), Vector2::new(x_r[2], x_r[3]));
+        let mut least = f64::INFINITY;
+        for s in 1..=20 {
+            let before = v;
+            if s <= 3 {
+                v = (v + u * 0.1).map(|x| x.clamp(-2.0, 2.0));
+            }
+            p += (before + v) * 0.05;
+            let t = s as f64 * 0.1;
+            for h in people {
+                let q = Vector2::new(h.state[0] + t * h.state[2], h.state[1] + t * h.state[3]);
+                least = least.min((p - q).norm());
+            }
+        }
+        least
+    }
+
+    fn conflict<'a>(x_r: Vector4<f64>, people: &'a [HumanBelief<4>]) -> Conflict<'a, 2, 4> {
+        let (lo, hi) = crate::dynamics::control_box::<2, 4>(&x_r, 0.1, 10.0, 2.0);
+        Conflict {
+            clamped: Vector2::new(2.4, -1.6),
+            lo,
+            hi,
+            x_r,
+            humans: people,
+            evals: &[],
+            rows: &[],
+            per_person: 2,
+            d_min: 2.0,
+            v_max: 2.0,
+        }
+    }
+
+    /// The crowd suite's worst episode in miniature (seed 0, 16 people, episode 218, the
+    /// people within 6 m): a robot drifting at 0.46 m/s between a person above it walking down
+    /// and one below walking up, others around. Coasting comes within 0.6 m of someone in 2 s;
+    /// the fallback's escape keeps more than 1.7 m (held for one period and then coasting, the
+    /// design before chose u = (0, 2) and came within 0.82 m). People too far to matter
+    /// change nothing, bit for bit.
+    #[test]
+    fn two_people_closing_from_either_side_are_escaped() {
+        let x_r = Vector4::new(0.0, 0.0, 0.44, 0.12);
+        let people = [
+            (3.09, -4.95, -0.27, -0.74),
+            (-0.62, 2.52, -0.15, -0.9),
+            (2.85, 1.13, -0.78, -0.25),
+            (-2.96, 0.83, 0.89, -0.59),
+            (3.55, 0.01, 1.04, 0.33),
+            (-0.33, -2.74, 0.3, 1.24),
+            (0.98, -5.43, -0.93, 0.46),
+            (-3.98, 0.05, -0.28, 0.91),
+            (-1.8, -4.53, 0.23, 1.16),
+            (2.07, -3.91, 0.93, -0.27),
+        ]
+        .map(|(x, y, vx, vy)| belief(Vector4::new(x, y, vx, vy)));
+        let coast = closest_over_horizon(&x_r, &Vector2::zeros(), &people);
+        assert!(coast < 0.6, "coasting comes within {coast} m");
+        let u = max_min_margin(&conflict(x_r, &people));
+        let kept = closest_over_horizon(&x_r, &u, &people);
+        assert!(kept > 1.7, "u = {u:?} keeps {kept} m");
+        let mut crowd: Vec<_> = people.to_vec();
+        for k in 0..100 {
+            let a = k as f64 * 0.7;
+            crowd.push(belief(Vector4::new(
+                30.0 * a.cos(),
+                30.0 * a.sin(),
+                1.5 * a.sin(),
+                -1.5,
+            )));
+        }
+        assert_eq!(max_min_margin(&conflict(x_r, &crowd)), u);
     }
 
     #[test]

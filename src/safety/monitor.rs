@@ -202,6 +202,7 @@ impl<const D: usize, const N: usize> SafetyMonitor<D, N> {
                     rows,
                     per_person: self.rows_per_human(),
                     d_min: self.params.d_min,
+                    v_max: self.v_max,
                 };
                 fallback::apply(self.fallback, &conflict)
             } else {
@@ -503,21 +504,27 @@ mod tests {
         );
         let (drop, _) = run(Fallback::DropReceding);
         assert!(drop.u[0] < least.u[0], "{} vs {}", drop.u, least.u);
-        // Max-min margin, recomputed here from its definition: u for one period, then
-        // coasting; people on at their predicted and at their observed velocity; the smallest
-        // distance over 1 s. Its control has the largest such distance of the 11 x 11 grid and
-        // the reference, more than the least violation's and imminent-first's controls.
+        // Max-min margin, recomputed here from its definition: u held for 0.3 s (each axis
+        // within the speed limit), then coasting; people on at their predicted and at their
+        // observed velocity; the smallest distance over 2 s. Its control has the largest such
+        // distance of the 11 x 11 grid and the reference, more than the least violation's and
+        // imminent-first's controls.
+        let v_max = c.robot.v_max;
         let margin = |u: &Vector2<f64>| {
-            let v = Vector2::new(robot[2] + 0.1 * u[0], robot[3] + 0.1 * u[1]);
-            let p = Vector2::new(robot[0] + 0.1 * robot[2], robot[1] + 0.1 * robot[3]) + 0.005 * u;
+            let mut p = Vector2::new(robot[0], robot[1]);
+            let mut v = Vector2::new(robot[2], robot[3]);
             let mut worst = f64::INFINITY;
-            for h in &humans {
-                for s in 1..=10 {
-                    let t = s as f64 * 0.1;
-                    let r = p + (t - 0.1) * v;
+            for s in 1..=20 {
+                let before = v;
+                if s <= 3 {
+                    v = (v + 0.1 * u).map(|x| x.clamp(-v_max, v_max));
+                }
+                p += 0.05 * (before + v);
+                let t = s as f64 * 0.1;
+                for h in &humans {
                     for vel in [h.predicted.fixed_rows::<2>(2), h.state.fixed_rows::<2>(2)] {
                         let q = h.state.fixed_rows::<2>(0) + t * vel;
-                        worst = worst.min((r - q).norm());
+                        worst = worst.min((p - q).norm());
                     }
                 }
             }
