@@ -78,10 +78,10 @@ fn same_seed_same_bytes_and_documented_fields() {
     );
 
     let runs = summary["runs"].as_array().unwrap();
-    // Per regime: uncertainty (3) x (neutral + seeking and averse per objective (2)) x safety,
+    // Per regime: uncertainty (3) x (neutral + seeking and averse per objective (3)) x safety,
     // the gamma = 70 influence runs (3 x 2), the network runs (3 x 2) except in `paper`,
     // whose t_s differs from the network's training.
-    let per_regime = 3 * 5 * 2 + 6;
+    let per_regime = 3 * 7 * 2 + 6;
     assert_eq!(runs.len(), 3 * per_regime + 2 * 6);
     for name in &regimes {
         let n = runs.iter().filter(|r| r["regime"] == *name).count();
@@ -134,7 +134,7 @@ fn same_seed_same_bytes_and_documented_fields() {
                 && r["gamma"] == 30.0
         })
         .collect();
-    assert_eq!(intrinsic_off.len(), 5);
+    assert_eq!(intrinsic_off.len(), 7);
     for r in &intrinsic_off {
         assert_eq!(
             r["episode_final_heldout_error"],

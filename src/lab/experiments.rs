@@ -145,7 +145,11 @@ impl Default for ExperimentSettings {
                 Regime::paper(),
             ],
             person: None,
-            objectives: vec![Objective::SigmaNorm, Objective::InformationGain],
+            objectives: vec![
+                Objective::SigmaNorm,
+                Objective::InformationGain,
+                Objective::PredictiveVariance,
+            ],
             network: true,
             threads: default_threads(),
         }
