@@ -5,9 +5,10 @@
 //! Why the bits do not change: Rust never contracts a * b + c into one fused rounding and
 //! never reorders a floating-point sum, whatever the target features; a kernel's wide clone
 //! is the portable source compiled once more with 4-wide registers allowed, so every lane
-//! computes what the portable loop computes, in the same order. The tests compare the two
-//! clones of every kernel bit for bit, and a network agent's whole run with and without them
-//! (`tests` below and the kernels' modules).
+//! computes what the portable loop computes, in the same order. The tests compare the
+//! estimator's kernels' two clones bit for bit on random inputs (`estimate::rls`), and whole
+//! runs of both models with each objective, which pass through every kernel, output for output
+//! with and without the clones (`lab::bench`).
 //!
 //! A kernel is three functions: `name` dispatches (`wide_or_portable!`), `name_wide` is the
 //! clone (`#[target_feature]`, no body of its own), `name_portable` the body
