@@ -113,9 +113,19 @@ fn same_seed_same_bytes_and_documented_fields() {
         "episode_final_heldout_error",
         "episode_interventions",
         "episode_min_distance",
+        "goals_mean",
     ] {
         assert!(runs.iter().all(|r| r.get(key).is_some()), "missing {key}");
     }
+    // A count per episode (these episodes are too short to reach a goal; 100-step ones do).
+    let goals: Vec<f64> = runs
+        .iter()
+        .map(|r| r["goals_mean"].as_f64().unwrap())
+        .collect();
+    assert!(
+        goals.iter().all(|g| g.is_finite() && *g >= 0.0),
+        "{goals:?}"
+    );
     assert!(runs.iter().any(|r| r["strategy"] == "risk_seeking"
         && r["uncertainty"] == "interactive"
         && r["objective"] == "information_gain"

@@ -239,6 +239,10 @@ pub struct RunSummary {
     pub episode_interventions: Vec<u64>,
     /// Per episode: the smallest distance.
     pub episode_min_distance: Vec<f64>,
+    /// Robot goals reached per episode, mean (the robot's goal is redrawn when reached): the
+    /// task cost of exploring in these episodes. Absent from summaries written before it.
+    #[serde(default)]
+    pub goals_mean: f64,
 }
 
 /// One influence map: how far the person moves at the next step for each robot position.
@@ -610,6 +614,12 @@ pub fn summarize(s: &ExperimentSettings, r: &RunResult, study: &str) -> RunSumma
         gamma: r.spec.gamma,
         study: study.into(),
         interventions_mean: mean(&totals),
+        goals_mean: mean(
+            &logs
+                .iter()
+                .map(|l| l.robot_goals.len().saturating_sub(1) as f64)
+                .collect::<Vec<_>>(),
+        ),
         interventions_sd: sd(&totals),
         final_heldout_error: tail_mean(&heldout_error, 10),
         final_runtime_error: tail_mean(&runtime_error, 10),
