@@ -10,9 +10,9 @@
 //! runs of both models with each objective, which pass through every kernel, output for output
 //! with and without the clones (`lab::bench`).
 //!
-//! A kernel is three functions: `name` dispatches (`wide_or_portable!`), `name_wide` is the
-//! clone (`#[target_feature]`, no body of its own), `name_portable` the body
-//! (`#[inline(always)]`, so that it is compiled into the clone). Written with std's
+//! A kernel is three functions: `name` dispatches, `name_wide` is the clone
+//! (`#[target_feature]`, no body of its own), both made by `wide_kernel!`, and `name_portable`
+//! the body (`#[inline(always)]`, so that it is compiled into the clone). Written with std's
 //! `is_x86_feature_detected!` rather than a multiversioning crate: the tests need the
 //! portable clone by name, which such crates keep private.
 
@@ -54,6 +54,56 @@ macro_rules! wide_or_portable {
     };
 }
 pub(crate) use wide_or_portable;
+
+/// A kernel's dispatcher `$name` and its wide clone `$wide`, over the portable body
+/// `$portable` (written beside it as an ordinary `#[inline(always)]` function or method of the
+/// same signature, so that rustfmt and the compiler see it as any other code):
+///
+/// ```ignore
+/// wide_kernel! {
+///     /// Docs of the dispatcher.
+///     pub fn norm(&self, x: &V) -> f64 = norm_wide / norm_portable;
+/// }
+/// ```
+macro_rules! wide_kernel {
+    ($(#[$m:meta])* $vis:vis fn $name:ident(&$s:ident $(, $arg:ident: $ty:ty)* $(,)?)
+        $(-> $ret:ty)? = $wide:ident / $portable:ident;) => {
+        $(#[$m])*
+        $vis fn $name(&$s $(, $arg: $ty)*) $(-> $ret)? {
+            $crate::wide::wide_or_portable!($s.$wide($($arg),*), $s.$portable($($arg),*))
+        }
+
+        #[cfg_attr(target_arch = "x86_64", target_feature(enable = "avx2,fma"))]
+        fn $wide(&$s $(, $arg: $ty)*) $(-> $ret)? {
+            $s.$portable($($arg),*)
+        }
+    };
+    ($(#[$m:meta])* $vis:vis fn $name:ident(&mut $s:ident $(, $arg:ident: $ty:ty)* $(,)?)
+        $(-> $ret:ty)? = $wide:ident / $portable:ident;) => {
+        $(#[$m])*
+        $vis fn $name(&mut $s $(, $arg: $ty)*) $(-> $ret)? {
+            $crate::wide::wide_or_portable!($s.$wide($($arg),*), $s.$portable($($arg),*))
+        }
+
+        #[cfg_attr(target_arch = "x86_64", target_feature(enable = "avx2,fma"))]
+        fn $wide(&mut $s $(, $arg: $ty)*) $(-> $ret)? {
+            $s.$portable($($arg),*)
+        }
+    };
+    ($(#[$m:meta])* $vis:vis fn $name:ident($($arg:ident: $ty:ty),* $(,)?)
+        $(-> $ret:ty)? = $wide:ident / $portable:ident;) => {
+        $(#[$m])*
+        $vis fn $name($($arg: $ty),*) $(-> $ret)? {
+            $crate::wide::wide_or_portable!($wide($($arg),*), $portable($($arg),*))
+        }
+
+        #[cfg_attr(target_arch = "x86_64", target_feature(enable = "avx2,fma"))]
+        fn $wide($($arg: $ty),*) $(-> $ret)? {
+            $portable($($arg),*)
+        }
+    };
+}
+pub(crate) use wide_kernel;
 
 #[cfg(test)]
 pub(crate) mod tests {

@@ -15,7 +15,7 @@
 #![allow(clippy::op_ref)]
 
 use super::rls::{CandidateProducts, NextStep, RlsParams, SquaredEntries};
-use crate::wide::wide_or_portable;
+use crate::wide::wide_kernel;
 use nalgebra::{SMatrix, SVector};
 
 /// varphi = c + L dx on the anchor's activation region, for the anchor numbered `anchor`
@@ -67,18 +67,11 @@ impl<const K: usize, const P: usize> AffineCandidates<K, P> {
         }
     }
 
-    /// The products for `next` (the statistics Sigma_theta(k+1)) and `map`; under the bounded
-    /// drift with B = 0 only (`NextStep::b_is_zero`: the expanded norm's case), else empty.
-    pub fn build(&mut self, next: &NextStep<P>, map: &CandidateMap<K, P>, params: &RlsParams<P>) {
-        wide_or_portable!(
-            self.build_wide(next, map, params),
-            self.build_portable(next, map, params)
-        )
-    }
-
-    #[cfg_attr(target_arch = "x86_64", target_feature(enable = "avx2,fma"))]
-    fn build_wide(&mut self, next: &NextStep<P>, map: &CandidateMap<K, P>, params: &RlsParams<P>) {
-        self.build_portable(next, map, params)
+    wide_kernel! {
+        /// The products for `next` (the statistics Sigma_theta(k+1)) and `map`; under the bounded
+        /// drift with B = 0 only (`NextStep::b_is_zero`: the expanded norm's case), else empty.
+        pub fn build(&mut self, next: &NextStep<P>, map: &CandidateMap<K, P>, params: &RlsParams<P>)
+            = build_wide / build_portable;
     }
 
     #[inline(always)]
@@ -145,28 +138,16 @@ impl<const K: usize, const P: usize> AffineCandidates<K, P> {
         &self.sums
     }
 
-    /// The candidate's products: from the map when `offset` is of this map's anchor, else
-    /// by the P x P products.
-    pub fn products(
-        &self,
-        next: &NextStep<P>,
-        phi: &SVector<f64, P>,
-        offset: Option<(u64, SVector<f64, K>)>,
-    ) -> CandidateProducts<P> {
-        wide_or_portable!(
-            self.products_wide(next, phi, offset),
-            self.products_portable(next, phi, offset)
-        )
-    }
-
-    #[cfg_attr(target_arch = "x86_64", target_feature(enable = "avx2,fma"))]
-    fn products_wide(
-        &self,
-        next: &NextStep<P>,
-        phi: &SVector<f64, P>,
-        offset: Option<(u64, SVector<f64, K>)>,
-    ) -> CandidateProducts<P> {
-        self.products_portable(next, phi, offset)
+    wide_kernel! {
+        /// The candidate's products: from the map when `offset` is of this map's anchor, else
+        /// by the P x P products.
+        pub fn products(
+            &self,
+            next: &NextStep<P>,
+            phi: &SVector<f64, P>,
+            offset: Option<(u64,
+            SVector<f64, K>)>,
+        ) -> CandidateProducts<P> = products_wide / products_portable;
     }
 
     #[inline(always)]

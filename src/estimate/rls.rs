@@ -24,7 +24,7 @@
 #![allow(clippy::op_ref)]
 
 use crate::config::{CovNorm, Drift};
-use crate::wide::wide_or_portable;
+use crate::wide::wide_kernel;
 use nalgebra::{SMatrix, SVector};
 use serde::{Deserialize, Serialize};
 
@@ -196,25 +196,13 @@ impl<const P: usize> Covariance<P> {
         (next, g)
     }
 
-    /// `propagate`, updating these statistics in place; returns g.
-    pub fn propagate_in_place(
-        &mut self,
-        phi: &SVector<f64, P>,
-        params: &RlsParams<P>,
-    ) -> SVector<f64, P> {
-        wide_or_portable!(
-            self.propagate_in_place_wide(phi, params),
-            self.propagate_in_place_portable(phi, params)
-        )
-    }
-
-    #[cfg_attr(target_arch = "x86_64", target_feature(enable = "avx2,fma"))]
-    fn propagate_in_place_wide(
-        &mut self,
-        phi: &SVector<f64, P>,
-        params: &RlsParams<P>,
-    ) -> SVector<f64, P> {
-        self.propagate_in_place_portable(phi, params)
+    wide_kernel! {
+        /// `propagate`, updating these statistics in place; returns g.
+        pub fn propagate_in_place(
+            &mut self,
+            phi: &SVector<f64, P>,
+            params: &RlsParams<P>,
+        ) -> SVector<f64, P> = propagate_in_place_wide / propagate_in_place_portable;
     }
 
     #[inline(always)]
@@ -643,15 +631,11 @@ impl<const P: usize> NextStep<P> {
         }
     }
 
-    /// The products of a candidate regressor with f and M, by two P x P products
-    /// (`estimate::candidates::AffineCandidates` makes them from an affine map instead).
-    pub fn products(&self, phi: &SVector<f64, P>) -> CandidateProducts<P> {
-        wide_or_portable!(self.products_wide(phi), self.products_portable(phi))
-    }
-
-    #[cfg_attr(target_arch = "x86_64", target_feature(enable = "avx2,fma"))]
-    fn products_wide(&self, phi: &SVector<f64, P>) -> CandidateProducts<P> {
-        self.products_portable(phi)
+    wide_kernel! {
+        /// The products of a candidate regressor with f and M, by two P x P products
+        /// (`estimate::candidates::AffineCandidates` makes them from an affine map instead).
+        pub fn products(&self, phi: &SVector<f64, P>) -> CandidateProducts<P>
+            = products_wide / products_portable;
     }
 
     #[inline(always)]
@@ -689,42 +673,29 @@ impl<const P: usize> NextStep<P> {
         self.variance_reduction_from(&c.phi, &g, &c.m_phi, s, params, future)
     }
 
-    /// J = ||Sigma_theta(k+2)||_F under the bounded drift with B = 0 (`b_is_zero`), from the
-    /// candidate's products and the step's `SquaredEntries`: the entrywise sum of
-    /// `norm_after` expanded so that a candidate costs O(P K + P n_c) (K the map's columns,
-    /// n_c the capped parameters) instead of the P^2 / 2 entries of the update
-    /// (docs/design.md, "The network model's exploring step"). With Ahat = A + Q,
-    /// Q = diag(d_theta^2), v = A varphi, s = varphi^T v + w, the update
-    /// X = Ahat - v g^T - g v^T + s g g^T, the cap's S = diag(sigma_i) and omega_i = sigma_i^2,
-    ///   ||S X S||^2 = omega^T H omega - 4 (omega o v)^T Ahat (omega o g)
-    ///     + 2 s (omega o g)^T Ahat (omega o g) + 2 <v,v> <g,g> + 2 <v,g>^2
-    ///     - 4 s <v,g> <g,g> + s^2 <g,g>^2,
-    /// H = Ahat o Ahat, <a,b> = sum_i omega_i a_i b_i. Only the capped parameters have
-    /// omega_i < 1: with e = 1 - omega, omega^T H omega = 1^T H 1 - 2 e^T H 1 + e^T H e and
-    /// Ahat (omega o g) = Ahat g - Ahat (e o g), sums over the capped columns only. The cap
-    /// shrinks a variance that one step raised by q_i at most, so e_i is small (about 1e-4 on
-    /// the bench's scene) and these differences lose nothing; past e_i = 1/2 the weighted
-    /// products are taken directly.
-    pub fn frobenius_after_expanded(
-        &self,
-        c: &CandidateProducts<P>,
-        sums: &SquaredEntries<P>,
-        params: &RlsParams<P>,
-    ) -> f64 {
-        wide_or_portable!(
-            self.frobenius_after_expanded_wide(c, sums, params),
-            self.frobenius_after_expanded_portable(c, sums, params)
-        )
-    }
-
-    #[cfg_attr(target_arch = "x86_64", target_feature(enable = "avx2,fma"))]
-    fn frobenius_after_expanded_wide(
-        &self,
-        c: &CandidateProducts<P>,
-        sums: &SquaredEntries<P>,
-        params: &RlsParams<P>,
-    ) -> f64 {
-        self.frobenius_after_expanded_portable(c, sums, params)
+    wide_kernel! {
+        /// J = ||Sigma_theta(k+2)||_F under the bounded drift with B = 0 (`b_is_zero`), from the
+        /// candidate's products and the step's `SquaredEntries`: the entrywise sum of
+        /// `norm_after` expanded so that a candidate costs O(P K + P n_c) (K the map's columns,
+        /// n_c the capped parameters) instead of the P^2 / 2 entries of the update
+        /// (docs/design.md, "The network model's exploring step"). With Ahat = A + Q,
+        /// Q = diag(d_theta^2), v = A varphi, s = varphi^T v + w, the update
+        /// X = Ahat - v g^T - g v^T + s g g^T, the cap's S = diag(sigma_i) and omega_i = sigma_i^2,
+        ///   ||S X S||^2 = omega^T H omega - 4 (omega o v)^T Ahat (omega o g)
+        ///     + 2 s (omega o g)^T Ahat (omega o g) + 2 <v,v> <g,g> + 2 <v,g>^2
+        ///     - 4 s <v,g> <g,g> + s^2 <g,g>^2,
+        /// H = Ahat o Ahat, <a,b> = sum_i omega_i a_i b_i. Only the capped parameters have
+        /// omega_i < 1: with e = 1 - omega, omega^T H omega = 1^T H 1 - 2 e^T H 1 + e^T H e and
+        /// Ahat (omega o g) = Ahat g - Ahat (e o g), sums over the capped columns only. The cap
+        /// shrinks a variance that one step raised by q_i at most, so e_i is small (about 1e-4 on
+        /// the bench's scene) and these differences lose nothing; past e_i = 1/2 the weighted
+        /// products are taken directly.
+        pub fn frobenius_after_expanded(
+            &self,
+            c: &CandidateProducts<P>,
+            sums: &SquaredEntries<P>,
+            params: &RlsParams<P>,
+        ) -> f64 = frobenius_after_expanded_wide / frobenius_after_expanded_portable;
     }
 
     #[inline(always)]
@@ -854,34 +825,18 @@ impl<const P: usize> NextStep<P> {
         self.variance_reduction_from(phi, &g, &v, s, params, future)
     }
 
-    /// The body of `variance_reduction_after` for the gain g, v = M varphi and
-    /// s = varphi^T v + w.
-    fn variance_reduction_from(
-        &self,
-        phi: &SVector<f64, P>,
-        g: &SVector<f64, P>,
-        v: &SVector<f64, P>,
-        s: f64,
-        params: &RlsParams<P>,
-        future: &[EvaluationPoint<P>],
-    ) -> f64 {
-        wide_or_portable!(
-            self.variance_reduction_from_wide(phi, g, v, s, params, future),
-            self.variance_reduction_from_portable(phi, g, v, s, params, future)
-        )
-    }
-
-    #[cfg_attr(target_arch = "x86_64", target_feature(enable = "avx2,fma"))]
-    fn variance_reduction_from_wide(
-        &self,
-        phi: &SVector<f64, P>,
-        g: &SVector<f64, P>,
-        v: &SVector<f64, P>,
-        s: f64,
-        params: &RlsParams<P>,
-        future: &[EvaluationPoint<P>],
-    ) -> f64 {
-        self.variance_reduction_from_portable(phi, g, v, s, params, future)
+    wide_kernel! {
+        /// The body of `variance_reduction_after` for the gain g, v = M varphi and
+        /// s = varphi^T v + w.
+        fn variance_reduction_from(
+            &self,
+            phi: &SVector<f64, P>,
+            g: &SVector<f64, P>,
+            v: &SVector<f64, P>,
+            s: f64,
+            params: &RlsParams<P>,
+            future: &[EvaluationPoint<P>],
+        ) -> f64 = variance_reduction_from_wide / variance_reduction_from_portable;
     }
 
     #[inline(always)]
@@ -946,17 +901,10 @@ impl<const P: usize> NextStep<P> {
         }
     }
 
-    /// J = ||Sigma_theta(k+2)|| for the regressor varphi(k+1) (as `Covariance::norm_after`).
-    pub fn norm_after(&self, phi: &SVector<f64, P>, params: &RlsParams<P>, norm: CovNorm) -> f64 {
-        wide_or_portable!(
-            self.norm_after_wide(phi, params, norm),
-            self.norm_after_portable(phi, params, norm)
-        )
-    }
-
-    #[cfg_attr(target_arch = "x86_64", target_feature(enable = "avx2,fma"))]
-    fn norm_after_wide(&self, phi: &SVector<f64, P>, params: &RlsParams<P>, norm: CovNorm) -> f64 {
-        self.norm_after_portable(phi, params, norm)
+    wide_kernel! {
+        /// J = ||Sigma_theta(k+2)|| for the regressor varphi(k+1) (as `Covariance::norm_after`).
+        pub fn norm_after(&self, phi: &SVector<f64, P>, params: &RlsParams<P>, norm: CovNorm) -> f64
+            = norm_after_wide / norm_after_portable;
     }
 
     #[inline(always)]

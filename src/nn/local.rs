@@ -12,7 +12,7 @@
 //! On the bench's scene about 80% of an exploring step's candidates share the anchor's region.
 
 use super::mlp::{Mlp, LAST_HIDDEN};
-use crate::wide::wide_or_portable;
+use crate::wide::wide_kernel;
 use std::ops::Range;
 
 /// What the map knows.
@@ -226,18 +226,14 @@ impl LocalAffine {
         }
     }
 
-    /// The map at the offset `dx`; false when a unit changes sign there. In the first two
-    /// layers only the units whose reach (`order`) is within max_c |dx_c| are evaluated: the
-    /// others keep their sign by |z_l(x) - z_l(x0)| <= sum_c |M_l[i, c]| |dx_c|, with a
-    /// relative margin of 1e-9 that rounding (about 1e-15 here) cannot cross, so the test
-    /// decides as evaluating every unit would, and the same units' values come out.
-    fn evaluate(&mut self, out: &mut [f64; LAST_HIDDEN]) -> bool {
-        wide_or_portable!(self.evaluate_wide(out), self.evaluate_portable(out))
-    }
-
-    #[cfg_attr(target_arch = "x86_64", target_feature(enable = "avx2,fma"))]
-    fn evaluate_wide(&mut self, out: &mut [f64; LAST_HIDDEN]) -> bool {
-        self.evaluate_portable(out)
+    wide_kernel! {
+        /// The map at the offset `dx`; false when a unit changes sign there. In the first two
+        /// layers only the units whose reach (`order`) is within max_c |dx_c| are evaluated: the
+        /// others keep their sign by |z_l(x) - z_l(x0)| <= sum_c |M_l[i, c]| |dx_c|, with a
+        /// relative margin of 1e-9 that rounding (about 1e-15 here) cannot cross, so the test
+        /// decides as evaluating every unit would, and the same units' values come out.
+        fn evaluate(&mut self, out: &mut [f64; LAST_HIDDEN]) -> bool
+            = evaluate_wide / evaluate_portable;
     }
 
     #[inline(always)]
@@ -305,18 +301,11 @@ fn axpy(a: f64, x: &[f64], y: &mut [f64]) {
     }
 }
 
-/// m_out = W D(z) m_in (both column-major, `units` rows out, k columns), from W^T row-major
-/// in `t`: each active unit j adds m_in[j, c] times row j of W^T to column c.
-fn propagate(t: &[f64], z: &[f64], m_in: &[f64], m_out: &mut [f64], units: usize, k: usize) {
-    wide_or_portable!(
-        propagate_wide(t, z, m_in, m_out, units, k),
-        propagate_portable(t, z, m_in, m_out, units, k)
-    )
-}
-
-#[cfg_attr(target_arch = "x86_64", target_feature(enable = "avx2,fma"))]
-fn propagate_wide(t: &[f64], z: &[f64], m_in: &[f64], m_out: &mut [f64], units: usize, k: usize) {
-    propagate_portable(t, z, m_in, m_out, units, k)
+wide_kernel! {
+    /// m_out = W D(z) m_in (both column-major, `units` rows out, k columns), from W^T row-major
+    /// in `t`: each active unit j adds m_in[j, c] times row j of W^T to column c.
+    fn propagate(t: &[f64], z: &[f64], m_in: &[f64], m_out: &mut [f64], units: usize, k: usize)
+        = propagate_wide / propagate_portable;
 }
 
 #[inline(always)]

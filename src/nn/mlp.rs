@@ -32,7 +32,7 @@
 //! layers directly (`train::accumulate`); both compute the same function up to rounding.
 
 use crate::error::{Error, Result};
-use crate::wide::wide_or_portable;
+use crate::wide::wide_kernel;
 use rand::Rng;
 use serde::{Deserialize, Deserializer, Serialize};
 use std::ops::Range;
@@ -181,17 +181,10 @@ fn transpose(l: &Layer) -> Vec<f64> {
     t
 }
 
-/// out = b + sum over non-zero x_j of x_j W[:, j] (W^T row-major in `t`), then ReLU if `relu`.
-fn sparse_affine(t: &[f64], bias: &[f64], x: &[f64], out: &mut [f64], relu: bool) {
-    wide_or_portable!(
-        sparse_affine_wide(t, bias, x, out, relu),
-        sparse_affine_portable(t, bias, x, out, relu)
-    )
-}
-
-#[cfg_attr(target_arch = "x86_64", target_feature(enable = "avx2,fma"))]
-fn sparse_affine_wide(t: &[f64], bias: &[f64], x: &[f64], out: &mut [f64], relu: bool) {
-    sparse_affine_portable(t, bias, x, out, relu)
+wide_kernel! {
+    /// out = b + sum over non-zero x_j of x_j W[:, j] (W^T row-major in `t`), then ReLU if `relu`.
+    fn sparse_affine(t: &[f64], bias: &[f64], x: &[f64], out: &mut [f64], relu: bool)
+        = sparse_affine_wide / sparse_affine_portable;
 }
 
 #[inline(always)]
